@@ -1,0 +1,22 @@
+//! Deforming the rest mesh: the per-frame cost of a handle drag and of a full design change.
+use criterion::{criterion_group, criterion_main, Criterion};
+use glidewright_hull::{Ellipsoid, ShapeSpace, PARAMS};
+
+fn deform(c: &mut Criterion) {
+    // resolution 11: 110 stations x 88 points + 2 poles = 9682 vertices (~10k).
+    let space = ShapeSpace::new(Ellipsoid { resolution: 11, ..Ellipsoid::default() });
+    let n = space.rest.positions.len();
+    let all: Vec<f64> = (0..PARAMS).map(|i| 0.001 * (i % 7) as f64 + 0.001).collect();
+    let mut one = vec![0.0; PARAMS];
+    one[20] = 0.01;
+    let (mut scratch, mut out) = (Vec::new(), Vec::new());
+    c.bench_function(&format!("deform all handles, {n} vertices"), |b| {
+        b.iter(|| space.deform_into(std::hint::black_box(&all), &mut scratch, &mut out))
+    });
+    c.bench_function(&format!("deform one dragged handle, {n} vertices"), |b| {
+        b.iter(|| space.deform_into(std::hint::black_box(&one), &mut scratch, &mut out))
+    });
+}
+
+criterion_group!(benches, deform);
+criterion_main!(benches);
