@@ -1,1 +1,74 @@
-fn main(){}
+//! `glidewright`: the native lab. Argument parsing and glue only; the work lives in the
+//! library crates (`glidewright-hull`, `glidewright-basefit`). Exit code 0 on success, 1 on
+//! any error (printed as one readable chain on stderr), 2 on bad usage (clap).
+
+mod serve;
+mod shapes;
+
+use std::path::PathBuf;
+
+use clap::{Parser, Subcommand};
+
+#[derive(Parser)]
+#[command(name = "glidewright", version, about = "Design efficient underwater gliders: the native lab")]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// The base shapes and the convex hull they span.
+    Shapes {
+        #[command(subcommand)]
+        command: shapes::ShapesCommand,
+    },
+    /// Turn a design file into a mesh (STL/OBJ) and print its measures.
+    Design {
+        /// Design file (JSON with `version` and `params`).
+        file: PathBuf,
+        /// Write a binary STL here.
+        #[arg(long)]
+        stl: Option<PathBuf>,
+        /// Write an OBJ here.
+        #[arg(long)]
+        obj: Option<PathBuf>,
+        /// Units of the written files: m or mm.
+        #[arg(long, default_value = "m")]
+        units: String,
+        /// Print measures as JSON.
+        #[arg(long)]
+        json: bool,
+    },
+    /// Serve the browser designer (www/ and models/) with correct MIME types.
+    Serve {
+        /// Folder with index.html.
+        #[arg(long, default_value = "www")]
+        dir: PathBuf,
+        /// Folder served under /models/.
+        #[arg(long, default_value = "models")]
+        models: PathBuf,
+        /// Port on 127.0.0.1 (PORT in the environment also sets it).
+        #[arg(long, env = "PORT", default_value_t = 8080)]
+        port: u16,
+    },
+}
+
+fn main() {
+    let cli = Cli::parse();
+    let result = match cli.command {
+        Command::Shapes { command } => shapes::run(command),
+        Command::Design {
+            file,
+            stl,
+            obj,
+            units,
+            json,
+        } => shapes::design(&file, stl.as_deref(), obj.as_deref(), &units, json),
+        Command::Serve { dir, models, port } => serve::serve(&dir, &models, port),
+    };
+    if let Err(e) = result {
+        eprintln!("error: {e:#}");
+        std::process::exit(1);
+    }
+}
