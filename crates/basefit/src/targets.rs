@@ -201,12 +201,13 @@ pub fn all() -> Vec<Target> {
             kind: "animal",
             source: "Manta birostris: disc width / length 2.2 (Fish et al. 2016), thick centre body (0.12 l), thin pectoral wings peaking at 0.45 l",
             section: |s| {
-                let body = 0.5 * 0.12 * L * profile(s, 0.35, 0.5, 1.2);
+                let half_width = 0.5 * 0.2 * L * profile(s, 0.4, 0.5, 0.8);
                 Section {
-                    half_width: 0.5 * 0.2 * L * profile(s, 0.4, 0.5, 0.8),
-                    half_height: body,
+                    half_width,
+                    half_height: 0.5 * 0.12 * L * profile(s, 0.35, 0.5, 1.2),
                     exponent: 2.0,
-                    fins: [fin(s, 0.05, 0.45, 0.85, 90.0 * DEG, 0.5 * 2.2 * L * ease(s, &[(0.0, 0.0), (0.45, 1.0)]), 0.35)]
+                    // Wing tips at half the disc width from the axis.
+                    fins: [fin(s, 0.05, 0.45, 0.85, 90.0 * DEG, 0.5 * 2.2 * L - half_width, 0.35)]
                         .into_iter()
                         .flatten()
                         .collect(),

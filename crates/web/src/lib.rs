@@ -1,1 +1,15 @@
-//! x
+//! The browser designer (wasm32): a three-d viewer over the hull shape space.
+//!
+//! Owns the page's state machine ([`app::App`]: the library, the current design, the mesh to
+//! draw) and, on wasm32 only, its binding to WebGL2 and JavaScript ([`web`]). The state machine
+//! is target-independent so it is tested natively; the binding is thin: JavaScript forwards
+//! pointer and keyboard events, Rust keeps the scene and draws it.
+//!
+//! **Invariant:** no logic lives in JavaScript that a Rust crate already has; this crate never
+//! pulls a native-only dependency (it depends on the hull crate, serde, and on wasm32 on
+//! wasm-bindgen, web-sys, js-sys and three-d with its default window feature off: the page owns
+//! the canvas and the render loop, so no winit).
+
+pub mod app;
+#[cfg(target_arch = "wasm32")]
+pub mod web;

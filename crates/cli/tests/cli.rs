@@ -1,0 +1,73 @@
+//! The CLI interface later issues rely on: shapes list/export/sample, design, and clear errors.
+
+use std::process::Command;
+
+fn glidewright(args: &[&str]) -> std::process::Output {
+    Command::new(env!("CARGO_BIN_EXE_glidewright"))
+        .args(args)
+        .output()
+        .expect("runs")
+}
+
+fn stdout(o: &std::process::Output) -> String {
+    assert!(o.status.success(), "failed: {}", String::from_utf8_lossy(&o.stderr));
+    String::from_utf8(o.stdout.clone()).unwrap()
+}
+
+#[test]
+fn shapes_list_json_has_every_shape_with_its_fit_and_vector() {
+    let rows: serde_json::Value = serde_json::from_str(&stdout(&glidewright(&["shapes", "list", "--json"]))).unwrap();
+    let rows = rows.as_array().unwrap();
+    assert_eq!(rows.len(), 20);
+    for r in rows {
+        assert!(r["name"].is_string());
+        assert!(r["fit_mean"].as_f64().unwrap() < 0.02);
+        assert!(r["fit_hausdorff"].as_f64().unwrap() >= r["fit_mean"].as_f64().unwrap());
+        assert_eq!(r["params"].as_array().unwrap().len(), glidewright_hull::PARAMS);
+    }
+}
+
+#[test]
+fn export_sample_and_design_write_valid_meshes() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let stl = d.join("dolphin.stl");
+    stdout(&glidewright(&["shapes", "export", "dolphin", "--out", stl.to_str().unwrap(), "--units", "mm"]));
+    let bytes = std::fs::read(&stl).unwrap();
+    let mesh = glidewright_hull::formats::read_hull_stl(&bytes, glidewright_hull::formats::Units::Millimetres).unwrap();
+    assert!((mesh.measures().length - 1.1).abs() < 0.05);
+
+    stdout(&glidewright(&["shapes", "sample", "--n", "3", "--seed", "5", "--out", d.join("s").to_str().unwrap()]));
+    let design = d.join("s/sample-5-0002.json");
+    assert!(d.join("s/sample-5-0002.stl").is_file());
+    let out = d.join("out.stl");
+    let json = stdout(&glidewright(&["design", design.to_str().unwrap(), "--stl", out.to_str().unwrap(), "--json"]));
+    let v: serde_json::Value = serde_json::from_str(&json).unwrap();
+    assert!(v["measures"]["volume"].as_f64().unwrap() > 0.0);
+    assert!(v["hull_distance"].as_f64().unwrap() < 1e-6, "a hull sample lies in the hull");
+    glidewright_hull::formats::read_hull_stl(&std::fs::read(out).unwrap(), glidewright_hull::formats::Units::Metres).unwrap();
+
+    stdout(&glidewright(&["shapes", "export", "--all", "--out", d.join("all").to_str().unwrap()]));
+    assert_eq!(std::fs::read_dir(d.join("all")).unwrap().count(), 20);
+}
+
+#[test]
+fn bad_design_files_are_clear_errors() {
+    let dir = tempfile::tempdir().unwrap();
+    let cases = [
+        ("{not json", "not a design file"),
+        (r#"{"version": 7, "params": []}"#, "layout version 7"),
+        (r#"{"version": 1, "params": [0.1]}"#, "has 1 entries"),
+    ];
+    for (i, (text, message)) in cases.iter().enumerate() {
+        let f = dir.path().join(format!("bad{i}.json"));
+        std::fs::write(&f, text).unwrap();
+        let o = glidewright(&["design", f.to_str().unwrap(), "--stl", dir.path().join("x.stl").to_str().unwrap()]);
+        assert_eq!(o.status.code(), Some(1));
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(err.contains(message), "{err}");
+        assert!(!dir.path().join("x.stl").exists(), "nothing written for a bad design");
+    }
+    let o = glidewright(&["shapes", "export", "unicorn", "--out", "x.stl"]);
+    assert!(String::from_utf8_lossy(&o.stderr).contains("no base shape 'unicorn'"));
+}

@@ -1,0 +1,155 @@
+//! The wasm32 binding: a [`Designer`] object for JavaScript that owns the WebGL2 scene.
+
+use std::sync::Arc;
+
+use three_d::*;
+use wasm_bindgen::prelude::*;
+use web_sys::{HtmlCanvasElement, WebGl2RenderingContext};
+
+use crate::app::App;
+
+fn js_err(e: impl std::fmt::Display) -> JsValue {
+    JsValue::from_str(&e.to_string())
+}
+
+/// Installs the panic hook so a Rust panic reaches the console with its message.
+#[wasm_bindgen(start)]
+pub fn start() {
+    console_error_panic_hook::set_once();
+}
+
+/// The designer: scene, camera and the state it draws.
+#[wasm_bindgen]
+pub struct Designer {
+    app: App,
+    context: Context,
+    camera: Camera,
+    model: Gm<Mesh, PhysicalMaterial>,
+    lights: (AmbientLight, DirectionalLight, DirectionalLight),
+    width: u32,
+    height: u32,
+}
+
+fn build_model(context: &Context, app: &App) -> Gm<Mesh, PhysicalMaterial> {
+    let d = app.draw_mesh();
+    let cpu = CpuMesh {
+        positions: Positions::F32(d.positions.iter().map(|p| vec3(p[0], p[1], p[2])).collect()),
+        normals: Some(d.normals.iter().map(|n| vec3(n[0], n[1], n[2])).collect()),
+        indices: Indices::U32(d.indices),
+        ..Default::default()
+    };
+    let material = PhysicalMaterial::new_opaque(
+        context,
+        &CpuMaterial {
+            albedo: Srgba::new(240, 170, 40, 255),
+            roughness: 0.45,
+            metallic: 0.05,
+            ..Default::default()
+        },
+    );
+    Gm::new(Mesh::new(context, &cpu), material)
+}
+
+/// Points the camera at the hull from the front-left, far enough to see all of it.
+fn frame(camera: &mut Camera, app: &App) {
+    let r = app.radius().max(0.1);
+    let direction = vec3(-0.55, 0.45, 1.0).normalize();
+    camera.set_view(direction * 3.0 * r, vec3(0.0, 0.0, 0.0), vec3(0.0, 1.0, 0.0));
+}
+
+#[wasm_bindgen]
+impl Designer {
+    /// A designer drawing into `canvas` (WebGL2).
+    #[wasm_bindgen(constructor)]
+    pub fn new(canvas: HtmlCanvasElement) -> Result<Designer, JsValue> {
+        let gl: WebGl2RenderingContext = canvas
+            .get_context("webgl2")?
+            .ok_or_else(|| js_err("this browser has no WebGL2"))?
+            .dyn_into()?;
+        let context = Context::from_gl_context(Arc::new(context::Context::from_webgl2_context(gl)))
+            .map_err(js_err)?;
+        let app = App::new().map_err(js_err)?;
+        let (width, height) = (canvas.width().max(1), canvas.height().max(1));
+        let mut camera = Camera::new_perspective(
+            Viewport::new_at_origo(width, height),
+            vec3(1.0, 1.0, 1.0),
+            vec3(0.0, 0.0, 0.0),
+            vec3(0.0, 1.0, 0.0),
+            degrees(40.0),
+            0.01,
+            100.0,
+        );
+        frame(&mut camera, &app);
+        let model = build_model(&context, &app);
+        let lights = (
+            AmbientLight::new(&context, 0.35, Srgba::WHITE),
+            DirectionalLight::new(&context, 2.2, Srgba::WHITE, vec3(-0.5, -1.0, -0.6)),
+            DirectionalLight::new(&context, 0.8, Srgba::new(190, 210, 255, 255), vec3(0.6, 0.3, 0.8)),
+        );
+        Ok(Designer {
+            app,
+            context,
+            camera,
+            model,
+            lights,
+            width,
+            height,
+        })
+    }
+
+    /// Names of the base shapes.
+    pub fn shape_names(&self) -> Vec<String> {
+        self.app.shape_names()
+    }
+
+    /// The shape on show.
+    pub fn selected(&self) -> String {
+        self.app.selected().to_string()
+    }
+
+    /// Shows a base shape.
+    pub fn select_shape(&mut self, name: &str) -> Result<(), JsValue> {
+        self.app.select(name).map_err(js_err)?;
+        self.model = build_model(&self.context, &self.app);
+        frame(&mut self.camera, &self.app);
+        Ok(())
+    }
+
+    /// Measures of the shown hull as a JSON string.
+    pub fn measures_json(&self) -> String {
+        serde_json::to_string(&self.app.measures()).unwrap_or_default()
+    }
+
+    /// Orbits the camera by a pointer drag of (dx, dy) pixels.
+    pub fn orbit(&mut self, dx: f32, dy: f32) {
+        self.camera.rotate_around_with_fixed_up(vec3(0.0, 0.0, 0.0), 0.01 * dx, 0.01 * dy);
+    }
+
+    /// Zooms towards the centre (positive `delta` moves closer).
+    pub fn zoom(&mut self, delta: f32) {
+        self.camera.zoom_towards(vec3(0.0, 0.0, 0.0), 0.002 * delta, 0.3, 20.0);
+    }
+
+    /// Pans the camera by (dx, dy) pixels.
+    pub fn pan(&mut self, dx: f32, dy: f32) {
+        let scale = 0.002 * self.camera.position().magnitude();
+        let right = self.camera.right_direction();
+        let up = self.camera.up_orthogonal();
+        self.camera.translate(-right * dx * scale + up * dy * scale);
+    }
+
+    /// The canvas changed size (device pixels).
+    pub fn resize(&mut self, width: u32, height: u32) {
+        self.width = width.max(1);
+        self.height = height.max(1);
+        self.camera.set_viewport(Viewport::new_at_origo(self.width, self.height));
+    }
+
+    /// Draws one frame.
+    pub fn render(&mut self) {
+        let (a, d1, d2) = &self.lights;
+        RenderTarget::screen(&self.context, self.width, self.height)
+            .clear(ClearState::color_and_depth(0.06, 0.16, 0.26, 1.0, 1.0))
+            .render(&self.camera, &self.model, &[a as &dyn Light, d1, d2]);
+    }
+}

@@ -1,0 +1,109 @@
+// Loads the designer in headless Chromium (Debian's, via playwright-core) and checks that the
+// canvas shows a lit hull, that the picker changes it, and that the console stays clean.
+import { test, before, after } from 'node:test';
+import assert from 'node:assert/strict';
+import { spawn } from 'node:child_process';
+import { join, dirname } from 'node:path';
+import { fileURLToPath } from 'node:url';
+import { chromium } from 'playwright-core';
+import { PNG } from 'pngjs';
+
+const root = join(dirname(fileURLToPath(import.meta.url)), '..', '..');
+const port = 18000 + Math.floor(Math.random() * 1000);
+const url = `http://127.0.0.1:${port}/`;
+let server, browser, page;
+const consoleErrors = [];
+
+async function waitForServer() {
+  for (let i = 0; i < 100; i++) {
+    try { if ((await fetch(url)).ok) return; } catch { /* not up yet */ }
+    await new Promise((r) => setTimeout(r, 100));
+  }
+  throw new Error(`server did not come up on ${url}`);
+}
+
+before(async () => {
+  const bin = process.env.GLIDEWRIGHT_BIN || join(root, 'target', 'release', 'glidewright');
+  server = spawn(bin, ['serve', '--dir', join(root, 'www'), '--models', join(root, 'models'), '--port', String(port)], { stdio: 'inherit' });
+  await waitForServer();
+  browser = await chromium.launch({
+    executablePath: '/usr/bin/chromium',
+    args: ['--headless', '--no-sandbox', '--disable-gpu', '--disable-quic', '--no-first-run',
+      '--disable-background-networking', '--disable-component-update', '--disable-sync',
+    ], // playwright gives each launch a fresh, empty profile
+  });
+  page = await browser.newPage({ viewport: { width: 1280, height: 720 } });
+  page.on('console', (m) => { if (m.type() === 'error') consoleErrors.push(m.text()); });
+  page.on('pageerror', (e) => consoleErrors.push(String(e)));
+});
+
+after(async () => {
+  await browser?.close();
+  server?.kill();
+});
+
+/** Fraction of canvas pixels that differ from the background, and the number of distinct shades. */
+async function canvasStats() {
+  const png = PNG.sync.read(await page.locator('#view').screenshot());
+  // The background is the most common colour (corners are rounded off, so not pixel 0).
+  const counts = new Map();
+  for (let i = 0; i < png.data.length; i += 4) {
+    const key = png.data[i] << 16 | png.data[i + 1] << 8 | png.data[i + 2];
+    counts.set(key, (counts.get(key) || 0) + 1);
+  }
+  const key = [...counts.entries()].sort((a, b) => b[1] - a[1])[0][0];
+  const bg = [key >> 16 & 255, key >> 8 & 255, key & 255];
+  let differ = 0;
+  const shades = new Set();
+  for (let i = 0; i < png.data.length; i += 4) {
+    const [r, g, b] = [png.data[i], png.data[i + 1], png.data[i + 2]];
+    if (Math.abs(r - bg[0]) + Math.abs(g - bg[1]) + Math.abs(b - bg[2]) > 30) {
+      differ++;
+      shades.add((r >> 3) << 10 | (g >> 3) << 5 | (b >> 3));
+    }
+  }
+  return { covered: differ / (png.width * png.height), shades: shades.size, png };
+}
+
+async function frameAfter(action) {
+  const before = await page.evaluate(() => window.glidewrightFrames || 0);
+  await action();
+  await page.waitForFunction((n) => (window.glidewrightFrames || 0) > n, before, { timeout: 10000 });
+}
+
+test('the page loads and the canvas shows a shaded hull', async () => {
+  const t0 = Date.now();
+  await page.goto(url);
+  await page.waitForFunction(() => window.glidewrightReady && window.glidewrightFrames > 0, null, { timeout: 30000 });
+  console.log(`first frame after ${Date.now() - t0} ms`);
+  const s = await canvasStats();
+  console.log(`hull covers ${(100 * s.covered).toFixed(1)}% of the canvas in ${s.shades} shades`);
+  assert.ok(s.covered > 0.02, `canvas is blank: ${s.covered}`);
+  assert.ok(s.shades > 20, `hull is not shaded: ${s.shades} shades`);
+  assert.equal(await page.locator('#shape option').count(), 20);
+});
+
+test('picking another base shape redraws a different hull', async () => {
+  const a = await canvasStats();
+  await frameAfter(() => page.selectOption('#shape', 'manta_ray'));
+  const b = await canvasStats();
+  assert.notEqual(Math.round(a.covered * 1000), Math.round(b.covered * 1000), 'the canvas did not change');
+  assert.match(await page.locator('#measures').innerText(), /Span\s+2\.\d+ m/, 'the manta ray spans over 2 m');
+});
+
+test('dragging orbits the view', async () => {
+  const a = await canvasStats();
+  const box = await page.locator('#view').boundingBox();
+  await frameAfter(async () => {
+    await page.mouse.move(box.x + box.width / 2, box.y + box.height / 2);
+    await page.mouse.down();
+    await page.mouse.move(box.x + box.width / 2 + 150, box.y + box.height / 2 + 40, { steps: 5 });
+    await page.mouse.up();
+  });
+  const b = await canvasStats();
+  assert.ok(!a.png.data.equals(b.png.data), 'orbiting did not change the picture');
+});
+
+test('no errors in the console', () => {
+  assert.deepEqual(consoleErrors, []);
+});
