@@ -1,4 +1,5 @@
 //! Deforming the rest mesh: the per-frame cost of a handle drag and of a full design change.
+#![allow(missing_docs)] // criterion_group! generates an undocumented function
 use criterion::{criterion_group, criterion_main, Criterion};
 use glidewright_hull::{Ellipsoid, ShapeSpace, PARAMS};
 
