@@ -1,7 +1,8 @@
 //! `glidewright`: the native lab. Argument parsing and glue only; the work lives in the
-//! library crates (`glidewright-hull`, `glidewright-basefit`). Exit code 0 on success, 1 on
+//! library crates (`glidewright-hull`, `glidewright-basefit`, `glidewright-cfd`). Exit code 0 on success, 1 on
 //! any error (printed as one readable chain on stderr), 2 on bad usage (clap).
 
+mod cfd;
 mod serve;
 mod shapes;
 
@@ -22,6 +23,11 @@ enum Command {
     Shapes {
         #[command(subcommand)]
         command: shapes::ShapesCommand,
+    },
+    /// OpenFOAM ground truth.
+    Cfd {
+        #[command(subcommand)]
+        command: cfd::CfdCommand,
     },
     /// Turn a design file into a mesh (STL/OBJ) and print its measures.
     Design {
@@ -58,6 +64,7 @@ fn main() {
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Shapes { command } => shapes::run(command),
+        Command::Cfd { command } => cfd::run(command),
         Command::Design {
             file,
             stl,

@@ -71,3 +71,18 @@ fn bad_design_files_are_clear_errors() {
     let o = glidewright(&["shapes", "export", "unicorn", "--out", "x.stl"]);
     assert!(String::from_utf8_lossy(&o.stderr).contains("no base shape 'unicorn'"));
 }
+
+#[test]
+fn cfd_run_refuses_a_bad_stl_before_meshing() {
+    let dir = tempfile::tempdir().unwrap();
+    let stl = dir.path().join("bad.stl");
+    std::fs::write(&stl, b"solid x\n  facet normal 0 0 1\n    outer loop\n      vertex 0 0 0\n").unwrap();
+    let case = dir.path().join("case");
+    let o = glidewright(&["cfd", "run", "--stl", stl.to_str().unwrap(), "--case-dir", case.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(1));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("refused") && err.contains("truncated"), "{err}");
+    assert!(!case.exists(), "no case is written for a refused STL");
+    let o = glidewright(&["cfd", "run", "--stl", stl.to_str().unwrap(), "--aoa", "0,abc"]);
+    assert!(String::from_utf8_lossy(&o.stderr).contains("--aoa"));
+}

@@ -1,0 +1,142 @@
+//! OpenFOAM ground truth: turns a closed hull mesh into drag, lift and pitching-moment
+//! coefficients at a set of angles of attack.
+//!
+//! Owns the case writer ([`case`]: blockMesh + snappyHexMesh + simpleFoam k-omega SST with
+//! forceCoeffs, half domain with a symmetry plane), running the OpenFOAM tools ([`run`]) and
+//! reading their output ([`coeffs`]: averaged coefficients with their spread, residuals,
+//! divergence detection).
+//!
+//! **Invariant:** native only; it shells out to Debian's OpenFOAM v1912 (`/usr/bin`, with
+//! `WM_PROJECT_DIR=/usr/share/openfoam`) and never to anything else. It depends on the hull
+//! crate for meshes and STL, serde for results. Every number it returns comes from an OpenFOAM
+//! run whose settings travel with it.
+
+pub mod case;
+pub mod coeffs;
+pub mod run;
+
+use serde::{Deserialize, Serialize};
+
+/// The fluid and the speed. Defaults: seawater at 0.25 m/s.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Flow {
+    /// Density (kg/m^3).
+    pub rho: f64,
+    /// Kinematic viscosity (m^2/s).
+    pub nu: f64,
+    /// Freestream speed (m/s).
+    pub speed: f64,
+}
+
+impl Default for Flow {
+    fn default() -> Self {
+        Flow {
+            rho: 1025.0,
+            nu: 1.05e-6,
+            speed: 0.25,
+        }
+    }
+}
+
+impl Flow {
+    /// Reynolds number on `length`.
+    pub fn reynolds(&self, length: f64) -> f64 {
+        self.speed * length / self.nu
+    }
+}
+
+/// Reference quantities of the coefficients. L/D does not depend on them.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct References {
+    /// Reference area (m^2); default volume^(2/3).
+    pub area: f64,
+    /// Reference length (m); default the hull length.
+    pub length: f64,
+    /// Moment centre (m); default the centre of the hull's bounding box.
+    pub moment_centre: [f64; 3],
+}
+
+impl References {
+    /// The defaults for a hull: volume^(2/3), its length, its bounding-box centre.
+    pub fn for_hull(hull: &glidewright_hull::TriMesh) -> References {
+        let m = hull.measures();
+        let (lo, hi) = hull.bounds().unwrap_or(([0.0; 3], [0.0; 3]));
+        References {
+            area: m.volume.max(0.0).powf(2.0 / 3.0),
+            length: m.length,
+            moment_centre: [0, 1, 2].map(|k| 0.5 * (lo[k] + hi[k]) as f64),
+        }
+    }
+}
+
+/// Mesh resolution: background cell size and refinement levels.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct MeshLevel {
+    /// Name in results (`coarse`, `medium`, ...).
+    pub name: &'static str,
+    /// Background cells per body length.
+    pub cells_per_length: f64,
+    /// snappyHexMesh surface refinement (min, max).
+    pub surface_min: u32,
+    /// See `surface_min`.
+    pub surface_max: u32,
+}
+
+impl MeshLevel {
+    /// A few thousand cells: for tests only.
+    pub const COARSE: MeshLevel = MeshLevel {
+        name: "coarse",
+        cells_per_length: 2.5,
+        surface_min: 3,
+        surface_max: 4,
+    };
+    /// The data-set candidate (near-wall cells about 7 mm on a 1.1 m hull).
+    pub const MEDIUM: MeshLevel = MeshLevel {
+        name: "medium",
+        cells_per_length: 2.5,
+        surface_min: 5,
+        surface_max: 6,
+    };
+
+    /// Background cell size (m) for a body of length `l`.
+    pub fn background_cell(&self, l: f64) -> f64 {
+        l / self.cells_per_length
+    }
+
+    /// Distance-based refinement bands around the hull: (distance m, level), finest first.
+    /// Level `j` reaches `h / 2^(j-1)` from the surface (two cells of that level), so even a
+    /// body much smaller than a background cell `h` gets refined (snappyHexMesh skips surface
+    /// refinement silently when the body falls inside a few coarse cells).
+    pub fn distance_levels(&self, l: f64) -> Vec<(f64, u32)> {
+        let h = self.background_cell(l);
+        (1..=self.surface_min)
+            .rev()
+            .map(|j| (h / 2f64.powi(j as i32 - 1), j))
+            .collect()
+    }
+}
+
+/// Coefficients of one (hull, angle) run.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct AngleResult {
+    /// Angle of attack (deg).
+    pub aoa_deg: f64,
+    /// Drag coefficient (mean of the averaging window).
+    pub cd: f64,
+    /// Lift coefficient.
+    pub cl: f64,
+    /// Pitching-moment coefficient about the moment centre (positive nose-up).
+    pub cm: f64,
+    /// Spread (standard deviation) of cd over the window: the iteration uncertainty.
+    pub cd_std: f64,
+    /// Spread of cl.
+    pub cl_std: f64,
+    /// Spread of cm.
+    pub cm_std: f64,
+    /// Iterations run.
+    pub iterations: usize,
+    /// True when the coefficients settled (spread under 2% of |cd| and residuals finite).
+    pub converged: bool,
+    /// Final initial residuals per field.
+    pub residuals: std::collections::BTreeMap<String, f64>,
+}

@@ -1,0 +1,195 @@
+//! Running a hull through OpenFOAM: mesh once, then simpleFoam per angle. A diverged angle is
+//! retried once with stronger under-relaxation, then reported as failed with its reason.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+use glidewright_hull::TriMesh;
+
+use crate::case::{self, CaseSettings};
+use crate::coeffs;
+use crate::AngleResult;
+
+/// Why a case produced no coefficients.
+#[derive(Debug, thiserror::Error)]
+pub enum CfdError {
+    /// A tool could not be started (OpenFOAM missing?).
+    #[error("cannot run {tool}: {source} (is OpenFOAM installed? scripts/setup installs it)")]
+    Spawn {
+        /// The tool.
+        tool: String,
+        /// Why.
+        source: std::io::Error,
+    },
+    /// A tool exited with an error; the tail of its log says why.
+    #[error("{tool} failed (exit {code:?}); see {log}: {tail}")]
+    Tool {
+        /// The tool.
+        tool: String,
+        /// Exit code.
+        code: Option<i32>,
+        /// Its log file.
+        log: String,
+        /// The log's last lines.
+        tail: String,
+    },
+    /// The solution blew up or never settled, even on the robust retry.
+    #[error("angle {aoa_deg} deg diverged: {reason}")]
+    Diverged {
+        /// The angle.
+        aoa_deg: f64,
+        /// What was seen.
+        reason: String,
+    },
+    /// Writing or reading case files failed.
+    #[error("case files: {0}")]
+    Io(#[from] std::io::Error),
+}
+
+/// Runs an OpenFOAM tool in `dir`, its output into `log.<tool><suffix>`.
+pub fn foam(dir: &Path, tool: &str, args: &[&str], suffix: &str) -> Result<(), CfdError> {
+    let log_path = dir.join(format!("log.{tool}{suffix}"));
+    let log = std::fs::File::create(&log_path)?;
+    let status = Command::new(tool)
+        .args(args)
+        .current_dir(dir)
+        .env("WM_PROJECT_DIR", "/usr/share/openfoam")
+        .env("OMPI_ALLOW_RUN_AS_ROOT", "1")
+        .env("OMPI_ALLOW_RUN_AS_ROOT_CONFIRM", "1")
+        .stdout(log.try_clone()?)
+        .stderr(log)
+        .status()
+        .map_err(|source| CfdError::Spawn {
+            tool: tool.to_string(),
+            source,
+        })?;
+    if !status.success() {
+        let text = std::fs::read_to_string(&log_path).unwrap_or_default();
+        let tail: Vec<&str> = text.lines().rev().filter(|l| !l.trim().is_empty()).take(6).collect();
+        return Err(CfdError::Tool {
+            tool: tool.to_string(),
+            code: status.code(),
+            log: log_path.display().to_string(),
+            tail: tail.into_iter().rev().collect::<Vec<_>>().join(" | "),
+        });
+    }
+    Ok(())
+}
+
+/// Cell count from checkMesh's log.
+fn cell_count(dir: &Path) -> Option<usize> {
+    let text = std::fs::read_to_string(dir.join("log.checkMesh")).ok()?;
+    text.lines()
+        .find_map(|l| l.trim().strip_prefix("cells:").map(|v| v.trim().parse().ok()))?
+}
+
+/// The meshed case and what it cost.
+pub struct Meshed {
+    /// Case folder.
+    pub dir: PathBuf,
+    /// Cells in the final mesh.
+    pub cells: usize,
+}
+
+/// Writes the case and meshes it.
+pub fn mesh_case(dir: &Path, hull: &TriMesh, s: &CaseSettings, first_aoa: f64) -> Result<Meshed, CfdError> {
+    case::write_case(dir, hull, s, first_aoa)?;
+    foam(dir, "blockMesh", &[], "")?;
+    foam(dir, "snappyHexMesh", &["-overwrite"], "")?;
+    // checkMesh fails on quality warnings it can live with; only the cell count matters here.
+    let _ = foam(dir, "checkMesh", &["-constant"], "");
+    Ok(Meshed {
+        dir: dir.to_path_buf(),
+        cells: cell_count(dir).unwrap_or(0),
+    })
+}
+
+fn clear_solution(dir: &Path) -> std::io::Result<()> {
+    for entry in std::fs::read_dir(dir)? {
+        let path = entry?.path();
+        let name = path.file_name().and_then(|n| n.to_str()).unwrap_or("");
+        let is_time = name.parse::<f64>().map(|t| t > 0.0).unwrap_or(false);
+        if is_time || name == "postProcessing" {
+            std::fs::remove_dir_all(&path)?;
+        }
+    }
+    Ok(())
+}
+
+/// Solves one angle on a meshed case.
+fn solve_once(m: &Meshed, s: &CaseSettings, aoa_deg: f64, suffix: &str) -> Result<AngleResult, CfdError> {
+    clear_solution(&m.dir)?;
+    case::write_fields(&m.dir, s, aoa_deg)?;
+    std::fs::write(m.dir.join("system/controlDict"), case::control_dict(s, aoa_deg))?;
+    // Rewritten per solve so a retry's relaxation takes effect.
+    std::fs::write(m.dir.join("system/fvSolution"), case::fv_solution(s))?;
+    let solved = foam(&m.dir, "simpleFoam", &[], suffix);
+    let log = std::fs::read_to_string(m.dir.join(format!("log.simpleFoam{suffix}"))).unwrap_or_default();
+    if let Err(e) = solved {
+        return Err(CfdError::Diverged {
+            aoa_deg,
+            reason: format!("simpleFoam stopped: {e}"),
+        });
+    }
+    let text = std::fs::read_to_string(m.dir.join("postProcessing/forceCoeffs1/0/coefficient.dat"))?;
+    let rows = coeffs::parse_coefficients(&text).map_err(|reason| CfdError::Diverged { aoa_deg, reason })?;
+    summarise(&rows, coeffs::final_residuals(&log), aoa_deg)
+}
+
+/// Averages the second half of the iterations; flags blow-ups and unsettled runs.
+pub fn summarise(
+    rows: &[coeffs::Row],
+    residuals: std::collections::BTreeMap<String, f64>,
+    aoa_deg: f64,
+) -> Result<AngleResult, CfdError> {
+    let diverged = |reason: String| CfdError::Diverged { aoa_deg, reason };
+    if rows.len() < 10 {
+        return Err(diverged(format!("only {} iterations written", rows.len())));
+    }
+    if let Some(r) = rows.iter().find(|r| !(r.cd.is_finite() && r.cl.is_finite() && r.cm.is_finite())) {
+        return Err(diverged(format!("non-finite coefficients at iteration {}", r.time)));
+    }
+    let window = &rows[rows.len() / 2..];
+    let (cd, cd_std) = coeffs::mean_std(window.iter().map(|r| r.cd));
+    let (cl, cl_std) = coeffs::mean_std(window.iter().map(|r| r.cl));
+    let (cm, cm_std) = coeffs::mean_std(window.iter().map(|r| r.cm));
+    if !(cd > 0.0 && cd < 100.0 && cl.abs() < 100.0 && cm.abs() < 100.0) {
+        return Err(diverged(format!("absurd coefficients cd {cd:.3e} cl {cl:.3e} cm {cm:.3e}")));
+    }
+    let converged = cd_std <= 0.02 * cd.abs() && residuals.values().all(|r| r.is_finite() && *r < 1.0);
+    Ok(AngleResult {
+        aoa_deg,
+        cd,
+        cl,
+        cm,
+        cd_std,
+        cl_std,
+        cm_std,
+        iterations: rows.len(),
+        converged,
+        residuals,
+    })
+}
+
+/// Solves one angle; on divergence, once more with stronger under-relaxation.
+pub fn solve_angle(m: &Meshed, s: &CaseSettings, aoa_deg: f64) -> Result<AngleResult, CfdError> {
+    let tag = format!(".{aoa_deg}");
+    match solve_once(m, s, aoa_deg, &tag) {
+        Ok(r) if r.converged => Ok(r),
+        first => {
+            let robust = CaseSettings {
+                relax_u: 0.5,
+                relax_turb: 0.4,
+                iterations: s.iterations * 2,
+                ..s.clone()
+            };
+            match solve_once(m, &robust, aoa_deg, &format!("{tag}.retry")) {
+                Ok(r) => Ok(r),
+                Err(e) => match first {
+                    Ok(unsettled) => Ok(unsettled),
+                    Err(_) => Err(e),
+                },
+            }
+        }
+    }
+}
