@@ -411,37 +411,23 @@ impl Target {
     /// `segments` around; poles at nose and tail.
     pub fn mesh(&self, stations: usize, segments: usize) -> TriMesh {
         let (n, m) = (stations, segments);
-        let mut positions = Vec::with_capacity(n * m + 2);
-        let x_of = |s: f64| -L / 2.0 + L * s;
-        let nose = (self.section)(0.0);
-        positions.push([x_of(0.0) as f32, 0.0, nose.z_centre as f32]);
+        let x_of = |s: f64| (-L / 2.0 + L * s) as f32;
+        let mut rings = Vec::with_capacity(n * m);
         for k in 1..=n {
             let s = 0.5 - 0.5 * (PI * k as f64 / (n + 1) as f64).cos();
             let sec = (self.section)(s);
             for j in 0..m {
                 let (y, z) = section_point(&sec, 2.0 * PI * j as f64 / m as f64, j, m);
-                positions.push([x_of(s) as f32, y as f32, z as f32]);
+                rings.push([x_of(s), y as f32, z as f32]);
             }
         }
-        let tail = (self.section)(1.0);
-        positions.push([x_of(1.0) as f32, 0.0, tail.z_centre as f32]);
-        let tail_id = (n * m + 1) as u32;
-        let at = |k: usize, j: usize| (1 + (k - 1) * m + j % m) as u32;
-        let mut triangles = Vec::with_capacity(2 * n * m);
-        for j in 0..m {
-            triangles.push([at(1, j), at(1, j + 1), 0]);
-            triangles.push([at(n, j), tail_id, at(n, j + 1)]);
-        }
-        for k in 1..n {
-            for j in 0..m {
-                triangles.push([at(k, j), at(k + 1, j), at(k, j + 1)]);
-                triangles.push([at(k + 1, j), at(k + 1, j + 1), at(k, j + 1)]);
-            }
-        }
-        TriMesh {
-            positions,
-            triangles,
-        }
+        let (nose, tail) = ((self.section)(0.0), (self.section)(1.0));
+        TriMesh::from_rings(
+            [x_of(0.0), 0.0, nose.z_centre as f32],
+            rings,
+            m,
+            [x_of(1.0), 0.0, tail.z_centre as f32],
+        )
     }
 }
 

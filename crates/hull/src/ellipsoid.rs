@@ -50,8 +50,7 @@ impl Ellipsoid {
     pub fn mesh(&self) -> TriMesh {
         let (n, m) = (self.stations(), self.segments());
         let (a, b, c) = (self.length / 2.0, self.width / 2.0, self.height / 2.0);
-        let mut positions = Vec::with_capacity(n * m + 2);
-        positions.push([-a as f32, 0.0, 0.0]);
+        let mut rings = Vec::with_capacity(n * m);
         for k in 1..=n {
             let theta = std::f64::consts::PI * k as f64 / (n + 1) as f64;
             for j in 0..m {
@@ -63,31 +62,14 @@ impl Ellipsoid {
                 } else {
                     phi.sin_cos()
                 };
-                positions.push([
+                rings.push([
                     (-a * theta.cos()) as f32,
                     (b * theta.sin() * sp) as f32,
                     (c * theta.sin() * cp) as f32,
                 ]);
             }
         }
-        positions.push([a as f32, 0.0, 0.0]);
-        let tail = (n * m + 1) as u32;
-        let at = |k: usize, j: usize| (1 + (k - 1) * m + j % m) as u32;
-        let mut triangles = Vec::with_capacity(2 * n * m);
-        for j in 0..m {
-            triangles.push([at(1, j), at(1, j + 1), 0]);
-            triangles.push([at(n, j), tail, at(n, j + 1)]);
-        }
-        for k in 1..n {
-            for j in 0..m {
-                triangles.push([at(k, j), at(k + 1, j), at(k, j + 1)]);
-                triangles.push([at(k + 1, j), at(k + 1, j + 1), at(k, j + 1)]);
-            }
-        }
-        TriMesh {
-            positions,
-            triangles,
-        }
+        TriMesh::from_rings([-a as f32, 0.0, 0.0], rings, m, [a as f32, 0.0, 0.0])
     }
 }
 

@@ -57,6 +57,35 @@ pub(crate) fn norm(a: [f64; 3]) -> f64 {
 }
 
 impl TriMesh {
+    /// A closed mesh from rings of `segments` points each (flattened in `ring_points`) between a
+    /// nose pole and a tail pole. Outward-oriented when rings advance along +x and the points of
+    /// a ring run from +z towards +y.
+    pub fn from_rings(nose: Vec3, ring_points: Vec<Vec3>, segments: usize, tail: Vec3) -> TriMesh {
+        let m = segments;
+        let n = ring_points.len() / m;
+        let mut positions = Vec::with_capacity(n * m + 2);
+        positions.push(nose);
+        positions.extend(ring_points);
+        positions.push(tail);
+        let tail_id = (n * m + 1) as u32;
+        let at = |k: usize, j: usize| (1 + (k - 1) * m + j % m) as u32;
+        let mut triangles = Vec::with_capacity(2 * n * m);
+        for j in 0..m {
+            triangles.push([at(1, j), at(1, j + 1), 0]);
+            triangles.push([at(n, j), tail_id, at(n, j + 1)]);
+        }
+        for k in 1..n {
+            for j in 0..m {
+                triangles.push([at(k, j), at(k + 1, j), at(k, j + 1)]);
+                triangles.push([at(k + 1, j), at(k + 1, j + 1), at(k, j + 1)]);
+            }
+        }
+        TriMesh {
+            positions,
+            triangles,
+        }
+    }
+
     /// The three corner positions of triangle `t`.
     pub fn corners(&self, t: usize) -> [Vec3; 3] {
         let [a, b, c] = self.triangles[t];
