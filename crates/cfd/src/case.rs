@@ -25,6 +25,27 @@ pub struct CaseSettings {
     pub relax_u: f64,
     /// Under-relaxation of k and omega.
     pub relax_turb: f64,
+    /// Physics model.
+    pub turbulence: Turbulence,
+}
+
+/// The physics model of a case.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Turbulence {
+    /// Laminar (steady): for low-Reynolds validation (sphere at Re 100).
+    Laminar,
+    /// Fully turbulent k-omega SST with wall functions (the recipe measured here).
+    KOmegaSst,
+}
+
+impl Turbulence {
+    /// Name as written into results.
+    pub fn name(self) -> &'static str {
+        match self {
+            Turbulence::Laminar => "laminar",
+            Turbulence::KOmegaSst => "kOmegaSST",
+        }
+    }
 }
 
 const HEADER: &str = "FoamFile { version 2.0; format ascii; class dictionary; object ";
@@ -101,7 +122,10 @@ pub fn write_case(dir: &Path, hull: &TriMesh, s: &CaseSettings, aoa_deg: f64) ->
             "constant/turbulenceProperties",
             dict(
                 "turbulenceProperties",
-                "simulationType RAS;\nRAS { RASModel kOmegaSST; turbulence on; printCoeffs off; }\n",
+                match s.turbulence {
+                    Turbulence::Laminar => "simulationType laminar;\n",
+                    Turbulence::KOmegaSst => "simulationType RAS;\nRAS { RASModel kOmegaSST; turbulence on; printCoeffs off; }\n",
+                },
             ),
         ),
     ];

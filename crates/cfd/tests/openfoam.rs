@@ -1,6 +1,6 @@
 //! A real OpenFOAM run end to end on a coarse mesh: the rest ellipsoid at 0 and 10 degrees.
 
-use glidewright_cfd::case::CaseSettings;
+use glidewright_cfd::case::{CaseSettings, Turbulence};
 use glidewright_cfd::{run, Flow, MeshLevel, References};
 use glidewright_hull::Ellipsoid;
 
@@ -17,6 +17,7 @@ fn coarse_ellipsoid_gives_physical_coefficients() {
         iterations: 80,
         relax_u: 0.9,
         relax_turb: 0.7,
+        turbulence: Turbulence::KOmegaSst,
     };
     let dir = tempfile::tempdir().unwrap();
     let meshed = run::mesh_case(&dir.path().join("case"), &hull, &settings, 0.0).unwrap();

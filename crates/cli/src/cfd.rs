@@ -4,7 +4,7 @@ use std::path::PathBuf;
 
 use anyhow::{bail, Context, Result};
 use clap::Subcommand;
-use glidewright_cfd::case::CaseSettings;
+use glidewright_cfd::case::{CaseSettings, Turbulence};
 use glidewright_cfd::{run, Flow, MeshLevel, References};
 use glidewright_hull::formats::{self, Units};
 use serde_json::json;
@@ -40,6 +40,9 @@ pub enum CfdCommand {
         /// Mesh level: coarse or medium.
         #[arg(long, default_value = "medium")]
         level: String,
+        /// Physics: kOmegaSST (default) or laminar.
+        #[arg(long, default_value = "kOmegaSST")]
+        turbulence: String,
         /// simpleFoam iterations per angle.
         #[arg(long, default_value_t = 200)]
         iterations: usize,
@@ -63,6 +66,7 @@ pub fn run(cmd: CfdCommand) -> Result<()> {
         length,
         ref_area,
         level,
+        turbulence,
         iterations,
         case_dir,
         json: as_json,
@@ -77,6 +81,11 @@ pub fn run(cmd: CfdCommand) -> Result<()> {
         "coarse" => MeshLevel::COARSE,
         "medium" => MeshLevel::MEDIUM,
         other => bail!("--level must be coarse or medium, not '{other}'"),
+    };
+    let turbulence = match turbulence.as_str() {
+        "kOmegaSST" => Turbulence::KOmegaSst,
+        "laminar" => Turbulence::Laminar,
+        other => bail!("--turbulence must be kOmegaSST or laminar, not '{other}'"),
     };
     let flow = Flow { rho, nu, speed };
     if !(speed > 0.0 && rho > 0.0 && nu > 0.0) {
@@ -98,6 +107,7 @@ pub fn run(cmd: CfdCommand) -> Result<()> {
         iterations,
         relax_u: 0.9,
         relax_turb: 0.7,
+        turbulence,
     };
     let tmp;
     let dir = match case_dir {
@@ -120,7 +130,7 @@ pub fn run(cmd: CfdCommand) -> Result<()> {
         "stl": stl.display().to_string(),
         "flow": flow, "re": flow.reynolds(refs.length), "references": refs,
         "mesh_level": mesh_level.name, "cells": meshed.cells, "iterations": iterations,
-        "turbulence": "kOmegaSST", "openfoam_version": "v1912 (Debian 1912.200626)",
+        "turbulence": turbulence.name(), "openfoam_version": "v1912 (Debian 1912.200626)",
         "seconds": start.elapsed().as_secs_f64(),
         "angles": results,
     });

@@ -74,6 +74,24 @@ pub enum ShapesCommand {
         #[arg(long)]
         out: PathBuf,
     },
+    /// An ellipsoid STL (e.g. a sphere for CFD validation): not a design, just a mesh.
+    Ellipsoid {
+        /// Extent along x (m).
+        #[arg(long, default_value_t = 1.1)]
+        length: f64,
+        /// Extent along y (m).
+        #[arg(long, default_value_t = 0.2)]
+        width: f64,
+        /// Extent along z (m).
+        #[arg(long, default_value_t = 0.2)]
+        height: f64,
+        /// Resolution (10 r stations, 8 r points around).
+        #[arg(long, default_value_t = 8)]
+        resolution: usize,
+        /// Output STL (metres).
+        #[arg(long)]
+        out: PathBuf,
+    },
     /// Fit every base shape's cage parameters to its target; writes the library and report.
     Fit {
         /// Library file to write.
@@ -223,6 +241,19 @@ pub fn run(cmd: ShapesCommand) -> Result<()> {
             projected.extra.insert("hull_weights".into(), json!(p.weights));
             write(&out, projected.to_json().as_bytes())?;
             println!("distance to the hull: {:.6} (design-space metres)", p.distance);
+        }
+        ShapesCommand::Ellipsoid {
+            length,
+            width,
+            height,
+            resolution,
+            out,
+        } => {
+            if !(length > 0.0 && width > 0.0 && height > 0.0) || !(1..=40).contains(&resolution) {
+                bail!("extents must be positive and --resolution in 1..=40");
+            }
+            let mesh = glidewright_hull::Ellipsoid { length, width, height, resolution }.mesh();
+            write(&out, &formats::write_stl_binary(&mesh, Units::Metres))?;
         }
         ShapesCommand::Fit {
             out,
