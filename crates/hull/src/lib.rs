@@ -6,8 +6,8 @@
 //! ([`validity`]), measures ([`Measures`]) and the STL/OBJ formats ([`formats`]) as bytes.
 //!
 //! **Invariant:** no IO, no threads, no native-only dependencies: this crate compiles to
-//! wasm32 and runs in the browser exactly as in the lab. It may depend on serde, rand and
-//! thiserror only.
+//! wasm32 and runs in the browser exactly as in the lab. It may depend on serde / serde_json,
+//! rand (with rand_chacha and rand_distr, seeded: samples are reproducible) and thiserror only.
 //!
 //! The key design choice: the hull is *linear* in the design vector. Deformed vertices are a
 //! fixed matrix (mean value coordinates of the rest vertices in the cage, computed once) times

@@ -164,7 +164,7 @@ impl Weights {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::cage::{Cage, PARAMS};
+    use crate::cage::Cage;
 
     #[test]
     fn coordinates_sum_to_one_and_reproduce_position() {
@@ -179,6 +179,5 @@ mod tests {
                 assert!((r - x[k]).abs() < 1e-9, "axis {k}: {r} vs {}", x[k]);
             }
         }
-        let _ = PARAMS;
     }
 }
