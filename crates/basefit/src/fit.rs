@@ -59,24 +59,50 @@ fn parry(mesh: &TriMesh) -> ParryMesh {
     )
 }
 
-/// Symmetric mean (area-weighted, averaged over both directions) and Hausdorff distance
-/// between two meshes, in metres.
-pub fn surface_distance(a: &TriMesh, b: &TriMesh) -> (f64, f64) {
-    let one_way = |from: &TriMesh, to: &ParryMesh| -> (f64, f64) {
-        let w = from.vertex_areas();
-        let total: f64 = w.iter().sum();
+/// A mesh prepared for distance queries: its BVH and per-vertex area weights.
+struct Surface {
+    mesh: TriMesh,
+    bvh: ParryMesh,
+    weights: Vec<f64>,
+    total: f64,
+}
+
+impl Surface {
+    fn new(mesh: TriMesh) -> Surface {
+        let weights = mesh.vertex_areas();
+        let total = weights.iter().sum();
+        Surface {
+            bvh: parry(&mesh),
+            mesh,
+            weights,
+            total,
+        }
+    }
+
+    /// Area-weighted mean and largest distance from this surface's vertices to `to`.
+    fn one_way(&self, to: &Surface) -> (f64, f64) {
         let mut mean = 0.0;
         let mut max = 0.0f64;
-        for (p, wi) in from.positions.iter().zip(&w) {
-            let d = to.distance_to_local_point(&Point::new(p[0], p[1], p[2]), false) as f64;
+        for (p, wi) in self.mesh.positions.iter().zip(&self.weights) {
+            let d = to.bvh.distance_to_local_point(&Point::new(p[0], p[1], p[2]), false) as f64;
             mean += wi * d;
             max = max.max(d);
         }
-        (mean / total, max)
-    };
-    let (ab, ab_max) = one_way(a, &parry(b));
-    let (ba, ba_max) = one_way(b, &parry(a));
-    (0.5 * (ab + ba), ab_max.max(ba_max))
+        (mean / self.total, max)
+    }
+
+    /// Symmetric mean (averaged over both directions) and Hausdorff distance.
+    fn distance(&self, other: &Surface) -> (f64, f64) {
+        let (ab, ab_max) = self.one_way(other);
+        let (ba, ba_max) = other.one_way(self);
+        (0.5 * (ab + ba), ab_max.max(ba_max))
+    }
+}
+
+/// Symmetric mean (area-weighted, averaged over both directions) and Hausdorff distance
+/// between two meshes, in metres.
+pub fn surface_distance(a: &TriMesh, b: &TriMesh) -> (f64, f64) {
+    Surface::new(a.clone()).distance(&Surface::new(b.clone()))
 }
 
 /// Per-axis linear model of the hull: `vertex[v][k] = rest[v][k] + sum_p basis[k][v, p] d[ids[k][p]]`.
@@ -168,20 +194,22 @@ pub fn bounding_box_start(space: &ShapeSpace, target: &TriMesh) -> Vec<f64> {
 pub fn fit(space: &ShapeSpace, target: &TriMesh, opts: FitOptions) -> Fit {
     let models = axis_models(space);
     let lap = cage_laplacian(space);
-    let target_bvh = parry(target);
-    let target_w = target.vertex_areas();
-    let target_total: f64 = target_w.iter().sum();
+    let target_surface = Surface::new(target.clone());
+    let target_bvh = &target_surface.bvh;
+    let (target_w, target_total) = (&target_surface.weights, target_surface.total);
     let mut params = bounding_box_start(space, target);
     let mut history = Vec::with_capacity(opts.rounds);
     let rest = &space.rest;
     let nv = rest.positions.len();
 
-    let mut best: Option<(f64, Vec<f64>)> = None;
+    // (mean, hausdorff, params) of the best valid round.
+    let mut best: Option<(f64, f64, Vec<f64>)> = None;
+    // Each round's result is the next round's starting hull: deform once per round.
+    let mut hull_surface = Surface::new(space.deform_unchecked(&params));
     for round in 0..opts.rounds {
-        let hull = space.deform_unchecked(&params);
-        let hull_bvh = parry(&hull);
-        let hull_w = hull.vertex_areas();
-        let hull_total: f64 = hull_w.iter().sum();
+        let hull = &hull_surface.mesh;
+        let hull_bvh = &hull_surface.bvh;
+        let (hull_w, hull_total) = (&hull_surface.weights, hull_surface.total);
         // Forward: hull vertex -> closest target point.
         let forward: Vec<[f64; 3]> = hull
             .positions
@@ -248,17 +276,19 @@ pub fn fit(space: &ShapeSpace, target: &TriMesh, opts: FitOptions) -> Fit {
                 params[p] = sol[i];
             }
         }
-        let mesh = space.deform_unchecked(&params);
-        let (mean, _) = surface_distance(&mesh, target);
+        hull_surface = Surface::new(space.deform_unchecked(&params));
+        let (mean, hausdorff) = hull_surface.distance(&target_surface);
         history.push(mean);
-        if validity::check(&mesh).is_ok() && best.as_ref().is_none_or(|(m, _)| mean < *m) {
-            best = Some((mean, params.clone()));
+        if validity::check(&hull_surface.mesh).is_ok() && best.as_ref().is_none_or(|(m, _, _)| mean < *m) {
+            best = Some((mean, hausdorff, params.clone()));
         }
     }
     // The sharpest fit that is still a valid hull: annealing starts smooth, so early rounds are
     // valid; thin fins can make later rounds fold.
-    let params = best.map(|(_, p)| p).unwrap_or(params);
-    let (mean, hausdorff) = surface_distance(&space.deform_unchecked(&params), target);
+    let (mean, hausdorff, params) = best.unwrap_or_else(|| {
+        let (mean, hausdorff) = hull_surface.distance(&target_surface);
+        (mean, hausdorff, params)
+    });
     Fit {
         params,
         mean,
