@@ -39,6 +39,14 @@ pub enum Turbulence {
 }
 
 impl Turbulence {
+    /// Every model, in the order of the docs.
+    pub const ALL: [Turbulence; 2] = [Turbulence::KOmegaSst, Turbulence::Laminar];
+
+    /// The model called `name` (as [`Turbulence::name`] writes it).
+    pub fn by_name(name: &str) -> Option<Turbulence> {
+        Turbulence::ALL.into_iter().find(|t| t.name() == name)
+    }
+
     /// Name as written into results.
     pub fn name(self) -> &'static str {
         match self {

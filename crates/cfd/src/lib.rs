@@ -4,7 +4,8 @@
 //! Owns the case writer ([`case`]: blockMesh + snappyHexMesh + simpleFoam k-omega SST with
 //! forceCoeffs, half domain with a symmetry plane), running the OpenFOAM tools ([`run`]) and
 //! reading their output ([`coeffs`]: averaged coefficients with their spread, residuals,
-//! divergence detection).
+//! divergence detection), and the resumable many-case runner ([`runner`]: manifest, workers,
+//! CSV rows, Slurm-task merge).
 //!
 //! **Invariant:** native only; it shells out to Debian's OpenFOAM v1912 (`/usr/bin`, with
 //! `WM_PROJECT_DIR=/usr/share/openfoam`) and never to anything else. It depends on the hull
@@ -14,11 +15,13 @@
 pub mod case;
 pub mod coeffs;
 pub mod run;
+pub mod runner;
 
 use serde::{Deserialize, Serialize};
 
 /// The fluid and the speed. Defaults: seawater at 0.25 m/s.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
 pub struct Flow {
     /// Density (kg/m^3).
     pub rho: f64,
@@ -98,6 +101,28 @@ impl MeshLevel {
         surface_max: 6,
     };
 
+    /// Near-wall cells about 3.4 mm on a 1.1 m hull.
+    pub const FINE: MeshLevel = MeshLevel {
+        name: "fine",
+        cells_per_length: 2.5,
+        surface_min: 6,
+        surface_max: 7,
+    };
+    /// Near-wall cells about 1.7 mm on a 1.1 m hull: the mesh study's reference.
+    pub const XFINE: MeshLevel = MeshLevel {
+        name: "xfine",
+        cells_per_length: 2.5,
+        surface_min: 7,
+        surface_max: 8,
+    };
+    /// Every level, coarsest first.
+    pub const ALL: [MeshLevel; 4] = [MeshLevel::COARSE, MeshLevel::MEDIUM, MeshLevel::FINE, MeshLevel::XFINE];
+
+    /// The level called `name`.
+    pub fn by_name(name: &str) -> Option<MeshLevel> {
+        MeshLevel::ALL.into_iter().find(|l| l.name == name)
+    }
+
     /// Background cell size (m) for a body of length `l`.
     pub fn background_cell(&self, l: f64) -> f64 {
         l / self.cells_per_length
@@ -137,6 +162,9 @@ pub struct AngleResult {
     pub iterations: usize,
     /// True when the coefficients settled (spread under 2% of |cd| and residuals finite).
     pub converged: bool,
+    /// True when the first try diverged or did not settle and these numbers are the robust retry's.
+    #[serde(default)]
+    pub retried: bool,
     /// Final initial residuals per field.
     pub residuals: std::collections::BTreeMap<String, f64>,
 }

@@ -10,6 +10,9 @@ use crate::case::{self, CaseSettings};
 use crate::coeffs;
 use crate::AngleResult;
 
+/// The OpenFOAM these runs use, as written into every result.
+pub const OPENFOAM_VERSION: &str = "v1912 (Debian 1912.200626)";
+
 /// Why a case produced no coefficients.
 #[derive(Debug, thiserror::Error)]
 pub enum CfdError {
@@ -167,6 +170,7 @@ pub fn summarise(
         cm_std,
         iterations: rows.len(),
         converged,
+        retried: false,
         residuals,
     })
 }
@@ -184,7 +188,7 @@ pub fn solve_angle(m: &Meshed, s: &CaseSettings, aoa_deg: f64) -> Result<AngleRe
                 ..s.clone()
             };
             match solve_once(m, &robust, aoa_deg, &format!("{tag}.retry")) {
-                Ok(r) => Ok(r),
+                Ok(r) => Ok(AngleResult { retried: true, ..r }),
                 Err(e) => match first {
                     Ok(unsettled) => Ok(unsettled),
                     Err(_) => Err(e),

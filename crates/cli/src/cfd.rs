@@ -1,13 +1,77 @@
 //! `glidewright cfd ...`: OpenFOAM runs.
 
-use std::path::PathBuf;
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
 
 use anyhow::{bail, Context, Result};
-use clap::Subcommand;
+use clap::{Args, Subcommand};
 use glidewright_cfd::case::{CaseSettings, Turbulence};
+use glidewright_cfd::runner::{self, Manifest, RunOptions};
 use glidewright_cfd::{run, Flow, MeshLevel, References};
 use glidewright_hull::formats::{self, Units};
+use glidewright_hull::TriMesh;
 use serde_json::json;
+
+/// Fluid, mesh and solver settings shared by every CFD command.
+#[derive(Args, Clone)]
+pub struct PhysicsArgs {
+    /// Freestream speed (m/s).
+    #[arg(long, default_value_t = Flow::default().speed)]
+    pub speed: f64,
+    /// Density (kg/m^3).
+    #[arg(long, default_value_t = Flow::default().rho)]
+    pub rho: f64,
+    /// Kinematic viscosity (m^2/s).
+    #[arg(long, default_value_t = Flow::default().nu)]
+    pub nu: f64,
+    /// Physics: kOmegaSST (default) or laminar.
+    #[arg(long, default_value = "kOmegaSST")]
+    pub turbulence: String,
+    /// simpleFoam iterations per angle.
+    #[arg(long, default_value_t = 200)]
+    pub iterations: usize,
+}
+
+impl PhysicsArgs {
+    /// Case settings for `hull` at `level` (reference quantities from the hull).
+    pub fn settings(&self, hull: &TriMesh, level: MeshLevel) -> Result<CaseSettings> {
+        let turbulence = match self.turbulence.as_str() {
+            "kOmegaSST" => Turbulence::KOmegaSst,
+            "laminar" => Turbulence::Laminar,
+            other => bail!("--turbulence must be kOmegaSST or laminar, not '{other}'"),
+        };
+        if !(self.speed > 0.0 && self.rho > 0.0 && self.nu > 0.0) {
+            bail!("--speed, --rho and --nu must be positive");
+        }
+        if self.iterations < 20 {
+            bail!("--iterations must be at least 20");
+        }
+        Ok(CaseSettings {
+            flow: Flow {
+                rho: self.rho,
+                nu: self.nu,
+                speed: self.speed,
+            },
+            mesh: level,
+            refs: References::for_hull(hull),
+            iterations: self.iterations,
+            relax_u: 0.9,
+            relax_turb: 0.7,
+            turbulence,
+        })
+    }
+}
+
+pub fn parse_level(level: &str) -> Result<MeshLevel> {
+    MeshLevel::by_name(level).with_context(|| format!("--level must be coarse, medium, fine or xfine, not '{level}'"))
+}
+
+pub fn parse_angles(aoa: &str) -> Result<Vec<f64>> {
+    aoa.split(',')
+        .map(|a| a.trim().parse::<f64>().ok().filter(|v| v.is_finite() && v.abs() <= 90.0))
+        .collect::<Option<_>>()
+        .with_context(|| format!("--aoa must be degrees in [-90, 90], comma-separated, not '{aoa}'"))
+}
 
 #[derive(Subcommand)]
 pub enum CfdCommand {
@@ -22,30 +86,17 @@ pub enum CfdCommand {
         /// Angles of attack in degrees, comma-separated.
         #[arg(long, default_value = "0")]
         aoa: String,
-        /// Freestream speed (m/s).
-        #[arg(long, default_value_t = Flow::default().speed)]
-        speed: f64,
-        /// Density (kg/m^3).
-        #[arg(long, default_value_t = Flow::default().rho)]
-        rho: f64,
-        /// Kinematic viscosity (m^2/s).
-        #[arg(long, default_value_t = Flow::default().nu)]
-        nu: f64,
+        #[command(flatten)]
+        physics: PhysicsArgs,
         /// Reference length (m); default the hull's length.
         #[arg(long)]
         length: Option<f64>,
         /// Reference area (m^2); default volume^(2/3).
         #[arg(long)]
         ref_area: Option<f64>,
-        /// Mesh level: coarse or medium.
+        /// Mesh level: coarse, medium, fine or xfine.
         #[arg(long, default_value = "medium")]
         level: String,
-        /// Physics: kOmegaSST (default) or laminar.
-        #[arg(long, default_value = "kOmegaSST")]
-        turbulence: String,
-        /// simpleFoam iterations per angle.
-        #[arg(long, default_value_t = 200)]
-        iterations: usize,
         /// Keep the case here (default: a temporary folder, removed after).
         #[arg(long)]
         case_dir: Option<PathBuf>,
@@ -53,93 +104,264 @@ pub enum CfdCommand {
         #[arg(long)]
         json: bool,
     },
+    /// Mesh study: base shapes at several mesh levels and angles, with each level's deviation
+    /// from the finest.
+    MeshStudy {
+        /// Base shapes, comma-separated.
+        #[arg(long, default_value = "myring_torpedo,seaglider,blended_wing_body")]
+        shapes: String,
+        /// Mesh levels, coarsest first; the last is the reference.
+        #[arg(long, default_value = "medium,fine,xfine")]
+        levels: String,
+        /// Angles of attack in degrees, comma-separated.
+        #[arg(long, default_value = "0,10")]
+        aoa: String,
+        #[command(flatten)]
+        physics: PhysicsArgs,
+        /// Parallel cases (each one OpenFOAM process on one core).
+        #[arg(long, default_value_t = default_workers())]
+        workers: usize,
+        /// Write every result as JSON here.
+        #[arg(long)]
+        out: Option<PathBuf>,
+    },
+    /// Run a manifest of (shape, angle) jobs: resumable (rerun the same command after a kill),
+    /// one OpenFOAM case per worker, rows appended to OUT/cfd.csv and OUT/failures.csv.
+    Batch {
+        /// Manifest (JSON; `cfd manifest` writes one).
+        #[arg(long)]
+        manifest: PathBuf,
+        /// Folder of cfd.csv and failures.csv.
+        #[arg(long)]
+        out: PathBuf,
+        /// Folder of the case folders (default OUT/work).
+        #[arg(long)]
+        work: Option<PathBuf>,
+        /// Parallel workers (default: the cores).
+        #[arg(long, default_value_t = default_workers())]
+        workers: usize,
+        /// Run only the shapes i, i+n, ... of the manifest: "i/n" (a Slurm array task).
+        #[arg(long)]
+        slice: Option<String>,
+        /// Stop after this many jobs.
+        #[arg(long)]
+        max_jobs: Option<usize>,
+    },
+    /// Merge the rows of other batch output folders into one (every job once).
+    Merge {
+        /// Folder to merge into.
+        #[arg(long)]
+        into: PathBuf,
+        /// Folders to merge from.
+        from: Vec<PathBuf>,
+    },
+}
+
+/// One worker per core.
+pub fn default_workers() -> usize {
+    std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1)
 }
 
 pub fn run(cmd: CfdCommand) -> Result<()> {
-    let CfdCommand::Run {
-        stl,
-        units,
-        aoa,
-        speed,
-        rho,
-        nu,
-        length,
-        ref_area,
-        level,
-        turbulence,
-        iterations,
-        case_dir,
-        json: as_json,
-    } = cmd;
-    let units = Units::parse(&units).with_context(|| format!("--units must be m or mm, not '{units}'"))?;
-    let angles: Vec<f64> = aoa
-        .split(',')
-        .map(|a| a.trim().parse::<f64>().ok().filter(|v| v.is_finite() && v.abs() <= 90.0))
-        .collect::<Option<_>>()
-        .with_context(|| format!("--aoa must be degrees in [-90, 90], comma-separated, not '{aoa}'"))?;
-    let mesh_level = match level.as_str() {
-        "coarse" => MeshLevel::COARSE,
-        "medium" => MeshLevel::MEDIUM,
-        other => bail!("--level must be coarse or medium, not '{other}'"),
-    };
-    let turbulence = match turbulence.as_str() {
-        "kOmegaSST" => Turbulence::KOmegaSst,
-        "laminar" => Turbulence::Laminar,
-        other => bail!("--turbulence must be kOmegaSST or laminar, not '{other}'"),
-    };
-    let flow = Flow { rho, nu, speed };
-    if !(speed > 0.0 && rho > 0.0 && nu > 0.0) {
-        bail!("--speed, --rho and --nu must be positive");
-    }
-    let bytes = std::fs::read(&stl).with_context(|| format!("reading {}", stl.display()))?;
-    let hull = formats::read_hull_stl(&bytes, units).with_context(|| format!("{} refused", stl.display()))?;
-    let mut refs = References::for_hull(&hull);
-    if let Some(l) = length {
-        refs.length = l;
-    }
-    if let Some(a) = ref_area {
-        refs.area = a;
-    }
-    let settings = CaseSettings {
-        flow,
-        mesh: mesh_level,
-        refs,
-        iterations,
-        relax_u: 0.9,
-        relax_turb: 0.7,
-        turbulence,
-    };
-    let tmp;
-    let dir = match case_dir {
-        Some(d) => d,
-        None => {
-            tmp = tempfile::tempdir()?;
-            tmp.path().join("case")
+    match cmd {
+        CfdCommand::Run {
+            stl,
+            units,
+            aoa,
+            physics,
+            length,
+            ref_area,
+            level,
+            case_dir,
+            json: as_json,
+        } => {
+            let units = Units::parse(&units).with_context(|| format!("--units must be m or mm, not '{units}'"))?;
+            let angles = parse_angles(&aoa)?;
+            let bytes = std::fs::read(&stl).with_context(|| format!("reading {}", stl.display()))?;
+            let hull = formats::read_hull_stl(&bytes, units).with_context(|| format!("{} refused", stl.display()))?;
+            let mut settings = physics.settings(&hull, parse_level(&level)?)?;
+            if let Some(l) = length {
+                settings.refs.length = l;
+            }
+            if let Some(a) = ref_area {
+                settings.refs.area = a;
+            }
+            let tmp;
+            let dir = match case_dir {
+                Some(d) => d,
+                None => {
+                    tmp = tempfile::tempdir()?;
+                    tmp.path().join("case")
+                }
+            };
+            let mut out = run_hull(&hull, &settings, &angles, &dir)?;
+            out["stl"] = json!(stl.display().to_string());
+            if as_json {
+                println!("{}", serde_json::to_string_pretty(&out)?);
+            } else {
+                for r in out["angles"].as_array().unwrap() {
+                    println!("{r}");
+                }
+            }
+            Ok(())
         }
-    };
+        CfdCommand::MeshStudy {
+            shapes,
+            levels,
+            aoa,
+            physics,
+            workers,
+            out,
+        } => mesh_study(&shapes, &levels, &aoa, &physics, workers, out.as_deref()),
+        CfdCommand::Batch {
+            manifest,
+            out,
+            work,
+            workers,
+            slice,
+            max_jobs,
+        } => {
+            let text = std::fs::read_to_string(&manifest).with_context(|| format!("reading {}", manifest.display()))?;
+            let m = Manifest::from_json(&text).with_context(|| format!("{} refused", manifest.display()))?;
+            let opts = RunOptions {
+                work: work.unwrap_or_else(|| out.join("work")),
+                out,
+                workers,
+                slice: slice.as_deref().map(parse_slice).transpose()?,
+                max_jobs,
+            };
+            let summary = runner::run_manifest(&m, &opts, &|line| eprintln!("{line}"))?;
+            println!("{}", serde_json::to_string(&summary)?);
+            Ok(())
+        }
+        CfdCommand::Merge { into, from } => {
+            let (rows, failures) = runner::merge(&into, &from)?;
+            println!("{}", json!({"rows_added": rows, "failures_added": failures}));
+            Ok(())
+        }
+    }
+}
+
+/// "i/n" with i < n.
+fn parse_slice(s: &str) -> Result<(usize, usize)> {
+    let parsed = s.split_once('/').and_then(|(i, n)| Some((i.trim().parse().ok()?, n.trim().parse().ok()?)));
+    match parsed {
+        Some((i, n)) if i < n => Ok((i, n)),
+        _ => bail!("--slice must be i/n with 0 <= i < n, not '{s}'"),
+    }
+}
+
+/// Meshes `hull` once and solves every angle: the JSON `cfd run` prints.
+fn run_hull(hull: &TriMesh, settings: &CaseSettings, angles: &[f64], dir: &Path) -> Result<serde_json::Value> {
     let start = std::time::Instant::now();
-    let meshed = run::mesh_case(&dir, &hull, &settings, angles[0])?;
+    let meshed = run::mesh_case(dir, hull, settings, angles[0])?;
+    let mesh_seconds = start.elapsed().as_secs_f64();
     let mut results = Vec::new();
-    for &a in &angles {
-        match run::solve_angle(&meshed, &settings, a) {
+    for &a in angles {
+        match run::solve_angle(&meshed, settings, a) {
             Ok(r) => results.push(json!(r)),
             Err(e) => results.push(json!({"aoa_deg": a, "converged": false, "failed": e.to_string()})),
         }
     }
-    let out = json!({
-        "stl": stl.display().to_string(),
-        "flow": flow, "re": flow.reynolds(refs.length), "references": refs,
-        "mesh_level": mesh_level.name, "cells": meshed.cells, "iterations": iterations,
-        "turbulence": turbulence.name(), "openfoam_version": "v1912 (Debian 1912.200626)",
-        "seconds": start.elapsed().as_secs_f64(),
+    let flow = settings.flow;
+    Ok(json!({
+        "flow": flow, "re": flow.reynolds(settings.refs.length), "references": settings.refs,
+        "mesh_level": settings.mesh.name, "cells": meshed.cells, "iterations": settings.iterations,
+        "turbulence": settings.turbulence.name(), "openfoam_version": run::OPENFOAM_VERSION,
+        "mesh_seconds": mesh_seconds, "seconds": start.elapsed().as_secs_f64(),
         "angles": results,
-    });
-    if as_json {
-        println!("{}", serde_json::to_string_pretty(&out)?);
-    } else {
-        for r in out["angles"].as_array().unwrap() {
-            println!("{r}");
+    }))
+}
+
+fn mesh_study(
+    shapes: &str,
+    levels: &str,
+    aoa: &str,
+    physics: &PhysicsArgs,
+    workers: usize,
+    out: Option<&Path>,
+) -> Result<()> {
+    let lib = glidewright_hull::Library::shipped()?;
+    let space = glidewright_hull::ShapeSpace::default();
+    let angles = parse_angles(aoa)?;
+    let levels: Vec<MeshLevel> = levels.split(',').map(|l| parse_level(l.trim())).collect::<Result<_>>()?;
+    let mut jobs = Vec::new();
+    for name in shapes.split(',').map(str::trim) {
+        let shape = lib.get(name).with_context(|| format!("no base shape '{name}'"))?;
+        let hull = space.deform(&shape.params).with_context(|| format!("base shape {name}"))?;
+        for &level in &levels {
+            jobs.push((name.to_string(), hull.clone(), level));
         }
     }
+    // Workers pop from the back: finest first, so the longest cases start early.
+    jobs.sort_by_key(|(_, _, l)| l.surface_max);
+    let tmp = tempfile::tempdir()?;
+    let queue = std::sync::Mutex::new(jobs.into_iter().enumerate().collect::<Vec<_>>());
+    let results = std::sync::Mutex::new(Vec::new());
+    std::thread::scope(|scope| {
+        for _ in 0..workers.max(1) {
+            scope.spawn(|| loop {
+                let Some((i, (name, hull, level))) = queue.lock().unwrap().pop() else { break };
+                let r = physics
+                    .settings(&hull, level)
+                    .and_then(|s| run_hull(&hull, &s, &angles, &tmp.path().join(format!("case{i}"))));
+                match &r {
+                    Ok(v) => eprintln!("{name} {}: {} cells, {:.0} s", level.name, v["cells"], v["seconds"].as_f64().unwrap_or(0.0)),
+                    Err(e) => eprintln!("{name} {}: failed: {e:#}", level.name),
+                }
+                results.lock().unwrap().push((name, level, r));
+            });
+        }
+    });
+    let results = results.into_inner().unwrap();
+    let mut table = String::from(
+        "| shape | level | cells | AoA | Cd | Cl | Cm | Cd vs finest | Cl vs finest | s per case |\n|---|---|---|---|---|---|---|---|---|---|\n",
+    );
+    let mut all = Vec::new();
+    for name in shapes.split(',').map(str::trim) {
+        let of = |level: &MeshLevel| {
+            results
+                .iter()
+                .find(|(n, l, _)| n == name && l.name == level.name)
+                .and_then(|(_, _, r)| r.as_ref().ok())
+        };
+        let finest = levels.last().and_then(of);
+        for level in &levels {
+            let Some(v) = of(level) else {
+                let _ = writeln!(table, "| {name} | {} | failed | | | | | | | |", level.name);
+                continue;
+            };
+            all.push(json!({"shape": name, "result": v}));
+            for (k, a) in v["angles"].as_array().into_iter().flatten().enumerate() {
+                let get = |v: &serde_json::Value, key: &str| v[key].as_f64().unwrap_or(f64::NAN);
+                let rel = |key: &str| {
+                    let reference = finest.map(|f| get(&f["angles"][k], key)).unwrap_or(f64::NAN);
+                    let x = get(a, key);
+                    if (x - reference).abs() < 1e-12 {
+                        "-".to_string()
+                    } else {
+                        format!("{:+.1} %", 100.0 * (x - reference) / reference.abs())
+                    }
+                };
+                let _ = writeln!(
+                    table,
+                    "| {name} | {} | {} | {} | {:.4} | {:.4} | {:.4} | {} | {} | {:.0} |",
+                    level.name,
+                    v["cells"],
+                    get(a, "aoa_deg"),
+                    get(a, "cd"),
+                    get(a, "cl"),
+                    get(a, "cm"),
+                    rel("cd"),
+                    rel("cl"),
+                    get(v, "seconds") / angles.len() as f64,
+                );
+            }
+        }
+    }
+    if let Some(path) = out {
+        std::fs::write(path, serde_json::to_string_pretty(&all)?)?;
+    }
+    print!("{table}");
     Ok(())
 }

@@ -1,0 +1,551 @@
+//! The resumable data runner: a manifest of (shape, angle) jobs, run by N workers, each case in
+//! its own folder, every finished angle appended as one CSV row.
+//!
+//! Resuming is by construction: the output CSVs are the only state. A row is appended (one
+//! `write_all` of a whole line, then flushed) only after its angle has finished, so a runner
+//! killed at any moment leaves finished rows and at most one torn last line, which the next start
+//! cuts off. The next start skips every (shape, angle) already in `cfd.csv` or `failures.csv`
+//! and re-meshes any shape it was in the middle of. Nothing is lost and nothing is written twice.
+//!
+//! A worker takes one shape at a time and all its pending angles: the mesh is made once and
+//! serves every angle (the freestream is rotated, not the hull).
+
+use std::collections::{HashSet, VecDeque};
+use std::io::Write as _;
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::Mutex;
+use std::time::Instant;
+
+use glidewright_hull::formats::{self, Units};
+use glidewright_hull::{ShapeSpace, TriMesh, LAYOUT_VERSION, PARAMS};
+use serde::{Deserialize, Serialize};
+
+use crate::case::{CaseSettings, Turbulence};
+use crate::run::{self, OPENFOAM_VERSION};
+use crate::{AngleResult, Flow, MeshLevel, References};
+
+/// What to run: the settings every case shares, and the shapes with their angles.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct Manifest {
+    /// Design-vector layout of the shapes' `params` (the hull crate's `LAYOUT_VERSION`).
+    pub layout_version: u32,
+    /// Mesh level name (`coarse`, `medium`, `fine`, `xfine`).
+    pub mesh_level: String,
+    /// simpleFoam iterations per angle.
+    pub iterations: usize,
+    /// Physics model (`kOmegaSST` or `laminar`).
+    #[serde(default = "default_turbulence")]
+    pub turbulence: String,
+    /// Fluid and speed.
+    #[serde(default)]
+    pub flow: Flow,
+    /// Angles (deg) for every shape without its own list.
+    pub angles: Vec<f64>,
+    /// The shapes, in the order they are to run.
+    pub shapes: Vec<ShapeJob>,
+}
+
+fn default_turbulence() -> String {
+    Turbulence::KOmegaSst.name().to_string()
+}
+
+/// One shape of a manifest: a design vector or an STL file.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct ShapeJob {
+    /// Unique id: letters, digits, `_`, `-`, `.`; it names the case folder.
+    pub id: String,
+    /// Where it came from (`base`, `morph`, `sample`, `design`, `stl`).
+    pub source: String,
+    /// Design vector (layout `layout_version`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub params: Option<Vec<f64>>,
+    /// Or a hull STL in metres.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub stl: Option<PathBuf>,
+    /// Angles for this shape, overriding the manifest's.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub angles: Option<Vec<f64>>,
+}
+
+/// Why a manifest or an output folder cannot be used.
+#[derive(Debug, thiserror::Error)]
+pub enum RunnerError {
+    /// The manifest is malformed.
+    #[error("manifest: {0}")]
+    Manifest(String),
+    /// Another runner holds the output folder.
+    #[error("{0} is in use by runner process {1} (remove the lock file if that process is gone)")]
+    Locked(PathBuf, String),
+    /// An output CSV exists with other columns.
+    #[error("{0} has other columns than this build writes; move it aside or merge it")]
+    Columns(PathBuf),
+    /// Reading or writing files failed.
+    #[error("{0}")]
+    Io(#[from] std::io::Error),
+    /// A CSV could not be read.
+    #[error("{0}")]
+    Csv(#[from] csv::Error),
+}
+
+impl Manifest {
+    /// Parses and checks a manifest.
+    pub fn from_json(text: &str) -> Result<Manifest, RunnerError> {
+        let m: Manifest = serde_json::from_str(text).map_err(|e| RunnerError::Manifest(e.to_string()))?;
+        m.check()?;
+        Ok(m)
+    }
+
+    /// Checks what can be checked before any run: settings, ids, angle ranges.
+    pub fn check(&self) -> Result<(), RunnerError> {
+        let bad = |s: String| Err(RunnerError::Manifest(s));
+        if self.layout_version != LAYOUT_VERSION {
+            return bad(format!(
+                "layout version {} (this build reads {LAYOUT_VERSION})",
+                self.layout_version
+            ));
+        }
+        self.settings_for_mesh()?;
+        let mut ids = HashSet::new();
+        for s in &self.shapes {
+            let ok_char = |c: char| c.is_ascii_alphanumeric() || "_-.".contains(c);
+            if s.id.is_empty() || s.id.starts_with('.') || !s.id.chars().all(ok_char) {
+                return bad(format!("shape id '{}' must be letters, digits, '_', '-', '.'", s.id));
+            }
+            if !ids.insert(s.id.as_str()) {
+                return bad(format!("shape id '{}' appears twice", s.id));
+            }
+            if s.params.is_some() == s.stl.is_some() {
+                return bad(format!("shape '{}' needs exactly one of params and stl", s.id));
+            }
+            let angles = s.angles.as_ref().unwrap_or(&self.angles);
+            if angles.is_empty() || angles.iter().any(|a| !(a.is_finite() && a.abs() <= 90.0)) {
+                return bad(format!("shape '{}': angles must be degrees in [-90, 90]", s.id));
+            }
+        }
+        Ok(())
+    }
+
+    fn settings_for_mesh(&self) -> Result<(MeshLevel, Turbulence), RunnerError> {
+        let level = MeshLevel::by_name(&self.mesh_level)
+            .ok_or_else(|| RunnerError::Manifest(format!("unknown mesh level '{}'", self.mesh_level)))?;
+        let turbulence = Turbulence::by_name(&self.turbulence)
+            .ok_or_else(|| RunnerError::Manifest(format!("unknown turbulence model '{}'", self.turbulence)))?;
+        let f = self.flow;
+        if !(f.rho > 0.0 && f.nu > 0.0 && f.speed > 0.0) || self.iterations < 20 {
+            return Err(RunnerError::Manifest("flow must be positive and iterations at least 20".into()));
+        }
+        Ok((level, turbulence))
+    }
+
+    /// Case settings for one hull.
+    pub fn settings(&self, hull: &TriMesh) -> Result<CaseSettings, RunnerError> {
+        let (mesh, turbulence) = self.settings_for_mesh()?;
+        Ok(CaseSettings {
+            flow: self.flow,
+            mesh,
+            refs: References::for_hull(hull),
+            iterations: self.iterations,
+            relax_u: 0.9,
+            relax_turb: 0.7,
+            turbulence,
+        })
+    }
+
+    /// Every (shape, angle) job, in order.
+    pub fn jobs(&self) -> impl Iterator<Item = (&ShapeJob, f64)> {
+        self.shapes
+            .iter()
+            .flat_map(move |s| s.angles.as_ref().unwrap_or(&self.angles).iter().map(move |&a| (s, a)))
+    }
+}
+
+/// The key that makes a row unique.
+pub fn job_key(shape_id: &str, aoa_deg: f64) -> (String, String) {
+    (shape_id.to_string(), format!("{aoa_deg:.6}"))
+}
+
+/// Columns of `cfd.csv`: what the data set and the surrogate read.
+pub fn row_header() -> Vec<String> {
+    let fixed = [
+        "shape_id", "source", "layout_version", "aoa_deg", "cd", "cl", "cm", "cd_std", "cl_std", "cm_std",
+        "converged", "retried", "iterations", "cells", "mesh_level", "turbulence", "re", "speed", "rho", "nu",
+        "ref_area", "ref_length", "cofr_x", "cofr_y", "cofr_z", "res_ux", "res_uy", "res_uz", "res_p", "res_k",
+        "res_omega", "mesh_seconds", "solve_seconds", "openfoam_version",
+    ];
+    fixed
+        .iter()
+        .map(|s| s.to_string())
+        .chain((0..PARAMS).map(|i| format!("p{i}")))
+        .collect()
+}
+
+/// Columns of `failures.csv`.
+pub fn failure_header() -> Vec<String> {
+    ["shape_id", "source", "aoa_deg", "stage", "reason", "mesh_level", "openfoam_version"]
+        .map(String::from)
+        .to_vec()
+}
+
+/// An append-only CSV whose rows are whole lines.
+pub struct CsvLog {
+    path: PathBuf,
+    file: Mutex<std::fs::File>,
+}
+
+impl CsvLog {
+    /// Opens (or creates with `header`) a CSV; a torn last line is cut off. Returns the log and
+    /// the keys of the rows already in it.
+    pub fn open(path: &Path, header: &[String]) -> Result<(CsvLog, HashSet<(String, String)>), RunnerError> {
+        let mut keys = HashSet::new();
+        if path.exists() {
+            let mut bytes = std::fs::read(path)?;
+            if !bytes.is_empty() && !bytes.ends_with(b"\n") {
+                let keep = bytes.iter().rposition(|&b| b == b'\n').map_or(0, |i| i + 1);
+                bytes.truncate(keep);
+                std::fs::write(path, &bytes)?;
+            }
+            if !bytes.is_empty() {
+                let mut reader = csv::Reader::from_reader(bytes.as_slice());
+                let have: Vec<String> = reader.headers()?.iter().map(String::from).collect();
+                if have != header {
+                    return Err(RunnerError::Columns(path.to_path_buf()));
+                }
+                let (id, aoa) = (column(header, "shape_id"), column(header, "aoa_deg"));
+                for record in reader.records() {
+                    let r = record?;
+                    let a: f64 = r[aoa].parse().unwrap_or(f64::NAN);
+                    keys.insert(job_key(&r[id], a));
+                }
+            }
+        }
+        let fresh = !path.exists() || std::fs::metadata(path)?.len() == 0;
+        let file = std::fs::OpenOptions::new().create(true).append(true).open(path)?;
+        let log = CsvLog {
+            path: path.to_path_buf(),
+            file: Mutex::new(file),
+        };
+        if fresh {
+            log.append(header)?;
+        }
+        Ok((log, keys))
+    }
+
+    /// Appends one row as a single write.
+    pub fn append(&self, fields: &[String]) -> Result<(), RunnerError> {
+        let mut w = csv::Writer::from_writer(Vec::new());
+        w.write_record(fields)?;
+        let line = w.into_inner().map_err(|e| RunnerError::Io(e.into_error()))?;
+        let mut f = self.file.lock().unwrap_or_else(|p| p.into_inner());
+        f.write_all(&line)?;
+        f.flush()?;
+        Ok(())
+    }
+
+    /// The file.
+    pub fn path(&self) -> &Path {
+        &self.path
+    }
+}
+
+fn column(header: &[String], name: &str) -> usize {
+    header.iter().position(|h| h == name).expect("known column")
+}
+
+/// How to run a manifest.
+pub struct RunOptions {
+    /// Folder of `cfd.csv` and `failures.csv`.
+    pub out: PathBuf,
+    /// Folder of the case folders (`cases/<shape_id>`).
+    pub work: PathBuf,
+    /// Parallel workers, each running one single-core OpenFOAM case.
+    pub workers: usize,
+    /// Run only shapes `i, i + n, i + 2n, ...` of the manifest: `(i, n)` (one Slurm array task).
+    pub slice: Option<(usize, usize)>,
+    /// Stop after this many jobs have finished (None: run them all).
+    pub max_jobs: Option<usize>,
+}
+
+/// What a run did.
+#[derive(Clone, Debug, Default, Serialize)]
+pub struct RunSummary {
+    /// Jobs already done when it started.
+    pub skipped: usize,
+    /// Rows written to `cfd.csv`.
+    pub rows: usize,
+    /// Rows written to `failures.csv`.
+    pub failures: usize,
+    /// Jobs still pending when it stopped.
+    pub pending: usize,
+    /// Wall time (s).
+    pub seconds: f64,
+}
+
+/// Holds `out/.runner.lock` while a run lasts.
+struct Lock(PathBuf);
+
+impl Lock {
+    fn take(out: &Path) -> Result<Lock, RunnerError> {
+        let path = out.join(".runner.lock");
+        if let Ok(pid) = std::fs::read_to_string(&path) {
+            let pid = pid.trim().to_string();
+            if !pid.is_empty() && Path::new("/proc").join(&pid).exists() && pid != std::process::id().to_string() {
+                return Err(RunnerError::Locked(out.to_path_buf(), pid));
+            }
+        }
+        std::fs::write(&path, std::process::id().to_string())?;
+        Ok(Lock(path))
+    }
+}
+
+impl Drop for Lock {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_file(&self.0);
+    }
+}
+
+/// The hull of a shape job, or why it is refused (before any meshing).
+pub fn shape_hull(space: &ShapeSpace, job: &ShapeJob) -> Result<TriMesh, String> {
+    if let Some(p) = &job.params {
+        return space.deform(p).map_err(|e| format!("design refused: {e}"));
+    }
+    let path = job.stl.as_ref().ok_or("no params and no stl")?;
+    let bytes = std::fs::read(path).map_err(|e| format!("cannot read {}: {e}", path.display()))?;
+    formats::read_hull_stl(&bytes, Units::Metres).map_err(|e| format!("STL refused: {e}"))
+}
+
+fn row_fields(job: &ShapeJob, s: &CaseSettings, cells: usize, r: &AngleResult, mesh_s: f64, solve_s: f64) -> Vec<String> {
+    let res = |f: &str| r.residuals.get(f).map(|v| format!("{v:e}")).unwrap_or_default();
+    let mut v: Vec<String> = vec![
+        job.id.clone(),
+        job.source.clone(),
+        LAYOUT_VERSION.to_string(),
+        r.aoa_deg.to_string(),
+        r.cd.to_string(),
+        r.cl.to_string(),
+        r.cm.to_string(),
+        r.cd_std.to_string(),
+        r.cl_std.to_string(),
+        r.cm_std.to_string(),
+        r.converged.to_string(),
+        r.retried.to_string(),
+        r.iterations.to_string(),
+        cells.to_string(),
+        s.mesh.name.to_string(),
+        s.turbulence.name().to_string(),
+        s.flow.reynolds(s.refs.length).to_string(),
+        s.flow.speed.to_string(),
+        s.flow.rho.to_string(),
+        s.flow.nu.to_string(),
+        s.refs.area.to_string(),
+        s.refs.length.to_string(),
+        s.refs.moment_centre[0].to_string(),
+        s.refs.moment_centre[1].to_string(),
+        s.refs.moment_centre[2].to_string(),
+        res("Ux"),
+        res("Uy"),
+        res("Uz"),
+        res("p"),
+        res("k"),
+        res("omega"),
+        format!("{mesh_s:.2}"),
+        format!("{solve_s:.2}"),
+        OPENFOAM_VERSION.to_string(),
+    ];
+    match &job.params {
+        Some(p) => v.extend(p.iter().map(|x| x.to_string())),
+        None => v.extend(std::iter::repeat_n(String::new(), PARAMS)),
+    }
+    v
+}
+
+/// Removes a finished case folder's bulk (mesh, fields), keeping its logs and `summary.json`.
+fn clean_case(dir: &Path) -> std::io::Result<()> {
+    for entry in std::fs::read_dir(dir)? {
+        let path = entry?.path();
+        let name = path.file_name().and_then(|n| n.to_str()).unwrap_or("");
+        if name.starts_with("log.") || name == "summary.json" {
+            continue;
+        }
+        if path.is_dir() {
+            std::fs::remove_dir_all(&path)?;
+        } else {
+            std::fs::remove_file(&path)?;
+        }
+    }
+    Ok(())
+}
+
+/// Runs the manifest's pending jobs. `progress` gets one line per finished job (with rate and
+/// ETA). Returns when every pending job is done, or after `max_jobs`.
+pub fn run_manifest(
+    manifest: &Manifest,
+    opts: &RunOptions,
+    progress: &(dyn Fn(&str) + Sync),
+) -> Result<RunSummary, RunnerError> {
+    manifest.check()?;
+    std::fs::create_dir_all(&opts.out)?;
+    std::fs::create_dir_all(opts.work.join("cases"))?;
+    let _lock = Lock::take(&opts.out)?;
+    let (rows, mut done) = CsvLog::open(&opts.out.join("cfd.csv"), &row_header())?;
+    let (failures, failed) = CsvLog::open(&opts.out.join("failures.csv"), &failure_header())?;
+    done.extend(failed);
+
+    let mut queue = VecDeque::new();
+    let mut skipped = 0;
+    for (i, shape) in manifest.shapes.iter().enumerate() {
+        if let Some((k, n)) = opts.slice {
+            if i % n.max(1) != k {
+                continue;
+            }
+        }
+        let angles = shape.angles.as_ref().unwrap_or(&manifest.angles);
+        let pending: Vec<f64> = angles.iter().copied().filter(|&a| !done.contains(&job_key(&shape.id, a))).collect();
+        skipped += angles.len() - pending.len();
+        if !pending.is_empty() {
+            queue.push_back((shape, pending));
+        }
+    }
+    let total: usize = queue.iter().map(|(_, a)| a.len()).sum();
+    let budget = opts.max_jobs.unwrap_or(usize::MAX);
+    progress(&format!(
+        "{total} jobs pending ({skipped} done before), {} workers",
+        opts.workers.max(1)
+    ));
+    let queue = Mutex::new(queue);
+    let finished = AtomicUsize::new(0);
+    let (n_rows, n_failures) = (AtomicUsize::new(0), AtomicUsize::new(0));
+    let start = Instant::now();
+    let space = ShapeSpace::default();
+    let first_error: Mutex<Option<RunnerError>> = Mutex::new(None);
+
+    let report = |job: &ShapeJob, aoa: f64, what: &str| {
+        let n = finished.fetch_add(1, Ordering::SeqCst) + 1;
+        let elapsed = start.elapsed().as_secs_f64();
+        let per_hour = n as f64 / elapsed * 3600.0;
+        let eta = (total.min(budget).saturating_sub(n)) as f64 / n as f64 * elapsed;
+        progress(&format!(
+            "[{n}/{total}] {} {aoa} deg: {what} | {per_hour:.0}/h, ETA {:.0} min",
+            job.id,
+            eta / 60.0
+        ));
+    };
+    let fail = |job: &ShapeJob, aoa: f64, stage: &str, reason: &str| -> Result<(), RunnerError> {
+        failures.append(&[
+            job.id.clone(),
+            job.source.clone(),
+            aoa.to_string(),
+            stage.to_string(),
+            reason.replace('\n', " "),
+            manifest.mesh_level.clone(),
+            OPENFOAM_VERSION.to_string(),
+        ])?;
+        n_failures.fetch_add(1, Ordering::SeqCst);
+        report(job, aoa, &format!("FAILED ({stage}): {reason}"));
+        Ok(())
+    };
+
+    let work_shape = |job: &ShapeJob, angles: &[f64]| -> Result<(), RunnerError> {
+        let hull = match shape_hull(&space, job) {
+            Ok(h) => h,
+            Err(reason) => {
+                for &a in angles {
+                    fail(job, a, "refused", &reason)?;
+                }
+                return Ok(());
+            }
+        };
+        let settings = manifest.settings(&hull)?;
+        let dir = opts.work.join("cases").join(&job.id);
+        if dir.exists() {
+            // Left by a killed run: start the shape over.
+            std::fs::remove_dir_all(&dir)?;
+        }
+        let t0 = Instant::now();
+        let meshed = match run::mesh_case(&dir, &hull, &settings, angles[0]) {
+            Ok(m) => m,
+            Err(e) => {
+                for &a in angles {
+                    fail(job, a, "mesh", &e.to_string())?;
+                }
+                return Ok(());
+            }
+        };
+        let mesh_s = t0.elapsed().as_secs_f64();
+        let mut summary = Vec::new();
+        for &a in angles {
+            if finished.load(Ordering::SeqCst) >= budget {
+                break;
+            }
+            let t1 = Instant::now();
+            match run::solve_angle(&meshed, &settings, a) {
+                Ok(r) => {
+                    let solve_s = t1.elapsed().as_secs_f64();
+                    rows.append(&row_fields(job, &settings, meshed.cells, &r, mesh_s / angles.len() as f64, solve_s))?;
+                    n_rows.fetch_add(1, Ordering::SeqCst);
+                    report(job, a, &format!("cd {:.4} cl {:.4} in {solve_s:.0} s", r.cd, r.cl));
+                    summary.push(serde_json::to_value(&r).unwrap_or_default());
+                }
+                Err(e) => fail(job, a, "solve", &e.to_string())?,
+            }
+        }
+        let summary = serde_json::json!({"shape_id": job.id, "cells": meshed.cells, "mesh_seconds": mesh_s, "angles": summary});
+        std::fs::write(dir.join("summary.json"), serde_json::to_string_pretty(&summary).unwrap_or_default())?;
+        clean_case(&dir)?;
+        Ok(())
+    };
+
+    std::thread::scope(|scope| {
+        for _ in 0..opts.workers.max(1) {
+            scope.spawn(|| loop {
+                if finished.load(Ordering::SeqCst) >= budget || first_error.lock().unwrap().is_some() {
+                    break;
+                }
+                let Some((job, angles)) = queue.lock().unwrap().pop_front() else { break };
+                if let Err(e) = work_shape(job, &angles) {
+                    first_error.lock().unwrap().get_or_insert(e);
+                }
+            });
+        }
+    });
+    if let Some(e) = first_error.into_inner().unwrap() {
+        return Err(e);
+    }
+    let (r, f) = (n_rows.into_inner(), n_failures.into_inner());
+    Ok(RunSummary {
+        skipped,
+        rows: r,
+        failures: f,
+        pending: total - r - f,
+        seconds: start.elapsed().as_secs_f64(),
+    })
+}
+
+/// Merges the rows of other runs' output folders (Slurm array tasks) into `into`: every
+/// (shape, angle) once, rows already in `into` kept. Returns (rows, failures) added.
+pub fn merge(into: &Path, from: &[PathBuf]) -> Result<(usize, usize), RunnerError> {
+    std::fs::create_dir_all(into)?;
+    let mut added = [0usize; 2];
+    for (k, (name, header)) in [("cfd.csv", row_header()), ("failures.csv", failure_header())].into_iter().enumerate() {
+        let (log, mut have) = CsvLog::open(&into.join(name), &header)?;
+        for dir in from {
+            let path = dir.join(name);
+            if !path.exists() {
+                continue;
+            }
+            // Opening cuts a torn last line and checks the columns.
+            drop(CsvLog::open(&path, &header)?);
+            let mut reader = csv::Reader::from_path(&path)?;
+            let (id, aoa) = (column(&header, "shape_id"), column(&header, "aoa_deg"));
+            for record in reader.records() {
+                let r = record?;
+                let key = job_key(&r[id], r[aoa].parse().unwrap_or(f64::NAN));
+                if have.insert(key) {
+                    log.append(&r.iter().map(String::from).collect::<Vec<_>>())?;
+                    added[k] += 1;
+                }
+            }
+        }
+    }
+    Ok((added[0], added[1]))
+}
