@@ -131,12 +131,28 @@ fn solve_once(m: &Meshed, s: &CaseSettings, aoa_deg: f64, suffix: &str) -> Resul
     if let Err(e) = solved {
         return Err(CfdError::Diverged {
             aoa_deg,
-            reason: format!("simpleFoam stopped: {e}"),
+            reason: crash_reason(&log).unwrap_or_else(|| format!("simpleFoam stopped: {e}")),
         });
     }
     let text = std::fs::read_to_string(m.dir.join("postProcessing/forceCoeffs1/0/coefficient.dat"))?;
     let rows = coeffs::parse_coefficients(&text).map_err(|reason| CfdError::Diverged { aoa_deg, reason })?;
     summarise(&rows, coeffs::final_residuals(&log), aoa_deg)
+}
+
+/// A readable reason for a solver crash: the iteration it reached and the signal.
+fn crash_reason(log: &str) -> Option<String> {
+    let at = match log.lines().filter_map(|l| l.strip_prefix("Time = ")).next_back() {
+        Some(n) => format!("in iteration {}", n.trim()),
+        None => "before the first iteration".to_string(),
+    };
+    let what = if log.contains("sigFpe") || log.contains("Floating point exception") {
+        "floating-point exception (the solution blew up)"
+    } else if log.contains("FOAM FATAL") {
+        "FOAM FATAL ERROR"
+    } else {
+        return None;
+    };
+    Some(format!("simpleFoam stopped {at}: {what}"))
 }
 
 /// Averages the second half of the iterations; flags blow-ups and unsettled runs.

@@ -549,3 +549,82 @@ pub fn merge(into: &Path, from: &[PathBuf]) -> Result<(usize, usize), RunnerErro
     }
     Ok((added[0], added[1]))
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn row(id: &str, aoa: f64) -> Vec<String> {
+        let mut r = vec![String::new(); row_header().len()];
+        r[0] = id.to_string();
+        r[3] = aoa.to_string();
+        r
+    }
+
+    #[test]
+    fn a_torn_last_line_is_cut_and_finished_rows_are_kept() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("cfd.csv");
+        {
+            let (log, keys) = CsvLog::open(&path, &row_header()).unwrap();
+            assert!(keys.is_empty());
+            log.append(&row("a", 0.0)).unwrap();
+            log.append(&row("a", 10.0)).unwrap();
+        }
+        // A kill in the middle of a write leaves part of a line.
+        let mut f = std::fs::OpenOptions::new().append(true).open(&path).unwrap();
+        f.write_all(b"b,sample,1,5,0.0").unwrap();
+        drop(f);
+        let (log, keys) = CsvLog::open(&path, &row_header()).unwrap();
+        assert_eq!(keys.len(), 2);
+        assert!(keys.contains(&job_key("a", 10.0)));
+        log.append(&row("b", 5.0)).unwrap();
+        let text = std::fs::read_to_string(&path).unwrap();
+        assert_eq!(text.lines().count(), 4, "{text}");
+        assert!(text.lines().all(|l| l.split(',').count() == row_header().len()));
+    }
+
+    #[test]
+    fn a_csv_with_other_columns_is_refused() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("cfd.csv");
+        std::fs::write(&path, "shape_id,aoa_deg\na,0\n").unwrap();
+        assert!(matches!(CsvLog::open(&path, &row_header()), Err(RunnerError::Columns(_))));
+    }
+
+    #[test]
+    fn merge_takes_every_job_once() {
+        let dir = tempfile::tempdir().unwrap();
+        let (a, b, into) = (dir.path().join("a"), dir.path().join("b"), dir.path().join("into"));
+        for (d, rows) in [(&a, vec![("s1", 0.0), ("s1", 5.0)]), (&b, vec![("s1", 5.0), ("s2", 0.0)])] {
+            std::fs::create_dir_all(d).unwrap();
+            let (log, _) = CsvLog::open(&d.join("cfd.csv"), &row_header()).unwrap();
+            for (id, aoa) in rows {
+                log.append(&row(id, aoa)).unwrap();
+            }
+        }
+        assert_eq!(merge(&into, &[a.clone(), b.clone()]).unwrap(), (3, 0));
+        assert_eq!(merge(&into, &[a, b]).unwrap(), (0, 0), "a second merge adds nothing");
+        let (_, keys) = CsvLog::open(&into.join("cfd.csv"), &row_header()).unwrap();
+        assert_eq!(keys.len(), 3);
+    }
+
+    #[test]
+    fn manifests_with_bad_ids_settings_or_angles_are_refused() {
+        let good = r#"{"layout_version":1,"mesh_level":"coarse","iterations":30,"angles":[0,5],
+            "shapes":[{"id":"a","source":"base","stl":"a.stl"}]}"#;
+        assert!(Manifest::from_json(good).is_ok());
+        for (from, to) in [
+            (r#""id":"a""#, r#""id":"../x""#),
+            (r#""coarse""#, r#""huge""#),
+            (r#"[0,5]"#, r#"[0,95]"#),
+            (r#""layout_version":1"#, r#""layout_version":7"#),
+            (r#","stl":"a.stl""#, ""),
+        ] {
+            let bad = good.replace(from, to);
+            assert!(Manifest::from_json(&bad).is_err(), "accepted {bad}");
+        }
+        let twice = good.replace(r#"}]}"#, r#"},{"id":"a","source":"base","stl":"b.stl"}]}"#);
+        assert!(Manifest::from_json(&twice).is_err());
+    }
+}

@@ -32,3 +32,47 @@ fn coarse_ellipsoid_gives_physical_coefficients() {
     assert!(ten.cl > 0.0, "cl at 10 deg {}", ten.cl);
     assert!(ten.cd > zero.cd);
 }
+
+fn coarse_settings(hull: &glidewright_hull::TriMesh) -> CaseSettings {
+    CaseSettings {
+        flow: Flow::default(),
+        mesh: MeshLevel::COARSE,
+        refs: References::for_hull(hull),
+        iterations: 60,
+        relax_u: 0.9,
+        relax_turb: 0.7,
+        turbulence: Turbulence::KOmegaSst,
+    }
+}
+
+#[test]
+fn a_blow_up_is_retried_with_robust_settings() {
+    let hull = Ellipsoid { resolution: 4, ..Ellipsoid::default() }.mesh();
+    // Over-relaxed momentum (1.6) blows SIMPLE up; the retry's 0.5 / 0.4 must recover it.
+    let settings = CaseSettings {
+        relax_u: 1.6,
+        relax_turb: 1.6,
+        ..coarse_settings(&hull)
+    };
+    let dir = tempfile::tempdir().unwrap();
+    let meshed = run::mesh_case(&dir.path().join("case"), &hull, &settings, 0.0).unwrap();
+    let r = run::solve_angle(&meshed, &settings, 0.0).unwrap();
+    eprintln!("{r:?}");
+    assert!(r.retried, "the over-relaxed first try should not have been accepted");
+    assert!(r.cd > 0.005 && r.cd < 0.5, "cd {}", r.cd);
+}
+
+#[test]
+fn a_case_that_diverges_on_the_retry_too_is_an_error_with_its_reason() {
+    let hull = Ellipsoid { resolution: 4, ..Ellipsoid::default() }.mesh();
+    // Negative viscosity: anti-diffusion no relaxation can tame.
+    let mut settings = coarse_settings(&hull);
+    settings.flow.nu = -1e-3;
+    let dir = tempfile::tempdir().unwrap();
+    let meshed = run::mesh_case(&dir.path().join("case"), &hull, &settings, 0.0).unwrap();
+    let err = run::solve_angle(&meshed, &settings, 0.0).unwrap_err();
+    eprintln!("{err}");
+    assert!(matches!(err, run::CfdError::Diverged { .. }), "{err}");
+    assert!(err.to_string().contains("blew up"), "{err}");
+    assert!(dir.path().join("case/log.simpleFoam.0.retry").exists(), "no retry was made");
+}
