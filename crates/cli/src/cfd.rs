@@ -147,6 +147,37 @@ pub enum CfdCommand {
         #[arg(long)]
         max_jobs: Option<usize>,
     },
+    /// Run a manifest on a Slurm cluster: a job array whose task i runs `cfd batch --slice i/N`
+    /// into OUT/tasks/i; with --wait, waits for the array and merges the tasks into OUT.
+    Slurm {
+        /// Manifest (JSON).
+        #[arg(long)]
+        manifest: PathBuf,
+        /// Folder of the merged cfd.csv and failures.csv (on storage every node sees).
+        #[arg(long)]
+        out: PathBuf,
+        /// Array tasks.
+        #[arg(long, default_value_t = 4)]
+        tasks: usize,
+        /// Cores per task (each runs this many workers).
+        #[arg(long, default_value_t = 1)]
+        cpus_per_task: usize,
+        /// Partition (default: the cluster's default).
+        #[arg(long)]
+        partition: Option<String>,
+        /// Time limit per task (Slurm syntax, e.g. 12:00:00).
+        #[arg(long)]
+        time: Option<String>,
+        /// The glidewright binary the nodes run (default: this one).
+        #[arg(long)]
+        binary: Option<PathBuf>,
+        /// Only write OUT/slurm/array.sh; do not submit.
+        #[arg(long)]
+        no_submit: bool,
+        /// Wait for the array to finish, then merge.
+        #[arg(long)]
+        wait: bool,
+    },
     /// Merge the rows of other batch output folders into one (every job once).
     Merge {
         /// Folder to merge into.
@@ -232,6 +263,50 @@ pub fn run(cmd: CfdCommand) -> Result<()> {
             };
             let summary = runner::run_manifest(&m, &opts, &|line| eprintln!("{line}"))?;
             println!("{}", serde_json::to_string(&summary)?);
+            Ok(())
+        }
+        CfdCommand::Slurm {
+            manifest,
+            out,
+            tasks,
+            cpus_per_task,
+            partition,
+            time,
+            binary,
+            no_submit,
+            wait,
+        } => {
+            let text = std::fs::read_to_string(&manifest).with_context(|| format!("reading {}", manifest.display()))?;
+            Manifest::from_json(&text).with_context(|| format!("{} refused", manifest.display()))?;
+            let array = crate::slurm::ArrayJob {
+                manifest: std::fs::canonicalize(&manifest)?,
+                out: std::path::absolute(&out)?,
+                tasks,
+                cpus_per_task,
+                partition,
+                time,
+                binary: match binary {
+                    Some(b) => b,
+                    None => std::env::current_exe()?,
+                },
+            };
+            let script = array.write_script()?;
+            if no_submit {
+                println!("{}", json!({"script": script}));
+                return Ok(());
+            }
+            let job = crate::slurm::submit(&script)?;
+            eprintln!("submitted job array {job} ({tasks} tasks)");
+            if !wait {
+                println!("{}", json!({"job": job, "script": script}));
+                return Ok(());
+            }
+            crate::slurm::wait_for(&job)?;
+            for log in crate::slurm::silent_tasks(&array) {
+                eprintln!("warning: a task left no rows; see {log}");
+            }
+            let (rows, failures) = runner::merge(&out, &array.task_dirs())?;
+            println!("{}", json!({"job": job, "rows_added": rows, "failures_added": failures}));
             Ok(())
         }
         CfdCommand::Merge { into, from } => {

@@ -5,6 +5,7 @@
 mod cfd;
 mod serve;
 mod shapes;
+mod slurm;
 
 use std::path::PathBuf;
 
