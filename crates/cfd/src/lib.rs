@@ -12,7 +12,9 @@
 //! crate for meshes and STL, serde for results. Every number it returns comes from an OpenFOAM
 //! run whose settings travel with it.
 
+pub mod campaign;
 pub mod case;
+pub mod dataset;
 pub mod coeffs;
 pub mod run;
 pub mod runner;

@@ -169,7 +169,7 @@ pub fn job_key(shape_id: &str, aoa_deg: f64) -> (String, String) {
 pub fn row_header() -> Vec<String> {
     let fixed = [
         "shape_id", "source", "layout_version", "aoa_deg", "cd", "cl", "cm", "cd_std", "cl_std", "cm_std",
-        "converged", "retried", "iterations", "cells", "mesh_level", "turbulence", "re", "speed", "rho", "nu",
+        "converged", "retried", "iterations", "iterations_per_try", "cells", "mesh_level", "turbulence", "re", "speed", "rho", "nu",
         "ref_area", "ref_length", "cofr_x", "cofr_y", "cofr_z", "res_ux", "res_uy", "res_uz", "res_p", "res_k",
         "res_omega", "mesh_seconds", "solve_seconds", "openfoam_version",
     ];
@@ -330,6 +330,7 @@ fn row_fields(job: &ShapeJob, s: &CaseSettings, cells: usize, r: &AngleResult, m
         r.converged.to_string(),
         r.retried.to_string(),
         r.iterations.to_string(),
+        s.iterations.to_string(),
         cells.to_string(),
         s.mesh.name.to_string(),
         s.turbulence.name().to_string(),

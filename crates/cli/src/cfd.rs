@@ -6,7 +6,10 @@ use std::path::{Path, PathBuf};
 use anyhow::{bail, Context, Result};
 use clap::{Args, Subcommand};
 use glidewright_cfd::case::{CaseSettings, Turbulence};
+use glidewright_cfd::campaign::{self, CampaignOptions};
 use glidewright_cfd::runner::{self, Manifest, RunOptions};
+use glidewright_cfd::dataset;
+use glidewright_hull::{Library, ShapeSpace};
 use glidewright_cfd::{run, Flow, MeshLevel, References};
 use glidewright_hull::formats::{self, Units};
 use glidewright_hull::TriMesh;
@@ -178,6 +181,85 @@ pub enum CfdCommand {
         #[arg(long)]
         wait: bool,
     },
+    /// Write the data-set manifest: the base shapes, then morphs and hull samples in
+    /// farthest-point order, every one at every angle.
+    Manifest {
+        /// Shapes beyond the 20 base shapes.
+        #[arg(long, default_value_t = 400)]
+        extra: usize,
+        /// Random hull samples among the candidates (beside the 1900 morphs).
+        #[arg(long, default_value_t = 2000)]
+        pool: usize,
+        /// Dirichlet concentration of the samples.
+        #[arg(long, default_value_t = 1.0)]
+        alpha: f64,
+        /// Seed of the samples.
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        /// Angles of attack in degrees, comma-separated.
+        #[arg(long, default_value = "-30,-15,0,5,10,15,30")]
+        aoa: String,
+        /// Mesh level.
+        #[arg(long, default_value = DATASET_LEVEL)]
+        level: String,
+        #[command(flatten)]
+        physics: PhysicsArgs,
+        /// Output manifest.
+        #[arg(long, default_value = "models/dataset/manifest.json")]
+        out: PathBuf,
+    },
+    /// Regenerate the data set's coverage report (DIR/README.md).
+    Report {
+        /// Data-set folder (cfd.csv, failures.csv, manifest.json).
+        #[arg(long, default_value = "models/dataset")]
+        data: PathBuf,
+    },
+    /// Rerun one stored row from its design vector and print new and stored coefficients.
+    Reproduce {
+        /// Shape id of the row.
+        shape_id: String,
+        /// Angle of attack of the row (deg).
+        #[arg(long)]
+        aoa: f64,
+        /// Data-set folder.
+        #[arg(long, default_value = "models/dataset")]
+        data: PathBuf,
+        /// Print JSON.
+        #[arg(long)]
+        json: bool,
+    },
+    /// Throughput benchmark: the first shapes of the data-set manifest at all its angles, with
+    /// one worker per core; prints (shape, angle) samples per hour.
+    Bench {
+        /// Shapes to run.
+        #[arg(long, default_value_t = 4)]
+        shapes: usize,
+        /// Manifest to take them from.
+        #[arg(long, default_value = "models/dataset/manifest.json")]
+        manifest: PathBuf,
+        /// Workers (default: the cores).
+        #[arg(long, default_value_t = default_workers())]
+        workers: usize,
+    },
+    /// Sphere validation: Cd of a sphere (D = 0.1 m, seawater) at several Reynolds numbers
+    /// against the standard drag curve.
+    Sphere {
+        /// Reynolds numbers on the diameter, comma-separated.
+        #[arg(long, default_value = "100,8400,15600,100000")]
+        re: String,
+        /// Mesh level.
+        #[arg(long, default_value = "medium")]
+        level: String,
+        /// Physics: kOmegaSST or laminar.
+        #[arg(long, default_value = "kOmegaSST")]
+        turbulence: String,
+        /// simpleFoam iterations.
+        #[arg(long, default_value_t = 400)]
+        iterations: usize,
+        /// Parallel cases.
+        #[arg(long, default_value_t = default_workers())]
+        workers: usize,
+    },
     /// Merge the rows of other batch output folders into one (every job once).
     Merge {
         /// Folder to merge into.
@@ -187,6 +269,9 @@ pub enum CfdCommand {
         from: Vec<PathBuf>,
     },
 }
+
+/// The data set's mesh level: the mesh study's choice (docs/cfd.md).
+pub const DATASET_LEVEL: &str = "medium";
 
 /// One worker per core.
 pub fn default_workers() -> usize {
@@ -309,12 +394,201 @@ pub fn run(cmd: CfdCommand) -> Result<()> {
             println!("{}", json!({"job": job, "rows_added": rows, "failures_added": failures}));
             Ok(())
         }
+        CfdCommand::Manifest {
+            extra,
+            pool,
+            alpha,
+            seed,
+            aoa,
+            level,
+            physics,
+            out,
+        } => {
+            parse_level(&level)?;
+            let opts = CampaignOptions {
+                extra_shapes: extra,
+                sample_pool: pool,
+                alpha,
+                seed,
+                angles: parse_angles(&aoa)?,
+                mesh_level: level,
+                iterations: physics.iterations,
+                turbulence: physics.turbulence.clone(),
+                flow: Flow {
+                    rho: physics.rho,
+                    nu: physics.nu,
+                    speed: physics.speed,
+                },
+            };
+            let m = campaign::dataset_manifest(&Library::shipped()?, &ShapeSpace::default(), &opts);
+            m.check()?;
+            if let Some(dir) = out.parent() {
+                std::fs::create_dir_all(dir)?;
+            }
+            std::fs::write(&out, serde_json::to_string(&m)?)?;
+            eprintln!("{}: {} shapes, {} jobs", out.display(), m.shapes.len(), m.jobs().count());
+            Ok(())
+        }
+        CfdCommand::Report { data } => {
+            let rows = dataset::read_rows(&data.join("cfd.csv"))?;
+            let failures = dataset::read_failures(&data.join("failures.csv"))?;
+            let manifest = match std::fs::read_to_string(data.join("manifest.json")) {
+                Ok(t) => Some(Manifest::from_json(&t)?),
+                Err(_) => None,
+            };
+            let report = dataset::coverage_report(&rows, &failures, manifest.as_ref());
+            std::fs::write(data.join("README.md"), &report)?;
+            eprintln!("{}: {} rows, {} failures", data.join("README.md").display(), rows.len(), failures.len());
+            Ok(())
+        }
+        CfdCommand::Reproduce {
+            shape_id,
+            aoa,
+            data,
+            json: as_json,
+        } => reproduce(&shape_id, aoa, &data, as_json),
+        CfdCommand::Bench {
+            shapes,
+            manifest,
+            workers,
+        } => {
+            let text = std::fs::read_to_string(&manifest).with_context(|| format!("reading {}", manifest.display()))?;
+            let mut m = Manifest::from_json(&text)?;
+            m.shapes.truncate(shapes);
+            let tmp = tempfile::tempdir()?;
+            let opts = RunOptions {
+                out: tmp.path().join("out"),
+                work: tmp.path().join("work"),
+                workers,
+                slice: None,
+                max_jobs: None,
+            };
+            let summary = runner::run_manifest(&m, &opts, &|line| eprintln!("{line}"))?;
+            let per_hour = summary.rows as f64 / summary.seconds * 3600.0;
+            println!(
+                "{}",
+                json!({"mesh_level": m.mesh_level, "iterations": m.iterations, "workers": workers,
+                       "samples": summary.rows, "failures": summary.failures, "seconds": summary.seconds,
+                       "samples_per_hour": per_hour})
+            );
+            Ok(())
+        }
+        CfdCommand::Sphere {
+            re,
+            level,
+            turbulence,
+            iterations,
+            workers,
+        } => sphere(&re, &level, &turbulence, iterations, workers),
         CfdCommand::Merge { into, from } => {
             let (rows, failures) = runner::merge(&into, &from)?;
             println!("{}", json!({"rows_added": rows, "failures_added": failures}));
             Ok(())
         }
     }
+}
+
+/// Reruns a stored row: the same design vector and settings through the same pipeline.
+fn reproduce(shape_id: &str, aoa: f64, data: &Path, as_json: bool) -> Result<()> {
+    let rows = dataset::read_rows(&data.join("cfd.csv"))?;
+    let row = rows
+        .iter()
+        .find(|r| r.shape_id == shape_id && (r.aoa_deg - aoa).abs() < 1e-6)
+        .with_context(|| format!("no row {shape_id} at {aoa} deg in {}", data.join("cfd.csv").display()))?;
+    if row.params.len() != glidewright_hull::PARAMS {
+        bail!("row {shape_id} has no design vector (an STL shape): reproduce it with cfd run");
+    }
+    let hull = ShapeSpace::default().deform(&row.params).context("the stored design vector")?;
+    let physics = PhysicsArgs {
+        speed: row.speed,
+        rho: row.rho,
+        nu: row.nu,
+        turbulence: row.turbulence.clone(),
+        iterations: row.iterations_per_try,
+    };
+    let settings = physics.settings(&hull, parse_level(&row.mesh_level)?)?;
+    let tmp = tempfile::tempdir()?;
+    let new = run_hull(&hull, &settings, &[aoa], &tmp.path().join("case"))?;
+    let a = &new["angles"][0];
+    let rel = |key: &str, stored: f64| (a[key].as_f64().unwrap_or(f64::NAN) - stored) / stored.abs().max(1e-12);
+    let out = json!({
+        "shape_id": shape_id, "aoa_deg": aoa, "cells": new["cells"], "stored_cells": row.cells,
+        "new": {"cd": a["cd"], "cl": a["cl"], "cm": a["cm"], "cd_std": a["cd_std"], "cl_std": a["cl_std"], "converged": a["converged"]},
+        "stored": {"cd": row.cd, "cl": row.cl, "cm": row.cm, "cd_std": row.cd_std, "cl_std": row.cl_std, "converged": row.converged},
+        "relative_difference": {"cd": rel("cd", row.cd), "cl": rel("cl", row.cl), "cm": rel("cm", row.cm)},
+        "seconds": new["seconds"],
+    });
+    if as_json {
+        println!("{}", serde_json::to_string_pretty(&out)?);
+    } else {
+        for key in ["cd", "cl", "cm"] {
+            println!("{key}: new {} stored {} ({:+.3} %)", out["new"][key], out["stored"][key], 100.0 * out["relative_difference"][key].as_f64().unwrap_or(f64::NAN));
+        }
+    }
+    Ok(())
+}
+
+/// The standard drag curve of a smooth sphere at the points the validation uses (the issue's
+/// experimental values; Re 100 from the standard curve).
+const SPHERE_EXPERIMENT: [(f64, f64); 5] = [(100.0, 1.09), (8.4e3, 0.40), (1.56e4, 0.44), (1e5, 0.46), (2.3e5, 0.41)];
+
+fn sphere(re: &str, level: &str, turbulence: &str, iterations: usize, workers: usize) -> Result<()> {
+    let level = parse_level(level)?;
+    let res: Vec<f64> = re
+        .split(',')
+        .map(|r| r.trim().parse::<f64>().ok().filter(|v| *v > 0.0))
+        .collect::<Option<_>>()
+        .with_context(|| format!("--re must be positive numbers, comma-separated, not '{re}'"))?;
+    let d = 0.1;
+    let hull = glidewright_hull::Ellipsoid { length: d, width: d, height: d, resolution: 8 }.mesh();
+    let tmp = tempfile::tempdir()?;
+    let queue = std::sync::Mutex::new(res.iter().copied().enumerate().collect::<Vec<_>>());
+    let results = std::sync::Mutex::new(Vec::new());
+    std::thread::scope(|scope| {
+        for _ in 0..workers.max(1) {
+            scope.spawn(|| loop {
+                let Some((i, re)) = queue.lock().unwrap().pop() else { break };
+                let physics = PhysicsArgs {
+                    speed: re * Flow::default().nu / d,
+                    rho: Flow::default().rho,
+                    nu: Flow::default().nu,
+                    turbulence: turbulence.to_string(),
+                    iterations,
+                };
+                let r = physics.settings(&hull, level).and_then(|mut s| {
+                    s.refs.area = std::f64::consts::PI * d * d / 4.0;
+                    s.refs.length = d;
+                    run_hull(&hull, &s, &[0.0], &tmp.path().join(format!("re{i}")))
+                });
+                results.lock().unwrap().push((re, r));
+            });
+        }
+    });
+    let mut results = results.into_inner().unwrap();
+    results.sort_by(|a, b| a.0.total_cmp(&b.0));
+    println!("| Re | physics | mesh | cells | Cd | experiment | error | converged | wall time |\n|---|---|---|---|---|---|---|---|---|");
+    for (re, r) in results {
+        let expt = SPHERE_EXPERIMENT.iter().find(|(x, _)| (x / re - 1.0).abs() < 0.01).map(|e| e.1);
+        match r {
+            Ok(v) => {
+                let a = &v["angles"][0];
+                let cd = a["cd"].as_f64().unwrap_or(f64::NAN);
+                let (e, err) = match expt {
+                    Some(e) => (format!("{e}"), format!("{:+.0} %", 100.0 * (cd - e) / e)),
+                    None => ("-".into(), "-".into()),
+                };
+                println!(
+                    "| {re} | {turbulence} | {} | {} | {cd:.3} | {e} | {err} | {} | {:.0} s |",
+                    level.name,
+                    v["cells"],
+                    a["converged"],
+                    v["seconds"].as_f64().unwrap_or(0.0)
+                );
+            }
+            Err(e) => println!("| {re} | {turbulence} | {} | failed: {e:#} | | | | | |", level.name),
+        }
+    }
+    Ok(())
 }
 
 /// "i/n" with i < n.

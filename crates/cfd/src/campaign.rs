@@ -1,0 +1,155 @@
+//! The data-set campaign: which shapes to simulate, in which order.
+//!
+//! The base shapes come first, then paper-style morphs (10 per pair) and convex-hull samples
+//! picked greedily farthest-point in design space: each next shape is the candidate farthest
+//! from every shape already chosen. The runner goes through the manifest in order, so the data
+//! set at any moment of the campaign is as evenly spread over the hull as that many shapes
+//! allow. Deterministic: the same options give the same manifest, and a longer one starts with
+//! the shorter one.
+
+use glidewright_hull::{Library, ShapeSpace, LAYOUT_VERSION};
+
+use crate::runner::{Manifest, ShapeJob};
+use crate::Flow;
+
+/// What the campaign covers.
+#[derive(Clone, Debug)]
+pub struct CampaignOptions {
+    /// Shapes beyond the base shapes.
+    pub extra_shapes: usize,
+    /// Random hull samples in the candidate pool (beside all the morphs).
+    pub sample_pool: usize,
+    /// Dirichlet concentration of the samples.
+    pub alpha: f64,
+    /// Seed of the samples.
+    pub seed: u64,
+    /// Angles of attack (deg) for every shape.
+    pub angles: Vec<f64>,
+    /// Mesh level name.
+    pub mesh_level: String,
+    /// simpleFoam iterations per angle.
+    pub iterations: usize,
+    /// Physics model name.
+    pub turbulence: String,
+    /// Fluid and speed.
+    pub flow: Flow,
+}
+
+/// Design vectors in the manifest are stored to 0.1 micrometre: far below any mesh's
+/// resolution, and the runner simulates exactly the stored values.
+fn stored(p: Vec<f64>) -> Vec<f64> {
+    p.into_iter().map(|x| (x * 1e7).round() / 1e7).collect()
+}
+
+fn distance2(a: &[f64], b: &[f64]) -> f64 {
+    a.iter().zip(b).map(|(x, y)| (x - y) * (x - y)).sum()
+}
+
+/// The campaign's manifest. Candidates whose hull is invalid (a morph can fold a fin) are
+/// skipped, so every listed shape meshes.
+pub fn dataset_manifest(lib: &Library, space: &ShapeSpace, o: &CampaignOptions) -> Manifest {
+    let hull = lib.hull();
+    let mut shapes: Vec<ShapeJob> = Vec::new();
+    let mut chosen: Vec<Vec<f64>> = Vec::new();
+    for s in &lib.shapes {
+        let p = stored(s.params.clone());
+        chosen.push(p.clone());
+        shapes.push(job(format!("base-{}", s.name), "base", p));
+    }
+    let mut pool: Vec<(String, &'static str, Vec<f64>)> = hull
+        .morph_ids()
+        .into_iter()
+        .map(|(a, b, k)| {
+            let id = format!("morph-{}-{}-{k}", lib.shapes[a].name, lib.shapes[b].name);
+            (id, "morph", stored(hull.morph(a, b, k)))
+        })
+        .collect();
+    for (i, (p, _)) in hull.sample(o.sample_pool, o.alpha, o.seed).into_iter().enumerate() {
+        pool.push((format!("sample-{}-{i}", o.seed), "sample", stored(p)));
+    }
+    // Squared distance of every candidate to its nearest chosen shape.
+    let mut nearest: Vec<f64> = pool
+        .iter()
+        .map(|(_, _, p)| chosen.iter().map(|c| distance2(p, c)).fold(f64::INFINITY, f64::min))
+        .collect();
+    let mut added = 0;
+    while added < o.extra_shapes {
+        let Some((best, _)) = nearest
+            .iter()
+            .enumerate()
+            .filter(|(_, d)| d.is_finite() && **d > 0.0)
+            .max_by(|a, b| a.1.total_cmp(b.1))
+        else {
+            break;
+        };
+        let (id, source, p) = pool[best].clone();
+        nearest[best] = f64::NAN;
+        if space.deform(&p).is_err() {
+            continue;
+        }
+        for (d, (_, _, q)) in nearest.iter_mut().zip(&pool) {
+            if d.is_finite() {
+                *d = d.min(distance2(q, &p));
+            }
+        }
+        shapes.push(job(id, source, p));
+        added += 1;
+    }
+    Manifest {
+        layout_version: LAYOUT_VERSION,
+        mesh_level: o.mesh_level.clone(),
+        iterations: o.iterations,
+        turbulence: o.turbulence.clone(),
+        flow: o.flow,
+        angles: o.angles.clone(),
+        shapes,
+    }
+}
+
+fn job(id: String, source: &str, params: Vec<f64>) -> ShapeJob {
+    ShapeJob {
+        id,
+        source: source.to_string(),
+        params: Some(params),
+        stl: None,
+        angles: None,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn options(extra: usize) -> CampaignOptions {
+        CampaignOptions {
+            extra_shapes: extra,
+            sample_pool: 200,
+            alpha: 1.0,
+            seed: 3,
+            angles: vec![0.0, 10.0],
+            mesh_level: "medium".into(),
+            iterations: 100,
+            turbulence: "kOmegaSST".into(),
+            flow: Flow::default(),
+        }
+    }
+
+    #[test]
+    fn base_shapes_first_then_spread_and_a_longer_campaign_extends_a_shorter() {
+        let lib = Library::shipped().unwrap();
+        let space = ShapeSpace::default();
+        let short = dataset_manifest(&lib, &space, &options(6));
+        let long = dataset_manifest(&lib, &space, &options(12));
+        assert_eq!(short.shapes.len(), 26);
+        assert!(short.shapes[..20].iter().all(|s| s.source == "base"));
+        let ids = |m: &Manifest| m.shapes.iter().map(|s| s.id.clone()).collect::<Vec<_>>();
+        assert_eq!(ids(&short)[..], ids(&long)[..26]);
+        short.check().unwrap();
+        // Farthest-point: each new shape is at least as far from the earlier ones as the next.
+        let p = |m: &Manifest, i: usize| m.shapes[i].params.clone().unwrap();
+        let gap = |i: usize| (0..i).map(|j| distance2(&p(&long, i), &p(&long, j))).fold(f64::INFINITY, f64::min);
+        for i in 20..31 {
+            assert!(gap(i) >= gap(i + 1) - 1e-12, "shape {i} is nearer than {}", i + 1);
+        }
+    }
+}
