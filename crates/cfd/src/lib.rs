@@ -18,6 +18,7 @@ pub mod dataset;
 pub mod coeffs;
 pub mod run;
 pub mod runner;
+pub mod wedge;
 
 use serde::{Deserialize, Serialize};
 

@@ -9,6 +9,7 @@ use glidewright_cfd::case::{CaseSettings, Turbulence};
 use glidewright_cfd::campaign::{self, CampaignOptions};
 use glidewright_cfd::runner::{self, Manifest, RunOptions};
 use glidewright_cfd::dataset;
+use glidewright_cfd::wedge::{SphereWedge, WedgeModel};
 use glidewright_hull::{Library, ShapeSpace};
 use glidewright_cfd::{run, Flow, MeshLevel, References};
 use glidewright_hull::formats::{self, Units};
@@ -250,12 +251,19 @@ pub enum CfdCommand {
         /// Mesh level.
         #[arg(long, default_value = "medium")]
         level: String,
-        /// Physics: kOmegaSST or laminar.
+        /// Physics: kOmegaSST or laminar; on the wedge also kOmegaSSTLM and kkLOmega.
         #[arg(long, default_value = "kOmegaSST")]
         turbulence: String,
         /// simpleFoam iterations.
         #[arg(long, default_value_t = 400)]
         iterations: usize,
+        /// Axisymmetric wall-resolved wedge (blockMesh, first cell y+ < 1) instead of the 3D
+        /// snappyHexMesh pipeline with wall functions.
+        #[arg(long)]
+        wedge: bool,
+        /// Freestream turbulence intensity on the wedge (fraction).
+        #[arg(long, default_value_t = 0.001)]
+        tu: f64,
         /// Parallel cases.
         #[arg(long, default_value_t = default_workers())]
         workers: usize,
@@ -478,8 +486,10 @@ pub fn run(cmd: CfdCommand) -> Result<()> {
             level,
             turbulence,
             iterations,
+            wedge,
+            tu,
             workers,
-        } => sphere(&re, &level, &turbulence, iterations, workers),
+        } => sphere(&re, &level, &turbulence, iterations, wedge.then_some(tu), workers),
         CfdCommand::Merge { into, from } => {
             let (rows, failures) = runner::merge(&into, &from)?;
             println!("{}", json!({"rows_added": rows, "failures_added": failures}));
@@ -532,8 +542,15 @@ fn reproduce(shape_id: &str, aoa: f64, data: &Path, as_json: bool) -> Result<()>
 /// experimental values; Re 100 from the standard curve).
 const SPHERE_EXPERIMENT: [(f64, f64); 5] = [(100.0, 1.09), (8.4e3, 0.40), (1.56e4, 0.44), (1e5, 0.46), (2.3e5, 0.41)];
 
-fn sphere(re: &str, level: &str, turbulence: &str, iterations: usize, workers: usize) -> Result<()> {
+/// `wedge_tu`: run the axisymmetric wedge with this freestream turbulence intensity.
+fn sphere(re: &str, level: &str, turbulence: &str, iterations: usize, wedge_tu: Option<f64>, workers: usize) -> Result<()> {
     let level = parse_level(level)?;
+    let wedge_model = match wedge_tu {
+        Some(_) => Some(WedgeModel::by_name(turbulence).with_context(|| {
+            format!("--turbulence on the wedge must be laminar, kOmegaSST, kOmegaSSTLM or kkLOmega, not '{turbulence}'")
+        })?),
+        None => None,
+    };
     let res: Vec<f64> = re
         .split(',')
         .map(|r| r.trim().parse::<f64>().ok().filter(|v| *v > 0.0))
@@ -555,17 +572,31 @@ fn sphere(re: &str, level: &str, turbulence: &str, iterations: usize, workers: u
                     turbulence: turbulence.to_string(),
                     iterations,
                 };
-                let r = physics.settings(&hull, level).and_then(|mut s| {
-                    s.refs.area = std::f64::consts::PI * d * d / 4.0;
-                    s.refs.length = d;
-                    run_hull(&hull, &s, &[0.0], &tmp.path().join(format!("re{i}")))
-                });
+                let dir = tmp.path().join(format!("re{i}"));
+                let r = match (wedge_model, wedge_tu) {
+                    (Some(model), Some(tu)) => {
+                        let case = SphereWedge { diameter: d, re, model, tu, iterations, flow: Flow::default() };
+                        let start = std::time::Instant::now();
+                        case.run(&dir)
+                            .map(|(r, cells)| json!({"cells": cells, "seconds": start.elapsed().as_secs_f64(), "angles": [r]}))
+                            .map_err(anyhow::Error::from)
+                    }
+                    _ => physics.settings(&hull, level).and_then(|mut s| {
+                        s.refs.area = std::f64::consts::PI * d * d / 4.0;
+                        s.refs.length = d;
+                        run_hull(&hull, &s, &[0.0], &dir)
+                    }),
+                };
                 results.lock().unwrap().push((re, r));
             });
         }
     });
     let mut results = results.into_inner().unwrap();
     results.sort_by(|a, b| a.0.total_cmp(&b.0));
+    let mesh = match wedge_tu {
+        Some(tu) => format!("wedge, Tu {} %", tu * 100.0),
+        None => level.name.to_string(),
+    };
     println!("| Re | physics | mesh | cells | Cd | experiment | error | converged | wall time |\n|---|---|---|---|---|---|---|---|---|");
     for (re, r) in results {
         let expt = SPHERE_EXPERIMENT.iter().find(|(x, _)| (x / re - 1.0).abs() < 0.01).map(|e| e.1);
@@ -578,14 +609,13 @@ fn sphere(re: &str, level: &str, turbulence: &str, iterations: usize, workers: u
                     None => ("-".into(), "-".into()),
                 };
                 println!(
-                    "| {re} | {turbulence} | {} | {} | {cd:.3} | {e} | {err} | {} | {:.0} s |",
-                    level.name,
+                    "| {re} | {turbulence} | {mesh} | {} | {cd:.3} | {e} | {err} | {} | {:.0} s |",
                     v["cells"],
                     a["converged"],
                     v["seconds"].as_f64().unwrap_or(0.0)
                 );
             }
-            Err(e) => println!("| {re} | {turbulence} | {} | failed: {e:#} | | | | | |", level.name),
+            Err(e) => println!("| {re} | {turbulence} | {mesh} | failed: {e:#} | | | | | |"),
         }
     }
     Ok(())
