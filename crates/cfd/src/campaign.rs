@@ -1,8 +1,8 @@
 //! The data-set campaign: which shapes to simulate, in which order.
 //!
-//! The base shapes come first, then paper-style morphs (10 per pair) and convex-hull samples
-//! picked greedily farthest-point in design space: each next shape is the candidate farthest
-//! from every shape already chosen. The runner goes through the manifest in order, so the data
+//! The base shapes come first, then paper-style morphs (10 per pair) and convex-hull samples,
+//! alternately, each picked greedily farthest-point in design space: the candidate of its kind
+//! farthest from every shape already chosen. The runner goes through the manifest in order, so the data
 //! set at any moment of the campaign is as evenly spread over the hull as that many shapes
 //! allow. Deterministic: the same options give the same manifest, and a longer one starts with
 //! the shorter one.
@@ -56,7 +56,7 @@ pub fn dataset_manifest(lib: &Library, space: &ShapeSpace, o: &CampaignOptions) 
         chosen.push(p.clone());
         shapes.push(job(format!("base-{}", s.name), "base", p));
     }
-    let mut pool: Vec<(String, &'static str, Vec<f64>)> = hull
+    let morphs: Vec<Candidate> = hull
         .morph_ids()
         .into_iter()
         .map(|(a, b, k)| {
@@ -64,36 +64,25 @@ pub fn dataset_manifest(lib: &Library, space: &ShapeSpace, o: &CampaignOptions) 
             (id, "morph", stored(hull.morph(a, b, k)))
         })
         .collect();
-    for (i, (p, _)) in hull.sample(o.sample_pool, o.alpha, o.seed).into_iter().enumerate() {
-        pool.push((format!("sample-{}-{i}", o.seed), "sample", stored(p)));
-    }
-    // Squared distance of every candidate to its nearest chosen shape.
-    let mut nearest: Vec<f64> = pool
-        .iter()
-        .map(|(_, _, p)| chosen.iter().map(|c| distance2(p, c)).fold(f64::INFINITY, f64::min))
+    let samples: Vec<Candidate> = hull
+        .sample(o.sample_pool, o.alpha, o.seed)
+        .into_iter()
+        .enumerate()
+        .map(|(i, (p, _))| (format!("sample-{}-{i}", o.seed), "sample", stored(p)))
         .collect();
-    let mut added = 0;
-    while added < o.extra_shapes {
-        let Some((best, _)) = nearest
-            .iter()
-            .enumerate()
-            .filter(|(_, d)| d.is_finite() && **d > 0.0)
-            .max_by(|a, b| a.1.total_cmp(b.1))
-        else {
-            break;
-        };
-        let (id, source, p) = pool[best].clone();
-        nearest[best] = f64::NAN;
-        if space.deform(&p).is_err() {
-            continue;
-        }
-        for (d, (_, _, q)) in nearest.iter_mut().zip(&pool) {
-            if d.is_finite() {
-                *d = d.min(distance2(q, &p));
-            }
+    // Morphs alone would crowd the hull's boundary (mid-points of far-apart pairs are the
+    // farthest points), samples alone its interior: picks alternate between the two pools,
+    // each the farthest of its pool from everything chosen so far.
+    let mut pools = [Pool::new(morphs, &chosen), Pool::new(samples, &chosen)];
+    let mut turn = 0;
+    while shapes.len() < lib.shapes.len() + o.extra_shapes {
+        let picked = pools[turn % 2].pick(space).or_else(|| pools[(turn + 1) % 2].pick(space));
+        let Some((id, source, p)) = picked else { break };
+        for pool in &mut pools {
+            pool.chose(&p);
         }
         shapes.push(job(id, source, p));
-        added += 1;
+        turn += 1;
     }
     Manifest {
         layout_version: LAYOUT_VERSION,
@@ -103,6 +92,49 @@ pub fn dataset_manifest(lib: &Library, space: &ShapeSpace, o: &CampaignOptions) 
         flow: o.flow,
         angles: o.angles.clone(),
         shapes,
+    }
+}
+
+/// (id, source, design vector).
+type Candidate = (String, &'static str, Vec<f64>);
+
+/// Candidates with the squared distance of each to its nearest chosen shape (NaN once taken).
+struct Pool {
+    candidates: Vec<Candidate>,
+    nearest: Vec<f64>,
+}
+
+impl Pool {
+    fn new(candidates: Vec<Candidate>, chosen: &[Vec<f64>]) -> Pool {
+        let nearest = candidates
+            .iter()
+            .map(|(_, _, p)| chosen.iter().map(|c| distance2(p, c)).fold(f64::INFINITY, f64::min))
+            .collect();
+        Pool { candidates, nearest }
+    }
+
+    /// Takes the farthest candidate whose hull is valid.
+    fn pick(&mut self, space: &ShapeSpace) -> Option<Candidate> {
+        loop {
+            let (best, _) = self
+                .nearest
+                .iter()
+                .enumerate()
+                .filter(|(_, d)| d.is_finite() && **d > 0.0)
+                .max_by(|a, b| a.1.total_cmp(b.1))?;
+            self.nearest[best] = f64::NAN;
+            if space.deform(&self.candidates[best].2).is_ok() {
+                return Some(self.candidates[best].clone());
+            }
+        }
+    }
+
+    fn chose(&mut self, p: &[f64]) {
+        for (d, (_, _, q)) in self.nearest.iter_mut().zip(&self.candidates) {
+            if d.is_finite() {
+                *d = d.min(distance2(q, p));
+            }
+        }
     }
 }
 
@@ -145,11 +177,13 @@ mod tests {
         let ids = |m: &Manifest| m.shapes.iter().map(|s| s.id.clone()).collect::<Vec<_>>();
         assert_eq!(ids(&short)[..], ids(&long)[..26]);
         short.check().unwrap();
-        // Farthest-point: each new shape is at least as far from the earlier ones as the next.
-        let p = |m: &Manifest, i: usize| m.shapes[i].params.clone().unwrap();
-        let gap = |i: usize| (0..i).map(|j| distance2(&p(&long, i), &p(&long, j))).fold(f64::INFINITY, f64::min);
-        for i in 20..31 {
-            assert!(gap(i) >= gap(i + 1) - 1e-12, "shape {i} is nearer than {}", i + 1);
+        // Picks alternate between morphs and samples; within each pool, farthest-point order:
+        // each pick is at least as far from the shapes before it as the pool's next pick.
+        let p = |i: usize| long.shapes[i].params.clone().unwrap();
+        let gap = |i: usize| (0..i).map(|j| distance2(&p(i), &p(j))).fold(f64::INFINITY, f64::min);
+        for i in 20..30 {
+            assert_eq!(long.shapes[i].source, if i % 2 == 0 { "morph" } else { "sample" });
+            assert!(gap(i) >= gap(i + 2) - 1e-12, "shape {i} is nearer than {}", i + 2);
         }
     }
 }
