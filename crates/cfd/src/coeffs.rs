@@ -59,6 +59,46 @@ pub fn mean_std(values: impl Iterator<Item = f64> + Clone) -> (f64, f64) {
     (mean, var.sqrt())
 }
 
+/// When a steady run counts as settled: the means of the two halves of the last `window`
+/// iterations agree within `tolerance` (relative to |Cd| for Cd, to |Cl| + |Cd| for Cl, so a
+/// lift near zero is judged on the scale of L/D), from iteration `min_iterations` on.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Settling {
+    /// No stop before this many iterations.
+    pub min_iterations: usize,
+    /// Iterations averaged for the result.
+    pub window: usize,
+    /// Allowed difference of the half-window means.
+    pub tolerance: f64,
+}
+
+impl Default for Settling {
+    fn default() -> Self {
+        Settling {
+            min_iterations: 80,
+            window: 60,
+            tolerance: 0.002,
+        }
+    }
+}
+
+impl Settling {
+    /// The first iteration count `n` at which `rows[..n]` is settled, if any.
+    pub fn settled_at(&self, rows: &[Row]) -> Option<usize> {
+        let w = self.window.max(2);
+        (self.min_iterations.max(w)..=rows.len()).find(|&n| {
+            let (a, b) = rows[n - w..n].split_at(w / 2);
+            let mean = |r: &[Row], f: fn(&Row) -> f64| r.iter().map(f).sum::<f64>() / r.len() as f64;
+            let (cd_a, cd_b) = (mean(a, |r| r.cd), mean(b, |r| r.cd));
+            let (cl_a, cl_b) = (mean(a, |r| r.cl), mean(b, |r| r.cl));
+            let finite = [cd_a, cd_b, cl_a, cl_b].iter().all(|v| v.is_finite());
+            finite
+                && (cd_a - cd_b).abs() <= self.tolerance * cd_b.abs()
+                && (cl_a - cl_b).abs() <= self.tolerance * (cl_b.abs() + cd_b.abs())
+        })
+    }
+}
+
 /// The last initial residual of each solved field in a simpleFoam log
 /// (`smoothSolver:  Solving for Ux, Initial residual = 0.01, ...`).
 pub fn final_residuals(log: &str) -> BTreeMap<String, f64> {
@@ -94,5 +134,26 @@ mod tests {
         let r = final_residuals(log);
         assert_eq!(r["Ux"], 0.02);
         assert_eq!(r["p"], 1e-3);
+    }
+
+    #[test]
+    fn settling_waits_for_the_half_windows_to_agree() {
+        // Decays towards cd 0.1, cl 0.5 as 0.9^n: settled once 0.9^n is small enough.
+        let rows: Vec<Row> = (0..400)
+            .map(|n| {
+                let e = 0.9f64.powi(n);
+                Row { time: n as f64 + 1.0, cd: 0.1 + 0.05 * e, cl: 0.5 - 0.2 * e, cm: 0.0 }
+            })
+            .collect();
+        let s = Settling::default();
+        let n = s.settled_at(&rows).expect("settles");
+        assert!(n >= s.min_iterations && n < 200, "settled at {n}");
+        assert!(s.settled_at(&rows[..n - 1]).is_none());
+        // A steady drift never settles.
+        let drifting: Vec<Row> = (0..400).map(|n| Row { time: n as f64, cd: 0.1 + 1e-4 * n as f64, cl: 0.3, cm: 0.0 }).collect();
+        assert_eq!(s.settled_at(&drifting), None);
+        let mut blown = rows.clone();
+        blown[150].cd = f64::NAN;
+        assert!(s.settled_at(&blown[..160]).is_none_or(|n| n < 150));
     }
 }

@@ -49,16 +49,35 @@ pub enum CfdError {
     Io(#[from] std::io::Error),
 }
 
+fn foam_command(dir: &Path, tool: &str) -> Command {
+    let mut c = Command::new(tool);
+    c.current_dir(dir)
+        .env("WM_PROJECT_DIR", "/usr/share/openfoam")
+        .env("OMPI_ALLOW_RUN_AS_ROOT", "1")
+        .env("OMPI_ALLOW_RUN_AS_ROOT_CONFIRM", "1");
+    c
+}
+
+fn check_exit(tool: &str, status: std::process::ExitStatus, log_path: &Path) -> Result<(), CfdError> {
+    if status.success() {
+        return Ok(());
+    }
+    let text = std::fs::read_to_string(log_path).unwrap_or_default();
+    let tail: Vec<&str> = text.lines().rev().filter(|l| !l.trim().is_empty()).take(6).collect();
+    Err(CfdError::Tool {
+        tool: tool.to_string(),
+        code: status.code(),
+        log: log_path.display().to_string(),
+        tail: tail.into_iter().rev().collect::<Vec<_>>().join(" | "),
+    })
+}
+
 /// Runs an OpenFOAM tool in `dir`, its output into `log.<tool><suffix>`.
 pub fn foam(dir: &Path, tool: &str, args: &[&str], suffix: &str) -> Result<(), CfdError> {
     let log_path = dir.join(format!("log.{tool}{suffix}"));
     let log = std::fs::File::create(&log_path)?;
-    let status = Command::new(tool)
+    let status = foam_command(dir, tool)
         .args(args)
-        .current_dir(dir)
-        .env("WM_PROJECT_DIR", "/usr/share/openfoam")
-        .env("OMPI_ALLOW_RUN_AS_ROOT", "1")
-        .env("OMPI_ALLOW_RUN_AS_ROOT_CONFIRM", "1")
         .stdout(log.try_clone()?)
         .stderr(log)
         .status()
@@ -66,17 +85,7 @@ pub fn foam(dir: &Path, tool: &str, args: &[&str], suffix: &str) -> Result<(), C
             tool: tool.to_string(),
             source,
         })?;
-    if !status.success() {
-        let text = std::fs::read_to_string(&log_path).unwrap_or_default();
-        let tail: Vec<&str> = text.lines().rev().filter(|l| !l.trim().is_empty()).take(6).collect();
-        return Err(CfdError::Tool {
-            tool: tool.to_string(),
-            code: status.code(),
-            log: log_path.display().to_string(),
-            tail: tail.into_iter().rev().collect::<Vec<_>>().join(" | "),
-        });
-    }
-    Ok(())
+    check_exit(tool, status, &log_path)
 }
 
 /// Cell count from checkMesh's log.
@@ -119,14 +128,23 @@ fn clear_solution(dir: &Path) -> std::io::Result<()> {
     Ok(())
 }
 
-/// Solves one angle on a meshed case.
+/// Solves one angle on a meshed case: simpleFoam runs until the coefficients settle (see
+/// [`coeffs::Settling`]) or the settings' iteration limit.
 fn solve_once(m: &Meshed, s: &CaseSettings, aoa_deg: f64, suffix: &str) -> Result<AngleResult, CfdError> {
     clear_solution(&m.dir)?;
     case::write_fields(&m.dir, s, aoa_deg)?;
     std::fs::write(m.dir.join("system/controlDict"), case::control_dict(s, aoa_deg))?;
     // Rewritten per solve so a retry's relaxation takes effect.
     std::fs::write(m.dir.join("system/fvSolution"), case::fv_solution(s))?;
-    let solved = foam(&m.dir, "simpleFoam", &[], suffix);
+    let settling = coeffs::Settling::default();
+    let coefficients = m.dir.join("postProcessing/forceCoeffs1/0/coefficient.dat");
+    let read_rows = || {
+        std::fs::read_to_string(&coefficients)
+            .ok()
+            .and_then(|t| coeffs::parse_coefficients(&t).ok())
+            .unwrap_or_default()
+    };
+    let solved = foam_until(&m.dir, "simpleFoam", suffix, || settling.settled_at(&read_rows()).is_some());
     let log = std::fs::read_to_string(m.dir.join(format!("log.simpleFoam{suffix}"))).unwrap_or_default();
     if let Err(e) = solved {
         return Err(CfdError::Diverged {
@@ -134,9 +152,40 @@ fn solve_once(m: &Meshed, s: &CaseSettings, aoa_deg: f64, suffix: &str) -> Resul
             reason: crash_reason(&log).unwrap_or_else(|| format!("simpleFoam stopped: {e}")),
         });
     }
-    let text = std::fs::read_to_string(m.dir.join("postProcessing/forceCoeffs1/0/coefficient.dat"))?;
+    let text = std::fs::read_to_string(&coefficients)?;
     let rows = coeffs::parse_coefficients(&text).map_err(|reason| CfdError::Diverged { aoa_deg, reason })?;
-    summarise(&rows, coeffs::final_residuals(&log), aoa_deg)
+    // The result is fixed by the first settled iteration, however many more ran before the
+    // solver was stopped: a rerun gives the same numbers.
+    match settling.settled_at(&rows) {
+        Some(n) => summarise(&rows[n - settling.window..n], n, true, coeffs::final_residuals(&log), aoa_deg),
+        None => summarise(&rows[rows.len() / 2..], rows.len(), false, coeffs::final_residuals(&log), aoa_deg),
+    }
+}
+
+/// Runs `tool` like [`foam`], polling `done` twice a second and stopping the tool once it
+/// returns true.
+fn foam_until(dir: &Path, tool: &str, suffix: &str, mut done: impl FnMut() -> bool) -> Result<(), CfdError> {
+    let log_path = dir.join(format!("log.{tool}{suffix}"));
+    let log = std::fs::File::create(&log_path)?;
+    let mut child = foam_command(dir, tool)
+        .stdout(log.try_clone()?)
+        .stderr(log)
+        .spawn()
+        .map_err(|source| CfdError::Spawn {
+            tool: tool.to_string(),
+            source,
+        })?;
+    loop {
+        if let Some(status) = child.try_wait()? {
+            return check_exit(tool, status, &log_path);
+        }
+        if done() {
+            child.kill()?;
+            child.wait()?;
+            return Ok(());
+        }
+        std::thread::sleep(std::time::Duration::from_millis(500));
+    }
 }
 
 /// A readable reason for a solver crash: the iteration it reached and the signal.
@@ -155,27 +204,29 @@ fn crash_reason(log: &str) -> Option<String> {
     Some(format!("simpleFoam stopped {at}: {what}"))
 }
 
-/// Averages the second half of the iterations; flags blow-ups and unsettled runs.
+/// Averages `window` (the settled window, or the second half of an unsettled run); flags
+/// blow-ups. `iterations` is how many counted, `settled` whether the run settled.
 pub fn summarise(
-    rows: &[coeffs::Row],
+    window: &[coeffs::Row],
+    iterations: usize,
+    settled: bool,
     residuals: std::collections::BTreeMap<String, f64>,
     aoa_deg: f64,
 ) -> Result<AngleResult, CfdError> {
     let diverged = |reason: String| CfdError::Diverged { aoa_deg, reason };
-    if rows.len() < 10 {
-        return Err(diverged(format!("only {} iterations written", rows.len())));
+    if window.len() < 5 {
+        return Err(diverged(format!("only {iterations} iterations written")));
     }
-    if let Some(r) = rows.iter().find(|r| !(r.cd.is_finite() && r.cl.is_finite() && r.cm.is_finite())) {
+    if let Some(r) = window.iter().find(|r| !(r.cd.is_finite() && r.cl.is_finite() && r.cm.is_finite())) {
         return Err(diverged(format!("non-finite coefficients at iteration {}", r.time)));
     }
-    let window = &rows[rows.len() / 2..];
     let (cd, cd_std) = coeffs::mean_std(window.iter().map(|r| r.cd));
     let (cl, cl_std) = coeffs::mean_std(window.iter().map(|r| r.cl));
     let (cm, cm_std) = coeffs::mean_std(window.iter().map(|r| r.cm));
     if !(cd > 0.0 && cd < 100.0 && cl.abs() < 100.0 && cm.abs() < 100.0) {
         return Err(diverged(format!("absurd coefficients cd {cd:.3e} cl {cl:.3e} cm {cm:.3e}")));
     }
-    let converged = cd_std <= 0.02 * cd.abs() && residuals.values().all(|r| r.is_finite() && *r < 1.0);
+    let converged = settled && residuals.values().all(|r| r.is_finite() && *r < 1.0);
     Ok(AngleResult {
         aoa_deg,
         cd,
@@ -184,7 +235,7 @@ pub fn summarise(
         cd_std,
         cl_std,
         cm_std,
-        iterations: rows.len(),
+        iterations,
         converged,
         retried: false,
         residuals,

@@ -304,8 +304,11 @@ impl SphereWedge {
         }
         let text = std::fs::read_to_string(dir.join("postProcessing/forceCoeffs1/0/coefficient.dat"))?;
         let rows = coeffs::parse_coefficients(&text).map_err(|reason| CfdError::Diverged { aoa_deg: 0.0, reason })?;
-        let tail = &rows[rows.len() / 2..];
-        let r = run::summarise(tail, coeffs::final_residuals(&log), 0.0)?;
+        // Fixed iterations here (transition models wander slowly): the last quarter is averaged,
+        // and the case counts as converged when that quarter's spread is under 1 %.
+        let tail = &rows[rows.len() * 3 / 4..];
+        let mut r = run::summarise(tail, rows.len(), true, coeffs::final_residuals(&log), 0.0)?;
+        r.converged = r.converged && r.cd_std <= 0.01 * r.cd;
         Ok((r, 2 * RADIAL * AROUND))
     }
 }
