@@ -27,6 +27,9 @@ pub struct CaseSettings {
     pub relax_turb: f64,
     /// Physics model.
     pub turbulence: Turbulence,
+    /// Mesh half the domain (y >= 0) with a symmetry plane; false meshes all of it (to check
+    /// that the symmetry holds the coefficients).
+    pub half_domain: bool,
 }
 
 /// The physics model of a case.
@@ -94,7 +97,12 @@ pub fn write_case(dir: &Path, hull: &TriMesh, s: &CaseSettings, aoa_deg: f64) ->
     // Background box: 3 L ahead, 6 L behind, 3 L above, below and to the side.
     let cx = 0.5 * (lo[0] + hi[0]) as f64;
     let (x0, x1) = (cx - 3.0 * l, cx + 6.0 * l);
-    let (y0, y1) = (0.0, 3.0 * l);
+    let (y0, y1) = (if s.half_domain { 0.0 } else { -3.0 * l }, 3.0 * l);
+    let (far_faces, sym_patch) = if s.half_domain {
+        ("(0 4 7 3) (1 2 6 5) (3 7 6 2) (0 3 2 1) (4 5 6 7)", "\n  symmetry { type symmetryPlane; faces ( (0 1 5 4) ); }")
+    } else {
+        ("(0 4 7 3) (1 2 6 5) (3 7 6 2) (0 3 2 1) (4 5 6 7) (0 1 5 4)", "")
+    };
     let (z0, z1) = (-3.0 * l, 3.0 * l);
     let h = s.mesh.background_cell(l);
     let n = |a: f64, b: f64| ((b - a) / h).round().max(1.0) as usize;
@@ -107,8 +115,7 @@ pub fn write_case(dir: &Path, hull: &TriMesh, s: &CaseSettings, aoa_deg: f64) ->
                     "convertToMeters 1;\nvertices ( ({x0} {y0} {z0}) ({x1} {y0} {z0}) ({x1} {y1} {z0}) ({x0} {y1} {z0}) \
                      ({x0} {y0} {z1}) ({x1} {y0} {z1}) ({x1} {y1} {z1}) ({x0} {y1} {z1}) );\n\
                      blocks ( hex (0 1 2 3 4 5 6 7) ({} {} {}) simpleGrading (1 1 1) );\n\
-                     boundary (\n  farfield {{ type patch; faces ( (0 4 7 3) (1 2 6 5) (3 7 6 2) (0 3 2 1) (4 5 6 7) ); }}\n  \
-                     symmetry {{ type symmetryPlane; faces ( (0 1 5 4) ); }}\n);\n",
+                     boundary (\n  farfield {{ type patch; faces ( {far_faces} ); }}{sym_patch}\n);\n",
                     n(x0, x1),
                     n(y0, y1),
                     n(z0, z1)
@@ -150,7 +157,7 @@ pub fn write_fields(dir: &Path, s: &CaseSettings, aoa_deg: f64) -> std::io::Resu
     // Freestream turbulence: intensity 0.5 %, eddy viscosity ratio 1.
     let k = 1.5 * (0.005 * s.flow.speed).powi(2);
     let omega = k / s.flow.nu;
-    let sym = "  symmetry { type symmetryPlane; }\n";
+    let sym = if s.half_domain { "  symmetry { type symmetryPlane; }\n" } else { "" };
     let files = [
         (
             "U",
@@ -265,8 +272,8 @@ pub fn control_dict(s: &CaseSettings, aoa_deg: f64) -> String {
             v3(drag),
             s.flow.speed,
             r.length,
-            // Half the body is meshed: half the reference area gives whole-body coefficients.
-            0.5 * r.area
+            // With half the body meshed, half the reference area gives whole-body coefficients.
+            if s.half_domain { 0.5 * r.area } else { r.area }
         ),
     )
 }

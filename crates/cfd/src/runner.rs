@@ -149,6 +149,7 @@ impl Manifest {
             relax_u: 0.9,
             relax_turb: 0.7,
             turbulence,
+            half_domain: true,
         })
     }
 

@@ -18,6 +18,7 @@ fn coarse_ellipsoid_gives_physical_coefficients() {
         relax_u: 0.9,
         relax_turb: 0.7,
         turbulence: Turbulence::KOmegaSst,
+        half_domain: true,
     };
     let dir = tempfile::tempdir().unwrap();
     let meshed = run::mesh_case(&dir.path().join("case"), &hull, &settings, 0.0).unwrap();
@@ -42,6 +43,7 @@ fn coarse_settings(hull: &glidewright_hull::TriMesh) -> CaseSettings {
         relax_u: 0.9,
         relax_turb: 0.7,
         turbulence: Turbulence::KOmegaSst,
+        half_domain: true,
     }
 }
 

@@ -62,6 +62,7 @@ impl PhysicsArgs {
             relax_u: 0.9,
             relax_turb: 0.7,
             turbulence,
+            half_domain: true,
         })
     }
 }
@@ -101,6 +102,9 @@ pub enum CfdCommand {
         /// Mesh level: coarse, medium, fine or xfine.
         #[arg(long, default_value = "medium")]
         level: String,
+        /// Mesh the whole domain instead of half of it with a symmetry plane.
+        #[arg(long)]
+        full_domain: bool,
         /// Keep the case here (default: a temporary folder, removed after).
         #[arg(long)]
         case_dir: Option<PathBuf>,
@@ -296,6 +300,7 @@ pub fn run(cmd: CfdCommand) -> Result<()> {
             length,
             ref_area,
             level,
+            full_domain,
             case_dir,
             json: as_json,
         } => {
@@ -310,6 +315,7 @@ pub fn run(cmd: CfdCommand) -> Result<()> {
             if let Some(a) = ref_area {
                 settings.refs.area = a;
             }
+            settings.half_domain = !full_domain;
             let tmp;
             let dir = match case_dir {
                 Some(d) => d,
@@ -647,6 +653,7 @@ fn run_hull(hull: &TriMesh, settings: &CaseSettings, angles: &[f64], dir: &Path)
         "flow": flow, "re": flow.reynolds(settings.refs.length), "references": settings.refs,
         "mesh_level": settings.mesh.name, "cells": meshed.cells, "iterations": settings.iterations,
         "turbulence": settings.turbulence.name(), "openfoam_version": run::OPENFOAM_VERSION,
+        "half_domain": settings.half_domain,
         "mesh_seconds": mesh_seconds, "seconds": start.elapsed().as_secs_f64(),
         "angles": results,
     }))
