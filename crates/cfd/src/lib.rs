@@ -111,6 +111,14 @@ impl MeshLevel {
         surface_min: 6,
         surface_max: 7,
     };
+    /// `fine` with sharp features (wing edges and tips, where the surface turns by more than
+    /// 30 degrees within a cell) at `xfine` resolution.
+    pub const FINE_EDGE: MeshLevel = MeshLevel {
+        name: "fine-edge",
+        cells_per_length: 2.5,
+        surface_min: 6,
+        surface_max: 8,
+    };
     /// Near-wall cells about 1.7 mm on a 1.1 m hull: the mesh study's reference.
     pub const XFINE: MeshLevel = MeshLevel {
         name: "xfine",
@@ -119,7 +127,8 @@ impl MeshLevel {
         surface_max: 8,
     };
     /// Every level, coarsest first.
-    pub const ALL: [MeshLevel; 4] = [MeshLevel::COARSE, MeshLevel::MEDIUM, MeshLevel::FINE, MeshLevel::XFINE];
+    pub const ALL: [MeshLevel; 5] =
+        [MeshLevel::COARSE, MeshLevel::MEDIUM, MeshLevel::FINE, MeshLevel::FINE_EDGE, MeshLevel::XFINE];
 
     /// The level called `name`.
     pub fn by_name(name: &str) -> Option<MeshLevel> {

@@ -31,8 +31,8 @@ pub struct PhysicsArgs {
     /// Physics: kOmegaSST (default) or laminar.
     #[arg(long, default_value = "kOmegaSST")]
     pub turbulence: String,
-    /// simpleFoam iterations per angle.
-    #[arg(long, default_value_t = 200)]
+    /// simpleFoam iterations per angle at most (each stops once its coefficients settle).
+    #[arg(long, default_value_t = 300)]
     pub iterations: usize,
 }
 
@@ -68,7 +68,7 @@ impl PhysicsArgs {
 }
 
 pub fn parse_level(level: &str) -> Result<MeshLevel> {
-    MeshLevel::by_name(level).with_context(|| format!("--level must be coarse, medium, fine or xfine, not '{level}'"))
+    MeshLevel::by_name(level).with_context(|| format!("--level must be coarse, medium, fine, fine-edge or xfine, not '{level}'"))
 }
 
 pub fn parse_angles(aoa: &str) -> Result<Vec<f64>> {
@@ -99,7 +99,7 @@ pub enum CfdCommand {
         /// Reference area (m^2); default volume^(2/3).
         #[arg(long)]
         ref_area: Option<f64>,
-        /// Mesh level: coarse, medium, fine or xfine.
+        /// Mesh level: coarse, medium, fine, fine-edge or xfine.
         #[arg(long, default_value = "medium")]
         level: String,
         /// Mesh the whole domain instead of half of it with a symmetry plane.
@@ -283,7 +283,7 @@ pub enum CfdCommand {
 }
 
 /// The data set's mesh level: the mesh study's choice (docs/cfd.md).
-pub const DATASET_LEVEL: &str = "medium";
+pub const DATASET_LEVEL: &str = "fine";
 
 /// One worker per core.
 pub fn default_workers() -> usize {
