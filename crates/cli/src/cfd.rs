@@ -132,6 +132,9 @@ pub enum CfdCommand {
         /// Write every result as JSON here.
         #[arg(long)]
         out: Option<PathBuf>,
+        /// Only print the table of an earlier study's JSON (its --out file).
+        #[arg(long)]
+        table_from: Option<PathBuf>,
     },
     /// Run a manifest of (shape, angle) jobs: resumable (rerun the same command after a kill),
     /// one OpenFOAM case per worker, rows appended to OUT/cfd.csv and OUT/failures.csv.
@@ -342,7 +345,17 @@ pub fn run(cmd: CfdCommand) -> Result<()> {
             physics,
             workers,
             out,
-        } => mesh_study(&shapes, &levels, &aoa, &physics, workers, out.as_deref()),
+            table_from,
+        } => match table_from {
+            Some(path) => {
+                let records: Vec<serde_json::Value> = serde_json::from_str(&std::fs::read_to_string(&path)?)
+                    .with_context(|| format!("{} is not a mesh-study JSON", path.display()))?;
+                let levels: Vec<MeshLevel> = levels.split(',').map(|l| parse_level(l.trim())).collect::<Result<_>>()?;
+                print!("{}", study_table(&records, &levels));
+                Ok(())
+            }
+            None => mesh_study(&shapes, &levels, &aoa, &physics, workers, out.as_deref()),
+        },
         CfdCommand::Batch {
             manifest,
             out,
@@ -700,54 +713,75 @@ fn mesh_study(
         }
     });
     let results = results.into_inner().unwrap();
+    let all: Vec<serde_json::Value> = results
+        .iter()
+        .filter_map(|(name, _, r)| r.as_ref().ok().map(|v| json!({"shape": name, "result": v})))
+        .collect();
+    if let Some(path) = out {
+        std::fs::write(path, serde_json::to_string_pretty(&all)?)?;
+    }
+    print!("{}", study_table(&all, &levels));
+    Ok(())
+}
+
+/// The mesh-study table from its JSON records. Deviations are from the finest level of each
+/// shape; a lift deviation is relative to |Cl| + |Cd| (the scale that matters for L/D), so a
+/// lift near zero is not divided by zero.
+fn study_table(records: &[serde_json::Value], levels: &[MeshLevel]) -> String {
+    let get = |v: &serde_json::Value, key: &str| v[key].as_f64().unwrap_or(f64::NAN);
+    let mut shapes: Vec<&str> = Vec::new();
+    for r in records {
+        if let Some(name) = r["shape"].as_str() {
+            if !shapes.contains(&name) {
+                shapes.push(name);
+            }
+        }
+    }
     let mut table = String::from(
-        "| shape | level | cells | AoA | Cd | Cl | Cm | Cd vs finest | Cl vs finest | s per case |\n|---|---|---|---|---|---|---|---|---|---|\n",
+        "| shape | level | cells | AoA | Cd | Cl | Cm | L/D | Cd vs finest | Cl vs finest | L/D vs finest | s per angle |\n\
+         |---|---|---|---|---|---|---|---|---|---|---|---|\n",
     );
-    let mut all = Vec::new();
-    for name in shapes.split(',').map(str::trim) {
+    for name in shapes {
         let of = |level: &MeshLevel| {
-            results
+            records
                 .iter()
-                .find(|(n, l, _)| n == name && l.name == level.name)
-                .and_then(|(_, _, r)| r.as_ref().ok())
+                .find(|r| r["shape"] == name && r["result"]["mesh_level"] == level.name)
+                .map(|r| &r["result"])
         };
         let finest = levels.last().and_then(of);
-        for level in &levels {
+        for level in levels {
             let Some(v) = of(level) else {
-                let _ = writeln!(table, "| {name} | {} | failed | | | | | | | |", level.name);
+                let _ = writeln!(table, "| {name} | {} | failed | | | | | | | | | |", level.name);
                 continue;
             };
-            all.push(json!({"shape": name, "result": v}));
+            let n_angles = v["angles"].as_array().map_or(1, |a| a.len().max(1));
+            let is_finest = finest.is_some_and(|f| std::ptr::eq(f, v));
             for (k, a) in v["angles"].as_array().into_iter().flatten().enumerate() {
-                let get = |v: &serde_json::Value, key: &str| v[key].as_f64().unwrap_or(f64::NAN);
-                let rel = |key: &str| {
-                    let reference = finest.map(|f| get(&f["angles"][k], key)).unwrap_or(f64::NAN);
-                    let x = get(a, key);
-                    if (x - reference).abs() < 1e-12 {
+                let reference = finest.map(|f| &f["angles"][k]);
+                let (cd, cl) = (get(a, "cd"), get(a, "cl"));
+                let dev = |x: f64, x_ref: f64, scale: f64| {
+                    if is_finest {
                         "-".to_string()
                     } else {
-                        format!("{:+.1} %", 100.0 * (x - reference) / reference.abs())
+                        format!("{:+.1} %", 100.0 * (x - x_ref) / scale)
                     }
                 };
+                let (cd_ref, cl_ref) = reference.map_or((f64::NAN, f64::NAN), |r| (get(r, "cd"), get(r, "cl")));
                 let _ = writeln!(
                     table,
-                    "| {name} | {} | {} | {} | {:.4} | {:.4} | {:.4} | {} | {} | {:.0} |",
+                    "| {name} | {} | {} | {} | {cd:.4} | {cl:.4} | {:.4} | {:.2} | {} | {} | {} | {:.0} |",
                     level.name,
                     v["cells"],
                     get(a, "aoa_deg"),
-                    get(a, "cd"),
-                    get(a, "cl"),
                     get(a, "cm"),
-                    rel("cd"),
-                    rel("cl"),
-                    get(v, "seconds") / angles.len() as f64,
+                    cl / cd,
+                    dev(cd, cd_ref, cd_ref.abs()),
+                    dev(cl, cl_ref, cl_ref.abs() + cd_ref.abs()),
+                    dev(cl / cd, cl_ref / cd_ref, (cl_ref / cd_ref).abs().max(1.0)),
+                    get(v, "seconds") / n_angles as f64,
                 );
             }
         }
     }
-    if let Some(path) = out {
-        std::fs::write(path, serde_json::to_string_pretty(&all)?)?;
-    }
-    print!("{table}");
-    Ok(())
+    table
 }
