@@ -242,6 +242,10 @@ pub enum CfdCommand {
         /// Shapes to run.
         #[arg(long, default_value_t = 4)]
         shapes: usize,
+        /// Skip this many shapes of the manifest first (default: past the 20 base shapes, to
+        /// time the morphs and samples that make up most of the data set).
+        #[arg(long, default_value_t = 20)]
+        from: usize,
         /// Manifest to take them from.
         #[arg(long, default_value = "models/dataset/manifest.json")]
         manifest: PathBuf,
@@ -476,12 +480,16 @@ pub fn run(cmd: CfdCommand) -> Result<()> {
         } => reproduce(&shape_id, aoa, &data, as_json),
         CfdCommand::Bench {
             shapes,
+            from,
             manifest,
             workers,
         } => {
             let text = std::fs::read_to_string(&manifest).with_context(|| format!("reading {}", manifest.display()))?;
             let mut m = Manifest::from_json(&text)?;
-            m.shapes.truncate(shapes);
+            m.shapes = m.shapes.into_iter().skip(from).take(shapes).collect();
+            if m.shapes.is_empty() {
+                bail!("the manifest has no shapes past the first {from}");
+            }
             let tmp = tempfile::tempdir()?;
             let opts = RunOptions {
                 out: tmp.path().join("out"),
