@@ -89,6 +89,20 @@ fn a_killed_batch_resumes_with_nothing_lost_or_duplicated() {
     assert!(kept.iter().all(|n| n.starts_with("log.") || n == "summary.json"), "{kept:?}");
     assert!(kept.iter().any(|n| n == "summary.json"));
 
+    // `cfd reproduce` reruns a stored row from its design vector and gets its numbers back.
+    let rerun = Command::new(env!("CARGO_BIN_EXE_glidewright"))
+        .args(["cfd", "reproduce", "bumped", "--aoa", "6", "--json", "--data"])
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(rerun.status.success(), "{}", String::from_utf8_lossy(&rerun.stderr));
+    let r: serde_json::Value = serde_json::from_slice(&rerun.stdout).unwrap();
+    for key in ["cd", "cl"] {
+        let (new, stored) = (r["new"][key].as_f64().unwrap(), r["stored"][key].as_f64().unwrap());
+        let spread = r["stored"][&format!("{key}_std")].as_f64().unwrap();
+        assert!((new - stored).abs() <= 3.0 * spread + 1e-9, "{key}: {new} vs stored {stored} +- {spread}");
+    }
+
     // A third run has nothing left to do.
     let again = batch(&manifest, &out).output().unwrap();
     let summary: serde_json::Value = serde_json::from_slice(&again.stdout).unwrap();
