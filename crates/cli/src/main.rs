@@ -1,11 +1,13 @@
 //! `glidewright`: the native lab. Argument parsing and glue only; the work lives in the
-//! library crates (`glidewright-hull`, `glidewright-basefit`, `glidewright-cfd`). Exit code 0 on success, 1 on
+//! library crates (`glidewright-hull`, `glidewright-basefit`, `glidewright-cfd`,
+//! `glidewright-surrogate`). Exit code 0 on success, 1 on
 //! any error (printed as one readable chain on stderr), 2 on bad usage (clap).
 
 mod cfd;
 mod serve;
 mod shapes;
 mod slurm;
+mod surrogate;
 
 use std::path::PathBuf;
 
@@ -47,6 +49,37 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
+    /// Train the neural surrogate on the CFD data set (models/surrogate.*, surrogate-report.md).
+    Train {
+        /// Data-set folder (its cfd.csv).
+        #[arg(long, default_value = "models/dataset")]
+        data: PathBuf,
+        /// Where the model and report go.
+        #[arg(long, default_value = "models")]
+        out: PathBuf,
+        /// Epochs.
+        #[arg(long, default_value_t = 200)]
+        epochs: usize,
+        /// Peak learning rate (Adam).
+        #[arg(long, default_value_t = 0.1)]
+        lr: f64,
+        /// After the 10 warm-up epochs: constant or cosine.
+        #[arg(long, default_value = "constant")]
+        schedule: String,
+        /// Ensemble members.
+        #[arg(long, default_value_t = 5)]
+        members: usize,
+        /// Seed of the split, initialisation and batches.
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+    },
+    /// Surrogate predictions: JSON lines {"params": [...], "aoa_deg": x} on stdin, one JSON line
+    /// each on stdout.
+    Eval {
+        /// Folder of surrogate.json and surrogate.safetensors.
+        #[arg(long, default_value = "models")]
+        model: PathBuf,
+    },
     /// Serve the browser designer (www/ and models/) with correct MIME types.
     Serve {
         /// Folder with index.html.
@@ -74,6 +107,24 @@ fn main() {
             json,
         } => shapes::design(&file, stl.as_deref(), obj.as_deref(), &units, json),
         Command::Serve { dir, models, port } => serve::serve(&dir, &models, port),
+        Command::Train {
+            data,
+            out,
+            epochs,
+            lr,
+            schedule,
+            members,
+            seed,
+        } => surrogate::train(&surrogate::TrainArgs {
+            data: &data,
+            out: &out,
+            epochs,
+            lr,
+            schedule: &schedule,
+            members,
+            seed,
+        }),
+        Command::Eval { model } => surrogate::eval(&model),
     };
     if let Err(e) = result {
         eprintln!("error: {e:#}");

@@ -1,0 +1,96 @@
+//! `glidewright train` and `glidewright eval`: the neural surrogate.
+
+use std::io::{BufRead as _, Write as _};
+use std::path::Path;
+
+use anyhow::{bail, Context, Result};
+use glidewright_cfd::dataset;
+use glidewright_hull::ShapeSpace;
+use glidewright_surrogate::train::{self, Sample, Schedule, TrainOptions};
+use glidewright_surrogate::{fnv64, Surrogate};
+use serde_json::json;
+
+/// Options of `glidewright train` beyond the paper's defaults.
+pub struct TrainArgs<'a> {
+    pub data: &'a Path,
+    pub out: &'a Path,
+    pub epochs: usize,
+    pub lr: f64,
+    pub schedule: &'a str,
+    pub members: usize,
+    pub seed: u64,
+}
+
+pub fn train(a: &TrainArgs) -> Result<()> {
+    let csv = a.data.join("cfd.csv");
+    let bytes = std::fs::read(&csv).with_context(|| format!("reading {}", csv.display()))?;
+    let rows = dataset::read_rows(&csv)?;
+    // Unsettled rows carry their spread as uncertainty; the surrogate learns from settled ones.
+    let samples: Vec<Sample> = rows
+        .iter()
+        .filter(|r| r.converged && r.params.len() == glidewright_hull::PARAMS)
+        .map(|r| Sample {
+            shape_id: r.shape_id.clone(),
+            params: r.params.clone(),
+            aoa_deg: r.aoa_deg,
+            target: [r.cd, r.cl, r.cm],
+        })
+        .collect();
+    let schedule = match a.schedule {
+        "constant" => Schedule::Constant,
+        "cosine" => Schedule::Cosine,
+        other => bail!("--schedule must be constant or cosine, not '{other}'"),
+    };
+    let opts = TrainOptions {
+        epochs: a.epochs,
+        lr: a.lr,
+        schedule,
+        members: a.members,
+        seed: a.seed,
+        ..TrainOptions::paper()
+    };
+    eprintln!("training on {} settled rows of {} ...", samples.len(), rows.len());
+    let t = train::train(&samples, &opts, &fnv64(&bytes))?;
+    std::fs::create_dir_all(a.out)?;
+    std::fs::write(a.out.join("surrogate.safetensors"), &t.safetensors)?;
+    std::fs::write(a.out.join("surrogate.json"), &t.json)?;
+    let command = format!(
+        "glidewright train --epochs {} --lr {} --schedule {} --members {} --seed {}",
+        a.epochs, a.lr, a.schedule, a.members, a.seed
+    );
+    let report = train::report(&t, &opts, rows.len(), &command);
+    std::fs::write(a.out.join("surrogate-report.md"), &report)?;
+    print!("{report}");
+    Ok(())
+}
+
+/// JSON lines in, JSON lines out; a bad line gets an error line and the stream goes on.
+pub fn eval(model: &Path) -> Result<()> {
+    let json = std::fs::read_to_string(model.join("surrogate.json")).with_context(|| format!("reading {}", model.join("surrogate.json").display()))?;
+    let weights = std::fs::read(model.join("surrogate.safetensors"))?;
+    let surrogate = Surrogate::from_bytes(&json, &weights).context("the surrogate model is unusable")?;
+    let space = ShapeSpace::default();
+    let stdout = std::io::stdout();
+    let mut out = stdout.lock();
+    for line in std::io::stdin().lock().lines() {
+        let line = line?;
+        if line.trim().is_empty() {
+            continue;
+        }
+        let answer = (|| -> Result<serde_json::Value> {
+            let v: serde_json::Value = serde_json::from_str(&line).context("not JSON")?;
+            let params: Vec<f64> = serde_json::from_value(v["params"].clone()).context("`params` must be an array of numbers")?;
+            let aoa = v["aoa_deg"].as_f64().context("`aoa_deg` must be a number")?;
+            let p = surrogate.predict(&[(&params, aoa)])?[0];
+            let valid = space.deform(&params).is_ok();
+            Ok(json!({"cd": p.cd, "cl": p.cl, "cm": p.cm, "ld": p.ld, "uncertainty": p.ld_std, "valid": valid}))
+        })();
+        let text = match answer {
+            Ok(v) => v.to_string(),
+            Err(e) => json!({"error": format!("{e:#}")}).to_string(),
+        };
+        writeln!(out, "{text}")?;
+        out.flush()?;
+    }
+    Ok(())
+}

@@ -1,0 +1,487 @@
+//! Training the ensemble (native only, feature `train`): the paper's recipe by default (Adam,
+//! lr 0.1, batch 128, 10 warm-up epochs, 200 epochs, MSE), a split by shape, two baselines
+//! (k-nearest neighbours in design space, ridge regression) and the report.
+//!
+//! Layers, batch norm and the optimiser are candle-nn's; weights are initialised here from a
+//! seeded ChaCha generator (candle's CPU generator cannot be seeded), so training is
+//! deterministic for a seed.
+
+use std::collections::{BTreeMap, BTreeSet};
+use std::fmt::Write as _;
+
+use candle_core::{DType, Device, ModuleT as _, Tensor, Var};
+use candle_nn::{AdamW, BatchNorm, Optimizer as _, ParamsAdamW};
+use rand::{seq::SliceRandom as _, Rng as _, SeedableRng as _};
+use rand_chacha::ChaCha8Rng;
+
+use crate::{fnv64, tensor_name, Metadata, Surrogate, SurrogateError, FORMAT, INPUTS, OUTPUTS};
+use glidewright_hull::{LAYOUT_VERSION, PARAMS};
+
+/// One training example: a CFD row.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Sample {
+    /// The shape it belongs to (the split is by shape).
+    pub shape_id: String,
+    /// Design vector.
+    pub params: Vec<f64>,
+    /// Angle of attack (deg).
+    pub aoa_deg: f64,
+    /// Cd, Cl, Cm.
+    pub target: [f64; 3],
+}
+
+/// Learning-rate schedule after the warm-up.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Schedule {
+    /// Constant at the peak rate (the paper states no decay).
+    Constant,
+    /// Cosine decay to zero over the remaining epochs.
+    Cosine,
+}
+
+/// How to train.
+#[derive(Clone, Debug, PartialEq)]
+pub struct TrainOptions {
+    /// Hidden widths.
+    pub hidden: Vec<usize>,
+    /// Ensemble members.
+    pub members: usize,
+    /// Epochs in all.
+    pub epochs: usize,
+    /// Linear warm-up epochs.
+    pub warmup: usize,
+    /// Mini-batch size.
+    pub batch: usize,
+    /// Peak learning rate (Adam).
+    pub lr: f64,
+    /// After the warm-up.
+    pub schedule: Schedule,
+    /// Share of the shapes held out.
+    pub test_fraction: f64,
+    /// Seed of the split, the initialisation and the batches.
+    pub seed: u64,
+}
+
+impl TrainOptions {
+    /// The paper's recipe (the schedule after warm-up is not stated there: constant).
+    pub fn paper() -> TrainOptions {
+        TrainOptions {
+            hidden: vec![128, 128, 128],
+            members: 5,
+            epochs: 200,
+            warmup: 10,
+            batch: 128,
+            lr: 0.1,
+            schedule: Schedule::Constant,
+            test_fraction: 0.2,
+            seed: 1,
+        }
+    }
+
+    fn lr_at(&self, epoch: usize) -> f64 {
+        if epoch < self.warmup {
+            return self.lr * (epoch + 1) as f64 / self.warmup as f64;
+        }
+        match self.schedule {
+            Schedule::Constant => self.lr,
+            Schedule::Cosine => {
+                let t = (epoch - self.warmup) as f64 / (self.epochs - self.warmup).max(1) as f64;
+                0.5 * self.lr * (1.0 + (std::f64::consts::PI * t).cos())
+            }
+        }
+    }
+}
+
+/// Salt of the split's generator, so the split does not share a stream with the weights.
+const SPLIT_SALT: u64 = 0x5EED_0001;
+
+/// Held-out shapes: a seeded shuffle of the distinct shape ids, the first `fraction` of them
+/// (at least one and never all, when there are two or more).
+pub fn split_shapes(samples: &[Sample], fraction: f64, seed: u64) -> BTreeSet<String> {
+    let mut ids: Vec<&str> = samples.iter().map(|s| s.shape_id.as_str()).collect::<BTreeSet<_>>().into_iter().collect();
+    ids.shuffle(&mut ChaCha8Rng::seed_from_u64(seed ^ SPLIT_SALT));
+    let n = ((ids.len() as f64 * fraction).round() as usize).clamp(usize::from(ids.len() > 1), ids.len().saturating_sub(1));
+    ids[..n].iter().map(|s| s.to_string()).collect()
+}
+
+fn features(s: &Sample) -> Vec<f64> {
+    s.params.iter().copied().chain([s.aoa_deg]).collect()
+}
+
+/// Column means and spreads (a constant column gets spread 1).
+fn column_stats(rows: &[Vec<f64>]) -> (Vec<f64>, Vec<f64>) {
+    let n = rows.len().max(1) as f64;
+    let k = rows.first().map_or(0, |r| r.len());
+    let mean: Vec<f64> = (0..k).map(|j| rows.iter().map(|r| r[j]).sum::<f64>() / n).collect();
+    let std: Vec<f64> = (0..k)
+        .map(|j| {
+            let s = (rows.iter().map(|r| (r[j] - mean[j]).powi(2)).sum::<f64>() / n).sqrt();
+            if s > 1e-9 { s } else { 1.0 }
+        })
+        .collect();
+    (mean, std)
+}
+
+fn to_tensor(rows: &[Vec<f64>], mean: &[f64], std: &[f64]) -> candle_core::Result<Tensor> {
+    let k = mean.len();
+    let data: Vec<f32> = rows.iter().flat_map(|r| (0..k).map(move |j| ((r[j] - mean[j]) / std[j]) as f32)).collect();
+    Tensor::from_vec(data, (rows.len(), k), &Device::Cpu)
+}
+
+/// One member under training: linear layers, and batch norm (with its scale and shift) after
+/// every hidden one.
+struct Net {
+    linears: Vec<(Var, Var)>,
+    norms: Vec<(BatchNorm, Var, Var)>,
+}
+
+impl Net {
+    fn new(widths: &[usize], rng: &mut ChaCha8Rng) -> candle_core::Result<Net> {
+        let mut linears = Vec::new();
+        let mut norms = Vec::new();
+        for (i, pair) in widths.windows(2).enumerate() {
+            let (fan_in, fan_out) = (pair[0], pair[1]);
+            // Glorot-uniform, the usual start for tanh.
+            let bound = (6.0 / (fan_in + fan_out) as f64).sqrt();
+            let w: Vec<f32> = (0..fan_in * fan_out).map(|_| rng.random_range(-bound..bound) as f32).collect();
+            let w = Var::from_tensor(&Tensor::from_vec(w, (fan_out, fan_in), &Device::Cpu)?)?;
+            let b = Var::zeros(fan_out, DType::F32, &Device::Cpu)?;
+            linears.push((w, b));
+            if i + 2 < widths.len() {
+                let gamma = Var::ones(fan_out, DType::F32, &Device::Cpu)?;
+                let beta = Var::zeros(fan_out, DType::F32, &Device::Cpu)?;
+                let mean = Tensor::zeros(fan_out, DType::F32, &Device::Cpu)?;
+                let var = Tensor::ones(fan_out, DType::F32, &Device::Cpu)?;
+                let bn = BatchNorm::new(fan_out, mean, var, gamma.as_tensor().clone(), beta.as_tensor().clone(), 1e-5)?;
+                norms.push((bn, gamma, beta));
+            }
+        }
+        Ok(Net { linears, norms })
+    }
+
+    fn vars(&self) -> Vec<Var> {
+        let linear = self.linears.iter().flat_map(|(w, b)| [w.clone(), b.clone()]);
+        linear.chain(self.norms.iter().flat_map(|(_, g, b)| [g.clone(), b.clone()])).collect()
+    }
+
+    fn forward(&self, x: &Tensor, train: bool) -> candle_core::Result<Tensor> {
+        let mut h = x.clone();
+        for (i, (w, b)) in self.linears.iter().enumerate() {
+            h = h.matmul(&w.as_tensor().t()?)?.broadcast_add(b.as_tensor())?;
+            if let Some((bn, _, _)) = self.norms.get(i) {
+                h = bn.forward_t(&h, train)?.tanh()?;
+            }
+        }
+        Ok(h)
+    }
+
+    /// The inference layers with batch norm folded in: W' = s W, b' = s (b - mean) + beta with
+    /// s = gamma / sqrt(var + eps).
+    fn folded(&self) -> candle_core::Result<Vec<(Tensor, Tensor)>> {
+        let mut out = Vec::new();
+        for (i, (w, b)) in self.linears.iter().enumerate() {
+            let (w, b) = (w.as_tensor().clone(), b.as_tensor().clone());
+            match self.norms.get(i) {
+                None => out.push((w, b)),
+                Some((bn, gamma, beta)) => {
+                    let s = gamma.as_tensor().div(&(bn.running_var() + bn.eps())?.sqrt()?)?;
+                    let w2 = w.broadcast_mul(&s.unsqueeze(1)?)?;
+                    let b2 = b.sub(bn.running_mean())?.mul(&s)?.add(beta.as_tensor())?;
+                    out.push((w2, b2));
+                }
+            }
+        }
+        Ok(out)
+    }
+}
+
+/// Per-epoch mean squared errors (normalised outputs) of one member.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Curve {
+    /// Training-set MSE after each epoch (evaluation mode).
+    pub train: Vec<f64>,
+    /// Held-out MSE after each epoch.
+    pub test: Vec<f64>,
+}
+
+/// Accuracy on held-out rows.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Scores {
+    /// R^2 of Cd, Cl, Cm.
+    pub r2: [f64; 3],
+    /// mean |L/D error| / mean |L/D|, over all held-out rows.
+    pub ld_error: f64,
+    /// The same per angle (deg, error, rows).
+    pub ld_error_by_angle: Vec<(f64, f64, usize)>,
+}
+
+/// Scores of predictions (Cd, Cl, Cm per row) against the samples.
+pub fn score(samples: &[&Sample], predicted: &[[f64; 3]]) -> Scores {
+    let mut r2 = [0.0; 3];
+    for (k, r) in r2.iter_mut().enumerate() {
+        let mean = samples.iter().map(|s| s.target[k]).sum::<f64>() / samples.len().max(1) as f64;
+        let sst: f64 = samples.iter().map(|s| (s.target[k] - mean).powi(2)).sum();
+        let sse: f64 = samples.iter().zip(predicted).map(|(s, p)| (s.target[k] - p[k]).powi(2)).sum();
+        *r = 1.0 - sse / sst.max(1e-300);
+    }
+    let ld = |v: &[f64; 3]| v[1] / v[0];
+    let ratio = |rows: &[(&&Sample, &[f64; 3])]| {
+        let err: f64 = rows.iter().map(|(s, p)| (ld(&s.target) - ld(p)).abs()).sum();
+        let scale: f64 = rows.iter().map(|(s, _)| ld(&s.target).abs()).sum();
+        err / scale.max(1e-300)
+    };
+    let pairs: Vec<(&&Sample, &[f64; 3])> = samples.iter().zip(predicted).collect();
+    let mut by_angle: BTreeMap<i64, Vec<(&&Sample, &[f64; 3])>> = BTreeMap::new();
+    for &(s, p) in &pairs {
+        by_angle.entry((s.aoa_deg * 1000.0).round() as i64).or_default().push((s, p));
+    }
+    Scores {
+        r2,
+        ld_error: ratio(&pairs),
+        ld_error_by_angle: by_angle.into_iter().map(|(a, rows)| (a as f64 / 1000.0, ratio(&rows), rows.len())).collect(),
+    }
+}
+
+/// k-nearest neighbours in design space among training rows at the same angle (mean of k).
+pub fn knn_predict(train: &[&Sample], query: &Sample, k: usize) -> [f64; 3] {
+    let mut near: Vec<(f64, &Sample)> = train
+        .iter()
+        .filter(|s| (s.aoa_deg - query.aoa_deg).abs() < 1e-6)
+        .map(|s| (s.params.iter().zip(&query.params).map(|(a, b)| (a - b).powi(2)).sum::<f64>(), *s))
+        .collect();
+    if near.is_empty() {
+        return [f64::NAN; 3];
+    }
+    near.sort_by(|a, b| a.0.total_cmp(&b.0));
+    let k = k.min(near.len());
+    let mut out = [0.0; 3];
+    for (_, s) in &near[..k] {
+        for j in 0..3 {
+            out[j] += s.target[j] / k as f64;
+        }
+    }
+    out
+}
+
+/// Ridge regression on the normalised inputs plus AoA^2 and AoA^3 (lift is odd and drag even in
+/// the angle, so a purely linear AoA term would be a straw man); lambda = 1e-3 per row.
+pub struct Ridge {
+    mean: Vec<f64>,
+    std: Vec<f64>,
+    coef: Vec<[f64; 3]>,
+}
+
+impl Ridge {
+    fn row(&self, s: &Sample) -> Vec<f64> {
+        let x: Vec<f64> = features(s).iter().zip(&self.mean).zip(&self.std).map(|((v, m), d)| (v - m) / d).collect();
+        let a = x[PARAMS];
+        x.into_iter().chain([a * a, a * a * a, 1.0]).collect()
+    }
+
+    /// Fits on `train`.
+    pub fn fit(train: &[&Sample]) -> Ridge {
+        let (mean, std) = column_stats(&train.iter().map(|s| features(s)).collect::<Vec<_>>());
+        let mut r = Ridge { mean, std, coef: Vec::new() };
+        let rows: Vec<Vec<f64>> = train.iter().map(|s| r.row(s)).collect();
+        let k = rows.first().map_or(0, |x| x.len());
+        let mut ata = nalgebra::DMatrix::<f64>::zeros(k, k);
+        let mut aty = nalgebra::DMatrix::<f64>::zeros(k, 3);
+        for (x, s) in rows.iter().zip(train) {
+            for i in 0..k {
+                for j in 0..k {
+                    ata[(i, j)] += x[i] * x[j];
+                }
+                for o in 0..3 {
+                    aty[(i, o)] += x[i] * s.target[o];
+                }
+            }
+        }
+        for i in 0..k {
+            ata[(i, i)] += 1e-3 * train.len() as f64;
+        }
+        let solved = ata.cholesky().map(|c| c.solve(&aty)).unwrap_or_else(|| nalgebra::DMatrix::zeros(k, 3));
+        r.coef = (0..k).map(|i| [solved[(i, 0)], solved[(i, 1)], solved[(i, 2)]]).collect();
+        r
+    }
+
+    /// Predicts one row.
+    pub fn predict(&self, s: &Sample) -> [f64; 3] {
+        let x = self.row(s);
+        let mut out = [0.0; 3];
+        for (xi, c) in x.iter().zip(&self.coef) {
+            for o in 0..3 {
+                out[o] += xi * c[o];
+            }
+        }
+        out
+    }
+}
+
+/// A trained ensemble: the two files and what training saw.
+pub struct Trained {
+    /// `surrogate.json`.
+    pub json: String,
+    /// `surrogate.safetensors`.
+    pub safetensors: Vec<u8>,
+    /// Held-out scores of the network and the baselines: ("network" | "knn" | "ridge", scores).
+    pub scores: Vec<(String, Scores)>,
+    /// Member 0's learning curves.
+    pub curve: Curve,
+    /// Rows used for training and held out.
+    pub rows: (usize, usize),
+    /// Shapes held out.
+    pub test_shapes: BTreeSet<String>,
+    /// Training wall time (s).
+    pub seconds: f64,
+}
+
+/// Trains the ensemble on `samples` (rows of a data set whose hash is `dataset_hash`).
+pub fn train(samples: &[Sample], o: &TrainOptions, dataset_hash: &str) -> Result<Trained, SurrogateError> {
+    let start = std::time::Instant::now();
+    let bad = |s: String| Err(SurrogateError::Metadata(s));
+    if samples.iter().any(|s| s.params.len() != PARAMS) {
+        return bad(format!("every sample needs a {PARAMS}-entry design vector"));
+    }
+    if o.batch < 2 || o.epochs == 0 || o.members == 0 || o.hidden.is_empty() {
+        return bad("batch must be at least 2 and epochs, members and layers at least 1".into());
+    }
+    let test_shapes = split_shapes(samples, o.test_fraction, o.seed);
+    let (test, trainset): (Vec<&Sample>, Vec<&Sample>) = samples.iter().partition(|s| test_shapes.contains(&s.shape_id));
+    if trainset.len() < o.batch.min(8) || test.is_empty() {
+        return bad(format!("{} training and {} held-out rows are too few", trainset.len(), test.len()));
+    }
+    let x_rows: Vec<Vec<f64>> = trainset.iter().map(|s| features(s)).collect();
+    let y_rows: Vec<Vec<f64>> = trainset.iter().map(|s| s.target.to_vec()).collect();
+    let (x_mean, x_std) = column_stats(&x_rows);
+    let (y_mean, y_std) = column_stats(&y_rows);
+    let x_train = to_tensor(&x_rows, &x_mean, &x_std)?;
+    let y_train = to_tensor(&y_rows, &y_mean, &y_std)?;
+    let x_test = to_tensor(&test.iter().map(|s| features(s)).collect::<Vec<_>>(), &x_mean, &x_std)?;
+    let y_test = to_tensor(&test.iter().map(|s| s.target.to_vec()).collect::<Vec<_>>(), &y_mean, &y_std)?;
+    let widths: Vec<usize> = std::iter::once(INPUTS).chain(o.hidden.iter().copied()).chain([OUTPUTS.len()]).collect();
+    let mse = |net: &Net, x: &Tensor, y: &Tensor| -> candle_core::Result<f64> {
+        net.forward(x, false)?.sub(y)?.sqr()?.mean_all()?.to_scalar::<f32>().map(f64::from)
+    };
+
+    let mut tensors: BTreeMap<String, Tensor> = BTreeMap::new();
+    let mut curve = Curve::default();
+    for member in 0..o.members {
+        let mut rng = ChaCha8Rng::seed_from_u64(o.seed.wrapping_mul(1000).wrapping_add(member as u64));
+        let net = Net::new(&widths, &mut rng)?;
+        let mut opt = AdamW::new(net.vars(), ParamsAdamW { lr: o.lr, weight_decay: 0.0, ..ParamsAdamW::default() })?;
+        let mut order: Vec<u32> = (0..trainset.len() as u32).collect();
+        for epoch in 0..o.epochs {
+            opt.set_learning_rate(o.lr_at(epoch));
+            order.shuffle(&mut rng);
+            for chunk in order.chunks(o.batch) {
+                if chunk.len() < 2 {
+                    continue; // batch norm needs two rows
+                }
+                let idx = Tensor::from_vec(chunk.to_vec(), chunk.len(), &Device::Cpu)?;
+                let (xb, yb) = (x_train.index_select(&idx, 0)?, y_train.index_select(&idx, 0)?);
+                let loss = net.forward(&xb, true)?.sub(&yb)?.sqr()?.mean_all()?;
+                opt.backward_step(&loss)?;
+            }
+            if member == 0 {
+                curve.train.push(mse(&net, &x_train, &y_train)?);
+                curve.test.push(mse(&net, &x_test, &y_test)?);
+            }
+        }
+        for (l, (w, b)) in net.folded()?.into_iter().enumerate() {
+            tensors.insert(tensor_name(member, l, "weight"), w);
+            tensors.insert(tensor_name(member, l, "bias"), b);
+        }
+    }
+    let safetensors = safetensors::tensor::serialize(tensors.iter().map(|(k, v)| (k.as_str(), v)), None)
+        .map_err(|e| SurrogateError::Weights(e.to_string()))?;
+    let seconds = start.elapsed().as_secs_f64();
+
+    let mut meta = Metadata {
+        format: FORMAT.to_string(),
+        layout_version: LAYOUT_VERSION,
+        hidden: o.hidden.clone(),
+        activation: "tanh".into(),
+        members: o.members,
+        input_mean: x_mean,
+        input_std: x_std,
+        output_mean: y_mean,
+        output_std: y_std,
+        training: serde_json::Value::Null,
+        test_shapes: test_shapes.iter().cloned().collect(),
+        weights_fnv64: fnv64(&safetensors),
+    };
+    // Score the saved files, not the training graph: what ships is what is measured.
+    let model = Surrogate::from_bytes(&serde_json::to_string(&meta).expect("serialisable"), &safetensors)?;
+    let inputs: Vec<(&[f64], f64)> = test.iter().map(|s| (s.params.as_slice(), s.aoa_deg)).collect();
+    let net_pred: Vec<[f64; 3]> = model.predict(&inputs)?.iter().map(|p| [p.cd, p.cl, p.cm]).collect();
+    let knn: Vec<[f64; 3]> = test.iter().map(|s| knn_predict(&trainset, s, 5)).collect();
+    let ridge = Ridge::fit(&trainset);
+    let lin: Vec<[f64; 3]> = test.iter().map(|s| ridge.predict(s)).collect();
+    let scores = vec![
+        ("network".to_string(), score(&test, &net_pred)),
+        ("knn".to_string(), score(&test, &knn)),
+        ("ridge".to_string(), score(&test, &lin)),
+    ];
+    let net_scores = &scores[0].1;
+    meta.training = serde_json::json!({
+        "optimizer": "Adam", "lr": o.lr, "batch": o.batch, "epochs": o.epochs, "warmup_epochs": o.warmup,
+        "schedule": format!("{:?}", o.schedule), "loss": "MSE on normalised Cd, Cl, Cm", "seed": o.seed,
+        "test_fraction": o.test_fraction, "dataset_fnv64": dataset_hash,
+        "train_rows": trainset.len(), "test_rows": test.len(), "seconds": seconds,
+        "held_out": {"r2_cd": net_scores.r2[0], "r2_cl": net_scores.r2[1], "r2_cm": net_scores.r2[2], "ld_error": net_scores.ld_error},
+    });
+    let json = serde_json::to_string_pretty(&meta).expect("serialisable");
+    Ok(Trained {
+        json,
+        safetensors,
+        scores,
+        curve,
+        rows: (trainset.len(), test.len()),
+        test_shapes,
+        seconds,
+    })
+}
+
+/// `models/surrogate-report.md`.
+pub fn report(t: &Trained, o: &TrainOptions, dataset_rows: usize, command: &str) -> String {
+    let mut s = format!(
+        "# Surrogate report\n\nGenerated by `{command}` from `models/dataset/cfd.csv` ({dataset_rows} rows). Held out: {} \
+         shapes ({} rows), never seen in training; trained on {} rows. Ensemble of {} members, hidden {:?}, tanh, batch \
+         norm folded; Adam lr {}, batch {}, {} warm-up epochs, {} epochs, {:?} schedule, seed {}. Training time: {:.1} s \
+         on this machine.\n\n## Held-out accuracy\n\n| model | R^2 Cd | R^2 Cl | R^2 Cm | L/D error |\n|---|---|---|---|---|\n",
+        t.test_shapes.len(),
+        t.rows.1,
+        t.rows.0,
+        o.members,
+        o.hidden,
+        o.lr,
+        o.batch,
+        o.warmup,
+        o.epochs,
+        o.schedule,
+        o.seed,
+        t.seconds
+    );
+    for (name, sc) in &t.scores {
+        let _ = writeln!(
+            s,
+            "| {name} | {:.4} | {:.4} | {:.4} | {:.1} % |",
+            sc.r2[0],
+            sc.r2[1],
+            sc.r2[2],
+            100.0 * sc.ld_error
+        );
+    }
+    let _ = writeln!(s, "\nL/D error = mean |predicted - CFD L/D| / mean |CFD L/D| over the held-out rows.\n\n## L/D error per angle\n");
+    let _ = writeln!(s, "| AoA (deg) | rows | network | knn | ridge |\n|---|---|---|---|---|");
+    for (i, (a, _, n)) in t.scores[0].1.ld_error_by_angle.iter().enumerate() {
+        let cell = |k: usize| t.scores[k].1.ld_error_by_angle.get(i).map_or("-".into(), |e| format!("{:.1} %", 100.0 * e.1));
+        let _ = writeln!(s, "| {a} | {n} | {} | {} | {} |", cell(0), cell(1), cell(2));
+    }
+    let _ = writeln!(s, "\n## Learning curve (member 0, MSE of normalised outputs)\n\n| epoch | train | held out |\n|---|---|---|");
+    let n = t.curve.train.len();
+    for e in (0..n).filter(|e| e % 10 == 9 || *e == 0 || *e + 1 == n) {
+        let _ = writeln!(s, "| {} | {:.5} | {:.5} |", e + 1, t.curve.train[e], t.curve.test[e]);
+    }
+    s
+}

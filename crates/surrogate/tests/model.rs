@@ -1,0 +1,94 @@
+//! The surrogate's machinery on a synthetic, known function (not CFD): training learns it, the
+//! saved files round-trip, the gradient matches finite differences, bad files are refused.
+#![cfg(feature = "train")]
+
+use glidewright_hull::PARAMS;
+use glidewright_surrogate::train::{self, Sample, Schedule, TrainOptions};
+use glidewright_surrogate::{Surrogate, SurrogateError};
+use rand::{Rng as _, SeedableRng as _};
+
+/// 60 shapes x 5 angles of a smooth function of two design entries and the angle.
+fn synthetic() -> Vec<Sample> {
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
+    let mut out = Vec::new();
+    for shape in 0..60 {
+        let params: Vec<f64> = (0..PARAMS).map(|_| rng.random_range(-0.05..0.05)).collect();
+        for aoa in [-10.0, -5.0, 0.0, 5.0, 10.0] {
+            let a: f64 = aoa;
+            let cd = 0.1 + 4.0 * params[0] * params[0] + 0.0004 * a * a;
+            let cl = 0.06 * a + 2.0 * params[1];
+            let cm = 0.01 * a - params[2];
+            out.push(Sample { shape_id: format!("s{shape}"), params: params.clone(), aoa_deg: a, target: [cd, cl, cm] });
+        }
+    }
+    out
+}
+
+fn options() -> TrainOptions {
+    TrainOptions { members: 2, epochs: 120, lr: 0.01, batch: 32, schedule: Schedule::Cosine, ..TrainOptions::paper() }
+}
+
+#[test]
+fn training_learns_a_smooth_function_and_the_files_round_trip() {
+    let samples = synthetic();
+    let t = train::train(&samples, &options(), "test").unwrap();
+    let net = &t.scores[0].1;
+    eprintln!("network {:?}\nknn {:?}\nridge {:?}", net, t.scores[1].1, t.scores[2].1);
+    assert!(net.r2[1] > 0.9, "R^2 of Cl {:?}", net.r2);
+    assert!(net.r2[0] > 0.7, "R^2 of Cd {:?}", net.r2);
+    // The held-out shapes were not trained on, and the saved metadata says which they are.
+    let model = Surrogate::from_bytes(&t.json, &t.safetensors).unwrap();
+    assert_eq!(model.meta.test_shapes.len(), t.test_shapes.len());
+    assert!(t.rows.0 + t.rows.1 == samples.len());
+    // Deterministic for a seed.
+    let again = train::train(&samples, &options(), "test").unwrap();
+    assert_eq!(again.safetensors, t.safetensors);
+    // Batched and one-by-one inference agree.
+    let batch: Vec<(&[f64], f64)> = samples[..8].iter().map(|s| (s.params.as_slice(), s.aoa_deg)).collect();
+    let all = model.predict(&batch).unwrap();
+    for (i, b) in batch.iter().enumerate() {
+        let one = model.predict(&[*b]).unwrap()[0];
+        assert!((one.ld - all[i].ld).abs() < 1e-5 * (1.0 + one.ld.abs()));
+    }
+}
+
+#[test]
+fn the_gradient_of_ld_matches_finite_differences() {
+    let samples = synthetic();
+    let t = train::train(&samples, &TrainOptions { epochs: 30, ..options() }, "test").unwrap();
+    let model = Surrogate::from_bytes(&t.json, &t.safetensors).unwrap();
+    let params = samples[0].params.clone();
+    let aoa = 4.0;
+    let (ld, grad, grad_aoa) = model.ld_gradient(&params, aoa).unwrap();
+    let ld_at = |p: &[f64], a: f64| model.predict(&[(p, a)]).unwrap()[0].ld;
+    assert!((ld - ld_at(&params, aoa)).abs() < 1e-4 * ld.abs().max(1.0));
+    let fd_aoa = (ld_at(&params, aoa + 0.05) - ld_at(&params, aoa - 0.05)) / 0.1;
+    assert!((fd_aoa - grad_aoa).abs() < 2e-2 * fd_aoa.abs().max(0.1), "d/daoa {grad_aoa} vs {fd_aoa}");
+    for i in [0, 1, 2, 50] {
+        let h = 2e-3;
+        let (mut up, mut down) = (params.clone(), params.clone());
+        up[i] += h;
+        down[i] -= h;
+        let fd = (ld_at(&up, aoa) - ld_at(&down, aoa)) / (2.0 * h);
+        assert!((fd - grad[i]).abs() < 3e-2 * fd.abs().max(1.0), "d/dp{i} {} vs {fd}", grad[i]);
+    }
+}
+
+#[test]
+fn bad_files_and_inputs_are_refused() {
+    let t = train::train(&synthetic(), &TrainOptions { epochs: 2, ..options() }, "test").unwrap();
+    // A flipped byte in the weights.
+    let mut corrupted = t.safetensors.clone();
+    let n = corrupted.len();
+    corrupted[n - 10] ^= 0x40;
+    assert!(matches!(Surrogate::from_bytes(&t.json, &corrupted), Err(SurrogateError::Weights(_))));
+    // Another design-vector layout.
+    let other = t.json.replace("\"layout_version\": 1", "\"layout_version\": 2");
+    assert!(matches!(Surrogate::from_bytes(&other, &t.safetensors), Err(SurrogateError::Layout(2))));
+    assert!(matches!(Surrogate::from_bytes("{", &t.safetensors), Err(SurrogateError::Metadata(_))));
+    let model = Surrogate::from_bytes(&t.json, &t.safetensors).unwrap();
+    let short = vec![0.0; 10];
+    assert!(model.predict(&[(&short, 0.0)]).is_err());
+    let nan = vec![f64::NAN; PARAMS];
+    assert!(model.predict(&[(&nan, 0.0)]).is_err());
+}
