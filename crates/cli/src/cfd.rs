@@ -569,15 +569,20 @@ fn reproduce(shape_id: &str, aoa: f64, data: &Path, as_json: bool) -> Result<()>
 /// experimental values; Re 100 from the standard curve).
 const SPHERE_EXPERIMENT: [(f64, f64); 5] = [(100.0, 1.09), (8.4e3, 0.40), (1.56e4, 0.44), (1e5, 0.46), (2.3e5, 0.41)];
 
+/// `turbulence`: comma-separated models, each run at every Reynolds number (one pool of jobs).
 /// `wedge_tu`: run the axisymmetric wedge with this freestream turbulence intensity.
 fn sphere(re: &str, level: &str, turbulence: &str, iterations: usize, wedge_tu: Option<f64>, workers: usize) -> Result<()> {
     let level = parse_level(level)?;
-    let wedge_model = match wedge_tu {
-        Some(_) => Some(WedgeModel::by_name(turbulence).with_context(|| {
-            format!("--turbulence on the wedge must be laminar, kOmegaSST, kOmegaSSTLM or kkLOmega, not '{turbulence}'")
-        })?),
-        None => None,
-    };
+    let models: Vec<&str> = turbulence.split(',').map(str::trim).collect();
+    for m in &models {
+        match wedge_tu {
+            Some(_) if WedgeModel::by_name(m).is_none() => {
+                bail!("--turbulence on the wedge must be laminar, kOmegaSST, kOmegaSSTLM or kkLOmega, not '{m}'")
+            }
+            None if Turbulence::by_name(m).is_none() => bail!("--turbulence must be kOmegaSST or laminar, not '{m}'"),
+            _ => {}
+        }
+    }
     let res: Vec<f64> = re
         .split(',')
         .map(|r| r.trim().parse::<f64>().ok().filter(|v| *v > 0.0))
@@ -586,46 +591,51 @@ fn sphere(re: &str, level: &str, turbulence: &str, iterations: usize, wedge_tu: 
     let d = 0.1;
     let hull = glidewright_hull::Ellipsoid { length: d, width: d, height: d, resolution: 8 }.mesh();
     let tmp = tempfile::tempdir()?;
-    let queue = std::sync::Mutex::new(res.iter().copied().enumerate().collect::<Vec<_>>());
+    let jobs: Vec<(usize, &str, f64)> =
+        models.iter().flat_map(|&m| res.iter().map(move |&r| (m, r))).enumerate().map(|(i, (m, r))| (i, m, r)).collect();
+    let queue = std::sync::Mutex::new(jobs);
     let results = std::sync::Mutex::new(Vec::new());
     std::thread::scope(|scope| {
         for _ in 0..workers.max(1) {
             scope.spawn(|| loop {
-                let Some((i, re)) = queue.lock().unwrap().pop() else { break };
-                let physics = PhysicsArgs {
-                    speed: re * Flow::default().nu / d,
-                    rho: Flow::default().rho,
-                    nu: Flow::default().nu,
-                    turbulence: turbulence.to_string(),
-                    iterations,
-                };
-                let dir = tmp.path().join(format!("re{i}"));
-                let r = match (wedge_model, wedge_tu) {
-                    (Some(model), Some(tu)) => {
+                let Some((i, model, re)) = queue.lock().unwrap().pop() else { break };
+                let dir = tmp.path().join(format!("case{i}"));
+                let r = match wedge_tu {
+                    Some(tu) => {
+                        let model = WedgeModel::by_name(model).expect("checked");
                         let case = SphereWedge { diameter: d, re, model, tu, iterations, flow: Flow::default() };
                         let start = std::time::Instant::now();
                         case.run(&dir)
                             .map(|(r, cells)| json!({"cells": cells, "seconds": start.elapsed().as_secs_f64(), "angles": [r]}))
                             .map_err(anyhow::Error::from)
                     }
-                    _ => physics.settings(&hull, level).and_then(|mut s| {
-                        s.refs.area = std::f64::consts::PI * d * d / 4.0;
-                        s.refs.length = d;
-                        run_hull(&hull, &s, &[0.0], &dir)
-                    }),
+                    None => {
+                        let physics = PhysicsArgs {
+                            speed: re * Flow::default().nu / d,
+                            rho: Flow::default().rho,
+                            nu: Flow::default().nu,
+                            turbulence: model.to_string(),
+                            iterations,
+                        };
+                        physics.settings(&hull, level).and_then(|mut s| {
+                            s.refs.area = std::f64::consts::PI * d * d / 4.0;
+                            s.refs.length = d;
+                            run_hull(&hull, &s, &[0.0], &dir)
+                        })
+                    }
                 };
-                results.lock().unwrap().push((re, r));
+                results.lock().unwrap().push((model, re, r));
             });
         }
     });
     let mut results = results.into_inner().unwrap();
-    results.sort_by(|a, b| a.0.total_cmp(&b.0));
+    results.sort_by(|a, b| a.0.cmp(b.0).then(a.1.total_cmp(&b.1)));
     let mesh = match wedge_tu {
         Some(tu) => format!("wedge, Tu {} %", tu * 100.0),
         None => level.name.to_string(),
     };
-    println!("| Re | physics | mesh | cells | Cd | experiment | error | converged | wall time |\n|---|---|---|---|---|---|---|---|---|");
-    for (re, r) in results {
+    println!("| Re | physics | mesh | cells | iterations | Cd | experiment | error | converged | wall time |\n|---|---|---|---|---|---|---|---|---|---|");
+    for (model, re, r) in results {
         let expt = SPHERE_EXPERIMENT.iter().find(|(x, _)| (x / re - 1.0).abs() < 0.01).map(|e| e.1);
         match r {
             Ok(v) => {
@@ -636,13 +646,15 @@ fn sphere(re: &str, level: &str, turbulence: &str, iterations: usize, wedge_tu: 
                     None => ("-".into(), "-".into()),
                 };
                 println!(
-                    "| {re} | {turbulence} | {mesh} | {} | {cd:.3} | {e} | {err} | {} | {:.0} s |",
+                    "| {re} | {model} | {mesh} | {} | {}{} | {cd:.3} | {e} | {err} | {} | {:.0} s |",
                     v["cells"],
+                    a["iterations"],
+                    if a["retried"] == true { " (retried)" } else { "" },
                     a["converged"],
                     v["seconds"].as_f64().unwrap_or(0.0)
                 );
             }
-            Err(e) => println!("| {re} | {turbulence} | {mesh} | failed: {e:#} | | | | | |"),
+            Err(e) => println!("| {re} | {model} | {mesh} | failed: {e:#} | | | | | | |"),
         }
     }
     Ok(())
