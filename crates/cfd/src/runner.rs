@@ -22,7 +22,7 @@ use glidewright_hull::{ShapeSpace, TriMesh, LAYOUT_VERSION, PARAMS};
 use serde::{Deserialize, Serialize};
 
 use crate::case::{CaseSettings, Turbulence};
-use crate::run::{self, OPENFOAM_VERSION};
+use crate::run::{self, CfdError, OPENFOAM_VERSION};
 use crate::{AngleResult, Flow, MeshLevel, References};
 
 /// What to run: the settings every case shares, and the shapes with their angles.
@@ -80,6 +80,10 @@ pub enum RunnerError {
     /// An output CSV exists with other columns.
     #[error("{0} has other columns than this build writes; move it aside or merge it")]
     Columns(PathBuf),
+    /// OpenFOAM could not be run or its files not written: a problem of the machine, not of a
+    /// case, so the run stops and its jobs stay pending.
+    #[error("stopped, jobs left pending: {0}")]
+    Machine(String),
     /// Reading or writing files failed.
     #[error("{0}")]
     Io(#[from] std::io::Error),
@@ -466,6 +470,8 @@ pub fn run_manifest(
         let t0 = Instant::now();
         let meshed = match run::mesh_case(&dir, &hull, &settings, angles[0]) {
             Ok(m) => m,
+            // The machine, not the shape: stop, so the jobs stay pending.
+            Err(e @ (CfdError::Spawn { .. } | CfdError::Io(_))) => return Err(RunnerError::Machine(e.to_string())),
             Err(e) => {
                 for &a in angles {
                     fail(job, a, "mesh", &e.to_string())?;
@@ -488,6 +494,7 @@ pub fn run_manifest(
                     report(job, a, &format!("cd {:.4} cl {:.4} in {solve_s:.0} s", r.cd, r.cl));
                     summary.push(serde_json::to_value(&r).unwrap_or_default());
                 }
+                Err(e @ (CfdError::Spawn { .. } | CfdError::Io(_))) => return Err(RunnerError::Machine(e.to_string())),
                 Err(e) => fail(job, a, "solve", &e.to_string())?,
             }
         }

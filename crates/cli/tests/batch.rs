@@ -109,3 +109,18 @@ fn a_killed_batch_resumes_with_nothing_lost_or_duplicated() {
     assert_eq!(summary["rows"], 0, "{summary}");
     assert_eq!(summary["skipped"], 7);
 }
+
+#[test]
+fn a_machine_without_openfoam_stops_the_batch_and_leaves_its_jobs_pending() {
+    let dir = tempfile::tempdir().unwrap();
+    let manifest = write_manifest(dir.path());
+    let out = dir.path().join("out");
+    let run = batch(&manifest, &out).env("PATH", "/nonexistent").output().unwrap();
+    assert!(!run.status.success());
+    let stderr = String::from_utf8_lossy(&run.stderr);
+    assert!(stderr.contains("jobs left pending") && stderr.contains("OpenFOAM"), "{stderr}");
+    // Nothing was recorded against the shapes but the STL refused before any meshing.
+    let failed = jobs_in(&out.join("failures.csv"));
+    assert!(failed.keys().all(|(id, _)| id == "broken"), "{failed:?}");
+    assert!(jobs_in(&out.join("cfd.csv")).is_empty());
+}
