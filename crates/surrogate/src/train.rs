@@ -256,8 +256,8 @@ pub fn knn_predict(train: &[&Sample], query: &Sample, k: usize) -> [f64; 3] {
     let k = k.min(near.len());
     let mut out = [0.0; 3];
     for (_, s) in &near[..k] {
-        for j in 0..3 {
-            out[j] += s.target[j] / k as f64;
+        for (o, t) in out.iter_mut().zip(s.target) {
+            *o += t / k as f64;
         }
     }
     out
