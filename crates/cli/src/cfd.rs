@@ -252,6 +252,9 @@ pub enum CfdCommand {
         /// Workers (default: the cores).
         #[arg(long, default_value_t = default_workers())]
         workers: usize,
+        /// Mesh level (default: the manifest's).
+        #[arg(long)]
+        level: Option<String>,
     },
     /// Sphere validation: Cd of a sphere (D = 0.1 m, seawater) at several Reynolds numbers
     /// against the standard drag curve.
@@ -483,10 +486,14 @@ pub fn run(cmd: CfdCommand) -> Result<()> {
             from,
             manifest,
             workers,
+            level,
         } => {
             let text = std::fs::read_to_string(&manifest).with_context(|| format!("reading {}", manifest.display()))?;
             let mut m = Manifest::from_json(&text)?;
             m.shapes = m.shapes.into_iter().skip(from).take(shapes).collect();
+            if let Some(level) = level {
+                m.mesh_level = parse_level(&level)?.name.to_string();
+            }
             if m.shapes.is_empty() {
                 bail!("the manifest has no shapes past the first {from}");
             }
