@@ -12,6 +12,9 @@ use glidewright_hull::{Library, ShapeSpace, LAYOUT_VERSION};
 use crate::runner::{Manifest, ShapeJob};
 use crate::Flow;
 
+/// The data set's mesh level: the mesh study's choice (docs/cfd.md, "Validation 2").
+pub const DATASET_LEVEL: &str = "fine";
+
 /// What the campaign covers.
 #[derive(Clone, Debug)]
 pub struct CampaignOptions {

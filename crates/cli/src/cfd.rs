@@ -6,7 +6,7 @@ use std::path::{Path, PathBuf};
 use anyhow::{bail, Context, Result};
 use clap::{Args, Subcommand};
 use glidewright_cfd::case::{CaseSettings, Turbulence};
-use glidewright_cfd::campaign::{self, CampaignOptions};
+use glidewright_cfd::campaign::{self, CampaignOptions, DATASET_LEVEL};
 use glidewright_cfd::runner::{self, Manifest, RunOptions};
 use glidewright_cfd::dataset;
 use glidewright_cfd::wedge::{SphereWedge, WedgeModel};
@@ -291,9 +291,6 @@ pub enum CfdCommand {
         from: Vec<PathBuf>,
     },
 }
-
-/// The data set's mesh level: the mesh study's choice (docs/cfd.md).
-pub const DATASET_LEVEL: &str = "fine";
 
 /// One worker per core.
 pub fn default_workers() -> usize {
