@@ -32,6 +32,23 @@ pub struct CaseSettings {
     pub half_domain: bool,
 }
 
+impl CaseSettings {
+    /// The pipeline's standard settings for `hull` (references from the hull, the recipe's
+    /// relaxation 0.9 / 0.7, half domain): what the data set and `cfd run` use.
+    pub fn standard(flow: Flow, mesh: MeshLevel, hull: &TriMesh, iterations: usize, turbulence: Turbulence) -> CaseSettings {
+        CaseSettings {
+            flow,
+            mesh,
+            refs: References::for_hull(hull),
+            iterations,
+            relax_u: 0.9,
+            relax_turb: 0.7,
+            turbulence,
+            half_domain: true,
+        }
+    }
+}
+
 /// The physics model of a case.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Turbulence {

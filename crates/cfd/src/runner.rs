@@ -23,7 +23,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::case::{CaseSettings, Turbulence};
 use crate::run::{self, CfdError, OPENFOAM_VERSION};
-use crate::{AngleResult, Flow, MeshLevel, References};
+use crate::{AngleResult, Flow, MeshLevel};
 
 /// What to run: the settings every case shares, and the shapes with their angles.
 #[derive(Clone, Debug, Serialize, Deserialize)]
@@ -145,16 +145,7 @@ impl Manifest {
     /// Case settings for one hull.
     pub fn settings(&self, hull: &TriMesh) -> Result<CaseSettings, RunnerError> {
         let (mesh, turbulence) = self.settings_for_mesh()?;
-        Ok(CaseSettings {
-            flow: self.flow,
-            mesh,
-            refs: References::for_hull(hull),
-            iterations: self.iterations,
-            relax_u: 0.9,
-            relax_turb: 0.7,
-            turbulence,
-            half_domain: true,
-        })
+        Ok(CaseSettings::standard(self.flow, mesh, hull, self.iterations, turbulence))
     }
 
     /// Every (shape, angle) job, in order.

@@ -11,7 +11,7 @@ use glidewright_cfd::runner::{self, Manifest, RunOptions};
 use glidewright_cfd::dataset;
 use glidewright_cfd::wedge::{SphereWedge, WedgeModel};
 use glidewright_hull::{Library, ShapeSpace};
-use glidewright_cfd::{run, Flow, MeshLevel, References};
+use glidewright_cfd::{run, Flow, MeshLevel};
 use glidewright_hull::formats::{self, Units};
 use glidewright_hull::TriMesh;
 use serde_json::json;
@@ -50,20 +50,12 @@ impl PhysicsArgs {
         if self.iterations < 20 {
             bail!("--iterations must be at least 20");
         }
-        Ok(CaseSettings {
-            flow: Flow {
-                rho: self.rho,
-                nu: self.nu,
-                speed: self.speed,
-            },
-            mesh: level,
-            refs: References::for_hull(hull),
-            iterations: self.iterations,
-            relax_u: 0.9,
-            relax_turb: 0.7,
-            turbulence,
-            half_domain: true,
-        })
+        let flow = Flow {
+            rho: self.rho,
+            nu: self.nu,
+            speed: self.speed,
+        };
+        Ok(CaseSettings::standard(flow, level, hull, self.iterations, turbulence))
     }
 }
 
