@@ -51,29 +51,8 @@ impl Flow {
     }
 }
 
-/// Reference quantities of the coefficients. L/D does not depend on them.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
-pub struct References {
-    /// Reference area (m^2); default volume^(2/3).
-    pub area: f64,
-    /// Reference length (m); default the hull length.
-    pub length: f64,
-    /// Moment centre (m); default the centre of the hull's bounding box.
-    pub moment_centre: [f64; 3],
-}
-
-impl References {
-    /// The defaults for a hull: volume^(2/3), its length, its bounding-box centre.
-    pub fn for_hull(hull: &glidewright_hull::TriMesh) -> References {
-        let m = hull.measures();
-        let (lo, hi) = hull.bounds().unwrap_or(([0.0; 3], [0.0; 3]));
-        References {
-            area: m.volume.max(0.0).powf(2.0 / 3.0),
-            length: m.length,
-            moment_centre: [0, 1, 2].map(|k| 0.5 * (lo[k] + hi[k]) as f64),
-        }
-    }
-}
+/// Reference quantities of the coefficients (owned by the hull crate: the browser needs them too).
+pub use glidewright_hull::References;
 
 /// Mesh resolution: background cell size and refinement levels.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]

@@ -1,11 +1,12 @@
 //! `glidewright`: the native lab. Argument parsing and glue only; the work lives in the
 //! library crates (`glidewright-hull`, `glidewright-basefit`, `glidewright-cfd`,
-//! `glidewright-surrogate`). Exit code 0 on success, 1 on
+//! `glidewright-surrogate`, `glidewright-dynamics`, `glidewright-design`). Exit code 0 on success, 1 on
 //! any error (printed as one readable chain on stderr), 2 on bad usage (clap).
 
 mod cfd;
 mod serve;
 mod shapes;
+mod simulate;
 mod slurm;
 mod surrogate;
 
@@ -80,6 +81,8 @@ enum Command {
         #[arg(long, default_value = "models")]
         model: PathBuf,
     },
+    /// Fly a design (or Graver's Slocum) from rest into its steady glide, or through dive cycles.
+    Simulate(simulate::SimulateArgs),
     /// Serve the browser designer (www/ and models/) with correct MIME types.
     Serve {
         /// Folder with index.html.
@@ -125,6 +128,7 @@ fn main() {
             seed,
         }),
         Command::Eval { model } => surrogate::eval(&model),
+        Command::Simulate(args) => simulate::run(&args),
     };
     if let Err(e) = result {
         eprintln!("error: {e:#}");

@@ -331,7 +331,7 @@ fn fit_report(lib: &Library, space: &ShapeSpace, opts: FitOptions, seconds: f64)
     r
 }
 
-fn read_design(path: &Path) -> Result<DesignFile> {
+pub(crate) fn read_design(path: &Path) -> Result<DesignFile> {
     let text = std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
     DesignFile::from_json(&text).with_context(|| format!("{} is not a usable design", path.display()))
 }

@@ -64,11 +64,18 @@ pub fn train(a: &TrainArgs) -> Result<()> {
     Ok(())
 }
 
+/// Loads `surrogate.json` and `surrogate.safetensors` from the folder `model`.
+pub fn load(model: &Path) -> Result<Surrogate> {
+    let json_path = model.join("surrogate.json");
+    let json = std::fs::read_to_string(&json_path).with_context(|| format!("reading {} (train one with `glidewright train`)", json_path.display()))?;
+    let weights_path = model.join("surrogate.safetensors");
+    let weights = std::fs::read(&weights_path).with_context(|| format!("reading {}", weights_path.display()))?;
+    Surrogate::from_bytes(&json, &weights).with_context(|| format!("the surrogate model in {} is unusable", model.display()))
+}
+
 /// JSON lines in, JSON lines out; a bad line gets an error line and the stream goes on.
 pub fn eval(model: &Path) -> Result<()> {
-    let json = std::fs::read_to_string(model.join("surrogate.json")).with_context(|| format!("reading {}", model.join("surrogate.json").display()))?;
-    let weights = std::fs::read(model.join("surrogate.safetensors"))?;
-    let surrogate = Surrogate::from_bytes(&json, &weights).context("the surrogate model is unusable")?;
+    let surrogate = load(model)?;
     let space = ShapeSpace::default();
     let stdout = std::io::stdout();
     let mut out = stdout.lock();

@@ -35,5 +35,5 @@ pub use cage::{Cage, LAYOUT_VERSION, PARAMS};
 pub use design::{DesignFile, DesignFileError};
 pub use ellipsoid::Ellipsoid;
 pub use library::{BaseShape, ConvexHull, Library, LibraryError};
-pub use mesh::{Measures, TriMesh, Vec3};
+pub use mesh::{Measures, References, TriMesh, Vec3};
 pub use space::{DesignError, ShapeSpace};

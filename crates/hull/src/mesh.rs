@@ -118,6 +118,22 @@ impl TriMesh {
             .sum()
     }
 
+    /// Centroid of the enclosed volume (the centre of buoyancy), from the signed tetrahedra
+    /// each triangle makes with the origin; `None` for a mesh without volume.
+    pub fn volume_centroid(&self) -> Option<[f64; 3]> {
+        let mut moment = [0.0; 3];
+        let mut volume = 0.0;
+        for t in 0..self.triangles.len() {
+            let [a, b, c] = self.corners(t);
+            let v = dot(sub(a, [0.0; 3]), cross(sub(b, [0.0; 3]), sub(c, [0.0; 3]))) / 6.0;
+            volume += v;
+            for k in 0..3 {
+                moment[k] += v * (a[k] as f64 + b[k] as f64 + c[k] as f64) / 4.0;
+            }
+        }
+        (volume.abs() > 1e-12).then(|| moment.map(|m| m / volume))
+    }
+
     /// Area of triangle `t`.
     pub fn triangle_area(&self, t: usize) -> f64 {
         let [a, b, c] = self.corners(t);
@@ -231,6 +247,30 @@ impl TriMesh {
 }
 
 /// A unit cube, outward-oriented (for tests).
+/// Reference quantities of the coefficients. L/D does not depend on them.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct References {
+    /// Reference area (m^2); default volume^(2/3).
+    pub area: f64,
+    /// Reference length (m); default the hull length.
+    pub length: f64,
+    /// Moment centre (m); default the centre of the hull's bounding box.
+    pub moment_centre: [f64; 3],
+}
+
+impl References {
+    /// The defaults for a hull: volume^(2/3), its length, its bounding-box centre.
+    pub fn for_hull(hull: &TriMesh) -> References {
+        let m = hull.measures();
+        let (lo, hi) = hull.bounds().unwrap_or(([0.0; 3], [0.0; 3]));
+        References {
+            area: m.volume.max(0.0).powf(2.0 / 3.0),
+            length: m.length,
+            moment_centre: [0, 1, 2].map(|k| 0.5 * (lo[k] + hi[k]) as f64),
+        }
+    }
+}
+
 #[cfg(test)]
 pub(crate) fn unit_cube() -> TriMesh {
         let positions = (0..8)
@@ -265,5 +305,14 @@ mod tests {
         assert!((m.wetted_area - 6.0).abs() < 1e-12);
         assert!((m.frontal_area - 1.0).abs() < 1e-9);
         assert_eq!((m.length, m.span, m.height), (1.0, 1.0, 1.0));
+    }
+
+    #[test]
+    fn centroid_of_a_shifted_cube() {
+        let cube = unit_cube().map_positions(|p| [p[0] + 2.0, p[1] - 1.0, p[2]]);
+        let c = cube.volume_centroid().unwrap();
+        for (got, want) in c.iter().zip([2.5, -0.5, 0.5]) {
+            assert!((got - want).abs() < 1e-9, "{c:?}");
+        }
     }
 }

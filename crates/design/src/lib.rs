@@ -1,0 +1,14 @@
+//! The design layer of Glidewright: what a design vector means as a glider.
+//!
+//! Owns the joins between the lower crates that the lab (`glidewright` CLI) and the browser
+//! both need, so that neither writes them twice: a design's hull mesh and reference
+//! quantities (from `glidewright-hull`), its coefficients over AoA (from
+//! `glidewright-surrogate`) and its mass properties with the paper's hardware, ready for the
+//! dynamics (`glidewright-dynamics`).
+//!
+//! **Invariant:** compiles to wasm32; no IO, no threads, no native-only dependencies. Files,
+//! command lines and the DOM stay in the CLI and web crates.
+
+mod glider;
+
+pub use glider::{glider_for_design, DesignGlider, GliderError, TABLE_AOA_DEG};

@@ -1,0 +1,127 @@
+//! Steady-glide trim: the shifter position and ballast that hold a target angle of attack.
+
+use serde::{Deserialize, Serialize};
+
+use crate::model::{Glider, Hydrodynamics, G};
+
+/// A steady glide and the setpoints that hold it.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Trim {
+    /// Angle of attack (deg).
+    pub aoa_deg: f64,
+    /// Path angle from the horizontal (deg; negative descending). `tan` of it is `-D/L`
+    /// for a descent: the appendix's `tan(theta) = Cd / Cl`.
+    pub glide_angle_deg: f64,
+    /// Pitch (deg).
+    pub pitch_deg: f64,
+    /// Speed (m/s): the appendix's `v^2 = m0 g / sqrt(D^2 + L^2)` per unit speed squared.
+    pub speed: f64,
+    /// Horizontal and vertical velocity (m/s, up positive).
+    pub vx: f64,
+    /// Vertical velocity (m/s, up positive).
+    pub vz: f64,
+    /// Shifter setpoint (m).
+    pub shifter: f64,
+    /// Ballast setpoint (kg).
+    pub ballast: f64,
+    /// Net weight (kg).
+    pub net_weight: f64,
+}
+
+/// Why no trim holds the target.
+#[derive(Debug, thiserror::Error, PartialEq)]
+pub enum TrimError {
+    /// Zero net weight glides nowhere; NaN inputs are refused here too.
+    #[error("net weight must be a non-zero finite number of kg (got {0})")]
+    NetWeight(f64),
+    /// A NaN or infinite angle.
+    #[error("angle of attack must be finite (got {0})")]
+    Aoa(f64),
+    /// Lift and drag vanish at this angle.
+    #[error("no hydrodynamic force at {0} deg: cannot glide")]
+    NoForce(f64),
+    /// The moment balance needs the shifter beyond its stroke.
+    #[error("{aoa_deg} deg needs the shifter at {needed_mm:.1} mm, beyond its travel {min_mm:.0} to {max_mm:.0} mm")]
+    ShifterTravel {
+        /// The target.
+        aoa_deg: f64,
+        /// Where the balance puts the shifter.
+        needed_mm: f64,
+        /// Aft limit.
+        min_mm: f64,
+        /// Forward limit.
+        max_mm: f64,
+    },
+    /// The ballast for the net weight is beyond the engine's capacity.
+    #[error("net weight {net_weight} kg needs {ballast:.3} kg of ballast, beyond the engine's {min:.3} to {max:.3} kg")]
+    Ballast {
+        /// The requested net weight.
+        net_weight: f64,
+        /// The ballast it needs.
+        ballast: f64,
+        /// Engine minimum.
+        min: f64,
+        /// Engine maximum.
+        max: f64,
+    },
+}
+
+/// Solves the steady glide at `aoa_deg` with net weight `net_weight` kg (positive descends):
+/// force balance for the path and speed, then the moment balance (hydrodynamic, Munk and the
+/// shifter's weight), linear in the shifter position. The equations are the steady state of
+/// [`crate::simulate`]'s, so a run started from these setpoints settles here.
+pub fn trim(glider: &Glider, hydro: &dyn Hydrodynamics, aoa_deg: f64, net_weight: f64) -> Result<Trim, TrimError> {
+    if !net_weight.is_finite() || net_weight == 0.0 {
+        return Err(TrimError::NetWeight(net_weight));
+    }
+    if !aoa_deg.is_finite() {
+        return Err(TrimError::Aoa(aoa_deg));
+    }
+    let ballast = glider.ballast_for(net_weight);
+    let (lo, hi) = glider.ballast_range;
+    if !(lo - 1e-12..=hi + 1e-12).contains(&ballast) {
+        return Err(TrimError::Ballast { net_weight, ballast, min: lo, max: hi });
+    }
+    let aoa = aoa_deg.to_radians();
+    let unit = hydro.per_speed_squared(aoa);
+    let resultant = unit.lift.hypot(unit.drag);
+    if resultant <= 0.0 || !resultant.is_finite() {
+        return Err(TrimError::NoForce(aoa_deg));
+    }
+    // Hydrodynamic force V^2 (-D v + L n) (n: v turned 90 deg up) balances net weight m0 g:
+    // the path points along atan2(-D, L), turned half a circle when the glider rises.
+    let mut path = (-unit.drag).atan2(unit.lift);
+    if net_weight < 0.0 {
+        path += std::f64::consts::PI;
+    }
+    let path = (path + std::f64::consts::PI).rem_euclid(2.0 * std::f64::consts::PI) - std::f64::consts::PI;
+    let speed = (net_weight.abs() * G / resultant).sqrt();
+    let pitch = path + aoa;
+    let (u, w) = (speed * aoa.cos(), -speed * aoa.sin());
+    // Moment balance at zero pitch rate: hydro + Munk (-(m_normal - m_axial) u w) - shifter
+    // weight (x cos(pitch) - z sin(pitch)) = 0.
+    let munk = -(glider.added_mass_normal - glider.added_mass_axial) * u * w;
+    let hydro_moment = unit.moment * speed * speed;
+    let weight = glider.shifter_mass * G;
+    let shifter = (hydro_moment + munk + weight * glider.shifter_z * pitch.sin()) / (weight * pitch.cos());
+    let (min, max) = glider.shifter_range;
+    if !(min..=max).contains(&shifter) || !shifter.is_finite() {
+        return Err(TrimError::ShifterTravel {
+            aoa_deg,
+            needed_mm: shifter * 1000.0,
+            min_mm: min * 1000.0,
+            max_mm: max * 1000.0,
+        });
+    }
+    Ok(Trim {
+        aoa_deg,
+        glide_angle_deg: path.to_degrees(),
+        pitch_deg: pitch.to_degrees(),
+        speed,
+        vx: speed * path.cos(),
+        vz: speed * path.sin(),
+        shifter,
+        ballast,
+        net_weight,
+    })
+}
