@@ -1,31 +1,153 @@
-// Page glue only: events in, frames out. All state and geometry live in the wasm module.
+// Page glue only: events in, frames and plots out. State, geometry, the surrogate and the
+// glide dynamics live in the wasm module; this file draws what it returns.
 import init, { Designer } from './pkg/glidewright_web.js';
 
-const canvas = document.getElementById('view');
-const picker = document.getElementById('shape');
-const status = document.getElementById('status');
-const measures = document.getElementById('measures');
+const $ = (id) => document.getElementById(id);
+const canvas = $('view');
+const picker = $('shape');
+const status = $('status');
+const banner = $('error-banner');
+const aoaInput = $('aoa');
+const aoaRange = $('aoa-range');
+const netWeight = $('net-weight');
+const glideCanvas = $('glide');
+
+function showError(message) {
+  banner.textContent = message;
+  banner.hidden = !message;
+}
 
 function fail(message) {
   status.textContent = message;
   status.classList.add('error');
+  showError(message);
+}
+
+function fillList(dl, rows) {
+  dl.replaceChildren(...rows.flatMap(([k, v]) => {
+    const dt = document.createElement('dt'); dt.textContent = k;
+    const dd = document.createElement('dd'); dd.textContent = v;
+    return [dt, dd];
+  }));
 }
 
 function showMeasures(designer) {
   const m = JSON.parse(designer.measures_json());
-  const rows = [
+  fillList($('measures'), [
     ['Length', `${m.length.toFixed(3)} m`],
     ['Span', `${m.span.toFixed(3)} m`],
     ['Height', `${m.height.toFixed(3)} m`],
     ['Volume', `${(1000 * m.volume).toFixed(2)} L`],
     ['Wetted area', `${m.wetted_area.toFixed(3)} m²`],
     ['Frontal area', `${m.frontal_area.toFixed(4)} m²`],
-  ];
-  measures.replaceChildren(...rows.flatMap(([k, v]) => {
-    const dt = document.createElement('dt'); dt.textContent = k;
-    const dd = document.createElement('dd'); dd.textContent = v;
-    return [dt, dd];
-  }));
+  ]);
+}
+
+function showPrediction(designer) {
+  const p = JSON.parse(designer.prediction_json());
+  if (!p) { $('confidence').textContent = 'No surrogate model is loaded: predictions are off.'; return; }
+  $('ld').textContent = p.ld.toFixed(2);
+  $('ld-std').textContent = `± ${p.ld_std.toFixed(2)}`;
+  $('cd').textContent = p.cd.toFixed(4);
+  $('cl').textContent = p.cl.toFixed(4);
+  $('cm').textContent = p.cm.toFixed(4);
+  const c = $('confidence');
+  c.textContent = p.confident
+    ? 'The five networks of the ensemble agree here.'
+    : 'The ensemble disagrees here: the model is extrapolating, trust CFD over it.';
+  c.classList.toggle('warn', !p.confident);
+}
+
+// --- The glide plots -----------------------------------------------------------------------
+
+let glide = null;
+let glideStart = 0;
+
+function plotPanel(ctx, box, xs, ys, { title, xlabel, ylabel, invertY = false, upto }) {
+  const [x0, y0, w, h] = box;
+  const pad = { l: 46, r: 10, t: 18, b: 26 };
+  const lo = (a) => Math.min(...a), hi = (a) => Math.max(...a);
+  let [xmin, xmax, ymin, ymax] = [lo(xs), hi(xs), lo(ys), hi(ys)];
+  if (xmax - xmin < 1e-9) xmax = xmin + 1;
+  if (ymax - ymin < 1e-9) { ymin -= 0.5; ymax += 0.5; }
+  const px = (x) => x0 + pad.l + (x - xmin) / (xmax - xmin) * (w - pad.l - pad.r);
+  const py = (y) => {
+    const f = (y - ymin) / (ymax - ymin);
+    return y0 + pad.t + (invertY ? f : 1 - f) * (h - pad.t - pad.b);
+  };
+  ctx.strokeStyle = '#35506a'; ctx.lineWidth = 1;
+  ctx.strokeRect(x0 + pad.l, y0 + pad.t, w - pad.l - pad.r, h - pad.t - pad.b);
+  ctx.fillStyle = '#c9d6e2'; ctx.font = '12px system-ui, sans-serif';
+  ctx.fillText(title, x0 + pad.l, y0 + 13);
+  ctx.fillText(xlabel, x0 + w - pad.r - ctx.measureText(xlabel).width, y0 + h - 6);
+  ctx.fillText(`${ymin.toFixed(1)}…${ymax.toFixed(1)} ${ylabel}`, x0 + 2, y0 + h - 6);
+  ctx.strokeStyle = '#f0aa28'; ctx.lineWidth = 2; ctx.beginPath();
+  for (let i = 0; i <= upto; i++) { const f = i ? ctx.lineTo.bind(ctx) : ctx.moveTo.bind(ctx); f(px(xs[i]), py(ys[i])); }
+  ctx.stroke();
+  return { px, py };
+}
+
+function drawGlide() {
+  const dpr = window.devicePixelRatio || 1;
+  const w = glideCanvas.clientWidth, h = glideCanvas.clientHeight;
+  glideCanvas.width = Math.round(w * dpr); glideCanvas.height = Math.round(h * dpr);
+  const ctx = glideCanvas.getContext('2d');
+  ctx.setTransform(dpr, 0, 0, dpr, 0, 0);
+  ctx.clearRect(0, 0, w, h);
+  if (!glide) return false;
+  const n = glide.t.length;
+  // The whole run replays in 6 s of wall time.
+  const upto = Math.min(n - 1, Math.floor((performance.now() - glideStart) / 6000 * (n - 1)));
+  const narrow = w < 640;
+  const left = narrow ? [0, 0, w, h / 2] : [0, 0, w / 2, h];
+  const rightTop = narrow ? [0, h / 2, w / 2, h / 2] : [w / 2, 0, w / 2, h / 2];
+  const rightBottom = narrow ? [w / 2, h / 2, w / 2, h / 2] : [w / 2, h / 2, w / 2, h / 2];
+  const traj = plotPanel(ctx, left, glide.x, glide.depth, { title: 'Trajectory (depth down)', xlabel: 'x (m)', ylabel: 'm deep', invertY: true, upto });
+  plotPanel(ctx, rightTop, glide.t, glide.depth, { title: 'Depth', xlabel: 't (s)', ylabel: 'm', invertY: true, upto });
+  plotPanel(ctx, rightBottom, glide.t, glide.pitch_deg, { title: 'Pitch', xlabel: 't (s)', ylabel: 'deg', upto });
+  // The glider itself: a short stroke at its pitch, at its place on the trajectory.
+  const [gx, gy] = [traj.px(glide.x[upto]), traj.py(glide.depth[upto])];
+  const a = glide.pitch_deg[upto] * Math.PI / 180;
+  ctx.strokeStyle = '#ffffff'; ctx.lineWidth = 4; ctx.beginPath();
+  ctx.moveTo(gx - 12 * Math.cos(a), gy + 12 * Math.sin(a)); ctx.lineTo(gx + 12 * Math.cos(a), gy - 12 * Math.sin(a));
+  ctx.stroke();
+  return upto < n - 1;
+}
+
+function animateGlide() {
+  if (drawGlide()) requestAnimationFrame(animateGlide);
+}
+
+function updateGlide(designer) {
+  const summary = $('glide-summary');
+  if (!designer.has_model()) { glide = null; summary.textContent = ''; drawGlide(); return; }
+  try {
+    glide = JSON.parse(designer.glide_json(Number(netWeight.value), 300));
+    const s = glide.steady, t = glide.trim;
+    summary.textContent = `Trim: shifter ${(1000 * t.shifter).toFixed(1)} mm, net weight ${t.net_weight.toFixed(3)} kg. `
+      + `After 300 s: glide ${s.glide_angle_deg.toFixed(1)}° at ${s.speed.toFixed(3)} m/s, AoA ${s.aoa_deg.toFixed(1)}°, `
+      + `${s.energy_per_km_j.toFixed(0)} J per km${s.settled ? '' : ' (still settling)'}.`;
+    summary.classList.toggle('warn', Math.abs(s.aoa_deg - t.aoa_deg) > 0.5);
+    if (Math.abs(s.aoa_deg - t.aoa_deg) > 0.5) summary.textContent += ' This trim is not stable: the glider left it.';
+  } catch (e) {
+    glide = null;
+    summary.textContent = `No steady glide at this angle: ${e}`;
+    summary.classList.add('warn');
+  }
+  glideStart = performance.now();
+  requestAnimationFrame(animateGlide);
+}
+
+async function loadModel(designer) {
+  try {
+    const [json, weights] = await Promise.all([
+      fetch('models/surrogate.json').then((r) => { if (!r.ok) throw new Error(`models/surrogate.json: HTTP ${r.status}`); return r.text(); }),
+      fetch('models/surrogate.safetensors').then((r) => { if (!r.ok) throw new Error(`models/surrogate.safetensors: HTTP ${r.status}`); return r.arrayBuffer(); }),
+    ]);
+    designer.load_model(json, new Uint8Array(weights));
+  } catch (e) {
+    showError(`The surrogate model could not be loaded (${e}); the viewer works without it.`);
+  }
 }
 
 async function main() {
@@ -42,6 +164,12 @@ async function main() {
     if (dirty) { designer.render(); dirty = false; window.glidewrightFrames = (window.glidewrightFrames || 0) + 1; }
     requestAnimationFrame(frame);
   };
+  let glideTimer = 0;
+  const designChanged = () => {
+    showPrediction(designer);
+    clearTimeout(glideTimer);
+    glideTimer = setTimeout(() => updateGlide(designer), 150);
+  };
 
   for (const name of designer.shape_names()) {
     const o = document.createElement('option');
@@ -54,9 +182,28 @@ async function main() {
     try { designer.select_shape(picker.value); showMeasures(designer); status.textContent = picker.value.replaceAll('_', ' '); }
     catch (e) { fail(String(e)); }
     dirty = true;
+    designChanged();
   });
 
+  const setAoa = (value, from) => {
+    try {
+      designer.set_aoa(Number(value));
+      showError('');
+    } catch (e) {
+      showError(String(e));
+      return;
+    }
+    if (from !== aoaInput) aoaInput.value = value;
+    if (from !== aoaRange) aoaRange.value = value;
+    designChanged();
+  };
+  aoaInput.addEventListener('change', () => setAoa(aoaInput.value, aoaInput));
+  aoaRange.addEventListener('input', () => setAoa(aoaRange.value, aoaRange));
+  netWeight.addEventListener('change', () => updateGlide(designer));
+  $('replay').addEventListener('click', () => { glideStart = performance.now(); requestAnimationFrame(animateGlide); });
+
   new ResizeObserver(() => { fit(); designer.resize(canvas.width, canvas.height); dirty = true; }).observe(canvas);
+  new ResizeObserver(() => drawGlide()).observe(glideCanvas);
   let drag = null;
   canvas.addEventListener('pointerdown', (e) => { drag = { x: e.clientX, y: e.clientY, pan: e.button !== 0 || e.shiftKey }; canvas.setPointerCapture(e.pointerId); });
   canvas.addEventListener('pointermove', (e) => {
@@ -83,6 +230,10 @@ async function main() {
   window.glidewright = designer;
   requestAnimationFrame(frame);
   window.glidewrightReady = true;
+  await loadModel(designer);
+  aoaInput.value = aoaRange.value = designer.aoa();
+  designChanged();
+  window.glidewrightModelReady = designer.has_model();
 }
 
 main().catch((e) => { console.error(e); fail(`Could not start the designer: ${e}`); });

@@ -104,6 +104,46 @@ test('dragging orbits the view', async () => {
   assert.ok(!a.png.data.equals(b.png.data), 'orbiting did not change the picture');
 });
 
+test('the shipped model predicts, and a new angle of attack changes the prediction', async () => {
+  await page.waitForFunction(() => window.glidewrightModelReady === true, null, { timeout: 30000 });
+  const ld = page.getByTestId('ld-value');
+  await page.getByTestId('aoa-input').fill('0');
+  await page.getByTestId('aoa-input').dispatchEvent('change');
+  const at0 = await ld.innerText();
+  await page.getByTestId('aoa-input').fill('12');
+  await page.getByTestId('aoa-input').dispatchEvent('change');
+  const at12 = await ld.innerText();
+  console.log(`L/D at 0 deg ${at0}, at 12 deg ${at12}`);
+  assert.match(at0, /^-?\d+\.\d\d$/);
+  assert.notEqual(at0, at12);
+  assert.equal(await page.getByTestId('error-banner').isHidden(), true);
+});
+
+test('an angle outside the trained range is refused with a message and changes nothing', async () => {
+  const before = await page.getByTestId('ld-value').innerText();
+  await page.getByTestId('aoa-input').fill('75');
+  await page.getByTestId('aoa-input').dispatchEvent('change');
+  assert.match(await page.getByTestId('error-banner').innerText(), /from -30 to 30 degrees/);
+  assert.equal(await page.getByTestId('ld-value').innerText(), before);
+  assert.equal(await page.evaluate(() => window.glidewright.aoa()), 12);
+});
+
+test('the glide from rest is simulated and plotted', async () => {
+  await page.getByTestId('aoa-input').fill('10');
+  await page.getByTestId('aoa-input').dispatchEvent('change');
+  await page.waitForFunction(() => /glide/.test(document.querySelector('[data-testid=glide-summary]').textContent), null, { timeout: 10000 });
+  const summary = await page.getByTestId('glide-summary').innerText();
+  console.log(summary);
+  assert.match(summary, /Trim: shifter -?\d+\.\d mm/);
+  await page.waitForTimeout(6500); // the replay runs 6 s
+  const png = PNG.sync.read(await page.getByTestId('glide-plot').screenshot());
+  let orange = 0;
+  for (let i = 0; i < png.data.length; i += 4) {
+    if (png.data[i] > 200 && png.data[i + 1] > 140 && png.data[i + 1] < 200 && png.data[i + 2] < 90) orange++;
+  }
+  assert.ok(orange > 300, `the plot has ${orange} curve pixels`);
+});
+
 test('no errors in the console', () => {
   assert.deepEqual(consoleErrors, []);
 });

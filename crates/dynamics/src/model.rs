@@ -6,12 +6,16 @@ use serde::{Deserialize, Serialize};
 pub const G: f64 = 9.81;
 
 /// Mass properties of a glider in the vertical plane, in body axes (x forward, z up) with the
-/// origin at the centre of buoyancy. The hull's own mass and the ballast sit at the origin;
-/// the shifter is a point mass on a track parallel to the body axis.
+/// origin at the centre of buoyancy. The ballast sits at the origin, the hull's own mass at
+/// `hull_cg_z` below or above it; the shifter is a point mass on a track parallel to the body
+/// axis.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Glider {
     /// Hull with its fixed internals, shifter excluded (kg).
     pub hull_mass: f64,
+    /// Height of the hull's centre of gravity above the centre of buoyancy (m; negative:
+    /// bottom-heavy, how gliders are ballasted for pitch stability).
+    pub hull_cg_z: f64,
     /// The moving mass (kg).
     pub shifter_mass: f64,
     /// Height of the shifter's track above the centre of buoyancy (m; negative below, which
@@ -42,6 +46,7 @@ impl Glider {
     pub fn slocum() -> Glider {
         Glider {
             hull_mass: 40.0,
+            hull_cg_z: 0.0,
             shifter_mass: 9.0,
             shifter_z: -0.05,
             shifter_range: (-0.1, 0.1),
@@ -70,6 +75,7 @@ impl Glider {
         let hull_mass = displaced - hardware.shifter_mass;
         Glider {
             hull_mass,
+            hull_cg_z: hardware.hull_cg_z,
             shifter_mass: hardware.shifter_mass,
             shifter_z: hardware.shifter_z,
             shifter_range: (-0.5 * hardware.stroke, 0.5 * hardware.stroke),
@@ -94,15 +100,23 @@ impl Glider {
     }
 
     /// The generalised mass matrix over body velocities (u, w, q) with the shifter at `x`
-    /// along its track and `ballast` kg in the engine.
+    /// along its track and `ballast` kg in the engine (`inertia` holds the hull's own).
     pub(crate) fn mass_matrix(&self, x: f64, ballast: f64) -> [[f64; 3]; 3] {
         let (m, zp) = (self.shifter_mass, self.shifter_z);
         let rigid = self.hull_mass + ballast + m;
+        let first_moment_z = m * zp + self.hull_mass * self.hull_cg_z;
         [
-            [rigid + self.added_mass_axial, 0.0, -m * zp],
+            [rigid + self.added_mass_axial, 0.0, -first_moment_z],
             [0.0, rigid + self.added_mass_normal, m * x],
-            [-m * zp, m * x, self.inertia + m * (x * x + zp * zp)],
+            [-first_moment_z, m * x, self.inertia + m * (x * x + zp * zp)],
         ]
+    }
+
+    /// Moment (N m, nose up) of the hull's and the shifter's weight about the centre of
+    /// buoyancy at `pitch` (rad) with the shifter at `x` (buoyancy and ballast act at it).
+    pub(crate) fn weight_moment(&self, x: f64, pitch: f64) -> f64 {
+        let (s, c) = pitch.sin_cos();
+        -self.shifter_mass * G * (x * c - self.shifter_z * s) + self.hull_mass * G * self.hull_cg_z * s
     }
 }
 
@@ -115,6 +129,8 @@ pub struct Hardware {
     pub stroke: f64,
     /// Track height above the centre of buoyancy (m).
     pub shifter_z: f64,
+    /// Height of the hull's own centre of gravity above the centre of buoyancy (m).
+    pub hull_cg_z: f64,
     /// Lead-screw speed (m/s).
     pub shifter_speed: f64,
     /// Buoyancy engine capacity either side of neutral (kg).
@@ -129,6 +145,8 @@ impl Default for Hardware {
             shifter_mass: 0.8,
             stroke: 0.16,
             shifter_z: -0.01,
+            // Fixed internals mounted low, 5 mm: the bottom-heaviness that keeps pitch stable.
+            hull_cg_z: -0.005,
             shifter_speed: 0.01,
             ballast: 0.15,
             pump_rate: 0.005,

@@ -205,8 +205,7 @@ fn derivative(glider: &Glider, hydro: &dyn Hydrodynamics, s: &State, c: &Control
         -loads.drag * ca + loads.lift * sa - net * st,
         loads.drag * sa + loads.lift * ca - net * ct,
     ];
-    let shifter_weight = glider.shifter_mass * G;
-    let torque = loads.moment - shifter_weight * (s.shifter * ct - glider.shifter_z * st);
+    let torque = loads.moment + glider.weight_moment(s.shifter, s.pitch);
     let p = s.momentum;
     let d = State {
         x: ct * u - st * w,

@@ -98,12 +98,12 @@ pub fn trim(glider: &Glider, hydro: &dyn Hydrodynamics, aoa_deg: f64, net_weight
     let speed = (net_weight.abs() * G / resultant).sqrt();
     let pitch = path + aoa;
     let (u, w) = (speed * aoa.cos(), -speed * aoa.sin());
-    // Moment balance at zero pitch rate: hydro + Munk (-(m_normal - m_axial) u w) - shifter
-    // weight (x cos(pitch) - z sin(pitch)) = 0.
+    // Moment balance at zero pitch rate: hydro + Munk (-(m_normal - m_axial) u w) + weights
+    // = 0, where the weights' moment falls by m g cos(pitch) per metre of shifter travel.
     let munk = -(glider.added_mass_normal - glider.added_mass_axial) * u * w;
     let hydro_moment = unit.moment * speed * speed;
-    let weight = glider.shifter_mass * G;
-    let shifter = (hydro_moment + munk + weight * glider.shifter_z * pitch.sin()) / (weight * pitch.cos());
+    let per_metre = glider.shifter_mass * G * pitch.cos();
+    let shifter = (hydro_moment + munk + glider.weight_moment(0.0, pitch)) / per_metre;
     let (min, max) = glider.shifter_range;
     if !(min..=max).contains(&shifter) || !shifter.is_finite() {
         return Err(TrimError::ShifterTravel {

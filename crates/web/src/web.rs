@@ -115,6 +115,39 @@ impl Designer {
         Ok(())
     }
 
+    /// Loads the surrogate (the text of surrogate.json and the bytes of surrogate.safetensors).
+    pub fn load_model(&mut self, json: &str, weights: &[u8]) -> Result<(), JsValue> {
+        self.app.load_model(json, weights).map_err(js_err)
+    }
+
+    /// Whether a model is loaded.
+    pub fn has_model(&self) -> bool {
+        self.app.has_model()
+    }
+
+    /// The angle of attack (deg).
+    pub fn aoa(&self) -> f64 {
+        self.app.aoa()
+    }
+
+    /// Sets the angle of attack (deg); out-of-range or NaN is an error and changes nothing.
+    pub fn set_aoa(&mut self, aoa_deg: f64) -> Result<(), JsValue> {
+        self.app.set_aoa(aoa_deg).map_err(js_err)
+    }
+
+    /// The prediction for the current design and AoA as JSON (`null` without a model).
+    pub fn prediction_json(&self) -> Result<String, JsValue> {
+        match self.app.prediction() {
+            None => Ok("null".into()),
+            Some(p) => serde_json::to_string(&p.map_err(js_err)?).map_err(js_err),
+        }
+    }
+
+    /// A glide from rest at the current AoA, as JSON (trim, steady glide, time series).
+    pub fn glide_json(&self, net_weight: f64, duration: f64) -> Result<String, JsValue> {
+        serde_json::to_string(&self.app.glide(net_weight, duration).map_err(js_err)?).map_err(js_err)
+    }
+
     /// Measures of the shown hull as a JSON string.
     pub fn measures_json(&self) -> String {
         serde_json::to_string(&self.app.measures()).unwrap_or_default()
