@@ -1,10 +1,11 @@
 //! `glidewright`: the native lab. Argument parsing and glue only; the work lives in the
 //! library crates (`glidewright-hull`, `glidewright-basefit`, `glidewright-cfd`,
-//! `glidewright-surrogate`, `glidewright-dynamics`, `glidewright-design`). Exit code 0 on success, 1 on
+//! `glidewright-surrogate`, `glidewright-dynamics`, `glidewright-design`, `glidewright-optim`). Exit code 0 on success, 1 on
 //! any error (printed as one readable chain on stderr), 2 on bad usage (clap).
 
 mod cfd;
 mod serve;
+mod optimize;
 mod shapes;
 mod simulate;
 mod slurm;
@@ -70,6 +71,9 @@ enum Command {
         /// Ensemble members.
         #[arg(long, default_value_t = 5)]
         members: usize,
+        /// Hidden-layer widths, comma-separated (three: the paper's 4-layer MLP).
+        #[arg(long, default_value = "64,64,64")]
+        hidden: String,
         /// Seed of the split, initialisation and batches.
         #[arg(long, default_value_t = 1)]
         seed: u64,
@@ -81,6 +85,10 @@ enum Command {
         #[arg(long, default_value = "models")]
         model: PathBuf,
     },
+    /// Maximise L/D over the convex hull of the base shapes on the surrogate (CMA-ES).
+    Optimize(optimize::OptimizeArgs),
+    /// Optimal designs over a grid of angles: the efficiency-versus-AoA curve.
+    Sweep(optimize::SweepArgs),
     /// Fly a design (or Graver's Slocum) from rest into its steady glide, or through dive cycles.
     Simulate(simulate::SimulateArgs),
     /// Serve the browser designer (www/ and models/) with correct MIME types.
@@ -117,6 +125,7 @@ fn main() {
             lr,
             schedule,
             members,
+            hidden,
             seed,
         } => surrogate::train(&surrogate::TrainArgs {
             data: &data,
@@ -125,10 +134,13 @@ fn main() {
             lr,
             schedule: &schedule,
             members,
+            hidden: &hidden,
             seed,
         }),
         Command::Eval { model } => surrogate::eval(&model),
         Command::Simulate(args) => simulate::run(&args),
+        Command::Optimize(args) => optimize::run_optimize(&args),
+        Command::Sweep(args) => optimize::run_sweep(&args),
     };
     if let Err(e) = result {
         eprintln!("error: {e:#}");

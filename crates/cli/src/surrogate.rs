@@ -18,6 +18,7 @@ pub struct TrainArgs<'a> {
     pub lr: f64,
     pub schedule: &'a str,
     pub members: usize,
+    pub hidden: &'a str,
     pub seed: u64,
 }
 
@@ -41,7 +42,9 @@ pub fn train(a: &TrainArgs) -> Result<()> {
         "cosine" => Schedule::Cosine,
         other => bail!("--schedule must be constant or cosine, not '{other}'"),
     };
+    let hidden: Vec<usize> = a.hidden.split(',').map(|w| w.trim().parse::<usize>()).collect::<Result<_, _>>().ok().filter(|h: &Vec<usize>| !h.is_empty() && h.iter().all(|&w| w > 0)).with_context(|| format!("--hidden must be comma-separated positive widths, not '{}'", a.hidden))?;
     let opts = TrainOptions {
+        hidden,
         epochs: a.epochs,
         lr: a.lr,
         schedule,
@@ -55,8 +58,8 @@ pub fn train(a: &TrainArgs) -> Result<()> {
     std::fs::write(a.out.join("surrogate.safetensors"), &t.safetensors)?;
     std::fs::write(a.out.join("surrogate.json"), &t.json)?;
     let command = format!(
-        "glidewright train --epochs {} --lr {} --schedule {} --members {} --seed {}",
-        a.epochs, a.lr, a.schedule, a.members, a.seed
+        "glidewright train --epochs {} --lr {} --schedule {} --members {} --hidden {} --seed {}",
+        a.epochs, a.lr, a.schedule, a.members, a.hidden, a.seed
     );
     let report = train::report(&t, &opts, rows.len(), &command);
     std::fs::write(a.out.join("surrogate-report.md"), &report)?;

@@ -86,3 +86,56 @@ fn cfd_run_refuses_a_bad_stl_before_meshing() {
     let o = glidewright(&["cfd", "run", "--stl", stl.to_str().unwrap(), "--aoa", "0,abc"]);
     assert!(String::from_utf8_lossy(&o.stderr).contains("--aoa"));
 }
+
+const MODEL: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../../models");
+
+#[test]
+fn optimize_writes_a_design_file_that_simulate_flies() {
+    let dir = tempfile::tempdir().unwrap();
+    let (design, stl) = (dir.path().join("best.json"), dir.path().join("best.stl"));
+    let out = stdout(&glidewright(&[
+        "optimize", "--aoa", "9", "--seed", "1", "--evals", "600", "--json", "--model", MODEL,
+        "--out", design.to_str().unwrap(), "--stl", stl.to_str().unwrap(),
+    ]));
+    let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+    for key in ["aoa_deg", "ld", "cd", "cl", "evals", "seconds", "params"] {
+        assert!(!v[key].is_null(), "{key} missing in {out}");
+    }
+    assert_eq!(v["params"].as_array().unwrap().len(), glidewright_hull::PARAMS);
+    let file: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&design).unwrap()).unwrap();
+    assert_eq!(file["aoa_deg"], 9.0);
+    assert!(file["predicted"]["ld"].is_number() && file["model"]["weights_fnv64"].is_string());
+    assert!(std::fs::metadata(&stl).unwrap().len() > 84);
+
+    let sim = stdout(&glidewright(&[
+        "simulate", "--design", design.to_str().unwrap(), "--aoa", "9", "--duration", "60", "--json", "--model", MODEL,
+    ]));
+    let s: serde_json::Value = serde_json::from_str(&sim).unwrap();
+    for key in ["glide_angle_deg", "speed", "vx", "vz", "shifter_mm", "ballast_kg", "energy_per_km_j", "aoa_deg", "cd", "cl"] {
+        assert!(s["steady"][key].is_number() || s["steady"][key].is_boolean(), "steady.{key} missing");
+    }
+    assert_eq!(s["samples"].as_array().unwrap().len(), 61);
+}
+
+#[test]
+fn simulate_with_gravers_slocum_settles_into_the_published_glide() {
+    let out = stdout(&glidewright(&["simulate", "--hydro", "graver", "--aoa", "2.0", "--duration", "600", "--json"]));
+    let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+    let s = &v["steady"];
+    assert!((s["glide_angle_deg"].as_f64().unwrap() + 25.0).abs() < 0.5, "{s}");
+    assert!((s["speed"].as_f64().unwrap() - 0.30).abs() < 0.01, "{s}");
+    assert_eq!(s["settled"], true);
+}
+
+#[test]
+fn bad_optimizer_and_simulator_arguments_are_clear_errors() {
+    let o = glidewright(&["optimize", "--aoa", "9", "--tube", "fat", "--model", MODEL]);
+    assert!(!o.status.success());
+    assert!(String::from_utf8_lossy(&o.stderr).contains("--tube must be"));
+    let o = glidewright(&["sweep", "--aoa", "10:0:2", "--model", MODEL]);
+    assert!(String::from_utf8_lossy(&o.stderr).contains("MIN:MAX:STEP"));
+    let o = glidewright(&["simulate", "--hydro", "graver", "--aoa", "2", "--net-weight", "5"]);
+    assert!(String::from_utf8_lossy(&o.stderr).contains("beyond the engine"), "{}", String::from_utf8_lossy(&o.stderr));
+    let o = glidewright(&["optimize", "--aoa", "9", "--model", "/nonexistent"]);
+    assert!(String::from_utf8_lossy(&o.stderr).contains("glidewright train"));
+}

@@ -48,6 +48,12 @@ pub struct Metadata {
     pub output_mean: Vec<f64>,
     /// See `output_mean`.
     pub output_std: Vec<f64>,
+    /// Smallest value of each output in the training rows (empty in files from before it).
+    #[serde(default)]
+    pub output_min: Vec<f64>,
+    /// Largest value of each output in the training rows.
+    #[serde(default)]
+    pub output_max: Vec<f64>,
     /// Training settings, data-set hash, held-out shapes and metrics (free-form, from `train`).
     pub training: serde_json::Value,
     /// Shape ids held out of training (the test split).
@@ -107,10 +113,15 @@ pub struct Prediction {
     pub cl: f64,
     /// See `cd`.
     pub cm: f64,
-    /// Mean over members of each member's Cl / Cd.
+    /// Lift-to-drag ratio of the ensemble means, `cl / cd`: a member that puts Cd near zero
+    /// cannot blow it up (it shows in `ld_std` instead).
     pub ld: f64,
     /// Spread (standard deviation) of L/D over the members: large where the model extrapolates.
     pub ld_std: f64,
+    /// Spread of Cd over the members.
+    pub cd_std: f64,
+    /// Spread of Cl over the members.
+    pub cl_std: f64,
 }
 
 /// A loaded ensemble.
@@ -235,6 +246,21 @@ impl Surrogate {
         Ok(Tensor::from_vec(data, (batch.len(), INPUTS), &Device::Cpu)?)
     }
 
+    /// A cautious L/D for prediction `p`: lift shrunk toward zero and drag grown, each by
+    /// `caution` standard deviations of the members, and drag held at least at the smallest
+    /// Cd the model was trained on (no lower drag was ever measured), so a design only the
+    /// model's extrapolation makes good scores low and an optimiser maximising this stays
+    /// where the data is. NaN where the mean drag is not positive: no hull has that.
+    pub fn cautious_ld(&self, p: &Prediction, caution: f64) -> f64 {
+        if !(p.cd > 0.0) {
+            return f64::NAN;
+        }
+        let floor = self.meta.output_min.first().copied().unwrap_or(0.0);
+        let cd = (p.cd + caution * p.cd_std).max(floor);
+        let cl = p.cl.signum() * (p.cl.abs() - caution * p.cl_std).max(0.0);
+        cl / cd
+    }
+
     /// Predictions for a batch of (design vector, AoA in degrees).
     pub fn predict(&self, batch: &[(&[f64], f64)]) -> Result<Vec<Prediction>, SurrogateError> {
         if batch.is_empty() {
@@ -246,8 +272,9 @@ impl Surrogate {
         Ok((0..batch.len())
             .map(|i| {
                 let mean = |k: usize| outs.iter().map(|o| o[i][k] as f64).sum::<f64>() / m;
+                let std = |k: usize| (outs.iter().map(|o| (o[i][k] as f64 - mean(k)).powi(2)).sum::<f64>() / m).sqrt();
                 let lds: Vec<f64> = outs.iter().map(|o| o[i][1] as f64 / o[i][0] as f64).collect();
-                let ld = lds.iter().sum::<f64>() / m;
+                let ld = mean(1) / mean(0);
                 let ld_std = (lds.iter().map(|v| (v - ld).powi(2)).sum::<f64>() / m).sqrt();
                 Prediction {
                     cd: mean(0),
@@ -255,24 +282,28 @@ impl Surrogate {
                     cm: mean(2),
                     ld,
                     ld_std,
+                    cd_std: std(0),
+                    cl_std: std(1),
                 }
             })
             .collect())
     }
 
-    /// L/D (ensemble mean) and its gradient with respect to the design vector and the AoA (deg).
+    /// L/D (as [`Prediction::ld`]: ratio of the ensemble means) and its gradient with respect
+    /// to the design vector and the AoA (deg).
     pub fn ld_gradient(&self, params: &[f64], aoa_deg: f64) -> Result<(f64, Vec<f64>, f64), SurrogateError> {
         let x = Var::from_tensor(&Self::input_tensor(&[(params, aoa_deg)])?)?;
         let outs = self.forward(x.as_tensor())?;
         let mut total: Option<Tensor> = None;
         for o in &outs {
-            let ld = o.narrow(1, 1, 1)?.div(&o.narrow(1, 0, 1)?)?;
             total = Some(match total {
-                None => ld,
-                Some(t) => t.add(&ld)?,
+                None => o.clone(),
+                Some(t) => t.add(o)?,
             });
         }
-        let mean = (total.expect("at least one member") / outs.len() as f64)?;
+        // The members' sum: its Cl / Cd is the ratio of the means.
+        let total = total.expect("at least one member");
+        let mean = total.narrow(1, 1, 1)?.div(&total.narrow(1, 0, 1)?)?;
         let grads = mean.backward()?;
         let g = grads
             .get(x.as_tensor())

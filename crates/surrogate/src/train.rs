@@ -63,10 +63,12 @@ pub struct TrainOptions {
 }
 
 impl TrainOptions {
-    /// The paper's recipe (the schedule after warm-up is not stated there: constant).
+    /// The paper's recipe (the schedule after warm-up is not stated there: constant; nor is
+    /// the width: 64 costs a third of 128's multiply-adds, which the browser's optimiser needs,
+    /// and the data set is far from needing more, see `models/surrogate-report.md`).
     pub fn paper() -> TrainOptions {
         TrainOptions {
-            hidden: vec![128, 128, 128],
+            hidden: vec![64, 64, 64],
             members: 5,
             epochs: 200,
             warmup: 10,
@@ -404,6 +406,8 @@ pub fn train(samples: &[Sample], o: &TrainOptions, dataset_hash: &str) -> Result
         members: o.members,
         input_mean: x_mean,
         input_std: x_std,
+        output_min: (0..OUTPUTS.len()).map(|k| y_rows.iter().map(|r| r[k]).fold(f64::INFINITY, f64::min)).collect(),
+        output_max: (0..OUTPUTS.len()).map(|k| y_rows.iter().map(|r| r[k]).fold(f64::NEG_INFINITY, f64::max)).collect(),
         output_mean: y_mean,
         output_std: y_std,
         training: serde_json::Value::Null,

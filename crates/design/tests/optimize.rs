@@ -1,0 +1,69 @@
+//! The optimiser on the shipped model: results stay in the hull and around the tube, runs are
+//! reproducible, and bad objectives are refused.
+
+use glidewright_design::*;
+use glidewright_hull::{Library, ShapeSpace};
+use glidewright_surrogate::Surrogate;
+
+fn shipped() -> (DesignSpace, Surrogate) {
+    let models = concat!(env!("CARGO_MANIFEST_DIR"), "/../../models/");
+    let json = std::fs::read_to_string(format!("{models}surrogate.json")).unwrap();
+    let weights = std::fs::read(format!("{models}surrogate.safetensors")).unwrap();
+    (DesignSpace::new(ShapeSpace::default(), &Library::shipped().unwrap()), Surrogate::from_bytes(&json, &weights).unwrap())
+}
+
+fn quick() -> OptimizeOptions {
+    OptimizeOptions { max_evals: 600, restarts: 1, ..OptimizeOptions::default() }
+}
+
+#[test]
+fn the_tube_check_sees_a_tube_that_does_not_fit() {
+    let space = ShapeSpace::default();
+    let rest = space.deform_unchecked(&vec![0.0; glidewright_hull::PARAMS]);
+    let m = rest.measures();
+    let xyz = rest.positions.as_flattened();
+    let thin = Tube { length: 0.5 * m.length, diameter: 0.3 * m.height, clearance: 0.0 };
+    assert_eq!(tube_violation(xyz, &thin), 0.0);
+    let fat = Tube { diameter: 1.2 * m.height, ..thin };
+    assert!(tube_violation(xyz, &fat) > 0.0);
+    let long = Tube { length: 1.1 * m.length, ..thin };
+    assert!(tube_violation(xyz, &long) > 0.0);
+}
+
+#[test]
+fn optima_lie_in_the_hull_around_the_tube_and_repeat_with_the_seed() {
+    let (design, surrogate) = shipped();
+    let a = optimize(&design, &surrogate, Objective::Aoa(9.0), quick()).unwrap();
+    let sum: f64 = a.weights.iter().sum();
+    assert!((sum - 1.0).abs() < 1e-9 && a.weights.iter().all(|&w| w >= 0.0));
+    let mesh = design.shape_space().deform(&a.params).expect("a valid hull");
+    assert_eq!(tube_violation(mesh.positions.as_flattened(), &Tube::default()), 0.0);
+    assert!(a.objective.is_finite() && a.evals <= 600 + 48);
+    let b = optimize(&design, &surrogate, Objective::Aoa(9.0), quick()).unwrap();
+    assert_eq!(a.params, b.params);
+    let c = optimize(&design, &surrogate, Objective::Aoa(9.0), OptimizeOptions { seed: 2, ..quick() }).unwrap();
+    assert_ne!(a.params, c.params);
+}
+
+#[test]
+fn the_free_angle_stays_in_its_range_and_generations_only_improve() {
+    let (design, surrogate) = shipped();
+    let objective = Objective::FreeAoa { min: 2.0, max: 12.0 };
+    let mut o = Optimizer::new(&design, &surrogate, objective, quick()).unwrap();
+    let mut last = f64::NEG_INFINITY;
+    while let Some(g) = o.step().unwrap() {
+        assert!(g.best_ld >= last);
+        last = g.best_ld;
+        assert!((2.0..=12.0).contains(&g.best_aoa_deg), "{}", g.best_aoa_deg);
+    }
+    let r = o.finish().unwrap();
+    assert_eq!(r.objective, last);
+}
+
+#[test]
+fn objectives_without_a_range_are_refused() {
+    let (design, surrogate) = shipped();
+    for bad in [Objective::Aoa(f64::NAN), Objective::Band { min: 10.0, max: 5.0 }, Objective::FreeAoa { min: 0.0, max: f64::INFINITY }] {
+        assert!(matches!(Optimizer::new(&design, &surrogate, bad, quick()), Err(OptimizeError::Objective(_))));
+    }
+}
