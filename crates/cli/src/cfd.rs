@@ -666,7 +666,7 @@ fn parse_slice(s: &str) -> Result<(usize, usize)> {
 }
 
 /// Meshes `hull` once and solves every angle: the JSON `cfd run` prints.
-fn run_hull(hull: &TriMesh, settings: &CaseSettings, angles: &[f64], dir: &Path) -> Result<serde_json::Value> {
+pub(crate) fn run_hull(hull: &TriMesh, settings: &CaseSettings, angles: &[f64], dir: &Path) -> Result<serde_json::Value> {
     let start = std::time::Instant::now();
     let meshed = run::mesh_case(dir, hull, settings, angles[0])?;
     let mesh_seconds = start.elapsed().as_secs_f64();

@@ -10,6 +10,7 @@ mod shapes;
 mod simulate;
 mod slurm;
 mod surrogate;
+mod verify;
 
 use std::path::PathBuf;
 
@@ -89,6 +90,8 @@ enum Command {
     Optimize(optimize::OptimizeArgs),
     /// Optimal designs over a grid of angles: the efficiency-versus-AoA curve.
     Sweep(optimize::SweepArgs),
+    /// Re-simulate optimal designs with OpenFOAM: predicted vs CFD L/D, and the baselines.
+    Verify(verify::VerifyArgs),
     /// Fly a design (or Graver's Slocum) from rest into its steady glide, or through dive cycles.
     Simulate(simulate::SimulateArgs),
     /// Serve the browser designer (www/ and models/) with correct MIME types.
@@ -141,6 +144,7 @@ fn main() {
         Command::Simulate(args) => simulate::run(&args),
         Command::Optimize(args) => optimize::run_optimize(&args),
         Command::Sweep(args) => optimize::run_sweep(&args),
+        Command::Verify(args) => verify::run(&args),
     };
     if let Err(e) = result {
         eprintln!("error: {e:#}");

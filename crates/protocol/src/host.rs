@@ -1,0 +1,603 @@
+//! The host end (the lab's CLI, the browser's Web Serial panel) as a state machine without IO or
+//! clocks: the caller writes what [`Host::poll`] returns to the port, feeds what the port reads to
+//! [`Host::receive`], and passes the time in.
+
+use alloc::collections::VecDeque;
+use alloc::string::String;
+use alloc::vec;
+use alloc::vec::Vec;
+use core::fmt;
+
+use crate::frame::{encode_frame, Decoder};
+use crate::message::{
+    Capabilities, CommandKind, CommandResult, Hello, Message, ParamRef, ParamResult, ParamValue,
+    Telemetry,
+};
+use crate::params::{param_index, ParamError, ParamSpec, PARAMS};
+use crate::PROTOCOL_VERSION;
+
+/// How patient the host is.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+pub struct HostConfig {
+    /// How long a set or command waits for its ack before it is sent again, ms.
+    pub ack_timeout_ms: u32,
+    /// How often a set or command is sent again before the host gives up on it.
+    pub max_retries: u32,
+    /// How long a parameter list may go without a new value before the host asks for what is
+    /// missing, ms.
+    pub list_timeout_ms: u32,
+}
+
+impl Default for HostConfig {
+    /// 300 ms is several round trips of a 115200-baud link with telemetry running; six tries in
+    /// all is about two seconds before a set is reported lost.
+    fn default() -> HostConfig {
+        HostConfig { ack_timeout_ms: 300, max_retries: 5, list_timeout_ms: 1000 }
+    }
+}
+
+/// What the host refuses to send.
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize))]
+pub enum HostError {
+    /// No parameter has this name.
+    UnknownParam,
+    /// The parameter is read-only.
+    ReadOnly,
+    /// The value is not allowed for the parameter.
+    Invalid(ParamError),
+    /// The device speaks another protocol version; nothing but a Hello is sent to it.
+    IncompatibleDevice {
+        /// The device's protocol version.
+        protocol_version: u8,
+    },
+}
+
+impl fmt::Display for HostError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            HostError::UnknownParam => write!(f, "no parameter has this name"),
+            HostError::ReadOnly => write!(f, "the parameter is read-only"),
+            HostError::Invalid(error) => write!(f, "{error}"),
+            HostError::IncompatibleDevice { protocol_version } => write!(
+                f,
+                "the device speaks protocol version {protocol_version}, this host {PROTOCOL_VERSION}"
+            ),
+        }
+    }
+}
+
+impl core::error::Error for HostError {}
+
+/// Something the host learnt, in the order it happened ([`Host::next_event`]).
+#[derive(Clone, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+pub enum HostEvent {
+    /// The device said hello in our protocol version.
+    Connected(Hello),
+    /// The device said hello in another protocol version: the sets, commands and list request
+    /// waiting are dropped, and new ones are refused, until a [`Host::connect`] finds another device.
+    IncompatibleDevice(Hello),
+    /// The device did not answer the Hello of [`Host::connect`] after every retry.
+    ConnectTimedOut,
+    /// A parameter's value arrived (from a list or a get; an accepted set is [`HostEvent::SetAcknowledged`]).
+    ParamValue {
+        /// The parameter's index.
+        index: u16,
+        /// Its value on the device.
+        value: f32,
+    },
+    /// Every parameter of the list asked for by [`Host::request_all`] has arrived.
+    ParamListComplete,
+    /// The list is still incomplete after every retry.
+    ParamListIncomplete {
+        /// The indices that never arrived.
+        missing: Vec<u16>,
+    },
+    /// The device reports a parameter that is not in this host's table at that index: the two ends
+    /// were built from different tables (the protocol version should have told). The value is ignored.
+    TableMismatch {
+        /// The index the device reported.
+        index: u16,
+        /// The name the device gave it.
+        name: String,
+        /// How many parameters the device says it has.
+        count: u16,
+    },
+    /// The device applied a set.
+    SetAcknowledged {
+        /// The id [`Host::set`] returned.
+        request_id: u16,
+        /// The parameter's index.
+        index: u16,
+        /// The value it holds now.
+        value: f32,
+    },
+    /// The device refused a set (its table differs from the host's, or someone else changed it).
+    SetRefused {
+        /// The id [`Host::set`] returned.
+        request_id: u16,
+        /// The parameter's index.
+        index: u16,
+        /// Why.
+        result: ParamResult,
+    },
+    /// A set got no ack after every retry.
+    SetTimedOut {
+        /// The id [`Host::set`] returned.
+        request_id: u16,
+        /// The parameter's index.
+        index: u16,
+        /// The value that was to be set.
+        value: f32,
+    },
+    /// The device answered a command.
+    CommandAcknowledged {
+        /// The id [`Host::command`] returned.
+        request_id: u16,
+        /// The command.
+        kind: CommandKind,
+        /// Whether the device started it.
+        result: CommandResult,
+    },
+    /// A command got no ack after every retry.
+    CommandTimedOut {
+        /// The id [`Host::command`] returned.
+        request_id: u16,
+        /// The command.
+        kind: CommandKind,
+    },
+    /// A telemetry sample arrived ([`Host::telemetry`] keeps the latest).
+    Telemetry(Telemetry),
+}
+
+/// Link counters, for a link-quality display.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+pub struct HostStats {
+    /// Frames decoded.
+    pub frames_received: u32,
+    /// Damaged or unreadable frames dropped.
+    pub frame_errors: u32,
+    /// Sets and commands sent again for want of an ack.
+    pub resends: u32,
+}
+
+/// A frame that is resent until it is answered.
+#[derive(Clone, Debug)]
+struct Resent {
+    /// The frame as first encoded: a resend is the same bytes.
+    frame: Vec<u8>,
+    /// When it was last written (`None`: not yet).
+    sent_at_ms: Option<u32>,
+    attempts: u32,
+}
+
+enum Due {
+    NotYet,
+    Send,
+    GiveUp,
+}
+
+impl Resent {
+    fn new(frame: Vec<u8>) -> Resent {
+        Resent { frame, sent_at_ms: None, attempts: 0 }
+    }
+
+    fn due(&self, now_ms: u32, config: &HostConfig) -> Due {
+        let overdue = match self.sent_at_ms {
+            None => true,
+            // Wrapping: the millisecond clock rolls over after 49 days.
+            Some(sent) => now_ms.wrapping_sub(sent) >= config.ack_timeout_ms,
+        };
+        match (overdue, self.attempts > config.max_retries) {
+            (false, _) => Due::NotYet,
+            (true, false) => Due::Send,
+            (true, true) => Due::GiveUp,
+        }
+    }
+
+    /// Writes the frame to `out`; true if it was a resend.
+    fn send(&mut self, now_ms: u32, out: &mut Vec<Vec<u8>>) -> bool {
+        self.attempts += 1;
+        self.sent_at_ms = Some(now_ms);
+        out.push(self.frame.clone());
+        self.attempts > 1
+    }
+}
+
+/// A set or command waiting for its ack.
+#[derive(Clone, Debug)]
+struct Request {
+    request_id: u16,
+    what: Requested,
+    outgoing: Resent,
+}
+
+#[derive(Clone, Copy, Debug)]
+enum Requested {
+    Set { index: u16, value: f32 },
+    Command(CommandKind),
+}
+
+/// A parameter list in progress.
+#[derive(Clone, Debug)]
+struct ListRequest {
+    received: Vec<bool>,
+    /// When the request went out or the last value came in (`None`: not yet sent).
+    last_activity_ms: Option<u32>,
+    retries: u32,
+}
+
+/// Events kept for a caller that does not drain them; older ones are dropped first.
+const MAX_EVENTS: usize = 1024;
+
+/// The host end of the link.
+///
+/// Sets are checked against [`PARAMS`] before anything is sent, so a glider never receives an
+/// out-of-range value from a host. Every set and command is sent again after
+/// [`HostConfig::ack_timeout_ms`] without its ack, at most [`HostConfig::max_retries`] times, then
+/// reported as timed out. Only `poll` sends, so nothing leaves before the caller's next `poll`.
+///
+/// ```
+/// use glidewright_protocol::{Host, HostConfig, HostError};
+/// let mut host = Host::new(HostConfig::default());
+/// host.connect();
+/// host.request_all()?;
+/// let id = host.set("shifter_mm", 95.0)?;
+/// assert!(matches!(host.set("shifter_mm", 200.0), Err(HostError::Invalid(_))));
+/// let frames = host.poll(0); // Hello and list request: write each to the port
+/// assert_eq!(frames.len(), 2);
+/// assert_eq!(host.pending(), 2); // the Hello, and the set that waits for its answer
+/// # let _ = id;
+/// # Ok::<(), HostError>(())
+/// ```
+#[derive(Clone, Debug)]
+pub struct Host {
+    config: HostConfig,
+    decoder: Decoder,
+    /// Frames that need no ack (list requests), written by the next poll.
+    queued: Vec<Vec<u8>>,
+    /// The Hello of [`Host::connect`] until the device answers it; sets and commands wait for that.
+    hello: Option<Resent>,
+    requests: Vec<Request>,
+    list: Option<ListRequest>,
+    values: Vec<Option<f32>>,
+    device: Option<Hello>,
+    telemetry: Option<Telemetry>,
+    events: VecDeque<HostEvent>,
+    stats: HostStats,
+    next_seq: u16,
+    next_request_id: u16,
+    /// The time of the latest poll: handling a message needs "now" but is not given it.
+    now_ms: u32,
+}
+
+impl Host {
+    /// A host that knows no device yet.
+    pub fn new(config: HostConfig) -> Host {
+        Host {
+            config,
+            decoder: Decoder::new(),
+            queued: Vec::new(),
+            hello: None,
+            requests: Vec::new(),
+            list: None,
+            values: vec![None; PARAMS.len()],
+            device: None,
+            telemetry: None,
+            events: VecDeque::new(),
+            stats: HostStats::default(),
+            next_seq: 0,
+            next_request_id: 1,
+            now_ms: 0,
+        }
+    }
+
+    /// Opens a session (after opening the port): forgets a partial frame and sends a Hello, resent
+    /// until the device answers with its own. Sets and commands are held back until then (or until
+    /// the Hello times out): the device forgets the last session's request ids on each Hello, so
+    /// no Hello may reach it after this session's first request. Un-acked sets and commands stay
+    /// queued.
+    pub fn connect(&mut self) {
+        self.decoder.reset();
+        self.device = None;
+        let hello = Message::Hello(Hello {
+            protocol_version: PROTOCOL_VERSION,
+            firmware_version: String::from(concat!("glidewright-host ", env!("CARGO_PKG_VERSION"))),
+            capabilities: Capabilities::empty(),
+        });
+        // A leading 0x00 ends whatever the device's decoder held before the port opened.
+        let mut frame = vec![0x00];
+        frame.extend(self.encode(&hello));
+        self.hello = Some(Resent::new(frame));
+    }
+
+    /// Asks for every parameter; [`HostEvent::ParamListComplete`] tells when all have arrived.
+    /// Values that do not arrive are asked for one by one, up to `max_retries` times.
+    pub fn request_all(&mut self) -> Result<(), HostError> {
+        self.check_compatible()?;
+        let frame = self.encode(&Message::ParamListRequest);
+        self.queued.push(frame);
+        self.list = Some(ListRequest {
+            received: vec![false; PARAMS.len()],
+            last_activity_ms: None,
+            retries: 0,
+        });
+        Ok(())
+    }
+
+    /// Queues a set of parameter `name` to `value` and returns its request id. Refuses, without
+    /// sending anything, an unknown name, a read-only parameter and a value outside the range. A
+    /// set still waiting for its ack on the same parameter is dropped: only the latest is sent.
+    pub fn set(&mut self, name: &str, value: f32) -> Result<u16, HostError> {
+        self.check_compatible()?;
+        let index = param_index(name).ok_or(HostError::UnknownParam)?;
+        let spec = &PARAMS[index as usize];
+        if spec.read_only {
+            return Err(HostError::ReadOnly);
+        }
+        spec.check(value).map_err(HostError::Invalid)?;
+        self.requests.retain(|r| !matches!(r.what, Requested::Set { index: i, .. } if i == index));
+        let request_id = self.request_id();
+        let frame = self.encode(&Message::ParamSet { request_id, index, value });
+        self.requests.push(Request {
+            request_id,
+            what: Requested::Set { index, value },
+            outgoing: Resent::new(frame),
+        });
+        Ok(request_id)
+    }
+
+    /// Queues a command and returns its request id. An abort drops every command still waiting for
+    /// its ack, so that a resent start-dive cannot follow it.
+    pub fn command(&mut self, kind: CommandKind) -> Result<u16, HostError> {
+        self.check_compatible()?;
+        if kind == CommandKind::Abort {
+            self.requests.retain(|r| !matches!(r.what, Requested::Command(_)));
+        }
+        let request_id = self.request_id();
+        let frame = self.encode(&Message::Command { request_id, kind });
+        self.requests.push(Request {
+            request_id,
+            what: Requested::Command(kind),
+            outgoing: Resent::new(frame),
+        });
+        Ok(request_id)
+    }
+
+    /// Returns the frames to write now, in order: the Hello, queued frames, new sets and commands,
+    /// and those whose ack is overdue. Requests out of retries become timed-out events.
+    pub fn poll(&mut self, now_ms: u32) -> Vec<Vec<u8>> {
+        self.now_ms = now_ms;
+        let mut out = Vec::new();
+        if let Some(hello) = &mut self.hello {
+            match hello.due(now_ms, &self.config) {
+                Due::NotYet => {}
+                Due::Send => {
+                    if hello.send(now_ms, &mut out) {
+                        self.stats.resends += 1;
+                    }
+                }
+                Due::GiveUp => {
+                    self.hello = None;
+                    self.push_event(HostEvent::ConnectTimedOut);
+                }
+            }
+        }
+        out.append(&mut self.queued);
+        let mut i = 0;
+        while self.hello.is_none() && i < self.requests.len() {
+            let request = &mut self.requests[i];
+            match request.outgoing.due(now_ms, &self.config) {
+                Due::NotYet => {}
+                Due::Send => {
+                    if request.outgoing.send(now_ms, &mut out) {
+                        self.stats.resends += 1;
+                    }
+                }
+                Due::GiveUp => {
+                    let request = self.requests.remove(i);
+                    let request_id = request.request_id;
+                    self.push_event(match request.what {
+                        Requested::Set { index, value } => {
+                            HostEvent::SetTimedOut { request_id, index, value }
+                        }
+                        Requested::Command(kind) => HostEvent::CommandTimedOut { request_id, kind },
+                    });
+                    continue;
+                }
+            }
+            i += 1;
+        }
+        self.poll_list(now_ms, &mut out);
+        out
+    }
+
+    /// Asks again for what an overdue list lacks: the whole list if nothing came, else the
+    /// missing values one by one (as MAVLink ground stations do).
+    fn poll_list(&mut self, now_ms: u32, out: &mut Vec<Vec<u8>>) {
+        let Some(list) = &mut self.list else { return };
+        let Some(last) = list.last_activity_ms else {
+            list.last_activity_ms = Some(now_ms);
+            return;
+        };
+        if now_ms.wrapping_sub(last) < self.config.list_timeout_ms {
+            return;
+        }
+        let missing: Vec<u16> =
+            (0..list.received.len() as u16).filter(|&i| !list.received[i as usize]).collect();
+        if list.retries >= self.config.max_retries {
+            self.list = None;
+            self.push_event(HostEvent::ParamListIncomplete { missing });
+            return;
+        }
+        list.retries += 1;
+        list.last_activity_ms = Some(now_ms);
+        if missing.len() == list.received.len() {
+            let frame = self.encode(&Message::ParamListRequest);
+            out.push(frame);
+        } else {
+            for index in missing {
+                let frame = self.encode(&Message::ParamGet(ParamRef::Index(index)));
+                out.push(frame);
+            }
+        }
+    }
+
+    /// Feeds bytes read from the port; damaged frames are counted in [`Host::stats`] and dropped.
+    pub fn receive(&mut self, bytes: &[u8]) {
+        for frame in self.decoder.push(bytes) {
+            match frame {
+                Ok(frame) => {
+                    self.stats.frames_received += 1;
+                    self.handle(frame.message);
+                }
+                Err(_) => self.stats.frame_errors += 1,
+            }
+        }
+    }
+
+    /// Handles one message from the device. Messages only a host sends are ignored.
+    pub fn handle(&mut self, message: Message) {
+        match message {
+            Message::Hello(hello) => {
+                let compatible = hello.protocol_version == PROTOCOL_VERSION;
+                self.hello = None;
+                if !compatible {
+                    // They would be dropped by the device as frames of another version.
+                    self.requests.clear();
+                    self.queued.clear();
+                    self.list = None;
+                }
+                self.device = Some(hello.clone());
+                self.push_event(if compatible {
+                    HostEvent::Connected(hello)
+                } else {
+                    HostEvent::IncompatibleDevice(hello)
+                });
+            }
+            Message::ParamValue(param) => self.handle_param_value(param),
+            Message::ParamAck { request_id, index, value, result } => {
+                let Some(position) = self.requests.iter().position(|r| {
+                    r.request_id == request_id && matches!(r.what, Requested::Set { index: i, .. } if i == index)
+                }) else {
+                    return; // A duplicate (its set was resent) or a superseded set's ack.
+                };
+                self.requests.remove(position);
+                if let Some(slot) = self.values.get_mut(index as usize) {
+                    if !value.is_nan() {
+                        *slot = Some(value);
+                    }
+                }
+                self.push_event(if result == ParamResult::Accepted {
+                    HostEvent::SetAcknowledged { request_id, index, value }
+                } else {
+                    HostEvent::SetRefused { request_id, index, result }
+                });
+            }
+            Message::CommandAck { request_id, kind, result } => {
+                let Some(position) = self.requests.iter().position(|r| {
+                    r.request_id == request_id && matches!(r.what, Requested::Command(k) if k == kind)
+                }) else {
+                    return;
+                };
+                self.requests.remove(position);
+                self.push_event(HostEvent::CommandAcknowledged { request_id, kind, result });
+            }
+            Message::Telemetry(telemetry) => {
+                self.telemetry = Some(telemetry);
+                self.push_event(HostEvent::Telemetry(telemetry));
+            }
+            Message::ParamListRequest
+            | Message::ParamGet(_)
+            | Message::ParamSet { .. }
+            | Message::Command { .. } => {}
+        }
+    }
+
+    fn handle_param_value(&mut self, param: ParamValue) {
+        let index = param.index as usize;
+        let known = PARAMS.get(index).is_some_and(|spec| spec.name == param.name);
+        if !known || param.count as usize != PARAMS.len() {
+            let ParamValue { index, name, count, .. } = param;
+            self.push_event(HostEvent::TableMismatch { index, name, count });
+            return;
+        }
+        self.values[index] = Some(param.value);
+        self.push_event(HostEvent::ParamValue { index: param.index, value: param.value });
+        if let Some(list) = &mut self.list {
+            list.received[index] = true;
+            list.last_activity_ms = Some(self.now_ms);
+            if list.received.iter().all(|&r| r) {
+                self.list = None;
+                self.push_event(HostEvent::ParamListComplete);
+            }
+        }
+    }
+
+    /// The next event, oldest first.
+    pub fn next_event(&mut self) -> Option<HostEvent> {
+        self.events.pop_front()
+    }
+
+    /// The device's value of parameter `name`, once it has been reported.
+    pub fn value(&self, name: &str) -> Option<f32> {
+        param_index(name).and_then(|i| self.values[i as usize])
+    }
+
+    /// Every parameter with the device's value, where known.
+    pub fn values(&self) -> impl Iterator<Item = (&'static ParamSpec, Option<f32>)> + '_ {
+        PARAMS.iter().zip(self.values.iter().copied())
+    }
+
+    /// The latest telemetry sample.
+    pub fn telemetry(&self) -> Option<&Telemetry> {
+        self.telemetry.as_ref()
+    }
+
+    /// The device's Hello, once it has answered [`Host::connect`].
+    pub fn device(&self) -> Option<&Hello> {
+        self.device.as_ref()
+    }
+
+    /// How many sets, commands and Hellos wait for their answer.
+    pub fn pending(&self) -> usize {
+        self.requests.len() + usize::from(self.hello.is_some())
+    }
+
+    /// Link counters.
+    pub fn stats(&self) -> HostStats {
+        self.stats
+    }
+
+    fn check_compatible(&self) -> Result<(), HostError> {
+        match &self.device {
+            Some(hello) if hello.protocol_version != PROTOCOL_VERSION => {
+                Err(HostError::IncompatibleDevice { protocol_version: hello.protocol_version })
+            }
+            _ => Ok(()),
+        }
+    }
+
+    fn request_id(&mut self) -> u16 {
+        let id = self.next_request_id;
+        self.next_request_id = self.next_request_id.wrapping_add(1);
+        id
+    }
+
+    fn encode(&mut self, message: &Message) -> Vec<u8> {
+        let seq = self.next_seq;
+        self.next_seq = self.next_seq.wrapping_add(1);
+        // The host's own strings (parameter names from the table, its version) fit their fields.
+        encode_frame(seq, message).expect("host messages fit their fields")
+    }
+
+    fn push_event(&mut self, event: HostEvent) {
+        if self.events.len() == MAX_EVENTS {
+            self.events.pop_front();
+        }
+        self.events.push_back(event);
+    }
+}
