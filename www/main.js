@@ -138,6 +138,8 @@ function updateGlide(designer) {
   requestAnimationFrame(animateGlide);
 }
 
+let model = null; // { json, weights } as fetched, handed to the optimiser's worker
+
 async function loadModel(designer) {
   try {
     const [json, weights] = await Promise.all([
@@ -145,6 +147,7 @@ async function loadModel(designer) {
       fetch('models/surrogate.safetensors').then((r) => { if (!r.ok) throw new Error(`models/surrogate.safetensors: HTTP ${r.status}`); return r.arrayBuffer(); }),
     ]);
     designer.load_model(json, new Uint8Array(weights));
+    model = { json, weights: new Uint8Array(weights) };
   } catch (e) {
     showError(`The surrogate model could not be loaded (${e}); the viewer works without it.`);
   }
@@ -165,8 +168,15 @@ async function main() {
     requestAnimationFrame(frame);
   };
   let glideTimer = 0;
+  const shareLink = $('share-link');
   const designChanged = () => {
     showPrediction(designer);
+    showMeasures(designer);
+    const fragment = designer.share_fragment();
+    history.replaceState(null, '', `#${fragment}`);
+    shareLink.value = location.href;
+    aoaInput.value = aoaRange.value = designer.aoa();
+    dirty = true;
     clearTimeout(glideTimer);
     glideTimer = setTimeout(() => updateGlide(designer), 150);
   };
@@ -202,6 +212,63 @@ async function main() {
   netWeight.addEventListener('change', () => updateGlide(designer));
   $('replay').addEventListener('click', () => { glideStart = performance.now(); requestAnimationFrame(animateGlide); });
 
+  // --- Optimise in a Web Worker ------------------------------------------------------------
+  const optimizeButton = $('optimize'), cancelButton = $('cancel'), optimizeStatus = $('optimize-status');
+  let worker = null;
+  const stopWorker = () => { worker?.terminate(); worker = null; optimizeButton.disabled = !model; cancelButton.hidden = true; };
+  optimizeButton.addEventListener('click', () => {
+    if (!model || worker) return;
+    worker = new Worker(new URL('worker.js', import.meta.url), { type: 'module' });
+    optimizeButton.disabled = true; cancelButton.hidden = false;
+    optimizeStatus.textContent = `optimising at ${designer.aoa()}°…`;
+    const startLd = JSON.parse(designer.prediction_json())?.ld;
+    worker.onmessage = ({ data }) => {
+      if (data.type === 'generation') {
+        const g = data.generation;
+        if (g.best_params.length) { designer.preview_params(g.best_params); dirty = true; }
+        optimizeStatus.textContent = `run ${g.run + 1}, generation ${g.generation}: best cautious L/D ${g.best_ld.toFixed(3)} after ${g.evals} evaluations`;
+      } else if (data.type === 'done') {
+        const r = data.result;
+        designer.set_weights(r.weights);
+        designChanged();
+        optimizeStatus.textContent = `done: L/D ${r.prediction.ld.toFixed(3)} (from ${startLd?.toFixed(3)}) in ${r.evals} evaluations, ${(data.ms / 1000).toFixed(2)} s`;
+        window.glidewrightLastOptimisation = { ms: data.ms, ld: r.prediction.ld, start: startLd, evals: r.evals };
+        stopWorker();
+      } else {
+        designer.end_preview();
+        showError(`The optimisation failed: ${data.message}`);
+        optimizeStatus.textContent = 'failed';
+        stopWorker();
+      }
+    };
+    worker.onerror = (e) => { showError(`The optimiser could not start: ${e.message}`); stopWorker(); };
+    worker.postMessage({ json: model.json, weights: model.weights, aoa: designer.aoa(), seed: 1 });
+  });
+  cancelButton.addEventListener('click', () => {
+    stopWorker();
+    designer.end_preview();
+    designChanged();
+    optimizeStatus.textContent = 'cancelled: the best design so far is kept (Undo goes back)';
+  });
+  $('undo').addEventListener('click', () => { if (designer.undo()) designChanged(); });
+
+  // --- Share and build -----------------------------------------------------------------------
+  const download = (anchor, bytes, type) => {
+    URL.revokeObjectURL(anchor.href);
+    anchor.href = URL.createObjectURL(new Blob([bytes], { type }));
+  };
+  $('download-stl').addEventListener('click', (e) => download(e.currentTarget, designer.stl(), 'model/stl'));
+  $('download-design').addEventListener('click', (e) => download(e.currentTarget, designer.design_file(), 'application/json'));
+  $('copy-link').addEventListener('click', async () => {
+    try { await navigator.clipboard.writeText(location.href); optimizeStatus.textContent = 'link copied'; }
+    catch { shareLink.select(); optimizeStatus.textContent = 'select the link below and copy it'; }
+  });
+  window.addEventListener('hashchange', () => {
+    if (location.hash.slice(1) === designer.share_fragment()) return;
+    try { designer.open_link(location.hash); showError(''); } catch (e) { showError(String(e)); }
+    designChanged();
+  });
+
   new ResizeObserver(() => { fit(); designer.resize(canvas.width, canvas.height); dirty = true; }).observe(canvas);
   new ResizeObserver(() => drawGlide()).observe(glideCanvas);
   let drag = null;
@@ -231,7 +298,12 @@ async function main() {
   requestAnimationFrame(frame);
   window.glidewrightReady = true;
   await loadModel(designer);
-  aoaInput.value = aoaRange.value = designer.aoa();
+  optimizeButton.disabled = !model;
+  if (location.hash.length > 1) {
+    // A shared design: open it, or say why not and keep the default design.
+    try { designer.open_link(location.hash); picker.value = ''; }
+    catch (e) { showError(`${e} The default design is shown instead.`); }
+  }
   designChanged();
   window.glidewrightModelReady = designer.has_model();
 }

@@ -32,7 +32,7 @@ before(async () => {
       '--disable-background-networking', '--disable-component-update', '--disable-sync',
     ], // playwright gives each launch a fresh, empty profile
   });
-  page = await browser.newPage({ viewport: { width: 1280, height: 720 } });
+  page = await browser.newPage({ viewport: { width: 1280, height: 720 }, acceptDownloads: true });
   page.on('console', (m) => { if (m.type() === 'error') consoleErrors.push(m.text()); });
   page.on('pageerror', (e) => consoleErrors.push(String(e)));
 });
@@ -129,9 +129,10 @@ test('an angle outside the trained range is refused with a message and changes n
 });
 
 test('the glide from rest is simulated and plotted', async () => {
+  await page.selectOption('#shape', 'seaglider');
   await page.getByTestId('aoa-input').fill('10');
   await page.getByTestId('aoa-input').dispatchEvent('change');
-  await page.waitForFunction(() => /glide/.test(document.querySelector('[data-testid=glide-summary]').textContent), null, { timeout: 10000 });
+  await page.waitForFunction(() => /^Trim:/.test(document.querySelector('[data-testid=glide-summary]').textContent), null, { timeout: 10000 });
   const summary = await page.getByTestId('glide-summary').innerText();
   console.log(summary);
   assert.match(summary, /Trim: shifter -?\d+\.\d mm/);
@@ -142,6 +143,55 @@ test('the glide from rest is simulated and plotted', async () => {
     if (png.data[i] > 200 && png.data[i + 1] > 140 && png.data[i + 1] < 200 && png.data[i + 2] < 90) orange++;
   }
   assert.ok(orange > 300, `the plot has ${orange} curve pixels`);
+});
+
+test('Optimise runs in a worker, each generation drawn, and raises L/D', async () => {
+  await page.getByTestId('aoa-input').fill('9');
+  await page.getByTestId('aoa-input').dispatchEvent('change');
+  await page.getByTestId('optimize-button').click();
+  // The page stays responsive while it runs: the AoA field still answers.
+  await page.waitForFunction(() => /generation/.test(document.querySelector('[data-testid=optimize-status]').textContent), null, { timeout: 20000 });
+  assert.equal(await page.evaluate(() => window.glidewright.aoa()), 9);
+  await page.waitForFunction(() => /done/.test(document.querySelector('[data-testid=optimize-status]').textContent), null, { timeout: 60000 });
+  const r = await page.evaluate(() => window.glidewrightLastOptimisation);
+  console.log(`optimisation in the browser: ${r.ms.toFixed(0)} ms, ${r.evals} evaluations, L/D ${r.start.toFixed(3)} -> ${r.ld.toFixed(3)}`);
+  assert.ok(r.ld > r.start, `L/D did not rise: ${r.start} -> ${r.ld}`);
+});
+
+test('the share link reproduces the design exactly; a damaged one says so and shows the default', async () => {
+  const link = await page.getByTestId('share-link').inputValue();
+  const params = await page.evaluate(() => window.glidewright.params());
+  const other = await browser.newPage();
+  other.on('pageerror', (e) => consoleErrors.push(String(e)));
+  await other.goto(link);
+  await other.waitForFunction(() => window.glidewrightModelReady !== undefined, null, { timeout: 30000 });
+  assert.deepEqual(await other.evaluate(() => window.glidewright.params()), params);
+  assert.equal(await other.evaluate(() => window.glidewright.aoa()), 9);
+  const damaged = link.slice(0, -6) + (link.at(-6) === 'A' ? 'B' : 'A') + link.slice(-5);
+  await other.goto('about:blank');
+  await other.goto(damaged);
+  await other.waitForFunction(() => window.glidewrightModelReady !== undefined, null, { timeout: 30000 });
+  assert.match(await other.getByTestId('error-banner').innerText(), /damaged.*default design/s);
+  assert.notDeepEqual(await other.evaluate(() => window.glidewright.params()), params);
+  await other.close();
+});
+
+test('Undo returns to the design before the optimisation', async () => {
+  const optimised = await page.evaluate(() => window.glidewright.params());
+  await page.locator('#undo').click();
+  assert.notDeepEqual(await page.evaluate(() => window.glidewright.params()), optimised);
+});
+
+test('the STL download is a binary STL of the hull in millimetres', async () => {
+  const [download] = await Promise.all([page.waitForEvent('download'), page.getByTestId('download-stl').click()]);
+  const chunks = [];
+  for await (const c of await download.createReadStream()) chunks.push(c);
+  const stl = Buffer.concat(chunks);
+  const triangles = stl.readUInt32LE(80);
+  assert.equal(stl.length, 84 + 50 * triangles);
+  assert.match(stl.subarray(0, 80).toString(), /units mm/);
+  const x = stl.readFloatLE(84 + 12);
+  assert.ok(Math.abs(x) > 1 && Math.abs(x) < 1000, `vertex x ${x} is not millimetres`);
 });
 
 test('no errors in the console', () => {

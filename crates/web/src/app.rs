@@ -1,8 +1,8 @@
 //! The designer's state, independent of the browser.
 
-use glidewright_design::glider_for_design;
+use glidewright_design::{decode_link, encode_link, glider_for_design, DesignLink, DesignSpace, LinkedDesign};
 use glidewright_dynamics::{simulate, trim, Controls, Hardware, SimOptions, State, Steady, Trim};
-use glidewright_hull::{Library, LibraryError, Measures, ShapeSpace, TriMesh};
+use glidewright_hull::{formats, DesignFile, Library, LibraryError, Measures, ShapeSpace, TriMesh};
 use glidewright_surrogate::Surrogate;
 use serde::Serialize;
 
@@ -14,14 +14,30 @@ pub const AOA_RANGE: (f64, f64) = (-30.0, 30.0);
 
 /// What the page shows: a library of base shapes, the current design and AoA, and the model.
 pub struct App {
-    space: ShapeSpace,
+    design_space: DesignSpace,
     library: Library,
     selected: usize,
-    params: Vec<f64>,
+    design: Design,
     mesh: TriMesh,
     aoa_deg: f64,
     surrogate: Option<Surrogate>,
+    /// Earlier designs, newest last, for undo.
+    history: Vec<(Design, f64)>,
+    /// A preview (the optimiser's progress) is on show: the design before it is already in
+    /// the history, and the previews themselves are not.
+    previewing: bool,
 }
+
+/// The current design: its vector, and its weights over the base shapes when it is a hull
+/// point (then share links carry the 20 weights instead of the 95 parameters).
+#[derive(Clone, Debug, PartialEq)]
+struct Design {
+    params: Vec<f64>,
+    weights: Option<Vec<f64>>,
+}
+
+/// How many designs undo remembers.
+const HISTORY: usize = 50;
 
 /// A mesh ready for the GPU: flat arrays.
 pub struct DrawMesh {
@@ -77,18 +93,139 @@ impl App {
     /// two-wing optimum), with no model until [`App::load_model`].
     pub fn new() -> Result<App, LibraryError> {
         let library = Library::shipped()?;
-        let space = ShapeSpace::default();
-        let params = library.shapes[0].params.clone();
-        let mesh = space.deform_unchecked(&params);
+        let design_space = DesignSpace::new(ShapeSpace::default(), &library);
+        let design = Design { params: library.shapes[0].params.clone(), weights: Some(one_hot(0, library.shapes.len())) };
+        let mesh = design_space.shape_space().deform_unchecked(&design.params);
         Ok(App {
-            space,
+            design_space,
             library,
             selected: 0,
-            params,
+            design,
             mesh,
             aoa_deg: 9.0,
             surrogate: None,
+            history: Vec::new(),
+            previewing: false,
         })
+    }
+
+    fn space(&self) -> &ShapeSpace {
+        self.design_space.shape_space()
+    }
+
+    /// Shows `design` if it makes a valid hull (else an error and no change), remembering the
+    /// one before for undo.
+    fn show(&mut self, design: Design) -> Result<(), String> {
+        let mesh = self.space().deform(&design.params).map_err(|e| e.to_string())?;
+        let before = std::mem::replace(&mut self.design, design);
+        if before != self.design && !std::mem::take(&mut self.previewing) {
+            self.history.push((before, self.aoa_deg));
+            if self.history.len() > HISTORY {
+                self.history.remove(0);
+            }
+        }
+        self.mesh = mesh;
+        Ok(())
+    }
+
+    /// Shows `params` as a preview (the optimiser's best so far): undo skips previews and
+    /// returns to the design before the first of them.
+    pub fn preview_params(&mut self, params: Vec<f64>) -> Result<(), String> {
+        let mesh = self.space().deform(&params).map_err(|e| e.to_string())?;
+        if !self.previewing {
+            self.history.push((self.design.clone(), self.aoa_deg));
+            self.previewing = true;
+        }
+        self.design = Design { params, weights: None };
+        self.mesh = mesh;
+        Ok(())
+    }
+
+    /// Keeps the previewed design as the current one (an optimisation was cancelled).
+    pub fn end_preview(&mut self) {
+        self.previewing = false;
+    }
+
+    /// Shows the design vector `params`.
+    pub fn set_params(&mut self, params: Vec<f64>) -> Result<(), String> {
+        self.show(Design { params, weights: None })
+    }
+
+    /// Shows the hull point with barycentric `weights` over the base shapes.
+    pub fn set_weights(&mut self, weights: Vec<f64>) -> Result<(), String> {
+        if weights.len() != self.library.shapes.len() || weights.iter().any(|w| !(w.is_finite() && *w >= 0.0)) || weights.iter().sum::<f64>() <= 0.0 {
+            return Err(format!("a design needs {} non-negative weights", self.library.shapes.len()));
+        }
+        let params = self.design_space.params(&weights);
+        self.show(Design { params, weights: Some(weights) })
+    }
+
+    /// The morph `t` (0..1) between base shapes `a` and `b`.
+    pub fn morph(&mut self, a: &str, b: &str, t: f64) -> Result<(), String> {
+        let index = |name: &str| self.library.shapes.iter().position(|s| s.name == name).ok_or_else(|| format!("no base shape '{name}'"));
+        let (ia, ib) = (index(a)?, index(b)?);
+        if !(0.0..=1.0).contains(&t) {
+            return Err("the morph runs from 0 to 1".into());
+        }
+        let mut w = vec![0.0; self.library.shapes.len()];
+        w[ia] += 1.0 - t;
+        w[ib] += t;
+        self.set_weights(w)
+    }
+
+    /// Back to the design (and AoA) before the last change; false when there is none.
+    pub fn undo(&mut self) -> bool {
+        self.previewing = false;
+        let Some((design, aoa)) = self.history.pop() else { return false };
+        self.mesh = self.space().deform_unchecked(&design.params);
+        self.design = design;
+        self.aoa_deg = aoa;
+        true
+    }
+
+    /// The design vector on show.
+    pub fn params(&self) -> &[f64] {
+        &self.design.params
+    }
+
+    /// The share-link fragment (without `#`) of the design and AoA on show.
+    pub fn share_fragment(&self) -> String {
+        let design = match &self.design.weights {
+            Some(w) => LinkedDesign::Weights(w.clone()),
+            None => LinkedDesign::Params(self.design.params.clone()),
+        };
+        encode_link(&DesignLink { design, aoa_deg: self.aoa_deg })
+    }
+
+    /// Opens a share link's fragment; a bad one is an error (with the reason for the user)
+    /// and changes nothing.
+    pub fn open_link(&mut self, fragment: &str) -> Result<(), String> {
+        let link = decode_link(fragment, self.library.shapes.len()).map_err(|e| e.to_string())?;
+        let (lo, hi) = AOA_RANGE;
+        if !(lo..=hi).contains(&link.aoa_deg) {
+            return Err(format!("this design link's angle of attack {} is outside {lo} to {hi} degrees", link.aoa_deg));
+        }
+        match link.design {
+            LinkedDesign::Weights(w) => self.set_weights(w)?,
+            LinkedDesign::Params(p) => self.set_params(p)?,
+        }
+        self.aoa_deg = link.aoa_deg;
+        Ok(())
+    }
+
+    /// The hull as a binary STL in millimetres (what slicers expect).
+    pub fn stl(&self) -> Vec<u8> {
+        formats::write_stl_binary(&self.mesh, formats::Units::Millimetres)
+    }
+
+    /// The design file of the design on show, with its AoA and prediction.
+    pub fn design_file(&self) -> String {
+        let mut d = DesignFile::new(self.design.params.clone());
+        d.extra.insert("aoa_deg".into(), serde_json::json!(self.aoa_deg));
+        if let Some(Ok(p)) = self.prediction() {
+            d.extra.insert("predicted".into(), serde_json::json!({"cd": p.cd, "cl": p.cl, "cm": p.cm, "ld": p.ld, "ld_std": p.ld_std, "confident": p.confident}));
+        }
+        d.to_json()
     }
 
     /// Loads the surrogate from `surrogate.json` and `surrogate.safetensors` as fetched.
@@ -120,9 +257,8 @@ impl App {
             .iter()
             .position(|s| s.name == name)
             .ok_or_else(|| format!("no base shape '{name}'"))?;
-        self.mesh = self.space.deform(&self.library.shapes[i].params).map_err(|e| e.to_string())?;
+        self.show(Design { params: self.library.shapes[i].params.clone(), weights: Some(one_hot(i, self.library.shapes.len())) })?;
         self.selected = i;
-        self.params = self.library.shapes[i].params.clone();
         Ok(())
     }
 
@@ -145,7 +281,7 @@ impl App {
     pub fn prediction(&self) -> Option<Result<PredictionView, String>> {
         let s = self.surrogate.as_ref()?;
         Some(
-            s.predict(&[(&self.params, self.aoa_deg)])
+            s.predict(&[(&self.design.params, self.aoa_deg)])
                 .map(|p| {
                     let p = p[0];
                     PredictionView {
@@ -166,7 +302,7 @@ impl App {
     /// weight `net_weight` kg, trimmed by the dynamics, sampled every second.
     pub fn glide(&self, net_weight: f64, duration: f64) -> Result<GlideView, String> {
         let surrogate = self.surrogate.as_ref().ok_or("no model is loaded")?;
-        let fly = glider_for_design(&self.space, surrogate, &self.params, RHO, &Hardware::default()).map_err(|e| e.to_string())?;
+        let fly = glider_for_design(self.space(), surrogate, &self.design.params, RHO, &Hardware::default()).map_err(|e| e.to_string())?;
         let t = trim(&fly.glider, &fly.table, self.aoa_deg, net_weight).map_err(|e| e.to_string())?;
         let options = SimOptions { duration, sample_interval: 1.0, ..SimOptions::default() };
         let hold = Controls { shifter: t.shifter, ballast: t.ballast };
@@ -211,6 +347,30 @@ impl App {
             .map(|p| (p[0] * p[0] + p[1] * p[1] + p[2] * p[2]).sqrt())
             .fold(0.0, f32::max)
     }
+}
+
+/// What an optimisation in a Web Worker needs, built once per worker: the design space (the
+/// base meshes precomputed) and the model.
+pub struct Engine {
+    /// The convex hull of the shipped base shapes.
+    pub design: DesignSpace,
+    /// The surrogate.
+    pub surrogate: Surrogate,
+}
+
+impl Engine {
+    /// From the shipped library and the model files' contents.
+    pub fn new(json: &str, weights: &[u8]) -> Result<Engine, String> {
+        let library = Library::shipped().map_err(|e| e.to_string())?;
+        Ok(Engine {
+            design: DesignSpace::new(ShapeSpace::default(), &library),
+            surrogate: Surrogate::from_bytes(json, weights).map_err(|e| format!("the model is unusable: {e}"))?,
+        })
+    }
+}
+
+fn one_hot(i: usize, n: usize) -> Vec<f64> {
+    (0..n).map(|k| if k == i { 1.0 } else { 0.0 }).collect()
 }
 
 #[cfg(test)]
@@ -266,5 +426,55 @@ mod tests {
         let g = app.glide(0.05, 60.0).unwrap();
         assert_eq!(g.t.len(), 61);
         assert!(g.depth.last().unwrap() > &0.5, "{:?}", g.steady);
+    }
+
+    #[test]
+    fn share_links_reproduce_the_design_and_bad_ones_change_nothing() {
+        let mut a = App::new().unwrap();
+        a.morph("manta_ray", "seaglider", 0.3).unwrap();
+        a.set_aoa(4.5).unwrap();
+        let link = a.share_fragment();
+        let mut b = App::new().unwrap();
+        b.open_link(&format!("#{link}")).unwrap();
+        assert_eq!(b.params(), a.params());
+        assert_eq!(b.aoa(), 4.5);
+        // A raw design vector (not a hull point) travels too.
+        let mut p = a.params().to_vec();
+        p[3] += 0.001;
+        a.set_params(p.clone()).unwrap();
+        b.open_link(&a.share_fragment()).unwrap();
+        assert_eq!(b.params(), &p[..]);
+        let before = b.params().to_vec();
+        for bad in ["#g1AAAA", "#hello", &link[..link.len() - 3]] {
+            assert!(b.open_link(bad).is_err(), "{bad}");
+            assert_eq!(b.params(), &before[..]);
+        }
+    }
+
+    #[test]
+    fn undo_walks_back_through_designs_and_angles() {
+        let mut app = App::new().unwrap();
+        let first = app.params().to_vec();
+        app.select("dolphin").unwrap();
+        app.set_aoa(3.0).unwrap();
+        app.morph("dolphin", "shark", 0.5).unwrap();
+        assert!(app.undo());
+        assert_eq!(app.aoa(), 3.0);
+        assert!(app.undo());
+        assert_eq!(app.params(), &first[..]);
+        assert!(!app.undo());
+        // An optimisation's previews are one step of undo, however many there were.
+        let before = app.params().to_vec();
+        for k in 1..5 {
+            let mut p = before.clone();
+            p[0] += 0.001 * k as f64;
+            app.preview_params(p).unwrap();
+        }
+        app.set_weights(vec![1.0; 20]).unwrap();
+        assert!(app.undo());
+        assert_eq!(app.params(), &before[..]);
+        assert!(app.set_weights(vec![1.0; 3]).is_err());
+        assert!(app.stl().len() == 84 + 50 * app.mesh().triangles.len());
+        assert!(app.design_file().contains("\"aoa_deg\""));
     }
 }

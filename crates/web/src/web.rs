@@ -6,7 +6,8 @@ use three_d::*;
 use wasm_bindgen::prelude::*;
 use web_sys::{HtmlCanvasElement, WebGl2RenderingContext};
 
-use crate::app::App;
+use crate::app::{App, Engine};
+use glidewright_design::{Objective, OptimizeOptions, Optimizer};
 
 fn js_err(e: impl std::fmt::Display) -> JsValue {
     JsValue::from_str(&e.to_string())
@@ -148,6 +149,79 @@ impl Designer {
         serde_json::to_string(&self.app.glide(net_weight, duration).map_err(js_err)?).map_err(js_err)
     }
 
+    fn redraw_hull(&mut self) {
+        self.model = build_model(&self.context, &self.app);
+    }
+
+    /// Shows a design vector (the optimiser's best so far, say).
+    pub fn set_params(&mut self, params: Vec<f64>) -> Result<(), JsValue> {
+        self.app.set_params(params).map_err(js_err)?;
+        self.redraw_hull();
+        Ok(())
+    }
+
+    /// Shows the optimiser's best so far; undo skips previews.
+    pub fn preview_params(&mut self, params: Vec<f64>) -> Result<(), JsValue> {
+        self.app.preview_params(params).map_err(js_err)?;
+        self.redraw_hull();
+        Ok(())
+    }
+
+    /// Keeps the previewed design (an optimisation was cancelled).
+    pub fn end_preview(&mut self) {
+        self.app.end_preview();
+    }
+
+    /// Shows the hull point with these weights over the base shapes.
+    pub fn set_weights(&mut self, weights: Vec<f64>) -> Result<(), JsValue> {
+        self.app.set_weights(weights).map_err(js_err)?;
+        self.redraw_hull();
+        Ok(())
+    }
+
+    /// Shows the morph `t` between base shapes `a` and `b`.
+    pub fn morph(&mut self, a: &str, b: &str, t: f64) -> Result<(), JsValue> {
+        self.app.morph(a, b, t).map_err(js_err)?;
+        self.redraw_hull();
+        Ok(())
+    }
+
+    /// Back to the previous design; false when there is none.
+    pub fn undo(&mut self) -> bool {
+        let done = self.app.undo();
+        if done {
+            self.redraw_hull();
+        }
+        done
+    }
+
+    /// The design vector on show.
+    pub fn params(&self) -> Vec<f64> {
+        self.app.params().to_vec()
+    }
+
+    /// The share-link fragment of the design and AoA on show.
+    pub fn share_fragment(&self) -> String {
+        self.app.share_fragment()
+    }
+
+    /// Opens a share link's fragment; a bad one is an error with the reason, and no change.
+    pub fn open_link(&mut self, fragment: &str) -> Result<(), JsValue> {
+        self.app.open_link(fragment).map_err(js_err)?;
+        self.redraw_hull();
+        Ok(())
+    }
+
+    /// The hull as a binary STL in millimetres.
+    pub fn stl(&self) -> Vec<u8> {
+        self.app.stl()
+    }
+
+    /// The design file (JSON) of the design on show.
+    pub fn design_file(&self) -> String {
+        self.app.design_file()
+    }
+
     /// Measures of the shown hull as a JSON string.
     pub fn measures_json(&self) -> String {
         serde_json::to_string(&self.app.measures()).unwrap_or_default()
@@ -184,5 +258,48 @@ impl Designer {
         RenderTarget::screen(&self.context, self.width, self.height)
             .clear(ClearState::color_and_depth(0.06, 0.16, 0.26, 1.0, 1.0))
             .render(&self.camera, &self.model, &[a as &dyn Light, d1, d2]);
+    }
+}
+
+thread_local! {
+    /// The worker's engine, built by the first job and kept for the worker's life: jobs
+    /// borrow it, so it is leaked once rather than rebuilt (20 base meshes) per job.
+    static ENGINE: std::cell::OnceCell<&'static Engine> = const { std::cell::OnceCell::new() };
+}
+
+/// One optimisation, run a generation at a time in a Web Worker.
+#[wasm_bindgen]
+pub struct OptimizeJob {
+    optimizer: Optimizer<'static>,
+}
+
+#[wasm_bindgen]
+impl OptimizeJob {
+    /// Maximises L/D at `aoa_deg` from the mean shape with `seed`, on the model in
+    /// (`json`, `weights`) (the first job of a worker loads it).
+    #[wasm_bindgen(constructor)]
+    pub fn new(json: &str, weights: &[u8], aoa_deg: f64, seed: u64) -> Result<OptimizeJob, JsValue> {
+        let engine = ENGINE.with(|cell| -> Result<&'static Engine, JsValue> {
+            if let Some(e) = cell.get() {
+                return Ok(*e);
+            }
+            let e: &'static Engine = Box::leak(Box::new(Engine::new(json, weights).map_err(js_err)?));
+            let _ = cell.set(e);
+            Ok(e)
+        })?;
+        let options = OptimizeOptions { seed, ..OptimizeOptions::default() };
+        let optimizer = Optimizer::new(&engine.design, &engine.surrogate, Objective::Aoa(aoa_deg), options).map_err(js_err)?;
+        Ok(OptimizeJob { optimizer })
+    }
+
+    /// Runs one generation: its progress as JSON, or `undefined` when the run is over.
+    pub fn step(&mut self) -> Result<Option<String>, JsValue> {
+        let g = self.optimizer.step().map_err(js_err)?;
+        g.map(|g| serde_json::to_string(&g).map_err(js_err)).transpose()
+    }
+
+    /// The optimum as JSON (weights, params, prediction, evaluations).
+    pub fn finish(self) -> Result<String, JsValue> {
+        serde_json::to_string(&self.optimizer.finish().map_err(js_err)?).map_err(js_err)
     }
 }
