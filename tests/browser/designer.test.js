@@ -2,7 +2,7 @@
 // canvas shows a lit hull, that the picker changes it, and that the console stays clean.
 import { test, before, after } from 'node:test';
 import assert from 'node:assert/strict';
-import { spawn } from 'node:child_process';
+import { spawn, spawnSync } from 'node:child_process';
 import { join, dirname } from 'node:path';
 import { fileURLToPath } from 'node:url';
 import { chromium } from 'playwright-core';
@@ -192,6 +192,36 @@ test('the STL download is a binary STL of the hull in millimetres', async () => 
   assert.match(stl.subarray(0, 80).toString(), /units mm/);
   const x = stl.readFloatLE(84 + 12);
   assert.ok(Math.abs(x) > 1 && Math.abs(x) < 1000, `vertex x ${x} is not millimetres`);
+});
+
+test('wasm inference agrees with native to 1e-6, and its speed', async () => {
+  const bin = process.env.GLIDEWRIGHT_BIN || join(root, 'target', 'release', 'glidewright');
+  const shapes = JSON.parse(spawnSync(bin, ['shapes', 'list', '--json'], { encoding: 'utf8' }).stdout);
+  const inputs = shapes.flatMap((s) => [-30, -7.5, 0, 9, 30].map((aoa_deg) => ({ params: s.params, aoa_deg })));
+  const native = spawnSync(bin, ['eval', '--model', join(root, 'models')], { input: inputs.map((i) => JSON.stringify(i)).join('\n'), encoding: 'utf8' })
+    .stdout.trim().split('\n').map((l) => JSON.parse(l));
+  const result = await page.evaluate(async (inputs) => {
+    const wasm = await import('./pkg/glidewright_web.js');
+    const [json, weights] = await Promise.all([fetch('models/surrogate.json').then((r) => r.text()), fetch('models/surrogate.safetensors').then((r) => r.arrayBuffer())]);
+    const model = new wasm.Model(json, new Uint8Array(weights));
+    const predictions = JSON.parse(model.predict_json(JSON.stringify(inputs)));
+    const speed = (batch, repeats) => {
+      model.run_batches(batch, 3);
+      const t0 = performance.now();
+      model.run_batches(batch, repeats);
+      return batch * repeats / ((performance.now() - t0) / 1000);
+    };
+    return { predictions, batch1: speed(1, 500), batch64: speed(64, 40) };
+  }, inputs);
+  let worst = 0;
+  for (let i = 0; i < inputs.length; i++) {
+    for (const k of ['cd', 'cl', 'cm']) {
+      const [a, b] = [native[i][k], result.predictions[i][k]];
+      worst = Math.max(worst, Math.abs(a - b) / Math.max(1, Math.abs(a)));
+    }
+  }
+  console.log(`wasm vs native: worst difference ${worst.toExponential(2)} over ${inputs.length} inputs; wasm (simd128) ${result.batch1.toFixed(0)} evaluations/s at batch 1, ${result.batch64.toFixed(0)} at batch 64`);
+  assert.ok(worst <= 1e-6, `wasm and native differ by ${worst}`);
 });
 
 test('no errors in the console', () => {

@@ -303,3 +303,41 @@ impl OptimizeJob {
         serde_json::to_string(&self.optimizer.finish().map_err(js_err)?).map_err(js_err)
     }
 }
+
+/// The surrogate alone, for the inference benchmark and the native/wasm agreement test.
+#[wasm_bindgen]
+pub struct Model {
+    surrogate: glidewright_surrogate::Surrogate,
+}
+
+#[wasm_bindgen]
+impl Model {
+    /// Loads the model files' contents.
+    #[wasm_bindgen(constructor)]
+    pub fn new(json: &str, weights: &[u8]) -> Result<Model, JsValue> {
+        Ok(Model { surrogate: glidewright_surrogate::Surrogate::from_bytes(json, weights).map_err(js_err)? })
+    }
+
+    /// Predictions for JSON `[{"params": [...], "aoa_deg": x}, ...]`, as JSON.
+    pub fn predict_json(&self, inputs: &str) -> Result<String, JsValue> {
+        #[derive(serde::Deserialize)]
+        struct Input {
+            params: Vec<f64>,
+            aoa_deg: f64,
+        }
+        let inputs: Vec<Input> = serde_json::from_str(inputs).map_err(js_err)?;
+        let batch: Vec<(&[f64], f64)> = inputs.iter().map(|i| (i.params.as_slice(), i.aoa_deg)).collect();
+        serde_json::to_string(&self.surrogate.predict(&batch).map_err(js_err)?).map_err(js_err)
+    }
+
+    /// Runs `repeats` predictions of a batch of `batch` base-shape inputs; the caller times it.
+    pub fn run_batches(&self, batch: usize, repeats: usize) -> Result<f64, JsValue> {
+        let library = glidewright_hull::Library::shipped().map_err(js_err)?;
+        let inputs: Vec<(&[f64], f64)> = (0..batch).map(|i| (library.shapes[i % 20].params.as_slice(), -30.0 + (i % 61) as f64)).collect();
+        let mut checksum = 0.0;
+        for _ in 0..repeats {
+            checksum += self.surrogate.predict(&inputs).map_err(js_err)?[0].cd;
+        }
+        Ok(checksum)
+    }
+}
