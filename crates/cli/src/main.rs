@@ -4,6 +4,8 @@
 //! any error (printed as one readable chain on stderr), 2 on bad usage (clap).
 
 mod cfd;
+mod glider_sim;
+mod link;
 mod serve;
 mod optimize;
 mod shapes;
@@ -94,6 +96,10 @@ enum Command {
     Verify(verify::VerifyArgs),
     /// Fly a design (or Graver's Slocum) from rest into its steady glide, or through dive cycles.
     Simulate(simulate::SimulateArgs),
+    /// A simulated glider speaking the link protocol on a pty (its path printed first) and/or a WebSocket.
+    GliderSim(glider_sim::GliderSimArgs),
+    /// Talk to a glider (or the simulator's pty) over serial: parameters, commands, telemetry.
+    Link(link::LinkArgs),
     /// Serve the browser designer (www/ and models/) with correct MIME types.
     Serve {
         /// Folder with index.html.
@@ -142,6 +148,8 @@ fn main() {
         }),
         Command::Eval { model } => surrogate::eval(&model),
         Command::Simulate(args) => simulate::run(&args),
+        Command::GliderSim(args) => glider_sim::run(&args),
+        Command::Link(args) => link::run(&args),
         Command::Optimize(args) => optimize::run_optimize(&args),
         Command::Sweep(args) => optimize::run_sweep(&args),
         Command::Verify(args) => verify::run(&args),

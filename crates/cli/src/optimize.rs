@@ -210,7 +210,7 @@ pub fn run_sweep(a: &SweepArgs) -> Result<()> {
     }
     let steps = ((r[1] - r[0]) / r[2] + 1e-9).floor() as usize;
     if !a.search.json {
-        println!("| AoA (deg) | L/D | Cd | Cl | spread | evals | s |\n|---|---|---|---|---|---|---|");
+        println!("| AoA (deg) | cautious L/D (objective) | L/D | Cd | Cl | L/D spread | evals | s |\n|---|---|---|---|---|---|---|---|");
     }
     for k in 0..=steps {
         let aoa = r[0] + k as f64 * r[2];
@@ -225,7 +225,7 @@ pub fn run_sweep(a: &SweepArgs) -> Result<()> {
             println!("{}", result_json(&o, seconds));
         } else {
             let p = o.prediction;
-            println!("| {aoa:.1} | {:.3} | {:.4} | {:.4} | {:.3} | {} | {seconds:.2} |", p.ld, p.cd, p.cl, p.ld_std, o.evals);
+            println!("| {aoa:.1} | {:.3} | {:.3} | {:.4} | {:.4} | {:.3} | {} | {seconds:.2} |", o.objective, p.ld, p.cd, p.cl, p.ld_std, o.evals);
         }
     }
     Ok(())
