@@ -39,11 +39,11 @@ pub struct GliderSimArgs {
 pub fn run(args: &GliderSimArgs) -> Result<()> {
     let mut server = Server::open(args)?;
     let mut stdout = io::stdout().lock();
-    if let Some(pty) = &server.pty {
-        writeln!(stdout, "pty: {}", pty.path)?;
+    if let Some(path) = server.pty_path() {
+        writeln!(stdout, "pty: {path}")?;
     }
-    if let Some(ws) = &server.ws {
-        writeln!(stdout, "ws: {}", ws.url)?;
+    if let Some(url) = server.ws_url() {
+        writeln!(stdout, "ws: {url}")?;
     }
     stdout.flush()?;
     drop(stdout);
@@ -248,7 +248,7 @@ fn handshake(stream: TcpStream) -> Result<WebSocket<TcpStream>> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use glidewright_protocol::{Host, HostConfig, HostEvent};
+    use glidewright_protocol::{Host, HostConfig};
 
     fn args(ws: Option<u16>, no_pty: bool) -> GliderSimArgs {
         GliderSimArgs { ws, no_pty, speedup: 1.0 }
@@ -262,21 +262,21 @@ mod tests {
         assert!(Server::open(&GliderSimArgs { speedup: f64::NAN, ..args(None, false) }).is_err());
     }
 
-    /// Runs `host` against `server` until `done` or 5 s, moving bytes with `exchange`.
+    /// Runs `host` against `server` until `done` holds of it or 5 s pass, moving bytes with
+    /// `exchange`.
     fn converse(
         server: &mut Server,
         host: &mut Host,
         mut exchange: impl FnMut(&mut Host, u32),
-        done: impl Fn(&HostEvent) -> bool,
+        done: impl Fn(&Host) -> bool,
     ) -> bool {
         let started = Instant::now();
         while started.elapsed() < Duration::from_secs(5) {
             exchange(host, started.elapsed().as_millis() as u32);
             server.tick().unwrap();
-            while let Some(event) = host.next_event() {
-                if done(&event) {
-                    return true;
-                }
+            while host.next_event().is_some() {}
+            if done(host) {
+                return true;
             }
         }
         false
@@ -301,10 +301,10 @@ mod tests {
                 host.receive(&buffer[..n]);
             }
         };
-        assert!(converse(&mut server, &mut host, &mut exchange, |e| matches!(e, HostEvent::SetAcknowledged { .. })));
-        assert!(converse(&mut server, &mut host, &mut exchange, |e| *e == HostEvent::ParamListComplete));
+        let everything_read = |host: &Host| host.pending() == 0 && host.values().all(|(_, value)| value.is_some());
+        assert!(converse(&mut server, &mut host, &mut exchange, everything_read));
         assert_eq!(host.value("dive_depth_m"), Some(4.0));
-        assert!(converse(&mut server, &mut host, &mut exchange, |e| matches!(e, HostEvent::Telemetry(_))));
+        assert!(converse(&mut server, &mut host, &mut exchange, |host| host.telemetry().is_some()));
     }
 
     #[test]
@@ -314,7 +314,9 @@ mod tests {
         let url = server.ws_url().unwrap().to_string();
         let stream = TcpStream::connect(url.trim_start_matches("ws://")).unwrap();
         // The handshake needs the server's side: run it in the background.
-        let client = thread::spawn(move || tungstenite::client(url.as_str(), stream).map(|(ws, _)| ws));
+        let client = thread::spawn(move || {
+            tungstenite::client(url.as_str(), stream).map(|(ws, _)| ws).map_err(|e| e.to_string())
+        });
         while !client.is_finished() {
             server.tick().unwrap();
         }
@@ -331,8 +333,8 @@ mod tests {
                 host.receive(&bytes);
             }
         };
-        assert!(converse(&mut server, &mut host, &mut exchange, |e| matches!(e, HostEvent::Connected(_))));
-        assert!(converse(&mut server, &mut host, &mut exchange, |e| matches!(e, HostEvent::SetAcknowledged { .. })));
-        assert!(converse(&mut server, &mut host, &mut exchange, |e| matches!(e, HostEvent::Telemetry(_))));
+        assert!(converse(&mut server, &mut host, &mut exchange, |host| host.device().is_some()));
+        assert!(converse(&mut server, &mut host, &mut exchange, |host| host.value("telemetry_hz") == Some(20.0)));
+        assert!(converse(&mut server, &mut host, &mut exchange, |host| host.telemetry().is_some()));
     }
 }

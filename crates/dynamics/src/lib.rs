@@ -4,9 +4,10 @@
 //! prismatic joint along the body axis) and a variable ballast (the buoyancy engine), after
 //! Graver and Leonard's underwater-glider model ([`Glider`]); the hydrodynamic loads behind
 //! the [`Hydrodynamics`] trait (Graver's analytic Slocum coefficients, or a table of Cd, Cl,
-//! Cm sampled from the surrogate or CFD); a fixed-step RK4 integrator ([`simulate`]); the
-//! steady-glide trim that turns a target AoA into shifter and ballast setpoints ([`trim`]);
-//! dive cycles with the pump's energy per distance ([`dive`]).
+//! Cm sampled from the surrogate or CFD); a fixed-step RK4 integrator ([`simulate`], or one
+//! [`step`] at a time for a real-time simulator); the steady-glide trim that turns a target
+//! AoA into shifter and ballast setpoints ([`trim`]); dive cycles with the pump's energy per
+//! distance ([`dive`]).
 //!
 //! **Invariant:** pure computation, no IO, no threads, no native-only dependencies (serde and
 //! thiserror only): it compiles to wasm32 and animates the glide in the browser. It does not
@@ -36,5 +37,5 @@ mod trim;
 
 pub use dive::{dive, DivePlan, DiveReport};
 pub use model::{CoefficientTable, Glider, Graver, Hardware, HydroLoads, Hydrodynamics, TableError, G};
-pub use motion::{simulate, Controls, Sample, SimOptions, Simulation, State, Steady};
+pub use motion::{simulate, step, Controls, Sample, SimOptions, Simulation, State, Steady};
 pub use trim::{trim, Trim, TrimError};

@@ -240,6 +240,40 @@ fn sample(glider: &Glider, s: &State, k: &Kinematics, t: f64, energy: f64) -> Sa
     }
 }
 
+impl Sample {
+    /// The sample of `state` at t = 0 with no pump energy spent, the actuators holding still:
+    /// where a run (or a real-time simulator's clock) starts.
+    pub fn start(glider: &Glider, hydro: &dyn Hydrodynamics, state: &State) -> Sample {
+        let hold = Controls { shifter: state.shifter, ballast: state.ballast };
+        let (_, k) = derivative(glider, hydro, state, &hold, 1.0);
+        sample(glider, state, &k, 0.0, 0.0)
+    }
+}
+
+/// One RK4 step of `options.dt` toward `controls`: advances `state` and returns the sample at
+/// the step's end, its time and pump energy carried on from `previous` (the sample of `state`
+/// before the step). [`simulate`] is a loop of these; a real-time simulator calls it as its
+/// clock runs.
+pub fn step(
+    glider: &Glider,
+    hydro: &dyn Hydrodynamics,
+    state: &mut State,
+    controls: &Controls,
+    options: &SimOptions,
+    previous: &Sample,
+) -> Sample {
+    let (dt, eta, c, s) = (options.dt, options.pump_efficiency, controls, *state);
+    let (k1, kin) = derivative(glider, hydro, &s, c, eta);
+    let (k2, kin2) = derivative(glider, hydro, &s.axpy(0.5 * dt, &k1), c, eta);
+    let (k3, kin3) = derivative(glider, hydro, &s.axpy(0.5 * dt, &k2), c, eta);
+    let (k4, kin4) = derivative(glider, hydro, &s.axpy(dt, &k3), c, eta);
+    let energy = previous.pump_energy_j
+        + dt / 6.0 * (kin.pump_power + 2.0 * kin2.pump_power + 2.0 * kin3.pump_power + kin4.pump_power);
+    *state = s.axpy(dt / 6.0, &k1).axpy(dt / 3.0, &k2).axpy(dt / 3.0, &k3).axpy(dt / 6.0, &k4);
+    let (_, k) = derivative(glider, hydro, state, c, eta);
+    sample(glider, state, &k, previous.t + dt, energy)
+}
+
 /// Integrates from `initial` for `options.duration` with RK4, asking `controller` for the
 /// setpoints at every step (it sees the latest sample: a dive plan switches on depth); the
 /// run ends early when the controller answers `None`.
@@ -253,33 +287,24 @@ pub fn simulate(
     let dt = options.dt;
     let steps = (options.duration / dt).round().max(1.0) as usize;
     let every = ((options.sample_interval / dt).round() as usize).max(1);
-    let eta = options.pump_efficiency;
     let mut s = initial;
-    let mut energy = 0.0;
-    let hold = Controls { shifter: s.shifter, ballast: s.ballast };
-    let (_, k0) = derivative(glider, hydro, &s, &hold, eta);
-    let mut now = sample(glider, &s, &k0, 0.0, energy);
+    let mut now = Sample::start(glider, hydro, &s);
     let mut samples = vec![now];
-    for step in 1..=steps {
+    for n in 1..=steps {
         let Some(c) = controller(&now) else {
             if samples.last() != Some(&now) {
                 samples.push(now);
             }
             break;
         };
-        let (k1, kin) = derivative(glider, hydro, &s, &c, eta);
-        let (k2, kin2) = derivative(glider, hydro, &s.axpy(0.5 * dt, &k1), &c, eta);
-        let (k3, kin3) = derivative(glider, hydro, &s.axpy(0.5 * dt, &k2), &c, eta);
-        let (k4, kin4) = derivative(glider, hydro, &s.axpy(dt, &k3), &c, eta);
-        energy += dt / 6.0 * (kin.pump_power + 2.0 * kin2.pump_power + 2.0 * kin3.pump_power + kin4.pump_power);
-        s = s.axpy(dt / 6.0, &k1).axpy(dt / 3.0, &k2).axpy(dt / 3.0, &k3).axpy(dt / 6.0, &k4);
-        let (_, k) = derivative(glider, hydro, &s, &c, eta);
-        now = sample(glider, &s, &k, step as f64 * dt, energy);
-        if step % every == 0 || step == steps {
+        now = step(glider, hydro, &mut s, &c, options, &now);
+        // The clock as n * dt, not a running sum, so long runs keep exact sample times.
+        now.t = n as f64 * dt;
+        if n % every == 0 || n == steps {
             samples.push(now);
         }
     }
-    let steady = steady_of(&samples, eta);
+    let steady = steady_of(&samples, options.pump_efficiency);
     Simulation { samples, steady }
 }
 

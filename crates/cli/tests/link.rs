@@ -1,0 +1,132 @@
+//! `glidewright link` against `glidewright glider-sim` over a pseudo-terminal, as a person
+//! would use them: read everything, set, refuse, read back, watch telemetry.
+
+use std::io::{BufRead, BufReader};
+use std::process::{Child, Command, Output, Stdio};
+
+const BIN: &str = env!("CARGO_BIN_EXE_glidewright");
+
+/// The simulator as a child process, killed when dropped (also when a test fails).
+struct Simulator {
+    child: Child,
+    pty: String,
+}
+
+impl Simulator {
+    fn start(speedup: f64) -> Simulator {
+        let mut child = Command::new(BIN)
+            .args(["glider-sim", "--speedup", &speedup.to_string()])
+            .stdout(Stdio::piped())
+            .stderr(Stdio::null())
+            .spawn()
+            .expect("glider-sim starts");
+        let mut first = String::new();
+        BufReader::new(child.stdout.take().unwrap()).read_line(&mut first).unwrap();
+        let pty = first.trim().strip_prefix("pty: ").unwrap_or_else(|| panic!("`pty: PATH` first, got {first:?}"));
+        Simulator { pty: pty.to_string(), child }
+    }
+
+    fn link(&self, args: &[&str]) -> Output {
+        Command::new(BIN).args(["link", "--port", &self.pty]).args(args).output().expect("link runs")
+    }
+}
+
+impl Drop for Simulator {
+    fn drop(&mut self) {
+        let _ = self.child.kill();
+        let _ = self.child.wait();
+    }
+}
+
+fn stdout(output: &Output) -> String {
+    String::from_utf8_lossy(&output.stdout).into_owned()
+}
+
+fn stderr(output: &Output) -> String {
+    String::from_utf8_lossy(&output.stderr).into_owned()
+}
+
+#[test]
+fn link_reads_sets_refuses_and_monitors_the_simulator() {
+    let sim = Simulator::start(1.0);
+
+    let all = sim.link(&["get-all", "--json"]);
+    assert!(all.status.success(), "{}", stderr(&all));
+    let params: serde_json::Value = serde_json::from_str(&stdout(&all)).unwrap();
+    let params = params.as_array().unwrap();
+    assert_eq!(params.len(), glidewright_protocol::PARAMS.len());
+    for (spec, got) in glidewright_protocol::PARAMS.iter().zip(params) {
+        assert_eq!(got["name"], spec.name);
+        assert!(got["value"].is_number(), "{got}");
+    }
+    assert_eq!(params[1]["value"], 80.0);
+
+    let set = sim.link(&["set", "shifter_mm", "90"]);
+    assert!(set.status.success(), "{}", stderr(&set));
+    assert!(stdout(&set).contains("shifter_mm = 90 mm (acknowledged)"), "{}", stdout(&set));
+
+    let refused = sim.link(&["set", "shifter_mm", "500"]);
+    assert!(!refused.status.success());
+    assert!(stderr(&refused).contains("shifter_mm = 500 refused, nothing sent"), "{}", stderr(&refused));
+
+    let unknown = sim.link(&["get", "no_such_param"]);
+    assert!(!unknown.status.success());
+    assert!(stderr(&unknown).contains("no parameter is called `no_such_param`"), "{}", stderr(&unknown));
+
+    let get = sim.link(&["get", "shifter_mm"]);
+    assert!(get.status.success(), "{}", stderr(&get));
+    assert_eq!(stdout(&get).trim(), "shifter_mm = 90 mm");
+    let get = sim.link(&["get", "shifter_mm", "--json"]);
+    let value: serde_json::Value = serde_json::from_str(&stdout(&get)).unwrap();
+    assert_eq!(value["value"], 90.0);
+
+    let watch = sim.link(&["monitor", "--seconds", "2", "--json"]);
+    assert!(watch.status.success(), "{}", stderr(&watch));
+    let samples: Vec<serde_json::Value> =
+        stdout(&watch).lines().map(|line| serde_json::from_str(line).unwrap()).collect();
+    // 5 Hz by default (a busy machine may lose a few).
+    assert!((4..=12).contains(&samples.len()), "{} samples", samples.len());
+    for sample in &samples {
+        assert_eq!(sample["state"], "Idle");
+        assert!(sample["depth_m"].is_number() && sample["pitch_deg"].is_number());
+    }
+    // The shifter has reached its new setpoint.
+    let last = samples.last().unwrap();
+    assert!((last["shifter_mm"].as_f64().unwrap() - 90.0).abs() < 0.5, "{last}");
+}
+
+#[test]
+fn a_dive_in_the_simulator_shows_in_the_telemetry() {
+    // Twenty times real time: the descent to 10 m lasts about 5 s.
+    let sim = Simulator::start(20.0);
+    let set = sim.link(&["set", "dive_depth_m", "10"]);
+    assert!(set.status.success(), "{}", stderr(&set));
+    let dive = sim.link(&["command", "start-dive"]);
+    assert!(dive.status.success(), "{}", stderr(&dive));
+    assert_eq!(stdout(&dive).trim(), "start-dive: accepted");
+    let again = sim.link(&["command", "start-dive"]);
+    assert!(!again.status.success(), "one dive at a time");
+    assert!(stderr(&again).contains("rejected start-dive"), "{}", stderr(&again));
+
+    let watch = sim.link(&["monitor", "--seconds", "3", "--json"]);
+    assert!(watch.status.success(), "{}", stderr(&watch));
+    let samples: Vec<serde_json::Value> =
+        stdout(&watch).lines().map(|line| serde_json::from_str(line).unwrap()).collect();
+    let depth = |s: &serde_json::Value| s["depth_m"].as_f64().unwrap();
+    let deepest = samples.iter().map(depth).fold(0.0, f64::max);
+    assert!(deepest > 0.5, "the glider went down: {deepest} m");
+    assert!(samples.iter().any(|s| s["state"] == "Descending"));
+    assert!(samples.iter().any(|s| s["pitch_deg"].as_f64().unwrap() < -5.0), "nose down");
+
+    let abort = sim.link(&["command", "abort"]);
+    assert!(abort.status.success(), "{}", stderr(&abort));
+    let unknown = sim.link(&["command", "explode"]);
+    assert!(!unknown.status.success());
+}
+
+#[test]
+fn a_missing_port_is_a_clear_error() {
+    let output = Command::new(BIN).args(["link", "--port", "/dev/no-such-glider", "get-all"]).output().unwrap();
+    assert!(!output.status.success());
+    assert!(stderr(&output).contains("opening /dev/no-such-glider"), "{}", stderr(&output));
+}

@@ -1,0 +1,62 @@
+//! The simulated glider's end of the wire: the protocol's device and the glider, joined.
+
+use glidewright_protocol::{Capabilities, Device};
+
+use crate::glider::SimGlider;
+
+/// What the simulator says it runs, in its Hello (and, as 10000 major + 100 minor + patch, in
+/// the read-only `firmware_version` parameter).
+pub const FIRMWARE_VERSION: &str = concat!(env!("CARGO_PKG_VERSION"), "-sim");
+
+/// A simulated glider on a byte stream: feed it what the host wrote, and write what
+/// [`SimLink::poll`] returns back to the host. The glider's physics runs on the time passed to
+/// `poll`, so a caller can run it in real time, faster, or as fast as it likes in a test.
+pub struct SimLink {
+    device: Device,
+    glider: SimGlider,
+    last_poll_ms: Option<u32>,
+}
+
+impl SimLink {
+    /// A link to `glider`, answering as a glider with every piece of hardware, marked
+    /// simulated.
+    pub fn new(glider: SimGlider) -> SimLink {
+        let capabilities = Capabilities::GLIDER | Capabilities::SIMULATED;
+        SimLink { device: Device::new(FIRMWARE_VERSION, capabilities), glider, last_poll_ms: None }
+    }
+
+    /// Takes bytes the host wrote, in any cuts; damaged frames are counted and dropped.
+    pub fn feed(&mut self, bytes: &[u8]) {
+        self.device.receive(bytes, &mut self.glider);
+    }
+
+    /// Lets the glider fly up to `now_ms` (the caller's millisecond clock, wrapping; the first
+    /// call only starts it) and returns the bytes to send: answers, then telemetry when due.
+    pub fn poll(&mut self, now_ms: u32) -> Vec<u8> {
+        if let Some(last) = self.last_poll_ms {
+            self.glider.advance(f64::from(now_ms.wrapping_sub(last)) / 1000.0);
+        }
+        self.last_poll_ms = Some(now_ms);
+        self.device.poll(now_ms, &self.glider).concat()
+    }
+
+    /// The port closed: forget a partial frame.
+    pub fn disconnected(&mut self) {
+        self.device.disconnected();
+    }
+
+    /// The protocol's device end (parameter values, counters).
+    pub fn device(&self) -> &Device {
+        &self.device
+    }
+
+    /// The simulated glider.
+    pub fn glider(&self) -> &SimGlider {
+        &self.glider
+    }
+
+    /// The simulated glider, to change it (its battery, say) behind the protocol's back.
+    pub fn glider_mut(&mut self) -> &mut SimGlider {
+        &mut self.glider
+    }
+}
