@@ -188,7 +188,23 @@ async function main() {
   }
   picker.value = designer.selected();
   picker.disabled = false;
+  const morphTo = $('morph-to'), morph = $('morph');
+  for (const name of designer.shape_names()) {
+    const o = document.createElement('option');
+    o.value = name; o.textContent = name.replaceAll('_', ' ');
+    morphTo.append(o);
+  }
+  morphTo.value = designer.shape_names()[1];
+  const applyMorph = () => {
+    if (!picker.value) return; // a shared or optimised design: pick a base shape first
+    try { designer.morph(picker.value, morphTo.value, Number(morph.value)); showError(''); }
+    catch (e) { showError(String(e)); }
+    designChanged();
+  };
+  morph.addEventListener('input', applyMorph);
+  morphTo.addEventListener('change', applyMorph);
   picker.addEventListener('change', () => {
+    morph.value = 0;
     try { designer.select_shape(picker.value); showMeasures(designer); status.textContent = picker.value.replaceAll('_', ' '); }
     catch (e) { fail(String(e)); }
     dirty = true;

@@ -91,6 +91,19 @@ test('picking another base shape redraws a different hull', async () => {
   assert.match(await page.locator('#measures').innerText(), /Span\s+2\.\d+ m/, 'the manta ray spans over 2 m');
 });
 
+test('the morph slider blends two base shapes', async () => {
+  await page.selectOption('#shape', 'myring_torpedo');
+  await page.selectOption('#morph-to', 'manta_ray');
+  const span = async () => Number((await page.locator('#measures').innerText()).match(/Span\s+([\d.]+) m/)[1]);
+  const torpedo = await span();
+  await page.getByTestId('morph-slider').fill('0.5');
+  const half = await span();
+  await page.getByTestId('morph-slider').fill('1');
+  const manta = await span();
+  console.log(`span torpedo ${torpedo} m, half-way ${half} m, manta ${manta} m`);
+  assert.ok(torpedo < half && half < manta, `${torpedo} ${half} ${manta}`);
+});
+
 test('dragging orbits the view', async () => {
   const a = await canvasStats();
   const box = await page.locator('#view').boundingBox();
