@@ -114,6 +114,72 @@ function drawGlide() {
   return upto < n - 1;
 }
 
+// --- Classroom mode: the steady glide's forces, drawn and said in plain words -------------------
+
+function arrow(ctx, x, y, dx, dy, colour, label) {
+  const len = Math.hypot(dx, dy);
+  if (len < 1) return;
+  ctx.strokeStyle = ctx.fillStyle = colour; ctx.lineWidth = 4;
+  ctx.beginPath(); ctx.moveTo(x, y); ctx.lineTo(x + dx, y + dy); ctx.stroke();
+  const [ux, uy] = [dx / len, dy / len];
+  ctx.beginPath();
+  ctx.moveTo(x + dx, y + dy);
+  ctx.lineTo(x + dx - 14 * ux + 7 * uy, y + dy - 14 * uy - 7 * ux);
+  ctx.lineTo(x + dx - 14 * ux - 7 * uy, y + dy - 14 * uy + 7 * ux);
+  ctx.fill();
+  ctx.font = '16px system-ui, sans-serif';
+  ctx.fillText(label, x + dx + 8 * ux + 4, y + dy + 8 * uy + 5);
+}
+
+function drawForces(designer) {
+  const c = $('forces');
+  const dpr = window.devicePixelRatio || 1;
+  const w = c.clientWidth, h = c.clientHeight;
+  c.width = Math.round(w * dpr); c.height = Math.round(h * dpr);
+  const ctx = c.getContext('2d');
+  ctx.setTransform(dpr, 0, 0, dpr, 0, 0);
+  ctx.clearRect(0, 0, w, h);
+  const captions = $('captions');
+  const p = JSON.parse(designer.prediction_json());
+  if (!glide || !p) { captions.replaceChildren(); return; }
+  const t = glide.trim;
+  const path = t.glide_angle_deg * Math.PI / 180; // negative: descending
+  const pitch = t.pitch_deg * Math.PI / 180;
+  const [cx, cy] = [w / 2, h / 2];
+  // The hull, pitched; screen y grows downward, so angles flip sign.
+  ctx.save(); ctx.translate(cx, cy); ctx.rotate(-pitch);
+  ctx.fillStyle = 'rgba(240, 170, 40, 0.45)'; ctx.beginPath(); ctx.ellipse(0, 0, 70, 14, 0, 0, 2 * Math.PI); ctx.fill();
+  ctx.restore();
+  // The path it glides along, and the glide angle below the horizontal.
+  ctx.setLineDash([6, 6]); ctx.strokeStyle = '#8fb3d0'; ctx.lineWidth = 2;
+  ctx.beginPath(); ctx.moveTo(cx - 200 * Math.cos(path), cy + 200 * Math.sin(path)); ctx.lineTo(cx + 200 * Math.cos(path), cy - 200 * Math.sin(path)); ctx.stroke();
+  ctx.beginPath(); ctx.moveTo(cx, cy); ctx.lineTo(cx + 200, cy); ctx.stroke();
+  ctx.setLineDash([]);
+  ctx.beginPath(); ctx.arc(cx, cy, 120, 0, -path, path > 0); ctx.stroke();
+  ctx.fillStyle = '#8fb3d0'; ctx.font = '16px system-ui, sans-serif';
+  ctx.fillText(`θ = ${Math.abs(t.glide_angle_deg).toFixed(1)}°`, cx + 128, cy + 24 * Math.sign(-path || 1));
+  // Forces in newtons, scaled so the net weight is 110 px. Lift is normal to the path, drag
+  // against it, net weight straight down; in the steady glide they cancel.
+  const weight = Math.abs(t.net_weight) * 9.81;
+  const scale = 110 / weight;
+  const lift = weight * Math.cos(path), drag = weight * Math.abs(Math.sin(path));
+  const [vx, vy] = [Math.cos(path), -Math.sin(path)]; // along the motion, screen axes
+  const sink = t.net_weight > 0 ? 1 : -1;
+  // Lift is the motion turned a right angle upward when sinking (downward when rising).
+  arrow(ctx, cx, cy, sink * vy * lift * scale, -sink * vx * lift * scale, '#7ee081', `lift ${lift.toFixed(2)} N`);
+  arrow(ctx, cx, cy, -vx * drag * scale, -vy * drag * scale, '#ff8a80', `drag ${drag.toFixed(2)} N`);
+  arrow(ctx, cx, cy, 0, sink * weight * scale, '#c9a0ff', `${sink > 0 ? 'weight' : 'buoyancy'} beyond the water's ${weight.toFixed(2)} N`);
+  const ld = Math.abs(p.cl / p.cd);
+  const km = glide.steady.energy_per_km_j;
+  const lines = [
+    `The glider is ${(1000 * Math.abs(t.net_weight)).toFixed(0)} g ${sink > 0 ? 'heavier' : 'lighter'} than the water it pushes aside: that difference (purple) is the only thing that drives it.`,
+    'Lift (green) pushes at right angles to the way it moves; drag (red) pushes straight against it. In a steady glide the three arrows cancel out.',
+    `It glides at θ = ${Math.abs(t.glide_angle_deg).toFixed(1)}° below the horizontal, because tan θ = drag / lift = Cd / Cl = ${(1 / ld).toFixed(3)}. A hull with a higher lift-to-drag ratio (here ${ld.toFixed(2)}) glides flatter and goes farther on each dive.`,
+    `Pumping water out at depth costs energy; per kilometre travelled that is about ${km.toFixed(0)} J here (the paper's appendix: weight difference × g × Cd/Cl ÷ pump efficiency).`,
+  ];
+  captions.replaceChildren(...lines.map((l) => { const li = document.createElement('li'); li.textContent = l; return li; }));
+}
+
 function animateGlide() {
   if (drawGlide()) requestAnimationFrame(animateGlide);
 }
@@ -129,6 +195,7 @@ function updateGlide(designer) {
       + `${s.energy_per_km_j.toFixed(0)} J per km${s.settled ? '' : ' (still settling)'}.`;
     summary.classList.toggle('warn', Math.abs(s.aoa_deg - t.aoa_deg) > 0.5);
     if (Math.abs(s.aoa_deg - t.aoa_deg) > 0.5) summary.textContent += ' This trim is not stable: the glider left it.';
+    if (!$('classroom-panel').hidden) drawForces(designer);
   } catch (e) {
     glide = null;
     summary.textContent = `No steady glide at this angle: ${e}`;
@@ -267,6 +334,11 @@ async function main() {
     optimizeStatus.textContent = 'cancelled: the best design so far is kept (Undo goes back)';
   });
   $('undo').addEventListener('click', () => { if (designer.undo()) designChanged(); });
+  $('classroom').addEventListener('change', (e) => {
+    document.body.classList.toggle('classroom', e.target.checked);
+    $('classroom-panel').hidden = !e.target.checked;
+    if (e.target.checked) drawForces(designer);
+  });
 
   // --- Share and build -----------------------------------------------------------------------
   const download = (anchor, bytes, type) => {

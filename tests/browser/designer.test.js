@@ -158,6 +158,24 @@ test('the glide from rest is simulated and plotted', async () => {
   assert.ok(orange > 300, `the plot has ${orange} curve pixels`);
 });
 
+test('classroom mode draws the forces and explains them in plain words', async () => {
+  await page.getByTestId('classroom-toggle').check();
+  await page.waitForFunction(() => document.querySelectorAll('[data-testid=classroom-captions] li').length === 4, null, { timeout: 10000 });
+  const text = await page.getByTestId('classroom-captions').innerText();
+  assert.match(text, /tan θ = drag \/ lift = Cd \/ Cl/);
+  assert.match(text, /J here/);
+  const png = PNG.sync.read(await page.getByTestId('force-diagram').screenshot());
+  const colours = { lift: 0, drag: 0 };
+  for (let i = 0; i < png.data.length; i += 4) {
+    const [r, g, b] = [png.data[i], png.data[i + 1], png.data[i + 2]];
+    if (g > 200 && r < 150 && b < 150) colours.lift++;
+    if (r > 240 && g < 160 && b < 150) colours.drag++;
+  }
+  assert.ok(colours.lift > 100 && colours.drag > 20, JSON.stringify(colours));
+  assert.ok(await page.evaluate(() => document.body.classList.contains('classroom')));
+  await page.getByTestId('classroom-toggle').uncheck();
+});
+
 test('Optimise runs in a worker, each generation drawn, and raises L/D', async () => {
   await page.getByTestId('aoa-input').fill('9');
   await page.getByTestId('aoa-input').dispatchEvent('change');
