@@ -435,7 +435,8 @@ impl<'a> Optimizer<'a> {
             }
             self.run += 1;
             self.run_best = f64::NEG_INFINITY;
-            let start = self.starts.get(self.run - 1).cloned().expect("one screened start per restart");
+            // More restarts than screened shapes start again from the mean (with a new seed).
+            let start = self.starts.get(self.run - 1).cloned().unwrap_or_else(|| Self::start_point(self.design, &self.objective, vec![0.0; self.design.dim()]));
             let budget = (self.options.max_evals - self.evals) / (self.options.restarts + 1 - self.run);
             self.es = Self::run_start(&self.objective, &self.options, self.run, &start, budget)?;
         }
