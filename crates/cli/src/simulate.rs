@@ -6,7 +6,7 @@ use std::path::PathBuf;
 use anyhow::{bail, Context, Result};
 use glidewright_design::glider_for_design;
 use glidewright_dynamics::{
-    dive, simulate, trim, Controls, DivePlan, Glider, Graver, Hardware, Hydrodynamics, SimOptions, State, Steady, Trim,
+    dive, glide_from_rest, DivePlan, Glider, Graver, Hardware, Hydrodynamics, SimOptions, Steady, Trim,
 };
 use glidewright_hull::ShapeSpace;
 use serde_json::{json, Value};
@@ -141,10 +141,7 @@ pub fn run(a: &SimulateArgs) -> Result<()> {
         }
         return Ok(());
     }
-    let t = trim(&v.glider, v.hydro.as_ref(), a.aoa, net)?;
-    let start = State::at_rest(10.0, 0.0, t.shifter, t.ballast);
-    let hold = Controls { shifter: t.shifter, ballast: t.ballast };
-    let run = simulate(&v.glider, v.hydro.as_ref(), start, &options, |_| Some(hold));
+    let (t, run) = glide_from_rest(&v.glider, v.hydro.as_ref(), a.aoa, net, 10.0, &options)?;
     let s = run.steady;
     let (cd, cl) = (v.coefficients)(s.aoa_deg);
     if a.json {

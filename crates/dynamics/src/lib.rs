@@ -38,4 +38,4 @@ mod trim;
 pub use dive::{dive, DivePlan, DiveReport};
 pub use model::{CoefficientTable, Glider, Graver, Hardware, HydroLoads, Hydrodynamics, TableError, G};
 pub use motion::{simulate, step, Controls, Sample, SimOptions, Simulation, State, Steady};
-pub use trim::{trim, Trim, TrimError};
+pub use trim::{glide_from_rest, trim, Trim, TrimError};

@@ -3,6 +3,7 @@
 use serde::{Deserialize, Serialize};
 
 use crate::model::{Glider, Hydrodynamics, G};
+use crate::motion::{simulate, Controls, SimOptions, Simulation, State};
 
 /// A steady glide and the setpoints that hold it.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
@@ -124,4 +125,20 @@ pub fn trim(glider: &Glider, hydro: &dyn Hydrodynamics, aoa_deg: f64, net_weight
         ballast,
         net_weight,
     })
+}
+
+/// Trims for `aoa_deg` and `net_weight`, then flies from rest, level, at `depth` with the trim's
+/// setpoints held for `options.duration`: whether the glider finds the glide the trim predicts.
+pub fn glide_from_rest(
+    glider: &Glider,
+    hydro: &dyn Hydrodynamics,
+    aoa_deg: f64,
+    net_weight: f64,
+    depth: f64,
+    options: &SimOptions,
+) -> Result<(Trim, Simulation), TrimError> {
+    let t = trim(glider, hydro, aoa_deg, net_weight)?;
+    let hold = Controls { shifter: t.shifter, ballast: t.ballast };
+    let run = simulate(glider, hydro, State::at_rest(depth, 0.0, t.shifter, t.ballast), options, |_| Some(hold));
+    Ok((t, run))
 }

@@ -1,7 +1,7 @@
 //! The designer's state, independent of the browser.
 
 use glidewright_design::{decode_link, encode_link, glider_for_design, DesignLink, DesignSpace, LinkedDesign};
-use glidewright_dynamics::{simulate, trim, Controls, Hardware, SimOptions, State, Steady, Trim};
+use glidewright_dynamics::{glide_from_rest, Hardware, SimOptions, Steady, Trim};
 use glidewright_hull::{formats, DesignFile, Library, LibraryError, Measures, ShapeSpace, TriMesh};
 use glidewright_surrogate::Surrogate;
 use serde::Serialize;
@@ -303,10 +303,8 @@ impl App {
     pub fn glide(&self, net_weight: f64, duration: f64) -> Result<GlideView, String> {
         let surrogate = self.surrogate.as_ref().ok_or("no model is loaded")?;
         let fly = glider_for_design(self.space(), surrogate, &self.design.params, RHO, &Hardware::default()).map_err(|e| e.to_string())?;
-        let t = trim(&fly.glider, &fly.table, self.aoa_deg, net_weight).map_err(|e| e.to_string())?;
         let options = SimOptions { duration, sample_interval: 1.0, ..SimOptions::default() };
-        let hold = Controls { shifter: t.shifter, ballast: t.ballast };
-        let run = simulate(&fly.glider, &fly.table, State::at_rest(0.0, 0.0, t.shifter, t.ballast), &options, |_| Some(hold));
+        let (t, run) = glide_from_rest(&fly.glider, &fly.table, self.aoa_deg, net_weight, 0.0, &options).map_err(|e| e.to_string())?;
         let column = |f: fn(&glidewright_dynamics::Sample) -> f64| run.samples.iter().map(f).collect();
         Ok(GlideView {
             trim: t,
