@@ -68,8 +68,10 @@ enum Command {
         /// Peak learning rate (Adam).
         #[arg(long, default_value_t = 0.1)]
         lr: f64,
-        /// After the 10 warm-up epochs: constant or cosine.
-        #[arg(long, default_value = "constant")]
+        /// After the 10 warm-up epochs: constant (the paper's recipe) or cosine decay, the
+        /// default because it beats constant on held-out shapes (`scripts/compare-schedules`,
+        /// docs/data/schedules.md).
+        #[arg(long, default_value = "cosine")]
         schedule: String,
         /// Ensemble members.
         #[arg(long, default_value_t = 5)]

@@ -77,6 +77,10 @@ pub struct SweepArgs {
     /// Write one design file per angle here (aoa_+09.json, ...).
     #[arg(long)]
     out: Option<PathBuf>,
+    /// Write all the optima as one JSON array here (the designer's efficiency curve reads
+    /// `models/optima.json`, written this way with the shipped model).
+    #[arg(long)]
+    optima: Option<PathBuf>,
     #[command(flatten)]
     search: SearchArgs,
 }
@@ -212,6 +216,7 @@ pub fn run_sweep(a: &SweepArgs) -> Result<()> {
     if !a.search.json {
         println!("| AoA (deg) | cautious L/D (objective) | L/D | Cd | Cl | L/D spread | evals | s |\n|---|---|---|---|---|---|---|---|");
     }
+    let mut optima = Vec::new();
     for k in 0..=steps {
         let aoa = r[0] + k as f64 * r[2];
         let objective = Objective::Aoa(aoa);
@@ -227,6 +232,18 @@ pub fn run_sweep(a: &SweepArgs) -> Result<()> {
             let p = o.prediction;
             println!("| {aoa:.1} | {:.3} | {:.3} | {:.4} | {:.4} | {:.3} | {} | {seconds:.2} |", o.objective, p.ld, p.cd, p.cl, p.ld_std, o.evals);
         }
+        if a.optima.is_some() {
+            optima.push(result_json(&o, seconds));
+        }
+    }
+    if let Some(path) = &a.optima {
+        let m = &s.surrogate.meta;
+        let doc = json!({
+            "command": format!("glidewright sweep --aoa {} --optima {}", a.aoa, path.display()),
+            "model": {"weights_fnv64": m.weights_fnv64, "dataset_fnv64": m.training.get("dataset_fnv64")},
+            "optima": optima,
+        });
+        std::fs::write(path, serde_json::to_string_pretty(&doc)?).with_context(|| format!("writing {}", path.display()))?;
     }
     Ok(())
 }

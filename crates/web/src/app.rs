@@ -2,7 +2,8 @@
 
 use glidewright_design::{decode_link, encode_link, glider_for_design, DesignLink, DesignSpace, LinkedDesign};
 use glidewright_dynamics::{glide_from_rest, Hardware, SimOptions, Steady, Trim};
-use glidewright_hull::{formats, DesignFile, Library, LibraryError, Measures, ShapeSpace, TriMesh};
+use glidewright_hull::space::MAX_OFFSET;
+use glidewright_hull::{formats, validity, DesignFile, Library, LibraryError, Measures, ShapeSpace, TriMesh};
 use glidewright_surrogate::Surrogate;
 use serde::Serialize;
 
@@ -23,9 +24,16 @@ pub struct App {
     surrogate: Option<Surrogate>,
     /// Earlier designs, newest last, for undo.
     history: Vec<(Design, f64)>,
-    /// A preview (the optimiser's progress) is on show: the design before it is already in
-    /// the history, and the previews themselves are not.
+    /// A preview (the optimiser's progress, or a handle drag) is on show: the design before
+    /// it is already in the history, and the previews themselves are not.
     previewing: bool,
+    /// Why the design on show is not a valid hull (a drag can fold it): shown, not hidden.
+    invalid: Option<String>,
+    /// The cage's edges (handle index pairs), for drawing.
+    cage_edges: Vec<[u32; 2]>,
+    /// A dropped STL is on show instead of the design (its name): it has no design vector,
+    /// so there is no prediction until a design is picked again.
+    stl_on_show: Option<String>,
 }
 
 /// The current design: its vector, and its weights over the base shapes when it is a hull
@@ -69,6 +77,19 @@ pub struct PredictionView {
     pub confident: bool,
 }
 
+/// A base shape's outline for the gallery (see [`App::silhouettes`]).
+#[derive(Clone, Debug, Serialize)]
+pub struct Silhouette {
+    /// The shape's name.
+    pub name: String,
+    /// Half the span at each station, over the length.
+    pub half_span: Vec<f32>,
+    /// Highest point at each station, over the length.
+    pub top: Vec<f32>,
+    /// Lowest point at each station, over the length.
+    pub bottom: Vec<f32>,
+}
+
 /// A glide from rest for the page's plots.
 #[derive(Clone, Debug, Serialize)]
 pub struct GlideView {
@@ -96,6 +117,7 @@ impl App {
         let design_space = DesignSpace::new(ShapeSpace::default(), &library);
         let design = Design { params: library.shapes[0].params.clone(), weights: Some(one_hot(0, library.shapes.len())) };
         let mesh = design_space.shape_space().deform_unchecked(&design.params);
+        let cage_edges = edges(&design_space.shape_space().cage.triangles);
         Ok(App {
             design_space,
             library,
@@ -106,6 +128,9 @@ impl App {
             surrogate: None,
             history: Vec::new(),
             previewing: false,
+            invalid: None,
+            cage_edges,
+            stl_on_show: None,
         })
     }
 
@@ -119,26 +144,134 @@ impl App {
         let mesh = self.space().deform(&design.params).map_err(|e| e.to_string())?;
         let before = std::mem::replace(&mut self.design, design);
         if before != self.design && !std::mem::take(&mut self.previewing) {
-            self.history.push((before, self.aoa_deg));
-            if self.history.len() > HISTORY {
-                self.history.remove(0);
-            }
+            self.remember(before);
         }
         self.mesh = mesh;
+        self.invalid = None;
+        self.stl_on_show = None;
         Ok(())
+    }
+
+    fn remember(&mut self, design: Design) {
+        self.history.push((design, self.aoa_deg));
+        if self.history.len() > HISTORY {
+            self.history.remove(0);
+        }
+    }
+
+    /// Starts a preview: the design on show goes into the history once.
+    fn begin_preview(&mut self) {
+        if !self.previewing {
+            self.remember(self.design.clone());
+            self.previewing = true;
+        }
     }
 
     /// Shows `params` as a preview (the optimiser's best so far): undo skips previews and
     /// returns to the design before the first of them.
     pub fn preview_params(&mut self, params: Vec<f64>) -> Result<(), String> {
         let mesh = self.space().deform(&params).map_err(|e| e.to_string())?;
-        if !self.previewing {
-            self.history.push((self.design.clone(), self.aoa_deg));
-            self.previewing = true;
+        self.begin_preview();
+        self.design = Design { params, weights: None };
+        self.mesh = mesh;
+        self.invalid = None;
+        Ok(())
+    }
+
+    /// Cage handle positions for the design on show, in the viewer's frame.
+    pub fn cage_handles(&self) -> Vec<[f32; 3]> {
+        self.space().cage.handles(&self.design.params).into_iter().map(to_view).collect()
+    }
+
+    /// Outlines of the base shapes for the gallery, in library order: per shape, `stations`
+    /// points along the length (0..1) with the half-span and the top and bottom of the hull
+    /// there, all divided by the shape's length.
+    pub fn silhouettes(&self, stations: usize) -> Vec<Silhouette> {
+        self.library
+            .shapes
+            .iter()
+            .map(|shape| {
+                let mesh = self.space().deform_unchecked(&shape.params);
+                let (lo, hi) = mesh.bounds().unwrap_or(([0.0; 3], [1.0; 3]));
+                let length = (hi[0] - lo[0]).max(1e-6);
+                let n = stations.max(2);
+                let mut half_span = vec![0.0f32; n];
+                let mut top = vec![f32::MIN; n];
+                let mut bottom = vec![f32::MAX; n];
+                for p in &mesh.positions {
+                    let k = (((p[0] - lo[0]) / length) * (n - 1) as f32).round() as usize;
+                    let k = k.min(n - 1);
+                    half_span[k] = half_span[k].max(p[1].abs() / length);
+                    top[k] = top[k].max(p[2] / length);
+                    bottom[k] = bottom[k].min(p[2] / length);
+                }
+                // Stations no vertex fell into take their neighbours' values.
+                for k in 0..n {
+                    if top[k] == f32::MIN {
+                        let j = if k > 0 { k - 1 } else { k + 1 };
+                        (top[k], bottom[k], half_span[k]) = (top[j].max(0.0), bottom[j].min(0.0), half_span[j]);
+                    }
+                }
+                Silhouette { name: shape.name.clone(), half_span, top, bottom }
+            })
+            .collect()
+    }
+
+    /// The handle mirroring `handle` across the symmetry plane (itself on the plane).
+    pub fn cage_mirror(&self, handle: usize) -> usize {
+        self.space().cage.mirror.get(handle).copied().unwrap_or(handle)
+    }
+
+    /// The cage's edges as pairs of handle indices.
+    pub fn cage_edges(&self) -> &[[u32; 2]] {
+        &self.cage_edges
+    }
+
+    /// Moves cage handle `handle` to `to` (viewer frame) and its mirror image with it: the
+    /// design vector holds one half of the cage, so the handle's own entries (or its mirror's,
+    /// y negated) take the new offsets; a handle on the symmetry plane keeps y = 0. The hull
+    /// follows even where it folds: then [`App::invalid`] says why, and the page marks it.
+    /// A drag (any number of moves until [`App::end_drag`]) is one step of undo.
+    pub fn drag_handle(&mut self, handle: usize, to: [f32; 3]) -> Result<(), String> {
+        let cage = &self.space().cage;
+        if handle >= cage.rest.len() {
+            return Err(format!("the cage has no handle {handle}"));
         }
+        if to.iter().any(|c| !c.is_finite()) {
+            return Err("a handle cannot move to a non-finite position".into());
+        }
+        let target = from_view(to);
+        let now = cage.handles(&self.design.params)[handle];
+        let mirror = cage.mirror[handle];
+        let mut params = self.design.params.clone();
+        for (i, slot) in cage.slots.iter().enumerate() {
+            let owner = slot.handle;
+            let delta = target[slot.axis] - now[slot.axis];
+            // Axes the pointer did not move keep their entries bit for bit.
+            if (owner != handle && owner != mirror) || delta == 0.0 {
+                continue;
+            }
+            // The mirror's offset is the handle's with y negated.
+            let sign = if owner != handle && slot.axis == 1 { -1.0 } else { 1.0 };
+            params[i] = (params[i] + sign * delta as f64).clamp(-MAX_OFFSET, MAX_OFFSET);
+        }
+        self.begin_preview();
+        let space = self.design_space.shape_space();
+        let mesh = space.deform_unchecked(&params);
+        self.invalid = validity::check(&mesh).err().map(|e| format!("this hull is not valid: {e}"));
         self.design = Design { params, weights: None };
         self.mesh = mesh;
         Ok(())
+    }
+
+    /// Ends a handle drag (the dragged design stays, one undo step back to before it).
+    pub fn end_drag(&mut self) {
+        self.previewing = false;
+    }
+
+    /// Why the design on show is not a valid hull, if it is not.
+    pub fn invalid(&self) -> Option<&str> {
+        self.invalid.as_deref()
     }
 
     /// Keeps the previewed design as the current one (an optimisation was cancelled).
@@ -178,6 +311,7 @@ impl App {
         self.previewing = false;
         let Some((design, aoa)) = self.history.pop() else { return false };
         self.mesh = self.space().deform_unchecked(&design.params);
+        self.invalid = validity::check(&self.mesh).err().map(|e| format!("this hull is not valid: {e}"));
         self.design = design;
         self.aoa_deg = aoa;
         true
@@ -279,29 +413,89 @@ impl App {
 
     /// The current prediction, or `None` without a model.
     pub fn prediction(&self) -> Option<Result<PredictionView, String>> {
+        if self.stl_on_show.is_some() {
+            return None;
+        }
         let s = self.surrogate.as_ref()?;
-        Some(
-            s.predict(&[(&self.design.params, self.aoa_deg)])
-                .map(|p| {
-                    let p = p[0];
-                    PredictionView {
-                        aoa_deg: self.aoa_deg,
-                        cd: p.cd,
-                        cl: p.cl,
-                        cm: p.cm,
-                        ld: p.ld,
-                        ld_std: p.ld_std,
-                        confident: p.ld_std <= 0.1 * p.ld.abs().max(1.0),
-                    }
-                })
-                .map_err(|e| e.to_string()),
-        )
+        Some(s.predict(&[(&self.design.params, self.aoa_deg)]).map(|p| view(self.aoa_deg, &p[0])).map_err(|e| e.to_string()))
+    }
+
+    /// The efficiency curve of the design on show: its prediction at each of `aoas` (deg).
+    pub fn curve(&self, aoas: &[f64]) -> Result<Vec<PredictionView>, String> {
+        self.predict_designs(&aoas.iter().map(|&a| (self.design.params.clone(), a)).collect::<Vec<_>>())
+    }
+
+    /// Predictions for other designs (the optima of a sweep, say) as (design vector, AoA).
+    pub fn predict_designs(&self, designs: &[(Vec<f64>, f64)]) -> Result<Vec<PredictionView>, String> {
+        let s = self.surrogate.as_ref().ok_or("no model is loaded")?;
+        let batch: Vec<(&[f64], f64)> = designs.iter().map(|(p, a)| (p.as_slice(), *a)).collect();
+        let predictions = s.predict(&batch).map_err(|e| e.to_string())?;
+        Ok(predictions.iter().zip(designs).map(|(p, (_, a))| view(*a, p)).collect())
+    }
+
+    /// Opens a design file (as written by the CLI or [`App::design_file`]): its vector, and
+    /// its AoA when it has one in range. A bad file is an error with the reason, and no change.
+    pub fn open_design_file(&mut self, text: &str) -> Result<(), String> {
+        let file = DesignFile::from_json(text).map_err(|e| format!("this design file cannot be opened: {e}"))?;
+        let aoa = file.extra.get("aoa_deg").and_then(|v| v.as_f64());
+        let (lo, hi) = AOA_RANGE;
+        if let Some(a) = aoa {
+            if !(lo..=hi).contains(&a) {
+                return Err(format!("this design file's angle of attack {a} is outside {lo} to {hi} degrees"));
+            }
+        }
+        self.set_params(file.params).map_err(|e| format!("this design file's hull cannot be shown: {e}"))?;
+        if let Some(a) = aoa {
+            self.aoa_deg = a;
+        }
+        Ok(())
+    }
+
+    /// Shows a dropped STL (millimetres, as this page exports; metres when that makes it
+    /// smaller than any hull). Bytes that are not an STL are an error and change nothing; an
+    /// STL that is not a valid hull is shown with the reason in [`App::invalid`]. Returns a
+    /// line for the user saying what was read.
+    pub fn view_stl(&mut self, name: &str, bytes: &[u8]) -> Result<String, String> {
+        let bad = |e: formats::StlError| format!("{name} is not a readable STL: {e}");
+        let mut units = formats::Units::Millimetres;
+        let mut mesh = formats::parse_stl(bytes, units).map_err(bad)?;
+        let extent = |m: &TriMesh| m.bounds().map(|(lo, hi)| (0..3).map(|k| hi[k] - lo[k]).fold(0.0f32, f32::max) as f64).unwrap_or(0.0);
+        if extent(&mesh) < formats::MIN_EXTENT {
+            units = formats::Units::Metres;
+            mesh = formats::parse_stl(bytes, units).map_err(bad)?;
+        }
+        let size = extent(&mesh);
+        if !(formats::MIN_EXTENT..=formats::MAX_EXTENT).contains(&size) {
+            return Err(format!("{name} is {size:.3} m across; a hull is between {} and {} m", formats::MIN_EXTENT, formats::MAX_EXTENT));
+        }
+        // Centre it as the designer's hulls are, so the camera frames it.
+        let (lo, hi) = mesh.bounds().expect("non-empty");
+        let c: [f32; 3] = std::array::from_fn(|k| 0.5 * (lo[k] + hi[k]));
+        let mesh = mesh.map_positions(|p| [p[0] - c[0], p[1] - c[1], p[2] - c[2]]);
+        self.invalid = validity::check(&mesh).err().map(|e| format!("{name} is not a valid hull: {e}"));
+        let line = format!(
+            "{name}: {} triangles, {size:.3} m long (read as {}){}",
+            mesh.triangles.len(),
+            if units == formats::Units::Millimetres { "millimetres" } else { "metres" },
+            if self.invalid.is_some() { "" } else { ", a closed valid hull" }
+        );
+        self.mesh = mesh;
+        self.stl_on_show = Some(name.to_string());
+        Ok(line)
+    }
+
+    /// The name of the dropped STL on show, if one is.
+    pub fn stl_on_show(&self) -> Option<&str> {
+        self.stl_on_show.as_deref()
     }
 
     /// Flies the current design from rest at the current AoA for `duration` s with net
     /// weight `net_weight` kg, trimmed by the dynamics, sampled every second.
     pub fn glide(&self, net_weight: f64, duration: f64) -> Result<GlideView, String> {
         let surrogate = self.surrogate.as_ref().ok_or("no model is loaded")?;
+        if let Some(name) = &self.stl_on_show {
+            return Err(format!("{name} is an STL, not a design: it has no design vector to predict from"));
+        }
         let fly = glider_for_design(self.space(), surrogate, &self.design.params, RHO, &Hardware::default()).map_err(|e| e.to_string())?;
         let options = SimOptions { duration, sample_interval: 1.0, ..SimOptions::default() };
         let (t, run) = glide_from_rest(&fly.glider, &fly.table, self.aoa_deg, net_weight, 0.0, &options).map_err(|e| e.to_string())?;
@@ -329,7 +523,6 @@ impl App {
 
     /// The hull as GPU arrays, in the viewer's frame (y up: hull z becomes view y).
     pub fn draw_mesh(&self) -> DrawMesh {
-        let to_view = |p: [f32; 3]| [p[0], p[2], -p[1]];
         DrawMesh {
             positions: self.mesh.positions.iter().map(|&p| to_view(p)).collect(),
             normals: self.mesh.vertex_normals().into_iter().map(to_view).collect(),
@@ -365,6 +558,40 @@ impl Engine {
             surrogate: Surrogate::from_bytes(json, weights).map_err(|e| format!("the model is unusable: {e}"))?,
         })
     }
+}
+
+fn view(aoa_deg: f64, p: &glidewright_surrogate::Prediction) -> PredictionView {
+    PredictionView {
+        aoa_deg,
+        cd: p.cd,
+        cl: p.cl,
+        cm: p.cm,
+        ld: p.ld,
+        ld_std: p.ld_std,
+        confident: p.ld_std <= 0.1 * p.ld.abs().max(1.0),
+    }
+}
+
+/// Hull frame (x aft, y starboard, z up) to the viewer's (y up).
+fn to_view(p: [f32; 3]) -> [f32; 3] {
+    [p[0], p[2], -p[1]]
+}
+
+/// The inverse of [`to_view`].
+fn from_view(v: [f32; 3]) -> [f32; 3] {
+    [v[0], -v[2], v[1]]
+}
+
+/// The unique edges of a triangulation.
+fn edges(triangles: &[[u32; 3]]) -> Vec<[u32; 2]> {
+    let mut e: Vec<[u32; 2]> = triangles
+        .iter()
+        .flat_map(|t| [[t[0], t[1]], [t[1], t[2]], [t[2], t[0]]])
+        .map(|[a, b]| [a.min(b), a.max(b)])
+        .collect();
+    e.sort_unstable();
+    e.dedup();
+    e
 }
 
 fn one_hot(i: usize, n: usize) -> Vec<f64> {
@@ -474,5 +701,94 @@ mod tests {
         assert!(app.set_weights(vec![1.0; 3]).is_err());
         assert!(app.stl().len() == 84 + 50 * app.mesh().triangles.len());
         assert!(app.design_file().contains("\"aoa_deg\""));
+    }
+
+    #[test]
+    fn dragging_a_handle_moves_it_and_its_mirror_and_is_one_undo_step() {
+        use glidewright_hull::cage::ring_handle;
+        let mut app = App::new().unwrap();
+        app.select("seaglider").unwrap();
+        let before = app.params().to_vec();
+        let span = app.measures().span;
+        let h = ring_handle(3, 2); // middle ring, 90 degrees from the top: starboard
+        let m = app.space().cage.mirror[h];
+        assert_ne!(h, m);
+        let start = app.cage_handles();
+        // Pull it 5 cm outward (hull +y is view -z) in two moves of one drag.
+        for d in [0.02, 0.05] {
+            let mut to = start[h];
+            to[2] -= d;
+            app.drag_handle(h, to).unwrap();
+        }
+        app.end_drag();
+        let now = app.cage_handles();
+        assert!((now[h][2] - (start[h][2] - 0.05)).abs() < 1e-6);
+        assert!((now[m][2] - (start[m][2] + 0.05)).abs() < 1e-6, "the mirror moves the other way in y");
+        let changed: Vec<usize> = (0..before.len()).filter(|&i| app.params()[i] != before[i]).collect();
+        assert_eq!(changed.len(), 1, "only the handle's y entry: {changed:?}");
+        assert!(app.measures().span > span + 0.01);
+        assert!(app.invalid().is_none());
+        assert_eq!(app.cage_edges().len(), 3 * app.space().cage.triangles.len() / 2);
+        // Dragging the mirror instead moves the same entry.
+        let mut to = now[m];
+        to[2] += 0.01;
+        app.drag_handle(m, to).unwrap();
+        app.end_drag();
+        assert!((app.cage_handles()[h][2] - (now[h][2] - 0.01)).abs() < 1e-6);
+        assert!(app.undo());
+        assert!(app.undo());
+        assert_eq!(app.params(), &before[..]);
+        // A fold is shown and said, not refused; bad input is refused.
+        let top = ring_handle(3, 0);
+        let mut to = app.cage_handles()[top];
+        to[1] -= 0.6;
+        app.drag_handle(top, to).unwrap();
+        assert!(app.invalid().unwrap().contains("intersects itself"), "{:?}", app.invalid());
+        assert!(app.drag_handle(999, to).is_err());
+        assert!(app.drag_handle(top, [f32::NAN, 0.0, 0.0]).is_err());
+        app.end_drag();
+        assert!(app.undo());
+        assert!(app.invalid().is_none());
+    }
+
+    #[test]
+    fn design_files_and_stls_open_or_say_why_not() {
+        let mut a = App::new().unwrap();
+        a.morph("manta_ray", "dolphin", 0.4).unwrap();
+        a.set_aoa(6.5).unwrap();
+        let file = a.design_file();
+        let stl = a.stl();
+        let mut b = App::new().unwrap();
+        b.open_design_file(&file).unwrap();
+        assert_eq!(b.params(), a.params());
+        assert_eq!(b.aoa(), 6.5);
+        for bad in ["", "{\"version\": 1}", &file.replace("\"version\": 1", "\"version\": 7")] {
+            let e = b.open_design_file(bad).unwrap_err();
+            assert!(e.contains("cannot be opened"), "{e}");
+            assert_eq!(b.params(), a.params());
+        }
+        // The page's own STL (mm) comes back as a valid hull of the same size.
+        let line = b.view_stl("hull.stl", &stl).unwrap();
+        assert!(line.contains("millimetres") && line.contains("valid hull"), "{line}");
+        assert!((b.measures().length - a.measures().length).abs() < 1e-4);
+        assert!(b.invalid().is_none() && b.prediction().is_none() && b.stl_on_show() == Some("hull.stl"));
+        // Garbage is refused and changes nothing; a torn-open hull is shown with the reason.
+        let e = b.view_stl("junk.stl", b"solid x\nfacet normal 0 0\n").unwrap_err();
+        assert!(e.contains("junk.stl is not a readable STL"), "{e}");
+        assert_eq!(b.stl_on_show(), Some("hull.stl"));
+        let mut open = stl.clone();
+        let n = u32::from_le_bytes(open[80..84].try_into().unwrap()) - 1;
+        open[80..84].copy_from_slice(&n.to_le_bytes());
+        open.truncate(84 + 50 * n as usize);
+        b.view_stl("open.stl", &open).unwrap();
+        assert!(b.invalid().unwrap().contains("not closed"), "{:?}", b.invalid());
+        // The gallery's outlines: the manta is wider than the torpedo.
+        let outlines = b.silhouettes(24);
+        let widest = |name: &str| outlines.iter().find(|o| o.name == name).unwrap().half_span.iter().copied().fold(0.0, f32::max);
+        assert_eq!(outlines.len(), 20);
+        assert!(widest("manta_ray") > 3.0 * widest("myring_torpedo"), "{} {}", widest("manta_ray"), widest("myring_torpedo"));
+        // Picking a design leaves the STL.
+        b.select("dolphin").unwrap();
+        assert!(b.stl_on_show().is_none() && b.invalid().is_none());
     }
 }

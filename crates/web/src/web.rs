@@ -26,29 +26,104 @@ pub struct Designer {
     context: Context,
     camera: Camera,
     model: Gm<Mesh, PhysicalMaterial>,
+    /// The cage: edges as thin cylinders, handles as spheres (instanced: one draw call each).
+    cage_edges: Gm<InstancedMesh, PhysicalMaterial>,
+    cage_handles: Gm<InstancedMesh, PhysicalMaterial>,
+    /// Arrows upstream of the hull along the flow at the current AoA.
+    flow: Gm<InstancedMesh, PhysicalMaterial>,
+    show_cage: bool,
+    drag: Option<Drag>,
     lights: (AmbientLight, DirectionalLight, DirectionalLight),
     width: u32,
     height: u32,
 }
 
-fn build_model(context: &Context, app: &App) -> Gm<Mesh, PhysicalMaterial> {
-    let d = app.draw_mesh();
-    let cpu = CpuMesh {
-        positions: Positions::F32(d.positions.iter().map(|p| vec3(p[0], p[1], p[2])).collect()),
-        normals: Some(d.normals.iter().map(|n| vec3(n[0], n[1], n[2])).collect()),
-        indices: Indices::U32(d.indices),
-        ..Default::default()
-    };
-    let material = PhysicalMaterial::new_opaque(
+/// A handle being dragged: it moves in the plane through its start facing the camera.
+struct Drag {
+    handle: usize,
+    plane_point: Vec3,
+}
+
+const HULL_COLOUR: Srgba = Srgba::new(240, 170, 40, 255);
+/// An invalid hull (folded by a drag, or a broken STL) is drawn red, not hidden.
+const INVALID_COLOUR: Srgba = Srgba::new(230, 60, 50, 255);
+const HANDLE_COLOUR: Srgba = Srgba::new(150, 220, 255, 255);
+const ACTIVE_COLOUR: Srgba = Srgba::new(255, 90, 200, 255);
+
+fn material(context: &Context, albedo: Srgba) -> PhysicalMaterial {
+    PhysicalMaterial::new_opaque(
         context,
         &CpuMaterial {
-            albedo: Srgba::new(240, 170, 40, 255),
+            albedo,
             roughness: 0.45,
             metallic: 0.05,
             ..Default::default()
         },
-    );
-    Gm::new(Mesh::new(context, &cpu), material)
+    )
+}
+
+fn hull_cpu_mesh(app: &App) -> CpuMesh {
+    let d = app.draw_mesh();
+    CpuMesh {
+        positions: Positions::F32(d.positions.iter().map(|p| vec3(p[0], p[1], p[2])).collect()),
+        normals: Some(d.normals.iter().map(|n| vec3(n[0], n[1], n[2])).collect()),
+        indices: Indices::U32(d.indices),
+        ..Default::default()
+    }
+}
+
+fn build_model(context: &Context, app: &App) -> Gm<Mesh, PhysicalMaterial> {
+    let colour = if app.invalid().is_some() { INVALID_COLOUR } else { HULL_COLOUR };
+    Gm::new(Mesh::new(context, &hull_cpu_mesh(app)), material(context, colour))
+}
+
+fn v3(p: [f32; 3]) -> Vec3 {
+    vec3(p[0], p[1], p[2])
+}
+
+/// A unit cylinder (along x, radius 1) stretched from `a` to `b` with radius `r`.
+fn segment(a: Vec3, b: Vec3, r: f32) -> Mat4 {
+    let d = b - a;
+    let len = d.magnitude().max(1e-6);
+    let turn: Quat = Quat::from_arc(vec3(1.0, 0.0, 0.0), d / len, Some(vec3(0.0, 0.0, 1.0)));
+    Mat4::from_translation(a) * Mat4::from(turn) * Mat4::from_nonuniform_scale(len, r, r)
+}
+
+/// Instances of the cage (edges, handles) for the design on show; `active` handles (the
+/// dragged one and its mirror) stand out.
+fn cage_instances(app: &App, active: Option<usize>) -> (Instances, Instances) {
+    let handles = app.cage_handles();
+    let r = 0.012 * app.radius().max(0.1);
+    let edges = Instances {
+        transformations: app.cage_edges().iter().map(|e| segment(v3(handles[e[0] as usize]), v3(handles[e[1] as usize]), 0.25 * r)).collect(),
+        ..Default::default()
+    };
+    let mirror = active.map(|h| app.cage_mirror(h));
+    let handles = Instances {
+        transformations: handles.iter().map(|&p| Mat4::from_translation(v3(p)) * Mat4::from_scale(r)).collect(),
+        colors: Some((0..handles.len()).map(|i| if Some(i) == active || Some(i) == mirror { ACTIVE_COLOUR } else { HANDLE_COLOUR }).collect()),
+        ..Default::default()
+    };
+    (edges, handles)
+}
+
+/// Three arrows upstream of the nose along the water's flow relative to the hull at the AoA
+/// (the CFD's freestream: (cos a, 0, sin a) in the hull frame, x aft, z up).
+fn flow_instances(app: &App) -> Instances {
+    let a = app.aoa().to_radians() as f32;
+    let r = app.radius().max(0.1);
+    let along = vec3(a.cos(), a.sin(), 0.0); // the viewer's frame: hull z is y
+    let across = vec3(-a.sin(), a.cos(), 0.0);
+    let length = 0.4 * r;
+    Instances {
+        transformations: (-1..=1)
+            .map(|k| {
+                let start = -along * (1.15 * r + length) + across * (0.22 * r * k as f32);
+                segment(start, start + along * length, 0.035 * r)
+            })
+            .collect(),
+        ..Default::default()
+    }
 }
 
 /// Points the camera at the hull from the front-left, far enough to see all of it.
@@ -82,6 +157,13 @@ impl Designer {
         );
         frame(&mut camera, &app);
         let model = build_model(&context, &app);
+        let (edges, handles) = cage_instances(&app, None);
+        let cage_edges = Gm::new(InstancedMesh::new(&context, &edges, &CpuMesh::cylinder(6)), material(&context, Srgba::new(120, 190, 235, 255)));
+        let cage_handles = Gm::new(InstancedMesh::new(&context, &handles, &CpuMesh::sphere(8)), material(&context, Srgba::WHITE));
+        let flow = Gm::new(
+            InstancedMesh::new(&context, &flow_instances(&app), &CpuMesh::arrow(0.75, 0.45, 12)),
+            material(&context, Srgba::new(90, 200, 255, 255)),
+        );
         let lights = (
             AmbientLight::new(&context, 0.35, Srgba::WHITE),
             DirectionalLight::new(&context, 2.2, Srgba::WHITE, vec3(-0.5, -1.0, -0.6)),
@@ -92,6 +174,11 @@ impl Designer {
             context,
             camera,
             model,
+            cage_edges,
+            cage_handles,
+            flow,
+            show_cage: true,
+            drag: None,
             lights,
             width,
             height,
@@ -111,7 +198,7 @@ impl Designer {
     /// Shows a base shape.
     pub fn select_shape(&mut self, name: &str) -> Result<(), JsValue> {
         self.app.select(name).map_err(js_err)?;
-        self.model = build_model(&self.context, &self.app);
+        self.redraw_hull();
         frame(&mut self.camera, &self.app);
         Ok(())
     }
@@ -133,7 +220,9 @@ impl Designer {
 
     /// Sets the angle of attack (deg); out-of-range or NaN is an error and changes nothing.
     pub fn set_aoa(&mut self, aoa_deg: f64) -> Result<(), JsValue> {
-        self.app.set_aoa(aoa_deg).map_err(js_err)
+        self.app.set_aoa(aoa_deg).map_err(js_err)?;
+        self.flow.geometry.set_instances(&flow_instances(&self.app));
+        Ok(())
     }
 
     /// The prediction for the current design and AoA as JSON (`null` without a model).
@@ -149,8 +238,159 @@ impl Designer {
         serde_json::to_string(&self.app.glide(net_weight, duration).map_err(js_err)?).map_err(js_err)
     }
 
+    /// Brings the scene up to the design on show: vertex buffers rewritten in place when the
+    /// vertex count is unchanged (every drag frame), the mesh rebuilt when it is not (an STL).
     fn redraw_hull(&mut self) {
-        self.model = build_model(&self.context, &self.app);
+        let cpu = hull_cpu_mesh(&self.app);
+        let same = matches!(&cpu.positions, Positions::F32(p) if p.len() as u32 == self.model.geometry.vertex_count());
+        if same {
+            let Positions::F32(positions) = &cpu.positions else { unreachable!() };
+            let normals = cpu.normals.as_deref().unwrap_or_default();
+            let ok = self.model.geometry.set_positions(positions).is_ok() && self.model.geometry.set_normals(normals).is_ok();
+            if !ok {
+                self.model = build_model(&self.context, &self.app);
+            }
+        } else {
+            self.model = build_model(&self.context, &self.app);
+        }
+        self.model.material.albedo = if self.app.invalid().is_some() { INVALID_COLOUR } else { HULL_COLOUR };
+        let (edges, handles) = cage_instances(&self.app, self.drag.as_ref().map(|d| d.handle));
+        self.cage_edges.geometry.set_instances(&edges);
+        self.cage_handles.geometry.set_instances(&handles);
+        self.flow.geometry.set_instances(&flow_instances(&self.app));
+    }
+
+    /// Shows or hides the cage and its handles.
+    pub fn set_show_cage(&mut self, show: bool) {
+        self.show_cage = show;
+    }
+
+    /// The cage handle under the pointer at device pixel (`x`, `y` from the top left),
+    /// within `radius` pixels (the nearest to the camera among close ones), or -1.
+    pub fn pick_handle(&self, x: f32, y: f32, radius: f32) -> i32 {
+        if !self.show_cage || self.app.stl_on_show().is_some() {
+            return -1;
+        }
+        let pixel = (x, self.height as f32 - y);
+        let eye = self.camera.position();
+        let mut best: Option<(f32, f32, usize)> = None;
+        for (i, p) in self.app.cage_handles().into_iter().enumerate() {
+            let p = v3(p);
+            let s = self.camera.pixel_at_position(p);
+            let d = ((s.x - pixel.0).powi(2) + (s.y - pixel.1).powi(2)).sqrt();
+            let depth = (p - eye).magnitude();
+            if d > radius {
+                continue;
+            }
+            // Handles within half the radius of each other on screen: the nearer one wins.
+            let better = match best {
+                None => true,
+                Some((bd, bdepth, _)) => (d < 0.5 * radius && depth < bdepth) || d < bd - 0.5 * radius,
+            };
+            if better {
+                best = Some((d, depth, i));
+            }
+        }
+        best.map_or(-1, |(_, _, i)| i as i32)
+    }
+
+    /// Screen positions of the cage handles, device pixels from the top left, flat `[x0, y0, x1, ..]`.
+    pub fn handle_pixels(&self) -> Vec<f32> {
+        self.app
+            .cage_handles()
+            .into_iter()
+            .flat_map(|p| {
+                let s = self.camera.pixel_at_position(v3(p));
+                [s.x, self.height as f32 - s.y]
+            })
+            .collect()
+    }
+
+    /// The gallery's outlines of the base shapes (see the App), as JSON.
+    pub fn silhouettes_json(&self, stations: usize) -> String {
+        serde_json::to_string(&self.app.silhouettes(stations)).unwrap_or_default()
+    }
+
+    /// Starts dragging handle `handle` (from [`Designer::pick_handle`]).
+    pub fn begin_drag(&mut self, handle: usize) -> Result<(), JsValue> {
+        let p = *self.app.cage_handles().get(handle).ok_or_else(|| js_err(format!("the cage has no handle {handle}")))?;
+        self.drag = Some(Drag { handle, plane_point: v3(p) });
+        self.redraw_hull();
+        Ok(())
+    }
+
+    /// Moves the dragged handle under the pointer at device pixel (`x`, `y` from the top
+    /// left), in the plane facing the camera; its mirror follows and the hull is redeformed.
+    pub fn drag_to(&mut self, x: f32, y: f32) -> Result<(), JsValue> {
+        let Some(drag) = &self.drag else { return Err(js_err("no handle is being dragged")) };
+        let pixel = (x, self.height as f32 - y);
+        let eye = self.camera.position();
+        let ray = self.camera.view_direction_at_pixel(pixel);
+        let normal = self.camera.view_direction();
+        let t = (drag.plane_point - eye).dot(normal) / ray.dot(normal);
+        if !(t.is_finite() && t > 0.0) {
+            return Ok(());
+        }
+        let to = eye + ray * t;
+        self.app.drag_handle(drag.handle, [to.x, to.y, to.z]).map_err(js_err)?;
+        self.redraw_hull();
+        Ok(())
+    }
+
+    /// Ends the drag: the new design is kept, one undo step back.
+    pub fn end_drag(&mut self) {
+        if self.drag.take().is_some() {
+            self.app.end_drag();
+            self.redraw_hull();
+        }
+    }
+
+    /// Why the hull on show is not valid (a fold, a broken STL), or `undefined`.
+    pub fn invalid(&self) -> Option<String> {
+        self.app.invalid().map(str::to_string)
+    }
+
+    /// Opens a design file's text (see the App); a bad file is an error and changes nothing.
+    pub fn open_design_file(&mut self, text: &str) -> Result<(), JsValue> {
+        self.app.open_design_file(text).map_err(js_err)?;
+        self.redraw_hull();
+        frame(&mut self.camera, &self.app);
+        Ok(())
+    }
+
+    /// Shows a dropped STL; unreadable bytes are an error and change nothing. Returns what was read.
+    pub fn view_stl(&mut self, name: &str, bytes: &[u8]) -> Result<String, JsValue> {
+        let line = self.app.view_stl(name, bytes).map_err(js_err)?;
+        self.redraw_hull();
+        frame(&mut self.camera, &self.app);
+        Ok(line)
+    }
+
+    /// The name of the dropped STL on show, or `undefined` when a design is.
+    pub fn stl_on_show(&self) -> Option<String> {
+        self.app.stl_on_show().map(str::to_string)
+    }
+
+    /// The efficiency curve of the design on show from `min` to `max` deg every `step`, as JSON.
+    pub fn curve_json(&self, min: f64, max: f64, step: f64) -> Result<String, JsValue> {
+        if !(step > 0.0 && min <= max && min.is_finite() && max.is_finite()) {
+            return Err(js_err("the curve needs min <= max and a positive step"));
+        }
+        let n = ((max - min) / step + 1e-9).floor() as usize;
+        let aoas: Vec<f64> = (0..=n).map(|k| min + k as f64 * step).collect();
+        serde_json::to_string(&self.app.curve(&aoas).map_err(js_err)?).map_err(js_err)
+    }
+
+    /// Predictions for JSON `[{"params": [...], "aoa_deg": x}, ...]` (a sweep's optima), as JSON.
+    pub fn predict_designs_json(&self, designs: &str) -> Result<String, JsValue> {
+        #[derive(serde::Deserialize)]
+        struct Input {
+            params: Vec<f64>,
+            aoa_deg: f64,
+        }
+        let inputs: Vec<Input> = serde_json::from_str(designs).map_err(js_err)?;
+        let designs: Vec<(Vec<f64>, f64)> = inputs.into_iter().map(|i| (i.params, i.aoa_deg)).collect();
+        serde_json::to_string(&self.app.predict_designs(&designs).map_err(js_err)?).map_err(js_err)
     }
 
     /// Shows a design vector (the optimiser's best so far, say).
@@ -255,9 +495,15 @@ impl Designer {
     /// Draws one frame.
     pub fn render(&mut self) {
         let (a, d1, d2) = &self.lights;
-        RenderTarget::screen(&self.context, self.width, self.height)
-            .clear(ClearState::color_and_depth(0.06, 0.16, 0.26, 1.0, 1.0))
-            .render(&self.camera, &self.model, &[a as &dyn Light, d1, d2]);
+        let lights = [a as &dyn Light, d1, d2];
+        let target = RenderTarget::screen(&self.context, self.width, self.height);
+        target.clear(ClearState::color_and_depth(0.06, 0.16, 0.26, 1.0, 1.0)).render(&self.camera, &self.model, &lights);
+        if self.app.stl_on_show().is_none() {
+            target.render(&self.camera, &self.flow, &lights);
+            if self.show_cage {
+                target.render(&self.camera, &self.cage_edges, &lights).render(&self.camera, &self.cage_handles, &lights);
+            }
+        }
     }
 }
 
