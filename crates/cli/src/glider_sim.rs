@@ -5,12 +5,17 @@
 
 use std::io::{self, ErrorKind, Read, Write};
 use std::net::{TcpListener, TcpStream};
+use std::path::PathBuf;
 use std::thread;
 use std::time::{Duration, Instant};
 
 use anyhow::{bail, Context, Result};
 use clap::Args;
-use glidewright_sim::{SimGlider, SimLink};
+use glidewright_design::glider_for_design;
+use glidewright_dynamics::Hardware;
+use glidewright_hull::ShapeSpace;
+use glidewright_protocol::PUMP_REACH_ML;
+use glidewright_sim::{SimGlider, SimLink, KG_PER_ML, SEA_WATER_RHO};
 use serialport::{SerialPort, TTYPort};
 use tungstenite::{Message as WsMessage, WebSocket};
 
@@ -32,6 +37,26 @@ pub struct GliderSimArgs {
     /// Simulated seconds per real second (1: real time).
     #[arg(long, default_value_t = 1.0)]
     pub speedup: f64,
+    /// Fly this design (a design file, as `glidewright optimize --out` writes) instead of the
+    /// paper's stand-in glider: its hull, its surrogate coefficients from --model, the paper's
+    /// hardware with the protocol's ±150 ml engine.
+    #[arg(long, value_name = "FILE")]
+    pub design: Option<PathBuf>,
+    /// Folder of the surrogate, for --design.
+    #[arg(long, value_name = "DIR", default_value = "models", requires = "design")]
+    pub model: PathBuf,
+}
+
+/// The glider to fly: the paper's stand-in, or `args.design` through the surrogate.
+fn sim_glider(args: &GliderSimArgs) -> Result<SimGlider> {
+    let Some(path) = &args.design else { return Ok(SimGlider::paper_glider()) };
+    let design = crate::shapes::read_design(path)?;
+    let surrogate = crate::surrogate::load(&args.model)?;
+    // The protocol's engine reach, so that every pump_ml the table allows is one the model can hold.
+    let hardware = Hardware { ballast: f64::from(PUMP_REACH_ML) * KG_PER_ML, ..Hardware::default() };
+    let fly = glider_for_design(&ShapeSpace::default(), &surrogate, &design.params, SEA_WATER_RHO, &hardware)
+        .with_context(|| format!("{} cannot fly", path.display()))?;
+    Ok(SimGlider::new(fly.glider, Box::new(fly.table)))
 }
 
 /// Opens the pty and/or the WebSocket, prints where they are (`pty: PATH` first, then
@@ -47,7 +72,8 @@ pub fn run(args: &GliderSimArgs) -> Result<()> {
     }
     stdout.flush()?;
     drop(stdout);
-    eprintln!("glider-sim: serving the simulated glider at {}x real time; Ctrl-C stops", args.speedup);
+    let flying = args.design.as_ref().map_or("the paper's stand-in glider".to_string(), |d| d.display().to_string());
+    eprintln!("glider-sim: serving {flying} at {}x real time; Ctrl-C stops", args.speedup);
     loop {
         server.tick()?;
     }
@@ -63,15 +89,17 @@ pub struct Server {
 }
 
 impl Server {
-    /// Opens what `args` asks for, with the paper's glider at rest at the surface.
+    /// Opens what `args` asks for, with the paper's glider (or the `--design`) at rest at the
+    /// surface.
     pub fn open(args: &GliderSimArgs) -> Result<Server> {
         if !(args.speedup.is_finite() && args.speedup > 0.0 && args.speedup <= 1000.0) {
             bail!("--speedup must lie in (0, 1000], got {}", args.speedup);
         }
+        let glider = sim_glider(args)?;
         let pty = if args.no_pty { None } else { Some(Pty::open()?) };
         let ws = args.ws.map(WsServer::bind).transpose()?;
         Ok(Server {
-            link: SimLink::new(SimGlider::paper_glider()),
+            link: SimLink::new(glider),
             pty,
             ws,
             speedup: args.speedup,
@@ -251,7 +279,7 @@ mod tests {
     use glidewright_protocol::{Host, HostConfig};
 
     fn args(ws: Option<u16>, no_pty: bool) -> GliderSimArgs {
-        GliderSimArgs { ws, no_pty, speedup: 1.0 }
+        GliderSimArgs { ws, no_pty, speedup: 1.0, design: None, model: PathBuf::from("models") }
     }
 
     #[test]

@@ -408,7 +408,7 @@ mod tests {
     #[test]
     fn a_session_talks_to_the_simulator() {
         use crate::glider_sim::{GliderSimArgs, Server};
-        let mut server = Server::open(&GliderSimArgs { ws: None, no_pty: false, speedup: 1.0 }).unwrap();
+        let mut server = Server::open(&GliderSimArgs { ws: None, no_pty: false, speedup: 1.0, design: None, model: "models".into() }).unwrap();
         let path = server.pty_path().unwrap().to_string();
         let stop = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
         let running = stop.clone();

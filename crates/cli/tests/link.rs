@@ -14,8 +14,13 @@ struct Simulator {
 
 impl Simulator {
     fn start(speedup: f64) -> Simulator {
+        Simulator::start_with(speedup, &[])
+    }
+
+    fn start_with(speedup: f64, extra: &[&str]) -> Simulator {
         let mut child = Command::new(BIN)
             .args(["glider-sim", "--speedup", &speedup.to_string()])
+            .args(extra)
             .stdout(Stdio::piped())
             .stderr(Stdio::null())
             .spawn()
@@ -122,6 +127,32 @@ fn a_dive_in_the_simulator_shows_in_the_telemetry() {
     assert!(abort.status.success(), "{}", stderr(&abort));
     let unknown = sim.link(&["command", "explode"]);
     assert!(!unknown.status.success());
+}
+
+#[test]
+fn the_simulator_flies_a_design_file() {
+    const MODEL: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../../models");
+    let dir = tempfile::tempdir().unwrap();
+    let file = dir.path().join("seaglider.json");
+    let library = glidewright_hull::Library::shipped().unwrap();
+    let shape = library.shapes.iter().find(|s| s.name == "seaglider").unwrap();
+    std::fs::write(&file, glidewright_hull::DesignFile::new(shape.params.clone()).to_json()).unwrap();
+    let sim = Simulator::start_with(20.0, &["--design", file.to_str().unwrap(), "--model", MODEL]);
+    let set = sim.link(&["set", "dive_depth_m", "5"]);
+    assert!(set.status.success(), "{}", stderr(&set));
+    let dive = sim.link(&["command", "start-dive"]);
+    assert_eq!(stdout(&dive).trim(), "start-dive: accepted", "{}", stderr(&dive));
+    let watch = sim.link(&["monitor", "--seconds", "3", "--json"]);
+    let samples: Vec<serde_json::Value> =
+        stdout(&watch).lines().map(|line| serde_json::from_str(line).unwrap()).collect();
+    let deepest = samples.iter().map(|s| s["depth_m"].as_f64().unwrap()).fold(0.0, f64::max);
+    assert!(deepest > 0.5, "the design went down: {deepest} m");
+
+    // A file that is no design is refused before anything is served.
+    std::fs::write(&file, "{not json").unwrap();
+    let bad = Command::new(BIN).args(["glider-sim", "--design", file.to_str().unwrap(), "--model", MODEL]).output().unwrap();
+    assert!(!bad.status.success());
+    assert!(String::from_utf8_lossy(&bad.stderr).contains("not a usable design"), "{}", String::from_utf8_lossy(&bad.stderr));
 }
 
 #[test]

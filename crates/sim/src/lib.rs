@@ -9,10 +9,13 @@
 //! states the protocol defines, and steps the vertical-plane model of `glidewright-dynamics` as
 //! [`SimGlider::advance`] is told time has passed. [`SimLink`] joins it to a protocol
 //! [`Device`](glidewright_protocol::Device): bytes from the host in, bytes to the host out.
+//! [`trim_setpoints`] and [`DiveLog`] join the designer to a glider, simulated or real, in the
+//! same units: a design's trim as shifter and engine parameters, and a recorded dive's measured
+//! glide (vertical speed from depth, pitch from the IMU, the effective L/D).
 //!
 //! **Invariant:** pure: no IO, no threads, no clocks (the caller passes the time), no
 //! native-only dependencies; it builds for wasm32. It depends on `glidewright-protocol` and
-//! `glidewright-dynamics` only, never on the hull, the surrogate or the design crate: a caller
+//! `glidewright-dynamics` only (and serde, for the tuning results), never on the hull, the surrogate or the design crate: a caller
 //! that wants a design's glider builds its [`Glider`](glidewright_dynamics::Glider) and
 //! coefficient table and passes them to [`SimGlider::new`]. Ports, sockets and real time belong
 //! to the CLI (`glidewright glider-sim`).
@@ -37,6 +40,11 @@
 
 mod glider;
 mod link;
+mod tuning;
 
 pub use glider::{paper_hydrodynamics, SimGlider, ATMOSPHERE_PA, KG_PER_ML, SEA_WATER_RHO};
 pub use link::{SimLink, FIRMWARE_VERSION};
+pub use tuning::{
+    trim_setpoints, DiveLog, Leg, LegGlide, MeasureOptions, MeasuredGlide, Setpoint, SpeedSource,
+    TrimSetpoints, CSV_HEADER,
+};

@@ -11,5 +11,8 @@
 //! the canvas and the render loop, so no winit).
 
 pub mod app;
+/// The glider link's host end for the Web Serial panel (`www/serial.js`); its `wasm_bindgen`
+/// attributes apply on wasm32 only, so it is tested natively too.
+pub mod link;
 #[cfg(target_arch = "wasm32")]
 pub mod web;

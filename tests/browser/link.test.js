@@ -1,0 +1,247 @@
+// The glider link panel in headless Chromium against `glidewright glider-sim --ws`: a fake
+// `navigator.serial`, injected with addInitScript, whose port's streams are bridged to the
+// simulator's WebSocket (Chromium has no virtual serial device). The panel connects, reads the
+// parameters, writes one (acked), refuses an out-of-range value without sending it, records a
+// dive, plots it, downloads its CSV, measures its glide, shows the design's trim, and says so
+// clearly when the line is garbled or the port goes away. The console stays clean throughout.
+import { test, before, after } from 'node:test';
+import assert from 'node:assert/strict';
+import { spawn } from 'node:child_process';
+import { createInterface } from 'node:readline';
+import { join, dirname } from 'node:path';
+import { fileURLToPath } from 'node:url';
+import { chromium } from 'playwright-core';
+import { PNG } from 'pngjs';
+
+const root = join(dirname(fileURLToPath(import.meta.url)), '..', '..');
+const bin = process.env.GLIDEWRIGHT_BIN || join(root, 'target', 'release', 'glidewright');
+const port = 19000 + Math.floor(Math.random() * 1000);
+const url = `http://127.0.0.1:${port}/`;
+// Simulated seconds per real second: a dive to 2 m takes a few seconds of the test.
+const SPEEDUP = 10;
+let server, sim, browser, page, wsUrl;
+const consoleErrors = [];
+
+async function waitForServer() {
+  for (let i = 0; i < 100; i++) {
+    try { if ((await fetch(url)).ok) return; } catch { /* not up yet */ }
+    await new Promise((r) => setTimeout(r, 100));
+  }
+  throw new Error(`server did not come up on ${url}`);
+}
+
+/** Starts the simulator on a free WebSocket port and returns the `ws: URL` it prints. */
+function startSimulator() {
+  sim = spawn(bin, ['glider-sim', '--ws', '0', '--no-pty', '--speedup', String(SPEEDUP)], { stdio: ['ignore', 'pipe', 'inherit'] });
+  return new Promise((resolve, reject) => {
+    const lines = createInterface({ input: sim.stdout });
+    lines.on('line', (line) => { if (line.startsWith('ws: ')) resolve(line.slice(4).trim()); });
+    sim.on('exit', (code) => reject(new Error(`glider-sim exited (${code}) before printing its URL`)));
+    setTimeout(() => reject(new Error('glider-sim printed no ws: URL in 10 s')), 10000);
+  });
+}
+
+/**
+ * The fake Web Serial, run in the page before its scripts: one port whose open() dials the
+ * simulator's WebSocket; bytes the page writes go out as binary messages, messages in come out
+ * of the readable stream. `window.fakeSerial` lets the test count what was written, inject
+ * garbage, and pull the plug.
+ */
+function fakeSerial(wsUrl) {
+  const state = { written: 0, writes: 0, baudRate: null, unplug: null, inject: null };
+  class FakeSerialPort extends EventTarget {
+    constructor() { super(); this.readable = null; this.writable = null; }
+    getInfo() { return { usbVendorId: 0x16c0, usbProductId: 0x0483 }; } // a Teensy
+    async open({ baudRate } = {}) {
+      if (!baudRate) throw new TypeError("Failed to execute 'open' on 'SerialPort': required member baudRate is undefined.");
+      if (this.readable) throw new DOMException('The port is already open.', 'InvalidStateError');
+      state.baudRate = baudRate;
+      const ws = new WebSocket(wsUrl);
+      ws.binaryType = 'arraybuffer';
+      await new Promise((resolve, reject) => {
+        ws.onopen = resolve;
+        ws.onerror = () => reject(new DOMException('Failed to open serial port.', 'NetworkError'));
+      });
+      let controller;
+      this.readable = new ReadableStream({
+        start(c) {
+          controller = c;
+          ws.onmessage = (e) => c.enqueue(new Uint8Array(e.data));
+          ws.onclose = () => { try { c.error(new DOMException('The device has been lost.', 'NetworkError')); } catch { /* closed */ } };
+        },
+        cancel() { ws.onclose = null; ws.close(); },
+      });
+      this.writable = new WritableStream({
+        write(chunk) {
+          state.written += chunk.byteLength; state.writes++;
+          if (ws.readyState === WebSocket.OPEN) ws.send(chunk);
+          else throw new DOMException('The device has been lost.', 'NetworkError');
+        },
+      });
+      state.inject = (bytes) => controller.enqueue(new Uint8Array(bytes));
+      state.unplug = () => ws.close();
+    }
+    async close() { this.readable = null; this.writable = null; }
+  }
+  const port = new FakeSerialPort();
+  const serial = new EventTarget();
+  serial.requestPort = async () => port;
+  serial.getPorts = async () => [port];
+  Object.defineProperty(Navigator.prototype, 'serial', { configurable: true, get: () => serial });
+  window.fakeSerial = state;
+}
+
+before(async () => {
+  wsUrl = await startSimulator();
+  server = spawn(bin, ['serve', '--dir', join(root, 'www'), '--models', join(root, 'models'), '--port', String(port)], { stdio: 'inherit' });
+  await waitForServer();
+  browser = await chromium.launch({
+    executablePath: '/usr/bin/chromium',
+    args: ['--headless', '--no-sandbox', '--disable-gpu', '--disable-quic', '--no-first-run',
+      '--disable-background-networking', '--disable-component-update', '--disable-sync'],
+  });
+  page = await browser.newPage({ viewport: { width: 1280, height: 900 }, acceptDownloads: true });
+  page.on('console', (m) => { if (m.type() === 'error') consoleErrors.push(m.text()); });
+  page.on('pageerror', (e) => consoleErrors.push(String(e)));
+  await page.addInitScript(fakeSerial, wsUrl);
+});
+
+after(async () => {
+  await browser?.close();
+  server?.kill();
+  sim?.kill();
+});
+
+const testid = (id) => page.getByTestId(id);
+const text = (id) => testid(id).innerText();
+const waitFor = (fn, arg, timeout = 15000) => page.waitForFunction(fn, arg, { timeout });
+
+test('the panel connects at the chosen baud rate and reads every parameter', async () => {
+  await page.goto(url);
+  await waitFor(() => window.glidewrightSerialReady === true, null, 30000);
+  assert.equal(await testid('serial-abort').isHidden(), true, 'no abort button before connecting');
+  await page.selectOption('[data-testid=serial-baud]', '57600');
+  await testid('serial-connect').click();
+  await waitFor(() => /Connected to .*-sim \(a simulated glider\)/.test(document.querySelector('[data-testid=serial-status]').textContent));
+  assert.equal(await page.evaluate(() => window.fakeSerial.baudRate), 57600);
+  assert.equal(await testid('serial-abort').isVisible(), true, 'abort shows while connected');
+  await waitFor(() => document.querySelector('[data-testid=serial-params]').dataset.complete === 'true');
+  const rows = await page.locator('[data-testid=serial-params] tbody tr').count();
+  assert.equal(rows, 15);
+  assert.equal(await text('param-value-shifter_mm'), '80');
+  assert.equal(await text('param-value-dive_depth_m'), '2');
+  assert.match(await text('serial-device'), /Firmware\s+.*-sim \(simulated\)/);
+  console.log(`device: ${(await text('serial-device')).replaceAll('\n', ' ')}`);
+});
+
+test('a parameter is written and acknowledged', async () => {
+  await testid('param-input-dive_depth_m').fill('2.5');
+  await testid('param-write-dive_depth_m').click();
+  await waitFor(() => /acked: 2.5 m/.test(document.querySelector('[data-testid=param-status-dive_depth_m]').textContent));
+  assert.equal(await text('param-value-dive_depth_m'), '2.5');
+});
+
+test('an out-of-range value is refused with a message and nothing is sent', async () => {
+  // Let every answer arrive, so that nothing is due to be resent.
+  await page.waitForTimeout(800);
+  const before = await page.evaluate(() => window.fakeSerial.written);
+  await testid('param-input-shifter_mm').fill('500');
+  assert.match(await text('param-status-shifter_mm'), /outside 0..=160/, 'flagged while typing');
+  await testid('param-write-shifter_mm').click();
+  assert.match(await text('param-status-shifter_mm'), /shifter_mm = 500 mm refused, nothing sent: the value lies outside 0..=160/);
+  assert.match(await text('serial-message'), /refused, nothing sent/);
+  await page.waitForTimeout(800);
+  assert.equal(await page.evaluate(() => window.fakeSerial.written), before, 'no byte went to the glider');
+  assert.equal(await text('param-value-shifter_mm'), '80');
+});
+
+test('a recorded dive is plotted, downloads as CSV and gives its measured glide', async () => {
+  await testid('serial-record').click();
+  assert.equal(await text('serial-record'), 'Stop recording');
+  await testid('serial-start-dive').click();
+  await waitFor(() => /start-dive: accepted/.test(document.querySelector('[data-testid=serial-message]').textContent));
+  // Down to 2.5 m and back at ten times real time.
+  await waitFor(() => document.querySelector('[data-testid=serial-state]').textContent === 'descending');
+  await waitFor(() => document.querySelector('[data-testid=serial-state]').textContent === 'ascending', null, 60000);
+  await waitFor(() => /surfaced|idle/.test(document.querySelector('[data-testid=serial-state]').textContent), null, 60000);
+  await testid('serial-record').click();
+  const logged = await text('serial-log-status');
+  console.log(`dive log: ${logged}`);
+  assert.match(logged, /recorded \d+ samples/);
+
+  // The plots: three panels of orange curves.
+  const png = PNG.sync.read(await testid('serial-plots').screenshot());
+  const third = Math.floor(png.width / 3);
+  const orange = [0, 0, 0];
+  for (let y = 0; y < png.height; y++) {
+    for (let x = 0; x < png.width; x++) {
+      const i = 4 * (y * png.width + x);
+      if (png.data[i] > 200 && png.data[i + 1] > 140 && png.data[i + 1] < 200 && png.data[i + 2] < 90) orange[Math.min(2, Math.floor(x / third))]++;
+    }
+  }
+  console.log(`plot curve pixels (depth, pitch, shifter): ${orange.join(', ')}`);
+  assert.ok(orange.every((n) => n > 100), `every panel has a curve: ${orange}`);
+
+  const [download] = await Promise.all([page.waitForEvent('download'), testid('serial-csv').click()]);
+  const chunks = [];
+  for await (const c of await download.createReadStream()) chunks.push(c);
+  const csv = Buffer.concat(chunks).toString().trim().split('\n');
+  assert.equal(csv[0], 'time_s,time_ms,depth_m,pitch_deg,roll_deg,heading_deg,shifter_mm,pump_ml,battery_v,state');
+  assert.ok(csv.length > 100, `${csv.length - 1} rows`);
+  const rows = csv.slice(1).map((l) => l.split(','));
+  const deepest = Math.max(...rows.map((r) => Number(r[2])));
+  console.log(`CSV: ${rows.length} rows, deepest ${deepest.toFixed(2)} m`);
+  assert.ok(deepest > 2.4, `the dive reached its depth: ${deepest}`);
+  assert.ok(rows.some((r) => r[9] === 'descending') && rows.some((r) => r[9] === 'ascending'));
+
+  await testid('serial-hspeed').fill('0.25');
+  await testid('serial-measure').click();
+  await waitFor(() => document.querySelector('[data-testid=serial-glide-table]'));
+  const glide = await text('serial-glide');
+  console.log(`measured glide: ${glide.replaceAll('\n', ' | ')}`);
+  assert.match(glide, /descent 1/);
+  assert.match(glide, /by hand/);
+  assert.match(await text('serial-ld-compare'), /Effective L\/D \d+\.\d\d measured/);
+  // Without a speed by hand, the model's angle of attack turns pitch into the glide path.
+  await testid('serial-hspeed').fill('');
+  await testid('serial-measure').click();
+  const model = await text('serial-glide');
+  console.log(`measured glide, model speed: ${model.replaceAll('\n', ' | ')}`);
+  assert.match(model, /m\/s \(model\)/);
+});
+
+test('trim from design shows the setpoints and sends them only after the confirmation', async () => {
+  await waitFor(() => window.glidewrightModelReady === true, null, 30000);
+  // A design the paper's shifter can trim (as the designer's own glide test flies it).
+  await page.selectOption('#shape', 'seaglider');
+  await testid('aoa-input').fill('10');
+  await testid('aoa-input').dispatchEvent('change');
+  await testid('serial-trim').click();
+  const shown = await text('serial-trim-result');
+  console.log(`trim: ${shown.replaceAll('\n', ' | ')}`);
+  assert.match(shown, /shifter_mm\s+\d+\.\d mm/);
+  assert.match(shown, /pump_ml\s+-48\.8 ml/);
+  assert.match(shown, /descent_shift_mm/);
+  const before = await page.evaluate(() => window.fakeSerial.written);
+  await testid('serial-trim-send').click();
+  assert.equal(await testid('serial-trim-confirm').isVisible(), true);
+  await page.waitForTimeout(300);
+  assert.equal(await page.evaluate(() => window.fakeSerial.written), before, 'nothing sent before the confirmation');
+  await testid('serial-trim-ok').click();
+  await waitFor(() => /acked: -48.8 ml/.test(document.querySelector('[data-testid=param-status-descent_pump_ml]').textContent));
+  assert.match(await text('param-status-pump_ml'), /acked/);
+});
+
+test('garbled bytes and a lost port are said plainly', async () => {
+  await page.evaluate(() => window.fakeSerial.inject([0x05, 0xde, 0xad, 0xbe, 0xef, 0x00, 0x33, 0x00]));
+  await waitFor(() => /damaged frame/.test(document.querySelector('[data-testid=serial-message]').textContent));
+  await page.evaluate(() => window.fakeSerial.unplug());
+  await waitFor(() => /Disconnected: the port failed/.test(document.querySelector('[data-testid=serial-status]').textContent));
+  assert.match(await text('serial-message'), /The glider is disconnected/);
+  assert.equal(await testid('serial-abort').isHidden(), true);
+  assert.equal(await testid('serial-connect').isVisible(), true);
+});
+
+test('no errors in the console', () => {
+  assert.deepEqual(consoleErrors, []);
+});

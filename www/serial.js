@@ -1,0 +1,458 @@
+// The glider link panel: Web Serial in and out, drawing only. The protocol (frames, checksums,
+// the parameter table's checks, acks and resends), the dive log, the trim-to-parameter mapping
+// and the measured glide run in the wasm module's `Link` (crates/web/src/link.rs); this file
+// moves bytes between the port's streams and that object, and shows what it reports.
+
+const BAUDS = [115200, 9600, 57600, 230400, 460800, 921600];
+const TICK_MS = 20;
+
+const $ = (id) => document.getElementById(id);
+
+function el(tag, props = {}, ...children) {
+  const e = document.createElement(tag);
+  for (const [k, v] of Object.entries(props)) {
+    if (k === 'dataset') Object.assign(e.dataset, v);
+    else if (k in e) e[k] = v;
+    else e.setAttribute(k, v);
+  }
+  e.append(...children);
+  return e;
+}
+
+const fmt = (x, digits = 2) => (x === null || x === undefined || Number.isNaN(x) ? '–' : Number(x).toFixed(digits));
+
+// --- Plots (canvas 2D, as the glide plots of main.js) ----------------------------------------
+
+function plotPanel(ctx, [x0, y0, w, h], xs, ys, { title, unit, invertY = false }) {
+  const pad = { l: 46, r: 10, t: 18, b: 22 };
+  ctx.strokeStyle = '#35506a'; ctx.lineWidth = 1;
+  ctx.strokeRect(x0 + pad.l, y0 + pad.t, w - pad.l - pad.r, h - pad.t - pad.b);
+  ctx.fillStyle = '#c9d6e2'; ctx.font = '12px system-ui, sans-serif';
+  ctx.fillText(title, x0 + pad.l, y0 + 13);
+  if (xs.length < 2) return;
+  let [xmin, xmax] = [xs[0], xs[xs.length - 1]];
+  let [ymin, ymax] = [Math.min(...ys), Math.max(...ys)];
+  if (xmax - xmin < 1e-9) xmax = xmin + 1;
+  if (ymax - ymin < 1e-6) { ymin -= 0.5; ymax += 0.5; }
+  const px = (x) => x0 + pad.l + (x - xmin) / (xmax - xmin) * (w - pad.l - pad.r);
+  const py = (y) => {
+    const f = (y - ymin) / (ymax - ymin);
+    return y0 + pad.t + (invertY ? f : 1 - f) * (h - pad.t - pad.b);
+  };
+  ctx.fillText(`${ymin.toFixed(1)}…${ymax.toFixed(1)} ${unit}`, x0 + 2, y0 + h - 5);
+  const span = `${(xmax - xmin).toFixed(0)} s`;
+  ctx.fillText(span, x0 + w - pad.r - ctx.measureText(span).width, y0 + h - 5);
+  ctx.strokeStyle = '#f0aa28'; ctx.lineWidth = 2; ctx.beginPath();
+  xs.forEach((x, i) => (i ? ctx.lineTo(px(x), py(ys[i])) : ctx.moveTo(px(x), py(ys[i]))));
+  ctx.stroke();
+}
+
+function drawPlots(canvas, series) {
+  const dpr = window.devicePixelRatio || 1;
+  const w = canvas.clientWidth, h = canvas.clientHeight;
+  if (!w || !h) return;
+  canvas.width = Math.round(w * dpr); canvas.height = Math.round(h * dpr);
+  const ctx = canvas.getContext('2d');
+  ctx.setTransform(dpr, 0, 0, dpr, 0, 0);
+  ctx.clearRect(0, 0, w, h);
+  const third = w / 3;
+  const t = series?.t ?? [];
+  plotPanel(ctx, [0, 0, third, h], t, series?.depth_m ?? [], { title: 'Depth (down)', unit: 'm', invertY: true });
+  plotPanel(ctx, [third, 0, third, h], t, series?.pitch_deg ?? [], { title: 'Pitch', unit: 'deg' });
+  plotPanel(ctx, [2 * third, 0, third, h], t, series?.shifter_mm ?? [], { title: 'Shifter position', unit: 'mm' });
+}
+
+// --- The panel -------------------------------------------------------------------------------
+
+/**
+ * Wires the panel in `section.link` of index.html. `designer` is the page's wasm `Designer`
+ * (for the design's trim, AoA and predicted L/D); `wasm` the initialised wasm module (for
+ * `Link` and `trim_setpoints_json`). Never throws: what goes wrong is shown in the panel.
+ */
+export function initSerialPanel(designer, wasm) {
+  try {
+    setUp(designer, wasm);
+  } catch (e) {
+    const message = $('serial-message');
+    if (message) { message.textContent = `The glider link could not start: ${e}`; message.hidden = false; }
+  }
+}
+
+function setUp(designer, wasm) {
+  const { Link, trim_setpoints_json: trimSetpoints } = wasm;
+  const status = $('serial-status'), message = $('serial-message');
+  const connectButton = $('serial-connect'), disconnectButton = $('serial-disconnect'), abortButton = $('serial-abort');
+  const baud = $('serial-baud'), connected = $('serial-connected');
+  const paramsBody = $('serial-params').querySelector('tbody');
+  const plots = $('serial-plots'), recordButton = $('serial-record'), csvLink = $('serial-csv'), logStatus = $('serial-log-status');
+
+  let link = null; // the current (or last) session: the recorded log outlives the port
+  let port = null, reader = null, writer = null, timer = 0;
+  let writing = Promise.resolve();
+  let plotDirty = false;
+  let lastTrim = null;
+  let spare = null; // a Link that never connects: the table and its checks before any session
+  const table = () => link ?? (spare ??= new Link());
+
+  const say = (text, kind = 'info') => {
+    message.textContent = text;
+    message.hidden = !text;
+    message.className = `note ${kind}`;
+  };
+
+  for (const b of BAUDS) baud.append(el('option', { value: String(b), textContent: `${b} baud` }));
+  baud.value = '115200';
+
+  if (!('serial' in navigator)) {
+    connectButton.disabled = true;
+    status.textContent = 'This browser has no Web Serial: use Chromium or Edge, over https or on localhost.';
+  }
+
+  // The parameter table, one row a parameter, from the protocol's table.
+  const rows = new Map();
+  const fillTable = () => {
+    const params = JSON.parse(table().params_json());
+    paramsBody.replaceChildren(...params.map((p) => {
+      const input = el('input', { type: 'number', step: p.integer ? '1' : 'any', disabled: p.read_only, 'aria-label': `New value of ${p.name}`, dataset: { testid: `param-input-${p.name}` } });
+      const write = el('button', { type: 'button', textContent: 'Write', disabled: p.read_only, dataset: { testid: `param-write-${p.name}` } });
+      const value = el('td', { className: 'num', dataset: { testid: `param-value-${p.name}` } }, p.value === null ? '–' : String(p.value));
+      const state = el('td', { className: 'state', dataset: { testid: `param-status-${p.name}` } });
+      const row = el('tr', { title: p.description },
+        el('td', {}, el('code', {}, p.name)), value, el('td', {}, input, write),
+        el('td', {}, p.unit), el('td', { className: 'num' }, `${p.min} … ${p.max}`), state);
+      rows.set(p.name, { value, input, state, write });
+      const check = () => {
+        if (input.value === '') { input.setCustomValidity(''); state.textContent = ''; state.className = 'state'; return true; }
+        try { table().check_param(p.name, Number(input.value)); input.setCustomValidity(''); state.textContent = ''; state.className = 'state'; return true; }
+        catch (e) { input.setCustomValidity(String(e)); state.textContent = String(e); state.className = 'state error'; return false; }
+      };
+      input.addEventListener('input', check);
+      const send = () => {
+        if (!link || !port || input.value === '') return;
+        setParam(p.name, Number(input.value));
+      };
+      write.addEventListener('click', send);
+      input.addEventListener('keydown', (e) => { if (e.key === 'Enter') send(); });
+      return row;
+    }));
+  };
+
+  const setState = (name, text, kind) => {
+    const row = rows.get(name);
+    if (!row) return;
+    row.state.textContent = text;
+    row.state.className = `state ${kind}`;
+  };
+
+  // A set goes through the Link, which refuses what the table does not allow; nothing is sent then.
+  const setParam = (name, value) => {
+    try {
+      link.set_param(name, value);
+      setState(name, 'pending…', 'pending');
+      return true;
+    } catch (e) {
+      setState(name, String(e), 'error');
+      say(String(e), 'error');
+      return false;
+    }
+  };
+
+  const showDevice = (d) => {
+    const s = JSON.parse(link.status_json());
+    const t = s.telemetry;
+    const rowsOf = [
+      ['Firmware', s.device ? `${s.device.firmware}${s.device.simulated ? ' (simulated)' : ''}` : '–'],
+      ['Protocol', s.device ? `version ${s.device.protocol_version}` : '–'],
+      ['Hardware', s.device ? s.device.capabilities.filter((c) => c !== 'simulated').join(', ') || 'none' : '–'],
+      ['State', t ? t.state : '–'],
+      ['Depth', t ? `${fmt(t.depth_m)} m` : '–'],
+      ['Pitch / roll', t ? `${fmt(t.pitch_deg, 1)}° / ${fmt(t.roll_deg, 1)}°` : '–'],
+      ['Shifter / engine', t ? `${fmt(t.shifter_mm, 1)} mm / ${fmt(t.pump_ml, 1)} ml` : '–'],
+      ['Battery', t ? `${fmt(t.battery_v)} V` : '–'],
+      ['Link', `${s.frames_received} frames, ${s.frame_errors} damaged, ${s.resends} resent${s.silent_ms > 2000 && port ? `; silent for ${(s.silent_ms / 1000).toFixed(0)} s` : ''}`],
+    ];
+    d.replaceChildren(...rowsOf.flatMap(([k, v]) => [el('dt', {}, k), el('dd', {}, v)]));
+    $('serial-state').textContent = t ? t.state : '';
+  };
+
+  const showLog = () => {
+    if (!link) { logStatus.textContent = ''; return; }
+    const n = link.log_len();
+    logStatus.textContent = link.recording() ? `recording: ${n} samples` : n ? `recorded ${n} samples` : '';
+    recordButton.textContent = link.recording() ? 'Stop recording' : 'Record dive';
+    recordButton.classList.toggle('recording', link.recording());
+    csvLink.classList.toggle('disabled', n === 0);
+    $('serial-measure').disabled = n === 0;
+  };
+
+  // --- Events from the Link ------------------------------------------------------------------
+  const handle = (event) => {
+    switch (event.type) {
+      case 'connected':
+        status.textContent = `Connected to ${event.firmware}${event.simulated ? ' (a simulated glider)' : ''}, protocol ${event.protocol_version}.`;
+        status.className = 'ok';
+        plotDirty = true;
+        say('');
+        try { link.request_all_params(); } catch (e) { say(String(e), 'error'); }
+        break;
+      case 'incompatible': case 'connect-timeout': case 'table-mismatch': case 'params-incomplete':
+        say(event.message, 'error');
+        break;
+      case 'param': {
+        const row = rows.get(event.name);
+        if (row) row.value.textContent = String(event.value);
+        break;
+      }
+      case 'params-complete':
+        $('serial-params').dataset.complete = 'true';
+        break;
+      case 'set-acked': {
+        const row = rows.get(event.name);
+        if (row) { row.value.textContent = String(event.value); row.input.value = ''; }
+        setState(event.name, `acked: ${event.value} ${event.unit}`, 'ok');
+        break;
+      }
+      case 'set-failed':
+        setState(event.name, event.superseded ? 'replaced by a newer value' : `failed: ${event.message}`, event.superseded ? 'pending' : 'error');
+        if (!event.superseded) say(event.message, 'error');
+        break;
+      case 'command-acked':
+        say(event.message, event.result === 'accepted' ? 'ok' : 'warn');
+        break;
+      case 'command-failed':
+        say(event.message, 'error');
+        break;
+      case 'telemetry':
+        plotDirty = true;
+        break;
+      case 'garbled':
+        say(event.message, 'warn');
+        break;
+      case 'disconnected':
+        say(event.message, 'error');
+        break;
+      default:
+        break;
+    }
+  };
+
+  const drain = () => {
+    if (!link) return;
+    let events;
+    try { events = JSON.parse(link.events_json()); } catch { return; }
+    for (const e of events) handle(e);
+    showLog();
+  };
+
+  // --- Port in and out -----------------------------------------------------------------------
+  const flush = () => {
+    if (!link || !writer) return;
+    const bytes = link.take_outgoing();
+    if (!bytes.length) return;
+    const w = writer;
+    writing = writing.then(() => w.write(bytes)).catch((e) => lost(`writing to the port failed (${e?.message ?? e})`));
+  };
+
+  const tick = () => {
+    if (!link) return;
+    link.poll(performance.now());
+    flush();
+    drain();
+  };
+
+  const readLoop = async (r) => {
+    try {
+      for (;;) {
+        const { value, done } = await r.read();
+        if (done) break;
+        if (value?.length) { link.push_bytes(value, performance.now()); drain(); }
+      }
+      if (port) lost('the port closed');
+    } catch (e) {
+      if (port) lost(`the port failed (${e?.message ?? e})`);
+    }
+  };
+
+  const showConnected = (on) => {
+    connectButton.hidden = on;
+    disconnectButton.hidden = !on;
+    abortButton.hidden = !on;
+    baud.disabled = on;
+    connected.hidden = false;
+    $('serial-trim-send').disabled = !on || !lastTrim?.sendable;
+    for (const b of document.querySelectorAll('[data-command]')) b.disabled = !on;
+    for (const { write, input } of rows.values()) write.disabled = !on || input.disabled;
+  };
+
+  // Tears the session down; `why` says what happened (null: the user disconnected).
+  const close = async (why) => {
+    const [p, r, w] = [port, reader, writer];
+    port = reader = writer = null;
+    clearInterval(timer);
+    if (link) { link.disconnected(why ?? 'disconnected by you'); drain(); }
+    showConnected(false);
+    status.textContent = why ? `Disconnected: ${why}.` : 'Disconnected.';
+    status.className = why ? 'error' : '';
+    try { await r?.cancel(); } catch { /* already gone */ }
+    try { r?.releaseLock(); } catch { /* already gone */ }
+    try { await w?.close(); } catch { /* already gone */ }
+    try { w?.releaseLock(); } catch { /* already gone */ }
+    try { await p?.close(); } catch { /* already gone */ }
+  };
+  const lost = (why) => { if (port) close(why); };
+
+  connectButton.addEventListener('click', async () => {
+    say('');
+    let chosen;
+    try {
+      chosen = await navigator.serial.requestPort();
+    } catch (e) {
+      say(e?.name === 'NotFoundError' ? 'No port was chosen.' : `No port: ${e?.message ?? e}`, e?.name === 'NotFoundError' ? 'info' : 'error');
+      return;
+    }
+    const baudRate = Number(baud.value);
+    status.textContent = `Opening the port at ${baudRate} baud…`;
+    try {
+      await chosen.open({ baudRate });
+    } catch (e) {
+      status.textContent = 'Not connected.';
+      say(`The port would not open at ${baudRate} baud: ${e?.message ?? e} (is another program using it?)`, 'error');
+      return;
+    }
+    port = chosen;
+    link = new Link();
+    fillTable();
+    delete $('serial-params').dataset.complete;
+    try {
+      writer = port.writable.getWriter();
+      reader = port.readable.getReader();
+    } catch (e) {
+      close(`the port's streams are unusable (${e?.message ?? e})`);
+      return;
+    }
+    link.connect();
+    status.textContent = `Port open at ${baudRate} baud; waiting for the glider to say hello…`;
+    status.className = '';
+    showConnected(true);
+    readLoop(reader);
+    timer = setInterval(tick, TICK_MS);
+    tick();
+  });
+  disconnectButton.addEventListener('click', () => close(null));
+  if ('serial' in navigator) {
+    navigator.serial.addEventListener('disconnect', (e) => { if (port && e.target === port) lost('the glider was unplugged'); });
+  }
+
+  $('serial-read').addEventListener('click', () => {
+    if (!link) return;
+    delete $('serial-params').dataset.complete;
+    try { link.request_all_params(); say('Reading every parameter…'); } catch (e) { say(String(e), 'error'); }
+  });
+  const command = (kind) => {
+    if (!link || !port) return;
+    try { link.command(kind); tick(); say(`${kind} sent…`); } catch (e) { say(String(e), 'error'); }
+  };
+  for (const b of document.querySelectorAll('[data-command]')) b.addEventListener('click', () => command(b.dataset.command));
+  abortButton.addEventListener('click', () => command('abort'));
+
+  // --- Recording -----------------------------------------------------------------------------
+  recordButton.addEventListener('click', () => {
+    if (!link) { say('Connect to a glider to record a dive.', 'warn'); return; }
+    if (link.recording()) link.stop_recording(); else link.start_recording();
+    showLog();
+  });
+  csvLink.addEventListener('click', (e) => {
+    if (!link || link.log_len() === 0) { e.preventDefault(); say('Nothing is recorded yet.', 'warn'); return; }
+    URL.revokeObjectURL(csvLink.href);
+    csvLink.href = URL.createObjectURL(new Blob([link.log_csv()], { type: 'text/csv' }));
+  });
+
+  const frame = () => {
+    if (plotDirty && link) {
+      plotDirty = false;
+      drawPlots(plots, JSON.parse(link.plot_json()));
+      showDevice($('serial-device'));
+      plots.dataset.samples = String(JSON.parse(link.status_json()).frames_received);
+    }
+    requestAnimationFrame(frame);
+  };
+  requestAnimationFrame(frame);
+  new ResizeObserver(() => { if (link) drawPlots(plots, JSON.parse(link.plot_json())); else drawPlots(plots, null); }).observe(plots);
+
+  // --- Trim from design ----------------------------------------------------------------------
+  const trimResult = $('serial-trim-result'), trimSend = $('serial-trim-send'), trimConfirm = $('serial-trim-confirm');
+  $('serial-trim').addEventListener('click', () => {
+    trimConfirm.hidden = true;
+    lastTrim = null;
+    trimSend.disabled = true;
+    let s;
+    try {
+      const net = Number($('serial-trim-net').value);
+      s = JSON.parse(trimSetpoints(designer.glide_json(net, 30)));
+    } catch (e) {
+      trimResult.replaceChildren(el('p', { className: 'note error' }, `No trim for this design: ${e}`));
+      return;
+    }
+    lastTrim = s;
+    const t = s.trim;
+    trimResult.replaceChildren(
+      el('p', { className: 'note' }, `The design at ${fmt(t.aoa_deg, 1)}° AoA, ${fmt(t.net_weight, 3)} kg ${t.net_weight > 0 ? 'heavy' : 'light'}: pitch ${fmt(t.pitch_deg, 1)}°, glide ${fmt(t.glide_angle_deg, 1)}° at ${fmt(t.speed, 3)} m/s (the ${s.leg}).`),
+      el('table', { className: 'setpoints', dataset: { testid: 'serial-trim-setpoints' } },
+        el('thead', {}, el('tr', {}, el('th', {}, 'Parameter'), el('th', {}, 'Setpoint'), el('th', {}, ''))),
+        el('tbody', {}, ...s.setpoints.map((p) => el('tr', {},
+          el('td', {}, el('code', {}, p.name)), el('td', { className: 'num' }, `${fmt(p.value, 1)} ${p.unit}`),
+          el('td', { className: p.refused ? 'error' : '' }, p.refused ?? ''))))),
+    );
+    trimSend.disabled = !port || !s.sendable;
+  });
+  trimSend.addEventListener('click', () => {
+    if (!lastTrim) return;
+    $('serial-trim-confirm-text').textContent = `Send ${lastTrim.setpoints.map((p) => `${p.name} = ${fmt(p.value, 1)} ${p.unit}`).join(', ')} to the glider?`;
+    trimConfirm.hidden = false;
+  });
+  $('serial-trim-cancel').addEventListener('click', () => { trimConfirm.hidden = true; });
+  $('serial-trim-ok').addEventListener('click', () => {
+    trimConfirm.hidden = true;
+    if (!lastTrim || !link || !port) { say('Connect to a glider first.', 'warn'); return; }
+    const sent = lastTrim.setpoints.filter((p) => setParam(p.name, p.value)).length;
+    tick();
+    say(`${sent} setpoint${sent === 1 ? '' : 's'} of the design's trim sent; the table shows their acks.`);
+  });
+
+  // --- Measured glide ------------------------------------------------------------------------
+  $('serial-measure').addEventListener('click', () => {
+    const out = $('serial-glide');
+    if (!link) return;
+    const byHand = $('serial-hspeed').value;
+    const prediction = (() => { try { return JSON.parse(designer.prediction_json()); } catch { return null; } })();
+    let m;
+    try {
+      m = JSON.parse(link.measured_glide_json(designer.aoa(), byHand === '' ? undefined : Number(byHand), prediction?.ld ?? undefined));
+    } catch (e) {
+      out.replaceChildren(el('p', { className: 'note error' }, String(e)));
+      return;
+    }
+    const head = ['Leg', 'Window', 'Vertical speed', 'Pitch (IMU)', 'Horizontal speed', 'Glide angle', 'Effective L/D', ''];
+    out.replaceChildren(
+      el('table', { dataset: { testid: 'serial-glide-table' } },
+        el('thead', {}, el('tr', {}, ...head.map((h) => el('th', {}, h)))),
+        el('tbody', {}, ...m.legs.map((l) => el('tr', {},
+          el('td', {}, `${l.leg} ${l.cycle}`),
+          el('td', { className: 'num' }, `${fmt(l.from_s, 0)}–${fmt(l.to_s, 0)} s`),
+          el('td', { className: 'num' }, `${fmt(l.vertical_speed, 3)} m/s`),
+          el('td', { className: 'num' }, `${fmt(l.pitch_deg, 1)}° ± ${fmt(l.pitch_std_deg, 1)}`),
+          el('td', { className: 'num' }, l.horizontal_speed === null ? '–' : `${fmt(l.horizontal_speed, 3)} m/s (${l.horizontal_from === 'hand' ? 'by hand' : 'model'})`),
+          el('td', { className: 'num' }, l.glide_angle_deg === null ? '–' : `${fmt(l.glide_angle_deg, 1)}°`),
+          el('td', { className: 'num', dataset: { testid: 'serial-effective-ld' } }, fmt(l.effective_ld)),
+          el('td', { className: l.steady ? 'note' : 'note warn' }, l.note ?? ''))))),
+      el('p', { className: 'note', dataset: { testid: 'serial-ld-compare' } },
+        `Effective L/D ${fmt(m.mean_effective_ld)} measured; ${fmt(m.predicted_ld)} predicted by the surrogate for this design at ${fmt(designer.aoa(), 1)}°.`),
+    );
+  });
+
+  fillTable();
+  showConnected(false);
+  connected.hidden = false;
+  drawPlots(plots, null);
+  window.glidewrightSerialReady = true;
+}
