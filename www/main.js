@@ -44,8 +44,20 @@ function showMeasures(designer) {
 }
 
 function showPrediction(designer) {
+  const invalid = designer.invalid();
+  const validity = $('validity');
+  validity.hidden = !invalid;
+  validity.textContent = invalid ? `${invalid}. It is drawn in red: Undo, or drag the handle back.` : '';
   const p = JSON.parse(designer.prediction_json());
-  if (!p) { $('confidence').textContent = 'No surrogate model is loaded: predictions are off.'; return; }
+  if (!p) {
+    for (const id of ['ld', 'cd', 'cl', 'cm']) $(id).textContent = '–';
+    $('ld-std').textContent = '';
+    const stl = designer.stl_on_show();
+    $('confidence').textContent = stl
+      ? `${stl} is an STL, not a design: it has no design vector to predict from. Pick a base shape or open a design file.`
+      : 'No surrogate model is loaded: predictions are off.';
+    return;
+  }
   $('ld').textContent = p.ld.toFixed(2);
   $('ld-std').textContent = `± ${p.ld_std.toFixed(2)}`;
   $('cd').textContent = p.cd.toFixed(4);
@@ -56,6 +68,93 @@ function showPrediction(designer) {
     ? 'The five networks of the ensemble agree here.'
     : 'The ensemble disagrees here: the model is extrapolating, trust CFD over it.';
   c.classList.toggle('warn', !p.confident);
+}
+
+// --- The efficiency curve: L/D against AoA, the optima and the design on show ---------------
+
+let optima = []; // the sweep's optimal designs, each with `now`: its prediction by the loaded model
+let optimaDots = []; // where they were drawn, for clicks
+let curveFocus = -1; // the optimum picked with the keyboard
+
+async function loadOptima(designer) {
+  try {
+    const r = await fetch('models/optima.json');
+    if (!r.ok) throw new Error(`HTTP ${r.status}`);
+    const doc = await r.json();
+    const now = JSON.parse(designer.predict_designs_json(JSON.stringify(doc.optima.map((o) => ({ params: o.params, aoa_deg: o.aoa_deg })))));
+    optima = doc.optima.map((o, i) => ({ ...o, now: now[i] }));
+  } catch (e) {
+    optima = [];
+    $('curve-status').textContent = `No optimal designs to plot (models/optima.json: ${e.message}).`;
+  }
+}
+
+function drawCurve(designer) {
+  const c = $('curve');
+  const dpr = window.devicePixelRatio || 1;
+  const w = c.clientWidth, h = c.clientHeight;
+  c.width = Math.round(w * dpr); c.height = Math.round(h * dpr);
+  const ctx = c.getContext('2d');
+  ctx.setTransform(dpr, 0, 0, dpr, 0, 0);
+  ctx.clearRect(0, 0, w, h);
+  optimaDots = [];
+  if (!designer.has_model()) return;
+  const mine = designer.stl_on_show() ? [] : JSON.parse(designer.curve_json(-30, 30, 1));
+  const values = [...mine.map((p) => p.ld), ...optima.map((o) => o.now.ld)].filter(Number.isFinite);
+  // Extrapolating members can send L/D far off: the axis stops at +-60 and dots beyond sit on its edge.
+  const ymax = Math.min(60, Math.max(5, ...values.map(Math.abs)) * 1.1);
+  const pad = { l: 44, r: 12, t: 12, b: 28 };
+  const px = (a) => pad.l + (a + 30) / 60 * (w - pad.l - pad.r);
+  const py = (ld) => pad.t + (1 - (Math.max(-ymax, Math.min(ymax, ld)) + ymax) / (2 * ymax)) * (h - pad.t - pad.b);
+  ctx.strokeStyle = '#35506a'; ctx.lineWidth = 1; ctx.fillStyle = '#c9d6e2'; ctx.font = '12px system-ui, sans-serif';
+  ctx.strokeRect(pad.l, pad.t, w - pad.l - pad.r, h - pad.t - pad.b);
+  for (const a of [-30, -15, 0, 15, 30]) { ctx.fillText(`${a}°`, px(a) - 10, h - 10); }
+  for (const v of [-ymax, 0, ymax]) { ctx.fillText(v.toFixed(0), 4, py(v) + 4); }
+  ctx.beginPath(); ctx.moveTo(pad.l, py(0)); ctx.lineTo(w - pad.r, py(0)); ctx.stroke();
+  ctx.fillText('L/D', 4, pad.t + 10);
+  // The design on show: a line over all angles, and a dot at its AoA.
+  ctx.strokeStyle = '#f0aa28'; ctx.lineWidth = 2; ctx.beginPath();
+  mine.forEach((p, i) => (i ? ctx.lineTo(px(p.aoa_deg), py(p.ld)) : ctx.moveTo(px(p.aoa_deg), py(p.ld))));
+  ctx.stroke();
+  const at = mine.find((p) => Math.abs(p.aoa_deg - designer.aoa()) < 0.5);
+  ctx.setLineDash([4, 4]); ctx.strokeStyle = '#8fb3d0'; ctx.lineWidth = 1;
+  ctx.beginPath(); ctx.moveTo(px(designer.aoa()), pad.t); ctx.lineTo(px(designer.aoa()), h - pad.b); ctx.stroke();
+  ctx.setLineDash([]);
+  if (at) { ctx.fillStyle = '#f0aa28'; ctx.beginPath(); ctx.arc(px(designer.aoa()), py(JSON.parse(designer.prediction_json())?.ld ?? at.ld), 5, 0, 2 * Math.PI); ctx.fill(); }
+  // The optima: one dot per angle.
+  optima.forEach((o, i) => {
+    const [x, y] = [px(o.aoa_deg), py(o.now.ld)];
+    optimaDots.push([x, y]);
+    ctx.fillStyle = o.now.confident ? '#5ec8ff' : '#2f7fb0';
+    ctx.beginPath(); ctx.arc(x, y, 5, 0, 2 * Math.PI); ctx.fill();
+    if (i === curveFocus) { ctx.strokeStyle = '#ffffff'; ctx.lineWidth = 2; ctx.beginPath(); ctx.arc(x, y, 8, 0, 2 * Math.PI); ctx.stroke(); }
+  });
+  ctx.fillStyle = '#c9d6e2';
+  ctx.fillText('— design on show   ● optimum for that angle', pad.l + 8, pad.t + 14);
+  window.glidewrightCurveDots = optimaDots;
+}
+
+// --- The gallery: each base shape's planform (top) and side view, drawn from the wasm's outlines
+
+function drawSilhouette(c, o) {
+  const dpr = window.devicePixelRatio || 1;
+  const [w, h] = [88, 52];
+  c.width = w * dpr; c.height = h * dpr;
+  const ctx = c.getContext('2d');
+  ctx.setTransform(dpr, 0, 0, dpr, 0, 0);
+  const n = o.half_span.length;
+  const x = (k) => 4 + k / (n - 1) * (w - 8);
+  const s = (w - 8) * 0.5; // outlines are over the length; planforms wider than long are clipped
+  const outline = (cy, upper, lower) => {
+    ctx.beginPath();
+    for (let k = 0; k < n; k++) ctx.lineTo(x(k), cy - Math.min(12, upper[k] * s));
+    for (let k = n - 1; k >= 0; k--) ctx.lineTo(x(k), cy - Math.max(-12, lower[k] * s));
+    ctx.closePath(); ctx.fill();
+  };
+  ctx.fillStyle = '#f0aa28';
+  outline(14, o.half_span, o.half_span.map((v) => -v));
+  ctx.fillStyle = '#8fb3d0';
+  outline(39, o.top, o.bottom);
 }
 
 // --- The glide plots -----------------------------------------------------------------------
@@ -230,8 +329,20 @@ async function main() {
   fit();
   const designer = new Designer(canvas);
   let dirty = true;
+  // A handle drag moves the hull once per frame, to the pointer's latest position: the frame's
+  // work (deform, prediction, draw calls) is timed for the drag-frame benchmark.
+  let dragTo = null;
+  window.glidewrightDragFrames = [];
   const frame = () => {
-    if (dirty) { designer.render(); dirty = false; window.glidewrightFrames = (window.glidewrightFrames || 0) + 1; }
+    if (dragTo) {
+      const t0 = performance.now();
+      try { designer.drag_to(...dragTo); } catch (e) { showError(String(e)); }
+      dragTo = null;
+      showPrediction(designer);
+      designer.render();
+      window.glidewrightDragFrames.push(performance.now() - t0);
+      dirty = false; window.glidewrightFrames = (window.glidewrightFrames || 0) + 1;
+    } else if (dirty) { designer.render(); dirty = false; window.glidewrightFrames = (window.glidewrightFrames || 0) + 1; }
     requestAnimationFrame(frame);
   };
   let glideTimer = 0;
@@ -243,6 +354,8 @@ async function main() {
     history.replaceState(null, '', `#${fragment}`);
     shareLink.value = location.href;
     aoaInput.value = aoaRange.value = designer.aoa();
+    drawCurve(designer);
+    for (const b of gallery.children) b.setAttribute('aria-pressed', String(b.dataset.shape === picker.value));
     dirty = true;
     clearTimeout(glideTimer);
     glideTimer = setTimeout(() => updateGlide(designer), 150);
@@ -252,6 +365,19 @@ async function main() {
     const o = document.createElement('option');
     o.value = name; o.textContent = name.replaceAll('_', ' ');
     picker.append(o);
+  }
+  const gallery = $('gallery');
+  for (const o of JSON.parse(designer.silhouettes_json(32))) {
+    const b = document.createElement('button');
+    b.type = 'button'; b.dataset.shape = o.name; b.title = o.name.replaceAll('_', ' ');
+    const c = document.createElement('canvas');
+    c.setAttribute('aria-hidden', 'true');
+    const label = document.createElement('span');
+    label.textContent = o.name.replaceAll('_', ' ');
+    b.append(c, label);
+    gallery.append(b);
+    drawSilhouette(c, o);
+    b.addEventListener('click', () => { picker.value = o.name; picker.dispatchEvent(new Event('change')); });
   }
   picker.value = designer.selected();
   picker.disabled = false;
@@ -359,15 +485,100 @@ async function main() {
 
   new ResizeObserver(() => { fit(); designer.resize(canvas.width, canvas.height); dirty = true; }).observe(canvas);
   new ResizeObserver(() => drawGlide()).observe(glideCanvas);
+  // Pointer: on a cage handle, drag it (the hull follows); elsewhere, orbit (pan with the right
+  // button or Shift). Positions go to the wasm in device pixels from the canvas's top left.
   let drag = null;
-  canvas.addEventListener('pointerdown', (e) => { drag = { x: e.clientX, y: e.clientY, pan: e.button !== 0 || e.shiftKey }; canvas.setPointerCapture(e.pointerId); });
+  const devicePoint = (e) => {
+    const r = canvas.getBoundingClientRect();
+    return [(e.clientX - r.left) * canvas.width / r.width, (e.clientY - r.top) * canvas.height / r.height];
+  };
+  const handleAt = (e) => designer.pick_handle(...devicePoint(e), 14 * canvas.width / canvas.getBoundingClientRect().width);
+  canvas.addEventListener('pointerdown', (e) => {
+    const handle = e.button === 0 && !e.shiftKey ? handleAt(e) : -1;
+    if (handle >= 0) {
+      designer.begin_drag(handle);
+      drag = { handle };
+      dirty = true;
+    } else {
+      drag = { x: e.clientX, y: e.clientY, pan: e.button !== 0 || e.shiftKey };
+    }
+    canvas.setPointerCapture(e.pointerId);
+  });
   canvas.addEventListener('pointermove', (e) => {
-    if (!drag) return;
+    if (!drag) { canvas.style.cursor = handleAt(e) >= 0 ? 'grab' : ''; return; }
+    if (drag.handle !== undefined) { dragTo = devicePoint(e); return; }
     const dx = e.clientX - drag.x, dy = e.clientY - drag.y;
     if (drag.pan) designer.pan(dx, dy); else designer.orbit(dx, dy);
     drag.x = e.clientX; drag.y = e.clientY; dirty = true;
   });
-  canvas.addEventListener('pointerup', () => { drag = null; });
+  const endDrag = () => {
+    if (drag?.handle !== undefined) {
+      if (dragTo) { try { designer.drag_to(...dragTo); } catch (err) { showError(String(err)); } dragTo = null; }
+      designer.end_drag();
+      picker.value = '';
+      designChanged();
+    }
+    drag = null;
+  };
+  canvas.addEventListener('pointerup', endDrag);
+  canvas.addEventListener('pointercancel', endDrag);
+  $('show-cage').addEventListener('change', (e) => { designer.set_show_cage(e.target.checked); dirty = true; });
+
+  // --- Open a design file or an STL: the file picker, or a drop on the viewer -----------------
+  const openFile = async (file) => {
+    try {
+      if (/\.stl$/i.test(file.name)) {
+        const line = designer.view_stl(file.name, new Uint8Array(await file.arrayBuffer()));
+        status.textContent = line;
+      } else {
+        designer.open_design_file(await file.text());
+        status.textContent = `${file.name}: design opened`;
+      }
+      showError('');
+      picker.value = '';
+    } catch (e) {
+      showError(String(e));
+    }
+    designChanged();
+  };
+  $('open-file').addEventListener('change', (e) => { if (e.target.files[0]) openFile(e.target.files[0]); e.target.value = ''; });
+  canvas.addEventListener('dragover', (e) => { e.preventDefault(); e.dataTransfer.dropEffect = 'copy'; });
+  canvas.addEventListener('drop', (e) => { e.preventDefault(); if (e.dataTransfer.files[0]) openFile(e.dataTransfer.files[0]); });
+
+  // --- The efficiency curve: click an optimum (or pick it with the keyboard) to load it -------
+  const curve = $('curve');
+  const loadOptimum = (i) => {
+    const o = optima[i];
+    try {
+      designer.set_weights(o.weights);
+      designer.set_aoa(o.aoa_deg);
+      showError('');
+    } catch (e) { showError(String(e)); return; }
+    picker.value = '';
+    curveFocus = i;
+    $('curve-status').textContent = `Loaded the optimum for ${o.aoa_deg}°: L/D ${o.now.ld.toFixed(2)} by this model.`;
+    designChanged();
+  };
+  curve.addEventListener('click', (e) => {
+    const r = curve.getBoundingClientRect();
+    const [x, y] = [e.clientX - r.left, e.clientY - r.top];
+    let best = -1, bestD = 14;
+    optimaDots.forEach(([dx, dy], i) => { const d = Math.hypot(dx - x, dy - y); if (d < bestD) { best = i; bestD = d; } });
+    if (best >= 0) loadOptimum(best);
+  });
+  curve.addEventListener('keydown', (e) => {
+    if (!optima.length) return;
+    if (e.key === 'ArrowRight' || e.key === 'ArrowLeft') {
+      curveFocus = Math.max(0, Math.min(optima.length - 1, curveFocus + (e.key === 'ArrowRight' ? 1 : -1)));
+      const o = optima[curveFocus];
+      $('curve-status').textContent = `Optimum for ${o.aoa_deg}°: L/D ${o.now.ld.toFixed(2)}; Enter loads it.`;
+      drawCurve(designer);
+    } else if (e.key === 'Enter' && curveFocus >= 0) {
+      loadOptimum(curveFocus);
+    } else return;
+    e.preventDefault();
+  });
+  new ResizeObserver(() => drawCurve(designer)).observe(curve);
   canvas.addEventListener('contextmenu', (e) => e.preventDefault());
   canvas.addEventListener('wheel', (e) => { e.preventDefault(); designer.zoom(-e.deltaY); dirty = true; }, { passive: false });
   canvas.addEventListener('keydown', (e) => {
@@ -386,6 +597,7 @@ async function main() {
   requestAnimationFrame(frame);
   window.glidewrightReady = true;
   await loadModel(designer);
+  if (designer.has_model()) await loadOptima(designer);
   optimizeButton.disabled = !model;
   if (location.hash.length > 1) {
     // A shared design: open it, or say why not and keep the default design.
@@ -394,6 +606,12 @@ async function main() {
   }
   designChanged();
   window.glidewrightModelReady = designer.has_model();
+  // Offline once loaded: a service worker keeps the page, the wasm and the model.
+  if ('serviceWorker' in navigator) {
+    navigator.serviceWorker.register('sw.js').catch((e) => console.warn(`offline use is off: ${e}`));
+  }
+  const { initSerialPanel } = await import('./serial.js');
+  initSerialPanel(designer, await import('./pkg/glidewright_web.js'));
 }
 
 main().catch((e) => { console.error(e); fail(`Could not start the designer: ${e}`); });

@@ -3,6 +3,7 @@
 import { test, before, after } from 'node:test';
 import assert from 'node:assert/strict';
 import { spawn, spawnSync } from 'node:child_process';
+import { mkdirSync, readFileSync } from 'node:fs';
 import { join, dirname } from 'node:path';
 import { fileURLToPath } from 'node:url';
 import { chromium } from 'playwright-core';
@@ -11,6 +12,8 @@ import { PNG } from 'pngjs';
 const root = join(dirname(fileURLToPath(import.meta.url)), '..', '..');
 const port = 18000 + Math.floor(Math.random() * 1000);
 const url = `http://127.0.0.1:${port}/`;
+// Screenshots of the main states, kept as test artefacts.
+const shots = join(root, 'target', 'screenshots');
 let server, browser, page;
 const consoleErrors = [];
 
@@ -22,9 +25,13 @@ async function waitForServer() {
   throw new Error(`server did not come up on ${url}`);
 }
 
-before(async () => {
+function startServer() {
   const bin = process.env.GLIDEWRIGHT_BIN || join(root, 'target', 'release', 'glidewright');
   server = spawn(bin, ['serve', '--dir', join(root, 'www'), '--models', join(root, 'models'), '--port', String(port)], { stdio: 'inherit' });
+}
+
+before(async () => {
+  startServer();
   await waitForServer();
   browser = await chromium.launch({
     executablePath: '/usr/bin/chromium',
@@ -173,6 +180,8 @@ test('classroom mode draws the forces and explains them in plain words', async (
   }
   assert.ok(colours.lift > 100 && colours.drag > 20, JSON.stringify(colours));
   assert.ok(await page.evaluate(() => document.body.classList.contains('classroom')));
+  mkdirSync(shots, { recursive: true });
+  await page.screenshot({ path: join(shots, 'classroom.png'), fullPage: true });
   await page.getByTestId('classroom-toggle').uncheck();
 });
 
@@ -225,6 +234,120 @@ test('the STL download is a binary STL of the hull in millimetres', async () => 
   assert.ok(Math.abs(x) > 1 && Math.abs(x) < 1000, `vertex x ${x} is not millimetres`);
 });
 
+test('dragging a cage handle reshapes the hull (mirrored), the prediction follows, and the frame cost', async () => {
+  await page.selectOption('#shape', 'seaglider');
+  await page.getByTestId('aoa-input').fill('9');
+  await page.getByTestId('aoa-input').dispatchEvent('change');
+  const before = await page.evaluate(() => ({ params: window.glidewright.params(), ld: document.querySelector('[data-testid=ld-value]').textContent, span: window.glidewright.measures_json() }));
+  // Handle 30: the middle ring's port-side handle (ring vertex 6 of station 3), facing the camera.
+  const [hx, hy] = await page.evaluate(() => { const p = window.glidewright.handle_pixels(); return [p[60], p[61]]; });
+  const box = await page.locator('#view').boundingBox();
+  const dpr = await page.evaluate(() => document.querySelector('#view').width / document.querySelector('#view').getBoundingClientRect().width);
+  const [x, y] = [box.x + hx / dpr, box.y + hy / dpr];
+  await page.evaluate(() => { window.glidewrightDragFrames = []; });
+  await page.mouse.move(x, y);
+  await page.mouse.down();
+  const lds = new Set();
+  for (let k = 1; k <= 30; k++) {
+    await page.mouse.move(x - k, y - 2 * k);
+    if (k % 10 === 0) { await page.waitForTimeout(50); lds.add(await page.getByTestId('ld-value').innerText()); }
+  }
+  await page.mouse.up();
+  const after = await page.evaluate(() => ({ params: window.glidewright.params(), ld: document.querySelector('[data-testid=ld-value]').textContent, span: window.glidewright.measures_json(), frames: window.glidewrightDragFrames }));
+  const changed = after.params.filter((v, i) => v !== before.params[i]).length;
+  const f = [...after.frames].sort((a, b) => a - b);
+  const q = (p) => f[Math.min(f.length - 1, Math.floor(p * f.length))];
+  console.log(`handle drag: ${f.length} frames, median ${q(0.5).toFixed(2)} ms, p95 ${q(0.95).toFixed(2)} ms, max ${f.at(-1).toFixed(2)} ms (deform, prediction, draw calls; target 16 ms)`);
+  assert.ok(changed >= 1 && changed <= 3, `the drag moved ${changed} design entries (one handle: at most 3)`);
+  assert.notEqual(after.ld, before.ld, 'the prediction did not follow the drag');
+  assert.ok(lds.size >= 2, `the prediction did not update during the drag: ${[...lds]}`);
+  assert.ok(f.length >= 5, `only ${f.length} drag frames`);
+  assert.equal(await page.getByTestId('validity').isHidden(), true);
+  await page.locator('#undo').click();
+  assert.deepEqual(await page.evaluate(() => window.glidewright.params()), before.params, 'undo did not return to before the drag');
+});
+
+test('the efficiency curve plots the optima; clicking one loads that design', async () => {
+  const optima = JSON.parse(readFileSync(join(root, 'models', 'optima.json'), 'utf8')).optima;
+  await page.locator('#curve').scrollIntoViewIfNeeded();
+  await page.waitForFunction((n) => (window.glidewrightCurveDots || []).length === n, optima.length, { timeout: 10000 });
+  const png = PNG.sync.read(await page.getByTestId('efficiency-curve').screenshot());
+  let blue = 0, orange = 0;
+  for (let i = 0; i < png.data.length; i += 4) {
+    const [r, g, b] = [png.data[i], png.data[i + 1], png.data[i + 2]];
+    if (b > 150 && r < 120) blue++;
+    if (r > 200 && g > 140 && g < 200 && b < 90) orange++;
+  }
+  assert.ok(blue > 100 && orange > 100, `optima ${blue} px, current design ${orange} px`);
+  const i = optima.findIndex((o) => o.aoa_deg === 9);
+  const [dx, dy] = await page.evaluate((i) => window.glidewrightCurveDots[i], i);
+  const box = await page.locator('#curve').boundingBox();
+  await page.mouse.click(box.x + dx, box.y + dy);
+  assert.equal(await page.evaluate(() => window.glidewright.aoa()), 9);
+  const loaded = await page.evaluate(() => window.glidewright.params());
+  const worst = Math.max(...loaded.map((v, k) => Math.abs(v - optima[i].params[k])));
+  assert.ok(worst < 1e-12, `the loaded design differs from the optimum by ${worst}`);
+  assert.match(await page.getByTestId('curve-status').innerText(), /optimum for 9°/);
+});
+
+test('a design file and an STL open (picked or dropped); broken ones say why and change nothing', async () => {
+  await page.selectOption('#shape', 'manta_ray');
+  const file = await page.evaluate(() => window.glidewright.design_file());
+  const params = await page.evaluate(() => window.glidewright.params());
+  const stl = Buffer.from(await page.evaluate(() => Array.from(window.glidewright.stl())));
+  await page.selectOption('#shape', 'dolphin');
+  await page.setInputFiles('#open-file', { name: 'manta.json', mimeType: 'application/json', buffer: Buffer.from(file) });
+  assert.deepEqual(await page.evaluate(() => window.glidewright.params()), params);
+  await page.setInputFiles('#open-file', { name: 'broken.json', mimeType: 'application/json', buffer: Buffer.from(file.slice(0, 200)) });
+  assert.match(await page.getByTestId('error-banner').innerText(), /cannot be opened/);
+  assert.deepEqual(await page.evaluate(() => window.glidewright.params()), params);
+  // An STL dropped on the viewer: shown, measured, no prediction.
+  const drop = async (name, bytes) => {
+    const dt = await page.evaluateHandle(({ name, bytes }) => {
+      const d = new DataTransfer();
+      d.items.add(new File([new Uint8Array(bytes)], name));
+      return d;
+    }, { name, bytes: [...bytes] });
+    await page.locator('#view').dispatchEvent('drop', { dataTransfer: dt });
+  };
+  await drop('manta.stl', stl);
+  await page.waitForFunction(() => /manta\.stl: \d+ triangles/.test(document.querySelector('#status').textContent), null, { timeout: 10000 });
+  assert.match(await page.locator('#status').innerText(), /valid hull/);
+  assert.match(await page.locator('#confidence').innerText(), /STL, not a design/);
+  assert.equal(await page.getByTestId('ld-value').innerText(), '–');
+  await drop('junk.stl', Buffer.from('solid junk\nfacet normal 0 0 1\n'));
+  await page.waitForFunction(() => /not a readable STL/.test(document.querySelector('[data-testid=error-banner]').textContent), null, { timeout: 10000 });
+  assert.equal(await page.evaluate(() => window.glidewright.stl_on_show()), 'manta.stl');
+  await page.selectOption('#shape', 'seaglider');
+  assert.equal(await page.evaluate(() => window.glidewright.stl_on_show()), undefined);
+  mkdirSync(shots, { recursive: true });
+  await page.screenshot({ path: join(shots, 'designer.png'), fullPage: false });
+});
+
+test('the gallery shows every base shape and picks one', async () => {
+  const buttons = page.getByTestId('gallery').locator('button');
+  assert.equal(await buttons.count(), 20);
+  await page.getByTestId('gallery').locator('button[data-shape=manta_ray]').click();
+  assert.equal(await page.getByTestId('shape-picker').inputValue(), 'manta_ray');
+  assert.equal(await page.getByTestId('gallery').locator('button[data-shape=manta_ray]').getAttribute('aria-pressed'), 'true');
+});
+
+test('at phone width the layout fits, one column, controls in reach', async () => {
+  const phone = await browser.newPage({ viewport: { width: 390, height: 844 } });
+  phone.on('pageerror', (e) => consoleErrors.push(String(e)));
+  phone.on('console', (m) => { if (m.type() === 'error') consoleErrors.push(m.text()); });
+  await phone.goto(url);
+  await phone.waitForFunction(() => window.glidewrightModelReady !== undefined, null, { timeout: 30000 });
+  const overflow = await phone.evaluate(() => document.documentElement.scrollWidth - window.innerWidth);
+  assert.ok(overflow <= 0, `the page is ${overflow} px wider than the phone`);
+  for (const id of ['viewer', 'aoa-input', 'optimize-button', 'ld-value']) {
+    const b = await phone.getByTestId(id).boundingBox();
+    assert.ok(b && b.x >= 0 && b.x + b.width <= 391, `${id} is off screen: ${JSON.stringify(b)}`);
+  }
+  await phone.screenshot({ path: join(shots, 'phone.png'), fullPage: true });
+  await phone.close();
+});
+
 test('wasm inference agrees with native to 1e-6, and its speed', async () => {
   const bin = process.env.GLIDEWRIGHT_BIN || join(root, 'target', 'release', 'glidewright');
   const shapes = JSON.parse(spawnSync(bin, ['shapes', 'list', '--json'], { encoding: 'utf8' }).stdout);
@@ -253,6 +376,20 @@ test('wasm inference agrees with native to 1e-6, and its speed', async () => {
   }
   console.log(`wasm vs native: worst difference ${worst.toExponential(2)} over ${inputs.length} inputs; wasm (simd128) ${result.batch1.toFixed(0)} evaluations/s at batch 1, ${result.batch64.toFixed(0)} at batch 64`);
   assert.ok(worst <= 1e-6, `wasm and native differ by ${worst}`);
+});
+
+test('once loaded, the designer works offline (server stopped)', async () => {
+  await page.evaluate(() => navigator.serviceWorker.ready);
+  await page.waitForFunction(() => navigator.serviceWorker.controller !== null, null, { timeout: 10000 });
+  server.kill();
+  await new Promise((r) => server.once('exit', r));
+  await page.reload();
+  await page.waitForFunction(() => window.glidewrightModelReady === true && window.glidewrightFrames > 0, null, { timeout: 30000 });
+  const s = await canvasStats();
+  assert.ok(s.covered > 0.02, 'offline, the canvas is blank');
+  assert.match(await page.getByTestId('ld-value').innerText(), /^-?\d+\.\d\d$/);
+  startServer();
+  await waitForServer();
 });
 
 test('no errors in the console', () => {

@@ -141,61 +141,84 @@ pub fn check_topology(mesh: &TriMesh) -> Result<(), Invalid> {
 }
 
 /// A pair of non-adjacent triangles that cross, if any.
+///
+/// Broad phase: a uniform grid of cells about twice an average edge, as a sorted list of
+/// (cell, triangle) entries rather than a hash map of lists (one allocation, cache-friendly).
+/// A pair that shares several cells is tested only in the lowest cell of the overlap of
+/// their boxes, so no set of tested pairs is needed.
 pub fn find_self_intersection(mesh: &TriMesh) -> Option<(usize, usize)> {
     let (lo, hi) = mesh.bounds()?;
     let nt = mesh.triangles.len();
-    // Grid cells about the size of an average triangle's bounding box.
     let avg_edge = (mesh.area() / nt as f64 * 2.0).sqrt().max(1e-9);
     let cell = 2.0 * avg_edge;
-    let dims: Vec<usize> = (0..3)
-        .map(|k| (((hi[k] - lo[k]) as f64 / cell).ceil() as usize).clamp(1, 512))
-        .collect();
-    let cell_of = |p: f64, k: usize| -> usize {
-        (((p - lo[k] as f64) / cell).floor().max(0.0) as usize).min(dims[k] - 1)
-    };
-    let mut grid: HashMap<(usize, usize, usize), Vec<u32>> = HashMap::new();
-    let boxes: Vec<([usize; 3], [usize; 3])> = (0..nt)
+    let dims: [usize; 3] = std::array::from_fn(|k| (((hi[k] - lo[k]) as f64 / cell).ceil() as usize).clamp(1, 1024));
+    let cell_of = |p: f32, k: usize| -> usize { (((p as f64 - lo[k] as f64) / cell).floor().max(0.0) as usize).min(dims[k] - 1) };
+    // Per triangle: its box in space and in cells.
+    let extents: Vec<(Vec3, Vec3)> = (0..nt)
         .map(|t| {
             let c = mesh.corners(t);
-            let mut a = [0; 3];
-            let mut b = [0; 3];
-            for k in 0..3 {
-                let mn = c.iter().map(|p| p[k]).fold(f32::MAX, f32::min) as f64;
-                let mx = c.iter().map(|p| p[k]).fold(f32::MIN, f32::max) as f64;
-                a[k] = cell_of(mn, k);
-                b[k] = cell_of(mx, k);
-            }
-            (a, b)
+            (std::array::from_fn(|k| c[0][k].min(c[1][k]).min(c[2][k])), std::array::from_fn(|k| c[0][k].max(c[1][k]).max(c[2][k])))
         })
         .collect();
+    let boxes: Vec<([usize; 3], [usize; 3])> =
+        extents.iter().map(|(mn, mx)| (std::array::from_fn(|k| cell_of(mn[k], k)), std::array::from_fn(|k| cell_of(mx[k], k)))).collect();
+    let key = |i: usize, j: usize, k: usize| ((i * dims[1] + j) * dims[2] + k) as u64;
+    let mut entries: Vec<(u64, u32)> = Vec::with_capacity(4 * nt);
     for (t, (a, b)) in boxes.iter().enumerate() {
         for i in a[0]..=b[0] {
             for j in a[1]..=b[1] {
                 for k in a[2]..=b[2] {
-                    grid.entry((i, j, k)).or_default().push(t as u32);
+                    entries.push((key(i, j, k), t as u32));
                 }
             }
         }
     }
-    let mut tested = std::collections::HashSet::new();
-    for list in grid.values() {
-        for (i, &s) in list.iter().enumerate() {
-            for &t in &list[i + 1..] {
-                let (s, t) = (s.min(t) as usize, s.max(t) as usize);
+    entries.sort_unstable();
+    let mut start = 0;
+    while start < entries.len() {
+        let c = entries[start].0;
+        let end = start + entries[start..].iter().take_while(|e| e.0 == c).count();
+        let list = &entries[start..end];
+        for (i, &(_, s)) in list.iter().enumerate() {
+            for &(_, t) in &list[i + 1..] {
+                let (s, t) = (s as usize, t as usize);
+                let (bs, bt) = (boxes[s], boxes[t]);
+                // Test each pair once: in the lowest cell both boxes cover.
+                if key(bs.0[0].max(bt.0[0]), bs.0[1].max(bt.0[1]), bs.0[2].max(bt.0[2])) != c {
+                    continue;
+                }
+                let ((mns, mxs), (mnt, mxt)) = (extents[s], extents[t]);
+                if (0..3).any(|k| mxs[k] < mnt[k] || mxt[k] < mns[k]) {
+                    continue; // boxes apart
+                }
                 let (ts, tt) = (mesh.triangles[s], mesh.triangles[t]);
                 if ts.iter().any(|v| tt.contains(v)) {
                     continue; // adjacent: they touch by construction
                 }
-                if !tested.insert((s, t)) {
-                    continue;
-                }
                 if triangles_cross(mesh.corners(s), mesh.corners(t)) {
-                    return Some((s, t));
+                    return Some((s.min(t), s.max(t)));
                 }
             }
         }
+        start = end;
     }
     None
+}
+
+/// [`check`] for a mesh whose triangles are those of a valid hull moved vertex by vertex (a
+/// deformed rest mesh): the topology cannot have changed, so only the geometry is checked.
+pub fn check_moved(mesh: &TriMesh) -> Result<(), Invalid> {
+    if let Some(i) = mesh.positions.iter().position(|p| p.iter().any(|c| !c.is_finite())) {
+        return Err(Invalid::NonFinite(i));
+    }
+    let v = mesh.signed_volume();
+    if !(v > 0.0) {
+        return Err(Invalid::NonPositiveVolume(v));
+    }
+    if let Some((a, b)) = find_self_intersection(mesh) {
+        return Err(Invalid::SelfIntersecting(a, b));
+    }
+    Ok(())
 }
 
 /// True if an edge of either triangle passes through the other. Coplanar overlaps are not

@@ -258,7 +258,7 @@ impl App {
         self.begin_preview();
         let space = self.design_space.shape_space();
         let mesh = space.deform_unchecked(&params);
-        self.invalid = validity::check(&mesh).err().map(|e| format!("this hull is not valid: {e}"));
+        self.invalid = validity::check_moved(&mesh).err().map(|e| format!("this hull is not valid: {e}"));
         self.design = Design { params, weights: None };
         self.mesh = mesh;
         Ok(())
@@ -311,7 +311,7 @@ impl App {
         self.previewing = false;
         let Some((design, aoa)) = self.history.pop() else { return false };
         self.mesh = self.space().deform_unchecked(&design.params);
-        self.invalid = validity::check(&self.mesh).err().map(|e| format!("this hull is not valid: {e}"));
+        self.invalid = validity::check_moved(&self.mesh).err().map(|e| format!("this hull is not valid: {e}"));
         self.design = design;
         self.aoa_deg = aoa;
         true
