@@ -13,6 +13,7 @@
 //! the browser and the CLI load exactly the same two files through [`Surrogate::from_bytes`].
 //! Depends on the hull crate only for the design-vector layout.
 
+mod fused;
 #[cfg(feature = "train")]
 pub mod train;
 
@@ -134,6 +135,25 @@ pub struct Surrogate {
     input_std: Tensor,
     output_mean: Tensor,
     output_std: Tensor,
+    /// The same weights as `members`, packed for the fused kernel behind [`Surrogate::predict`].
+    fused: fused::Fused,
+}
+
+/// Ensemble statistics of `rows` predictions from each member's outputs `out(member, row, k)`
+/// (k: Cd, Cl, Cm), in f64.
+fn summarise(members: usize, rows: usize, out: impl Fn(usize, usize, usize) -> f64) -> Vec<Prediction> {
+    let m = members as f64;
+    (0..rows)
+        .map(|i| {
+            let o = |j: usize, k: usize| out(j, i, k);
+            let mean = |k: usize| (0..members).map(|j| o(j, k)).sum::<f64>() / m;
+            let (cd, cl, cm) = (mean(0), mean(1), mean(2));
+            let std = |k: usize, mu: f64| ((0..members).map(|j| (o(j, k) - mu).powi(2)).sum::<f64>() / m).sqrt();
+            let ld = cl / cd;
+            let ld_std = ((0..members).map(|j| (o(j, 1) / o(j, 0) - ld).powi(2)).sum::<f64>() / m).sqrt();
+            Prediction { cd, cl, cm, ld, ld_std, cd_std: std(0, cd), cl_std: std(1, cl) }
+        })
+        .collect()
 }
 
 fn tensor_name(member: usize, layer: usize, what: &str) -> String {
@@ -171,34 +191,39 @@ impl Surrogate {
             .map_err(|e| SurrogateError::Weights(e.to_string()))?;
         let widths: Vec<usize> = std::iter::once(INPUTS).chain(meta.hidden.iter().copied()).chain([OUTPUTS.len()]).collect();
         let mut members = Vec::new();
+        let mut plain = Vec::new();
         for m in 0..meta.members {
             let mut layers = Vec::new();
+            let mut plain_layers = Vec::new();
             for (l, pair) in widths.windows(2).enumerate() {
-                let get = |what: &str, shape: &[usize]| -> Result<Tensor, SurrogateError> {
+                let get = |what: &str, shape: &[usize]| -> Result<(Tensor, Vec<f32>), SurrogateError> {
                     let name = tensor_name(m, l, what);
                     let t = tensors.get(&name).ok_or_else(|| SurrogateError::Weights(format!("no tensor {name}")))?;
                     if t.dims() != shape {
                         return Err(SurrogateError::Weights(format!("{name} has shape {:?}, expected {shape:?}", t.dims())));
                     }
                     let t = t.to_dtype(DType::F32)?;
-                    let finite = t.flatten_all()?.to_vec1::<f32>()?.iter().all(|v| v.is_finite());
-                    if !finite {
+                    let values = t.flatten_all()?.to_vec1::<f32>()?;
+                    if !values.iter().all(|v| v.is_finite()) {
                         return Err(SurrogateError::Weights(format!("{name} holds non-finite values")));
                     }
-                    Ok(t)
+                    Ok((t, values))
                 };
-                layers.push(Layer {
-                    w: get("weight", &[pair[1], pair[0]])?,
-                    b: get("bias", &[pair[1]])?,
-                });
+                let (w, w_plain) = get("weight", &[pair[1], pair[0]])?;
+                let (b, b_plain) = get("bias", &[pair[1]])?;
+                layers.push(Layer { w, b });
+                plain_layers.push((w_plain, b_plain));
             }
             members.push(layers);
+            plain.push(plain_layers);
         }
         let row = |v: &[f64]| Tensor::from_vec(v.iter().map(|&x| x as f32).collect::<Vec<_>>(), (1, v.len()), &Device::Cpu);
         if meta.input_std.iter().chain(&meta.output_std).any(|s| !(s.is_finite() && *s > 0.0)) {
             return Err(SurrogateError::Metadata("a normalisation spread is not positive".into()));
         }
+        let fused = fused::Fused::new(&plain, &meta.input_mean, &meta.input_std, &meta.output_mean, &meta.output_std);
         Ok(Surrogate {
+            fused,
             input_mean: row(&meta.input_mean)?,
             input_std: row(&meta.input_std)?,
             output_mean: row(&meta.output_mean)?,
@@ -225,7 +250,8 @@ impl Surrogate {
         Ok(out)
     }
 
-    fn input_tensor(batch: &[(&[f64], f64)]) -> Result<Tensor, SurrogateError> {
+    /// The batch as f32 rows of INPUTS, checked.
+    fn input_rows(batch: &[(&[f64], f64)]) -> Result<Vec<f32>, SurrogateError> {
         let mut data = Vec::with_capacity(batch.len() * INPUTS);
         for (index, (params, aoa)) in batch.iter().enumerate() {
             if params.len() != PARAMS {
@@ -235,15 +261,16 @@ impl Surrogate {
                 });
             }
             if !(aoa.is_finite() && params.iter().all(|p| p.is_finite())) {
-                return Err(SurrogateError::Input {
-                    index,
-                    reason: "not a finite number".into(),
-                });
+                return Err(SurrogateError::Input { index, reason: "not a finite number".into() });
             }
             data.extend(params.iter().map(|&p| p as f32));
             data.push(*aoa as f32);
         }
-        Ok(Tensor::from_vec(data, (batch.len(), INPUTS), &Device::Cpu)?)
+        Ok(data)
+    }
+
+    fn input_tensor(batch: &[(&[f64], f64)]) -> Result<Tensor, SurrogateError> {
+        Ok(Tensor::from_vec(Self::input_rows(batch)?, (batch.len(), INPUTS), &Device::Cpu)?)
     }
 
     /// A cautious L/D for prediction `p`: lift shrunk toward zero and drag grown, each by
@@ -261,32 +288,28 @@ impl Surrogate {
         cl / cd
     }
 
-    /// Predictions for a batch of (design vector, AoA in degrees).
+    /// Predictions for a batch of (design vector, AoA in degrees), by the fused f32 kernel
+    /// (batched, no tensors; see the crate doc).
     pub fn predict(&self, batch: &[(&[f64], f64)]) -> Result<Vec<Prediction>, SurrogateError> {
+        if batch.is_empty() {
+            return Ok(Vec::new());
+        }
+        let x = Self::input_rows(batch)?;
+        let rows = batch.len();
+        let outs = self.fused.run(&x, rows);
+        Ok(summarise(self.meta.members, rows, |m, i, k| outs[(m * rows + i) * 3 + k] as f64))
+    }
+
+    /// The same predictions through candle's tensor ops (the forward pass [`Surrogate::ld_gradient`]
+    /// differentiates): the reference the fused kernel of [`Surrogate::predict`] is tested and
+    /// benchmarked against, ~10x slower.
+    pub fn predict_candle(&self, batch: &[(&[f64], f64)]) -> Result<Vec<Prediction>, SurrogateError> {
         if batch.is_empty() {
             return Ok(Vec::new());
         }
         let x = Self::input_tensor(batch)?;
         let outs: Vec<Vec<Vec<f32>>> = self.forward(&x)?.iter().map(|t| t.to_vec2::<f32>()).collect::<Result<_, _>>()?;
-        let m = outs.len() as f64;
-        Ok((0..batch.len())
-            .map(|i| {
-                let mean = |k: usize| outs.iter().map(|o| o[i][k] as f64).sum::<f64>() / m;
-                let std = |k: usize| (outs.iter().map(|o| (o[i][k] as f64 - mean(k)).powi(2)).sum::<f64>() / m).sqrt();
-                let lds: Vec<f64> = outs.iter().map(|o| o[i][1] as f64 / o[i][0] as f64).collect();
-                let ld = mean(1) / mean(0);
-                let ld_std = (lds.iter().map(|v| (v - ld).powi(2)).sum::<f64>() / m).sqrt();
-                Prediction {
-                    cd: mean(0),
-                    cl: mean(1),
-                    cm: mean(2),
-                    ld,
-                    ld_std,
-                    cd_std: std(0),
-                    cl_std: std(1),
-                }
-            })
-            .collect())
+        Ok(summarise(outs.len(), batch.len(), |m, i, k| outs[m][i][k] as f64))
     }
 
     /// L/D (as [`Prediction::ld`]: ratio of the ensemble means) and its gradient with respect
@@ -312,5 +335,97 @@ impl Surrogate {
             .to_vec1::<f32>()?;
         let ld = mean.flatten_all()?.to_vec1::<f32>()?[0] as f64;
         Ok((ld, g[..PARAMS].iter().map(|&v| v as f64).collect(), g[PARAMS] as f64))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn shipped() -> Surrogate {
+        let models = concat!(env!("CARGO_MANIFEST_DIR"), "/../../models/");
+        let json = std::fs::read_to_string(format!("{models}surrogate.json")).unwrap();
+        let weights = std::fs::read(format!("{models}surrogate.safetensors")).unwrap();
+        Surrogate::from_bytes(&json, &weights).unwrap()
+    }
+
+    /// Each member's outputs in f64 throughout (from the same f32 inputs and weights).
+    fn reference(s: &Surrogate, x: &[f32], rows: usize) -> Vec<f64> {
+        let mut out = vec![0f64; s.members.len() * rows * 3];
+        for (m, layers) in s.members.iter().enumerate() {
+            for r in 0..rows {
+                let mut h: Vec<f64> = (0..INPUTS)
+                    .map(|i| {
+                        (x[r * INPUTS + i] as f64 - s.meta.input_mean[i] as f32 as f64) / (s.meta.input_std[i] as f32 as f64)
+                    })
+                    .collect();
+                for (l, layer) in layers.iter().enumerate() {
+                    let w = layer.w.to_vec2::<f32>().unwrap();
+                    let b = layer.b.to_vec1::<f32>().unwrap();
+                    h = w
+                        .iter()
+                        .zip(&b)
+                        .map(|(row, &bj)| {
+                            let v = row.iter().zip(&h).map(|(&wi, &hi)| wi as f64 * hi).sum::<f64>() + bj as f64;
+                            if l + 1 < layers.len() {
+                                v.tanh()
+                            } else {
+                                v
+                            }
+                        })
+                        .collect();
+                }
+                for k in 0..3 {
+                    out[(m * rows + r) * 3 + k] = h[k] * s.meta.output_std[k] as f32 as f64 + s.meta.output_mean[k] as f32 as f64;
+                }
+            }
+        }
+        out
+    }
+
+    #[test]
+    fn fused_is_as_close_to_f64_as_candle() {
+        let s = shipped();
+        let library = glidewright_hull::Library::shipped().unwrap();
+        let rows = 300;
+        let batch: Vec<(&[f64], f64)> =
+            (0..rows).map(|i| (library.shapes[i % library.shapes.len()].params.as_slice(), -30.0 + (i % 61) as f64)).collect();
+        let x = Surrogate::input_rows(&batch).unwrap();
+        let fused = s.fused.run(&x, rows);
+        let candle: Vec<f64> = {
+            let outs = s.forward(&Surrogate::input_tensor(&batch).unwrap()).unwrap();
+            let mut v = vec![0f64; s.members.len() * rows * 3];
+            for (m, o) in outs.iter().enumerate() {
+                for (r, row) in o.to_vec2::<f32>().unwrap().iter().enumerate() {
+                    for k in 0..3 {
+                        v[(m * rows + r) * 3 + k] = row[k] as f64;
+                    }
+                }
+            }
+            v
+        };
+        let exact = reference(&s, &x, rows);
+        let worst = |a: &dyn Fn(usize) -> f64| {
+            (0..exact.len()).map(|i| (a(i) - exact[i]).abs() / s.meta.output_std[i % 3]).fold(0.0, f64::max)
+        };
+        let (wf, wc) = (worst(&|i| fused[i] as f64), worst(&|i| candle[i]));
+        let wfc = (0..exact.len()).map(|i| (fused[i] as f64 - candle[i]).abs() / s.meta.output_std[i % 3]).fold(0.0, f64::max);
+        eprintln!("members vs f64, over the output spread: fused {wf:.2e}, candle {wc:.2e}; fused vs candle {wfc:.2e}");
+        assert!(wf <= 2.0 * wc.max(1e-7), "fused {wf:e}, candle {wc:e}");
+        // L/D and its spread over the members, ratios of member outputs: within what a 1e-6
+        // change of each member's Cl and Cd can make, (max(1, |Cl|) + |L/D| max(1, |Cd|)) / |Cd|
+        // at the worst-conditioned member or mean (candle's own f32 values are that far from f64).
+        let n = s.members.len();
+        let (pf, pc) = (
+            summarise(n, rows, |m, i, k| fused[(m * rows + i) * 3 + k] as f64),
+            summarise(n, rows, |m, i, k| candle[(m * rows + i) * 3 + k]),
+        );
+        for (i, (p, q)) in pf.iter().zip(&pc).enumerate() {
+            let cond = |cd: f64, cl: f64| (cl.abs().max(1.0) + (cl / cd).abs() * cd.abs().max(1.0)) / cd.abs();
+            let cond =
+                (0..n).map(|m| cond(candle[(m * rows + i) * 3], candle[(m * rows + i) * 3 + 1])).fold(cond(q.cd, q.cl), f64::max);
+            assert!((p.ld - q.ld).abs() <= 1e-6 * cond, "row {i}: L/D {} vs {}", p.ld, q.ld);
+            assert!((p.ld_std - q.ld_std).abs() <= 1e-6 * cond, "row {i}: L/D spread {} vs {}", p.ld_std, q.ld_std);
+        }
     }
 }

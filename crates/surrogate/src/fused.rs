@@ -1,0 +1,352 @@
+//! The fused f32 inference kernel behind [`crate::Surrogate::predict`]: the ensemble's weights
+//! copied at load into plain `Vec<f32>` in the order the kernel reads them, and one pass per
+//! block of rows through every member with two reusable scratch buffers (no tensor, no
+//! allocation per layer).
+//!
+//! **Layout.** Each layer's output width is padded to a multiple of [`NR`] (the last layer's
+//! three outputs to [`NR_LAST`]) with zero weights and biases, so a padded hidden unit is
+//! `tanh(0) = 0` and the next layer's padded input rows are zero too: the padding changes no
+//! result. A layer's weights are stored as `[member][output block of NR][input k][NR]`, the
+//! "packed B" of a GEMM micro-kernel: the kernel walks them contiguously.
+//!
+//! **Kernel.** A register tile of `MR` rows x `NR` outputs is accumulated over the inputs
+//! (one broadcast of an activation, one contiguous load of NR weights, MR x NR multiply-adds),
+//! then bias and tanh are applied to the tile in registers before it is stored. It is plain
+//! safe Rust over fixed-size arrays that LLVM vectorises (SSE2/AVX2/AVX-512 natively, simd128
+//! in wasm); on x86-64 the same code is compiled a second time with AVX2+FMA enabled and
+//! chosen at run time (`Isa`), the only `unsafe` here.
+//!
+//! **Numerics.** The input normalisation and output denormalisation are the candle path's f32
+//! operations, done at the same points (not folded into the weights, which would change the
+//! rounding); sums run in a different order and, with FMA, round once per multiply-add, and
+//! [`tanh`] is a vectorisable approximation within ~2 ulp of the correctly rounded value:
+//! the results agree with the candle forward pass to ~1e-7 of the output scale (tests/fused.rs).
+
+/// Outputs per register tile in a hidden layer (the padding unit of hidden widths).
+pub(crate) const NR: usize = 16;
+/// Outputs per register tile in the last layer (3 outputs, padded to 4).
+pub(crate) const NR_LAST: usize = 4;
+/// Rows per register tile: AVX2's 16 registers hold 4 x 16 accumulators (8 registers) with
+/// room for the weights; wasm engines map v128 onto the host's 16 SSE/AVX registers, so the
+/// same tile fits there.
+const MR: usize = 4;
+/// Rows run through all members at a time: their activations stay in L1/L2 between layers.
+const BLOCK: usize = 64;
+
+/// One layer of every member, packed.
+#[derive(Clone, Debug)]
+struct PackedLayer {
+    /// Input width as stored (the previous layer's padded width).
+    k: usize,
+    /// Output width, padded.
+    n: usize,
+    /// `[member][n / nr][k][nr]`.
+    w: Vec<f32>,
+    /// `[member][n]`.
+    b: Vec<f32>,
+}
+
+/// The ensemble, packed for the kernel.
+#[derive(Clone, Debug)]
+pub(crate) struct Fused {
+    members: usize,
+    inputs: usize,
+    layers: Vec<PackedLayer>,
+    input_mean: Vec<f32>,
+    input_std: Vec<f32>,
+    output_mean: [f32; 3],
+    output_std: [f32; 3],
+}
+
+fn round_up(n: usize, to: usize) -> usize {
+    n.div_ceil(to) * to
+}
+
+impl Fused {
+    /// Packs the weights: `layers[m][l] = (w, b)` with `w` row-major `(out, in)` as in the
+    /// safetensors file (y = x W^T + b), the last layer with 3 outputs.
+    pub(crate) fn new(
+        layers: &[Vec<(Vec<f32>, Vec<f32>)>],
+        input_mean: &[f64],
+        input_std: &[f64],
+        output_mean: &[f64],
+        output_std: &[f64],
+    ) -> Fused {
+        let members = layers.len();
+        let depth = layers[0].len();
+        let inputs = input_mean.len();
+        let mut packed = Vec::with_capacity(depth);
+        let mut k = inputs; // stored input width of this layer
+        for l in 0..depth {
+            let last = l + 1 == depth;
+            let nr = if last { NR_LAST } else { NR };
+            let (n_real, k_real) = (layers[0][l].1.len(), layers[0][l].0.len() / layers[0][l].1.len());
+            let n = round_up(n_real, nr);
+            let mut w = vec![0f32; members * n * k];
+            let mut b = vec![0f32; members * n];
+            for (m, member) in layers.iter().enumerate() {
+                let (wm, bm) = &member[l];
+                for j in 0..n_real {
+                    let (blk, c) = (j / nr, j % nr);
+                    for i in 0..k_real {
+                        w[m * n * k + blk * k * nr + i * nr + c] = wm[j * k_real + i];
+                    }
+                    b[m * n + j] = bm[j];
+                }
+            }
+            packed.push(PackedLayer { k, n, w, b });
+            k = n;
+        }
+        let f32s = |v: &[f64]| v.iter().map(|&x| x as f32).collect::<Vec<_>>();
+        let three = |v: &[f64]| [v[0] as f32, v[1] as f32, v[2] as f32];
+        Fused {
+            members,
+            inputs,
+            layers: packed,
+            input_mean: f32s(input_mean),
+            input_std: f32s(input_std),
+            output_mean: three(output_mean),
+            output_std: three(output_std),
+        }
+    }
+
+    /// Raw inputs (`rows x inputs`, row-major, already checked finite) -> each member's
+    /// denormalised outputs, `[member][row][3]`.
+    pub(crate) fn run(&self, x: &[f32], rows: usize) -> Vec<f32> {
+        self.run_with(x, rows, Isa::detect())
+    }
+
+    fn run_with(&self, x: &[f32], rows: usize, isa: Isa) -> Vec<f32> {
+        let widest = self.layers.iter().map(|l| l.n).max().unwrap_or(0).max(self.inputs);
+        let block = rows.min(BLOCK);
+        let mut z = vec![0f32; block * self.inputs];
+        let mut a = vec![0f32; block * widest];
+        let mut b = vec![0f32; block * widest];
+        let mut out = vec![0f32; self.members * rows * 3];
+        let last = self.layers.len() - 1;
+        for r0 in (0..rows).step_by(BLOCK) {
+            let nrows = (rows - r0).min(BLOCK);
+            // The candle path's normalisation, in f32: (x - mean) / std.
+            let z = &mut z[..nrows * self.inputs];
+            for (zr, xr) in z.chunks_exact_mut(self.inputs).zip(x[r0 * self.inputs..].chunks_exact(self.inputs)) {
+                for ((zv, &xv), (&mu, &sd)) in zr.iter_mut().zip(xr).zip(self.input_mean.iter().zip(&self.input_std)) {
+                    *zv = (xv - mu) / sd;
+                }
+            }
+            for m in 0..self.members {
+                let (mut src, mut dst): (&mut [f32], &mut [f32]) = (&mut a, &mut b);
+                for (l, layer) in self.layers.iter().enumerate() {
+                    let w = &layer.w[m * layer.n * layer.k..][..layer.n * layer.k];
+                    let bias = &layer.b[m * layer.n..][..layer.n];
+                    let input: &[f32] = if l == 0 { z } else { &src[..nrows * layer.k] };
+                    let output = &mut dst[..nrows * layer.n];
+                    if l == last {
+                        isa.dense::<NR_LAST, false>(input, layer.k, w, bias, layer.n, output);
+                    } else {
+                        isa.dense::<NR, true>(input, layer.k, w, bias, layer.n, output);
+                    }
+                    std::mem::swap(&mut src, &mut dst);
+                }
+                // `src` now holds the last layer's (normalised) outputs, padded to NR_LAST.
+                let n = self.layers[last].n;
+                let o = &mut out[(m * rows + r0) * 3..][..nrows * 3];
+                for (orow, y) in o.chunks_exact_mut(3).zip(src.chunks_exact(n)) {
+                    for k in 0..3 {
+                        orow[k] = y[k] * self.output_std[k] + self.output_mean[k];
+                    }
+                }
+            }
+        }
+        out
+    }
+}
+
+/// Which build of the kernel runs.
+#[derive(Clone, Copy, Debug)]
+enum Isa {
+    /// The target's baseline (SSE2 on x86-64, simd128 in the browser build).
+    Baseline,
+    /// x86-64 with AVX2 and FMA, detected at run time: only [`Isa::detect`] makes it.
+    #[cfg(target_arch = "x86_64")]
+    Avx2Fma,
+}
+
+impl Isa {
+    fn detect() -> Isa {
+        #[cfg(target_arch = "x86_64")]
+        {
+            if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma") {
+                return Isa::Avx2Fma;
+            }
+        }
+        Isa::Baseline
+    }
+
+    /// [`dense`] in this build. Each instantiation is its own function (not inlined into the
+    /// caller): inlined together, LLVM kept the accumulator tiles on the stack as scalars.
+    #[inline]
+    fn dense<const NR: usize, const TANH: bool>(self, x: &[f32], k: usize, w: &[f32], b: &[f32], n: usize, out: &mut [f32]) {
+        match self {
+            Isa::Baseline => dense_baseline::<NR, TANH>(x, k, w, b, n, out),
+            // SAFETY: `Isa::Avx2Fma` exists only where `detect` found AVX2 and FMA on this CPU,
+            // the target features `dense_avx2_fma` is compiled with.
+            #[cfg(target_arch = "x86_64")]
+            Isa::Avx2Fma => unsafe { dense_avx2_fma::<NR, TANH>(x, k, w, b, n, out) },
+        }
+    }
+}
+
+#[inline(never)]
+fn dense_baseline<const NR: usize, const TANH: bool>(x: &[f32], k: usize, w: &[f32], b: &[f32], n: usize, out: &mut [f32]) {
+    dense::<NR, TANH, false>(x, k, w, b, n, out)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+#[inline(never)]
+unsafe fn dense_avx2_fma<const NR: usize, const TANH: bool>(
+    x: &[f32],
+    k: usize,
+    w: &[f32],
+    b: &[f32],
+    n: usize,
+    out: &mut [f32],
+) {
+    dense::<NR, TANH, true>(x, k, w, b, n, out)
+}
+
+/// `out = act(x W^T + b)` for `rows = x.len() / k` rows: `w` packed `[n / NR][k][NR]`, `out`
+/// row-major `rows x n`.
+#[inline(always)]
+fn dense<const NR: usize, const TANH: bool, const FMA: bool>(
+    x: &[f32],
+    k: usize,
+    w: &[f32],
+    b: &[f32],
+    n: usize,
+    out: &mut [f32],
+) {
+    let rows = x.len() / k;
+    for (blk, (wb, bb)) in w.chunks_exact(k * NR).zip(b.chunks_exact(NR)).enumerate() {
+        let bb: &[f32; NR] = bb.try_into().expect("NR biases");
+        let mut r = 0;
+        while r + MR <= rows {
+            tile::<MR, NR, TANH, FMA>(&x[r * k..(r + MR) * k], k, wb, bb, &mut out[r * n..(r + MR) * n], n, blk * NR);
+            r += MR;
+        }
+        while r < rows {
+            tile::<1, NR, TANH, FMA>(&x[r * k..(r + 1) * k], k, wb, bb, &mut out[r * n..(r + 1) * n], n, blk * NR);
+            r += 1;
+        }
+    }
+}
+
+/// One register tile: `R` rows of `x` (stride `k`) times the packed block `w` (`k x NR`), into
+/// columns `col..col + NR` of `R` rows of `out` (stride `n`).
+#[inline(always)]
+fn tile<const R: usize, const NR: usize, const TANH: bool, const FMA: bool>(
+    x: &[f32],
+    k: usize,
+    w: &[f32],
+    b: &[f32; NR],
+    out: &mut [f32],
+    n: usize,
+    col: usize,
+) {
+    let xs: [&[f32]; R] = std::array::from_fn(|r| &x[r * k..(r + 1) * k]);
+    let mut acc = [[0f32; NR]; R];
+    for (i, wr) in w.chunks_exact(NR).enumerate() {
+        let wr: &[f32; NR] = wr.try_into().expect("NR weights");
+        for r in 0..R {
+            let xv = xs[r][i];
+            for c in 0..NR {
+                acc[r][c] = if FMA { xv.mul_add(wr[c], acc[r][c]) } else { acc[r][c] + xv * wr[c] };
+            }
+        }
+    }
+    for r in 0..R {
+        let o: &mut [f32; NR] = (&mut out[r * n + col..r * n + col + NR]).try_into().expect("NR outputs");
+        for c in 0..NR {
+            let v = acc[r][c] + b[c];
+            o[c] = if TANH { tanh(v) } else { v };
+        }
+    }
+}
+
+/// tanh in f32 without branches or calls, so that it vectorises: an odd minimax polynomial
+/// below |x| = 0.55, `1 - 2 / (e^{2|x|} + 1)` above (with a Cephes-style `exp`), the sign put
+/// back. Within ~2 ulp of the correctly rounded tanh (tested against f64). Finite inputs only.
+#[inline(always)]
+pub(crate) fn tanh(x: f32) -> f32 {
+    let a = x.abs();
+    // Small |x|: tanh(x) = x + x^3 p(x^2), p fitted on [0, 0.55^2] (error 1.3e-8 in p).
+    let s = a * a;
+    let p = (((-0.006_610_228_f32 * s + 0.021_309_389) * s - 0.053_909_43) * s + 0.133_331_14) * s - 0.333_333_32;
+    let small = a + a * s * p;
+    // Large |x|: e = exp(2|x|), with 2|x| capped at 20 (tanh is 1.0 in f32 from 9.01 on).
+    let y = 2.0 * a;
+    let y = if y < 20.0 { y } else { 20.0 };
+    let big = 1.0 - 2.0 / (exp_small(y) + 1.0);
+    let t = if a < 0.55 { small } else { big };
+    t.copysign(x)
+}
+
+/// e^y for y in [0, 20] (no overflow or denormal handling needed there): y = n ln 2 + r,
+/// |r| <= ln 2 / 2, Cephes' degree-7 expf polynomial, times 2^n built in the exponent bits.
+#[inline(always)]
+fn exp_small(y: f32) -> f32 {
+    const LOG2E: f32 = std::f32::consts::LOG2_E;
+    const ROUND: f32 = 12_582_912.0; // 1.5 * 2^23: adding it rounds to an integer
+    let t = y * LOG2E + ROUND;
+    let n = t - ROUND;
+    // ln 2 split in two (Cephes' C1, C2) so n * C1 is exact.
+    let r = y - n * 0.693_359_375 + n * 2.121_944_4e-4;
+    let z = r * r;
+    let p = ((((1.987_569_1e-4_f32 * r + 1.398_199_9e-3) * r + 8.333_452e-3) * r + 4.166_579_6e-2) * r + 0.166_666_65) * r + 0.5;
+    let e = p * z + r + 1.0;
+    // The low bits of t hold n; shifted into the exponent field and biased they make 2^n.
+    let scale = f32::from_bits((t.to_bits() << 23).wrapping_add(0x3f80_0000));
+    e * scale
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Units in the last place between a and the f64 reference, rounded to f32.
+    fn ulps(a: f32, exact: f64) -> f64 {
+        let e = exact as f32;
+        let ulp = (f32::from_bits(e.abs().to_bits() + 1) - e.abs()) as f64;
+        (a as f64 - exact).abs() / ulp
+    }
+
+    #[test]
+    fn tanh_is_within_two_ulp() {
+        let mut worst: (f64, f32) = (0.0, 0.0);
+        let mut x = 1e-30f32;
+        // Geometric steps up to 12 (denser than 1e-5 relative), both signs.
+        while x < 12.0 {
+            for v in [x, -x] {
+                let u = ulps(tanh(v), (v as f64).tanh());
+                if u > worst.0 {
+                    worst = (u, v);
+                }
+            }
+            x *= 1.000_01;
+        }
+        assert!(worst.0 <= 2.0, "worst {} ulp at {}", worst.0, worst.1);
+        assert_eq!(tanh(0.0), 0.0);
+        assert_eq!(tanh(30.0), 1.0);
+        assert_eq!(tanh(-1e6), -1.0);
+    }
+
+    #[test]
+    fn exp_matches_std() {
+        let mut y = 0.0f32;
+        while y <= 20.0 {
+            let (a, e) = (exp_small(y), (y as f64).exp());
+            assert!(((a as f64 - e) / e).abs() < 2.5e-7, "exp({y}) = {a}, expected {e}");
+            y += 0.001;
+        }
+    }
+}
