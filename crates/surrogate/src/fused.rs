@@ -281,7 +281,7 @@ pub(crate) fn tanh(x: f32) -> f32 {
     let a = x.abs();
     // Small |x|: tanh(x) = x + x^3 p(x^2), p fitted on [0, 0.55^2] (error 1.3e-8 in p).
     let s = a * a;
-    let p = (((-0.006_610_228_f32 * s + 0.021_309_389) * s - 0.053_909_43) * s + 0.133_331_14) * s - 0.333_333_32;
+    let p = (((-0.006_610_228_f32 * s + 0.021_309_389) * s - 0.053_909_43) * s + 0.133_331_14) * s - 0.333_333_3;
     let small = a + a * s * p;
     // Large |x|: e = exp(2|x|), with 2|x| capped at 20 (tanh is 1.0 in f32 from 9.01 on).
     let y = 2.0 * a;
@@ -299,8 +299,8 @@ fn exp_small(y: f32) -> f32 {
     const ROUND: f32 = 12_582_912.0; // 1.5 * 2^23: adding it rounds to an integer
     let t = y * LOG2E + ROUND;
     let n = t - ROUND;
-    // ln 2 split in two (Cephes' C1, C2) so n * C1 is exact.
-    let r = y - n * 0.693_359_375 + n * 2.121_944_4e-4;
+    // ln 2 split in two (Cephes' C1 = 0.693359375 exactly, C2) so n * C1 is exact.
+    let r = y - n * 0.693_359_4 + n * 2.121_944_4e-4;
     let z = r * r;
     let p = ((((1.987_569_1e-4_f32 * r + 1.398_199_9e-3) * r + 8.333_452e-3) * r + 4.166_579_6e-2) * r + 0.166_666_65) * r + 0.5;
     let e = p * z + r + 1.0;

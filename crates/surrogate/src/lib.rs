@@ -9,6 +9,34 @@
 //! `tanh(W x + b)` three times and one `W x + b`. Training lives behind the native-only
 //! `train` feature ([`train`]).
 //!
+//! **Two forward passes.** [`Surrogate::predict`] (the optimiser, the CLI's `eval`, the
+//! browser) runs a fused f32 kernel (module `fused`): at load the weights are copied into
+//! plain `Vec<f32>`s packed for it, and a call runs every member over blocks of rows with two
+//! scratch buffers, no tensors and no allocation per layer. candle's tensors stay where autodiff
+//! or training needs them: [`Surrogate::ld_gradient`], [`train`], and
+//! [`Surrogate::predict_candle`], the per-op path `predict` used to be, kept as the reference
+//! the kernel is tested and benchmarked against. At these sizes (96 -> 64 -> 64 -> 64 -> 3)
+//! candle spends its time allocating and dispatching per op, not multiplying: natively the
+//! kernel is ~5x faster at batch 1 and ~7x at batch 12 and 64 (benches/inference.rs prints
+//! the figures and ratios).
+//!
+//! **Why hand-written.** The kernel is a register tile (4 rows x 16 outputs) written as plain
+//! loops over fixed-size arrays, which LLVM vectorises for x86-64 and for wasm32 with simd128,
+//! with bias and tanh applied to the tile in registers, so a layer is one pass; tanh is a
+//! branch-free approximation (~2 ulp), since a libm call per element costs more than the
+//! products. The one `unsafe` is the x86-64 run-time switch to the same code compiled with
+//! AVX2+FMA (after `is_x86_feature_detected!`). The GEMM crates (`gemm`, candle's own, and
+//! `matrixmultiply`; both have simd128 kernels) take raw pointers (`unsafe` at every call) and
+//! leave bias and tanh to separate sweeps; the benchmark times `gemm` doing only a forward
+//! pass's products, which natively runs at about the fused pass's whole rate (within ~25%
+//! either way): no clear win to pay the unsafe calls and extra passes for. A complete
+//! gemm-based pass, and either crate in wasm, were not measured.
+//!
+//! **Numerics.** The fused pass rounds differently from candle's (sum order, FMA, tanh): Cd,
+//! Cl, Cm and their spreads agree to <1e-6 of max(1, |v|) (~3e-7 typical), each member output
+//! is as close to an f64 evaluation as candle's own f32 pass; L/D and its spread, ratios, agree
+//! to what 1e-6 in Cl and Cd makes divided by Cd (tests/fused.rs, the unit tests).
+//!
 //! **Invariant:** builds for wasm32 (candle-core without default features, no IO, no threads);
 //! the browser and the CLI load exactly the same two files through [`Surrogate::from_bytes`].
 //! Depends on the hull crate only for the design-vector layout.
@@ -279,7 +307,7 @@ impl Surrogate {
     /// model's extrapolation makes good scores low and an optimiser maximising this stays
     /// where the data is. NaN where the mean drag is not positive: no hull has that.
     pub fn cautious_ld(&self, p: &Prediction, caution: f64) -> f64 {
-        if !(p.cd > 0.0) {
+        if p.cd.is_nan() || p.cd <= 0.0 {
             return f64::NAN;
         }
         let floor = self.meta.output_min.first().copied().unwrap_or(0.0);

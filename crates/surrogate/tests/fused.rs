@@ -28,7 +28,7 @@ fn worst(a: &[Prediction], b: &[Prediction]) -> (f64, String) {
             ("ld", p.ld, q.ld, ld_scale),
         ] {
             let d = (x - y).abs() / scale;
-            if !(d <= w.0) {
+            if d > w.0 || d.is_nan() {
                 w = (d, format!("{name} of row {i}: fused {x}, candle {y}"));
             }
         }
