@@ -235,7 +235,8 @@ test('the STL download is a binary STL of the hull in millimetres', async () => 
 });
 
 test('dragging a cage handle reshapes the hull (mirrored), the prediction follows, and the frame cost', async () => {
-  await page.selectOption('#shape', 'seaglider');
+  // The dolphin: a thin wing (the Seaglider's) folds within a centimetre of a tip handle's travel.
+  await page.selectOption('#shape', 'dolphin');
   await page.getByTestId('aoa-input').fill('9');
   await page.getByTestId('aoa-input').dispatchEvent('change');
   const before = await page.evaluate(() => ({ params: window.glidewright.params(), ld: document.querySelector('[data-testid=ld-value]').textContent, span: window.glidewright.measures_json() }));
@@ -249,7 +250,7 @@ test('dragging a cage handle reshapes the hull (mirrored), the prediction follow
   await page.mouse.down();
   const lds = new Set();
   for (let k = 1; k <= 30; k++) {
-    await page.mouse.move(x - k, y - 2 * k);
+    await page.mouse.move(x - 0.5 * k, y - k);
     if (k % 10 === 0) { await page.waitForTimeout(50); lds.add(await page.getByTestId('ld-value').innerText()); }
   }
   await page.mouse.up();
@@ -262,7 +263,7 @@ test('dragging a cage handle reshapes the hull (mirrored), the prediction follow
   assert.notEqual(after.ld, before.ld, 'the prediction did not follow the drag');
   assert.ok(lds.size >= 2, `the prediction did not update during the drag: ${[...lds]}`);
   assert.ok(f.length >= 5, `only ${f.length} drag frames`);
-  assert.equal(await page.getByTestId('validity').isHidden(), true);
+  assert.equal(await page.getByTestId('validity').isHidden(), true, await page.getByTestId('validity').innerText());
   await page.locator('#undo').click();
   assert.deepEqual(await page.evaluate(() => window.glidewright.params()), before.params, 'undo did not return to before the drag');
 });
