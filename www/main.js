@@ -439,6 +439,8 @@ async function main() {
       } else if (data.type === 'done') {
         const r = data.result;
         designer.set_weights(r.weights);
+        designer.reframe();
+        status.textContent = `optimised at ${designer.aoa()}°`;
         designChanged();
         optimizeStatus.textContent = `done: L/D ${r.prediction.ld.toFixed(3)} (from ${startLd?.toFixed(3)}) in ${r.evals} evaluations, ${(data.ms / 1000).toFixed(2)} s`;
         window.glidewrightLastOptimisation = { ms: data.ms, ld: r.prediction.ld, start: startLd, evals: r.evals };
@@ -516,6 +518,7 @@ async function main() {
       if (dragTo) { try { designer.drag_to(...dragTo); } catch (err) { showError(String(err)); } dragTo = null; }
       designer.end_drag();
       picker.value = '';
+      status.textContent = 'your design (handles dragged)';
       designChanged();
     }
     drag = null;
@@ -556,6 +559,8 @@ async function main() {
     } catch (e) { showError(String(e)); return; }
     picker.value = '';
     curveFocus = i;
+    designer.reframe();
+    status.textContent = `optimum for ${o.aoa_deg}° (sweep)`;
     $('curve-status').textContent = `Loaded the optimum for ${o.aoa_deg}°: L/D ${o.now.ld.toFixed(2)} by this model.`;
     designChanged();
   };

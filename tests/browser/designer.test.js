@@ -289,6 +289,11 @@ test('the efficiency curve plots the optima; clicking one loads that design', as
   const worst = Math.max(...loaded.map((v, k) => Math.abs(v - optima[i].params[k])));
   assert.ok(worst < 1e-12, `the loaded design differs from the optimum by ${worst}`);
   assert.match(await page.getByTestId('curve-status').innerText(), /optimum for 9°/);
+  mkdirSync(shots, { recursive: true });
+  await page.getByTestId('efficiency-curve').screenshot({ path: join(shots, 'curve.png') });
+  await page.evaluate(() => window.scrollTo(0, 0));
+  await page.waitForTimeout(200);
+  await page.screenshot({ path: join(shots, 'designer.png') });
 });
 
 test('a design file and an STL open (picked or dropped); broken ones say why and change nothing', async () => {
@@ -321,8 +326,6 @@ test('a design file and an STL open (picked or dropped); broken ones say why and
   assert.equal(await page.evaluate(() => window.glidewright.stl_on_show()), 'manta.stl');
   await page.selectOption('#shape', 'seaglider');
   assert.equal(await page.evaluate(() => window.glidewright.stl_on_show()), undefined);
-  mkdirSync(shots, { recursive: true });
-  await page.screenshot({ path: join(shots, 'designer.png'), fullPage: false });
 });
 
 test('the gallery shows every base shape and picks one', async () => {

@@ -114,11 +114,11 @@ fn flow_instances(app: &App) -> Instances {
     let r = app.radius().max(0.1);
     let along = vec3(a.cos(), a.sin(), 0.0); // the viewer's frame: hull z is y
     let across = vec3(-a.sin(), a.cos(), 0.0);
-    let length = 0.4 * r;
+    let length = 0.3 * r;
     Instances {
         transformations: (-1..=1)
             .map(|k| {
-                let start = -along * (1.15 * r + length) + across * (0.22 * r * k as f32);
+                let start = -along * (1.05 * r + length) + across * (0.22 * r * k as f32);
                 segment(start, start + along * length, 0.035 * r)
             })
             .collect(),
@@ -130,7 +130,7 @@ fn flow_instances(app: &App) -> Instances {
 fn frame(camera: &mut Camera, app: &App) {
     let r = app.radius().max(0.1);
     let direction = vec3(-0.55, 0.45, 1.0).normalize();
-    camera.set_view(direction * 3.0 * r, vec3(0.0, 0.0, 0.0), vec3(0.0, 1.0, 0.0));
+    camera.set_view(direction * 3.4 * r, vec3(0.0, 0.0, 0.0), vec3(0.0, 1.0, 0.0));
 }
 
 #[wasm_bindgen]
@@ -258,6 +258,11 @@ impl Designer {
         self.cage_edges.geometry.set_instances(&edges);
         self.cage_handles.geometry.set_instances(&handles);
         self.flow.geometry.set_instances(&flow_instances(&self.app));
+    }
+
+    /// Points the camera at the hull on show from the default direction, all of it in view.
+    pub fn reframe(&mut self) {
+        frame(&mut self.camera, &self.app);
     }
 
     /// Shows or hides the cage and its handles.
