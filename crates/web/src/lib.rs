@@ -5,10 +5,15 @@
 //! is target-independent so it is tested natively; the binding is thin: JavaScript forwards
 //! pointer and keyboard events, Rust keeps the scene and draws it.
 //!
+//! The page's features, each a method of [`app::App`] first: base shapes and morphs, cage-handle
+//! drags (mirrored; a fold is marked, not refused), the surrogate's prediction and efficiency
+//! curve, share links, design files and STLs in and out, and the glide from rest. The glider
+//! link's host end ([`link`]) serves the Web Serial panel.
+//!
 //! **Invariant:** no logic lives in JavaScript that a Rust crate already has; this crate never
-//! pulls a native-only dependency (it depends on the hull crate, serde, and on wasm32 on
-//! wasm-bindgen, web-sys, js-sys and three-d with its default window feature off: the page owns
-//! the canvas and the render loop, so no winit).
+//! pulls a native-only dependency (it depends on the hull, design, surrogate, dynamics,
+//! protocol and sim crates, serde, and on wasm32 on wasm-bindgen, web-sys and three-d with its
+//! default window feature off: the page owns the canvas and the render loop, so no winit).
 
 pub mod app;
 /// The glider link's host end for the Web Serial panel (`www/serial.js`); its `wasm_bindgen`
