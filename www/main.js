@@ -70,6 +70,17 @@ function showPrediction(designer) {
   c.classList.toggle('warn', !p.confident);
 }
 
+/** A 2D canvas sized to its box in device pixels, cleared: its context and CSS size. */
+function canvas2d(c) {
+  const dpr = window.devicePixelRatio || 1;
+  const w = c.clientWidth, h = c.clientHeight;
+  c.width = Math.round(w * dpr); c.height = Math.round(h * dpr);
+  const ctx = c.getContext('2d');
+  ctx.setTransform(dpr, 0, 0, dpr, 0, 0);
+  ctx.clearRect(0, 0, w, h);
+  return { ctx, w, h };
+}
+
 // --- The efficiency curve: L/D against AoA, the optima and the design on show ---------------
 
 let optima = []; // the sweep's optimal designs, each with `now`: its prediction by the loaded model
@@ -91,12 +102,7 @@ async function loadOptima(designer) {
 
 function drawCurve(designer) {
   const c = $('curve');
-  const dpr = window.devicePixelRatio || 1;
-  const w = c.clientWidth, h = c.clientHeight;
-  c.width = Math.round(w * dpr); c.height = Math.round(h * dpr);
-  const ctx = c.getContext('2d');
-  ctx.setTransform(dpr, 0, 0, dpr, 0, 0);
-  ctx.clearRect(0, 0, w, h);
+  const { ctx, w, h } = canvas2d(c);
   optimaDots = [];
   if (!designer.has_model()) return;
   const mine = designer.stl_on_show() ? [] : JSON.parse(designer.curve_json(-30, 30, 1));
@@ -187,12 +193,7 @@ function plotPanel(ctx, box, xs, ys, { title, xlabel, ylabel, invertY = false, u
 }
 
 function drawGlide() {
-  const dpr = window.devicePixelRatio || 1;
-  const w = glideCanvas.clientWidth, h = glideCanvas.clientHeight;
-  glideCanvas.width = Math.round(w * dpr); glideCanvas.height = Math.round(h * dpr);
-  const ctx = glideCanvas.getContext('2d');
-  ctx.setTransform(dpr, 0, 0, dpr, 0, 0);
-  ctx.clearRect(0, 0, w, h);
+  const { ctx, w, h } = canvas2d(glideCanvas);
   if (!glide) return false;
   const n = glide.t.length;
   // The whole run replays in 6 s of wall time.
@@ -232,12 +233,7 @@ function arrow(ctx, x, y, dx, dy, colour, label) {
 
 function drawForces(designer) {
   const c = $('forces');
-  const dpr = window.devicePixelRatio || 1;
-  const w = c.clientWidth, h = c.clientHeight;
-  c.width = Math.round(w * dpr); c.height = Math.round(h * dpr);
-  const ctx = c.getContext('2d');
-  ctx.setTransform(dpr, 0, 0, dpr, 0, 0);
-  ctx.clearRect(0, 0, w, h);
+  const { ctx, w, h } = canvas2d(c);
   const captions = $('captions');
   const p = JSON.parse(designer.prediction_json());
   if (!glide || !p) { captions.replaceChildren(); return; }

@@ -7,6 +7,7 @@ import { mkdirSync, readFileSync } from 'node:fs';
 import { join, dirname } from 'node:path';
 import { fileURLToPath } from 'node:url';
 import { chromium } from 'playwright-core';
+import { waitForServer } from './harness.js';
 import { PNG } from 'pngjs';
 
 const root = join(dirname(fileURLToPath(import.meta.url)), '..', '..');
@@ -17,13 +18,6 @@ const shots = join(root, 'target', 'screenshots');
 let server, browser, page;
 const consoleErrors = [];
 
-async function waitForServer() {
-  for (let i = 0; i < 100; i++) {
-    try { if ((await fetch(url)).ok) return; } catch { /* not up yet */ }
-    await new Promise((r) => setTimeout(r, 100));
-  }
-  throw new Error(`server did not come up on ${url}`);
-}
 
 function startServer() {
   const bin = process.env.GLIDEWRIGHT_BIN || join(root, 'target', 'release', 'glidewright');
@@ -32,7 +26,7 @@ function startServer() {
 
 before(async () => {
   startServer();
-  await waitForServer();
+  await waitForServer(url);
   browser = await chromium.launch({
     executablePath: '/usr/bin/chromium',
     args: ['--headless', '--no-sandbox', '--disable-gpu', '--disable-quic', '--no-first-run',
@@ -393,7 +387,7 @@ test('once loaded, the designer works offline (server stopped)', async () => {
   assert.ok(s.covered > 0.02, 'offline, the canvas is blank');
   assert.match(await page.getByTestId('ld-value').innerText(), /^-?\d+\.\d\d$/);
   startServer();
-  await waitForServer();
+  await waitForServer(url);
 });
 
 test('no errors in the console', () => {

@@ -11,6 +11,7 @@ import { createInterface } from 'node:readline';
 import { join, dirname } from 'node:path';
 import { fileURLToPath } from 'node:url';
 import { chromium } from 'playwright-core';
+import { waitForServer } from './harness.js';
 import { PNG } from 'pngjs';
 
 const root = join(dirname(fileURLToPath(import.meta.url)), '..', '..');
@@ -22,13 +23,6 @@ const SPEEDUP = 10;
 let server, sim, browser, page, wsUrl;
 const consoleErrors = [];
 
-async function waitForServer() {
-  for (let i = 0; i < 100; i++) {
-    try { if ((await fetch(url)).ok) return; } catch { /* not up yet */ }
-    await new Promise((r) => setTimeout(r, 100));
-  }
-  throw new Error(`server did not come up on ${url}`);
-}
 
 /** Starts the simulator on a free WebSocket port and returns the `ws: URL` it prints. */
 function startSimulator() {
@@ -94,7 +88,7 @@ function fakeSerial(wsUrl) {
 before(async () => {
   wsUrl = await startSimulator();
   server = spawn(bin, ['serve', '--dir', join(root, 'www'), '--models', join(root, 'models'), '--port', String(port)], { stdio: 'inherit' });
-  await waitForServer();
+  await waitForServer(url);
   browser = await chromium.launch({
     executablePath: '/usr/bin/chromium',
     args: ['--headless', '--no-sandbox', '--disable-gpu', '--disable-quic', '--no-first-run',

@@ -44,14 +44,7 @@ pub enum Invalid {
 /// Checks `mesh` and returns the first reason it is not a valid hull.
 pub fn check(mesh: &TriMesh) -> Result<(), Invalid> {
     check_topology(mesh)?;
-    let v = mesh.signed_volume();
-    if !(v > 0.0) {
-        return Err(Invalid::NonPositiveVolume(v));
-    }
-    if let Some((a, b)) = find_self_intersection(mesh) {
-        return Err(Invalid::SelfIntersecting(a, b));
-    }
-    Ok(())
+    check_moved(mesh)
 }
 
 /// Closed, manifold and consistently oriented; no geometry beyond finiteness.
