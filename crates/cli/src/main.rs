@@ -8,6 +8,7 @@ mod glider_sim;
 mod link;
 mod serve;
 mod optimize;
+mod refine;
 mod shapes;
 mod simulate;
 mod slurm;
@@ -96,6 +97,9 @@ enum Command {
     Sweep(optimize::SweepArgs),
     /// Re-simulate optimal designs with OpenFOAM: predicted vs CFD L/D, and the baselines.
     Verify(verify::VerifyArgs),
+    /// The loop: optimise at the Table I angles, verify in OpenFOAM (through the campaign),
+    /// retrain, optimise again; one step per call, with the report of every round.
+    Refine(refine::RefineArgs),
     /// Fly a design (or Graver's Slocum) from rest into its steady glide, or through dive cycles.
     Simulate(simulate::SimulateArgs),
     /// A simulated glider speaking the link protocol on a pty (its path printed first) and/or a WebSocket.
@@ -155,6 +159,7 @@ fn main() {
         Command::Optimize(args) => optimize::run_optimize(&args),
         Command::Sweep(args) => optimize::run_sweep(&args),
         Command::Verify(args) => verify::run(&args),
+        Command::Refine(args) => refine::run(&args),
     };
     if let Err(e) = result {
         eprintln!("error: {e:#}");

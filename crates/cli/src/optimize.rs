@@ -27,7 +27,7 @@ pub struct SearchArgs {
     tube: String,
     /// Folder of the surrogate.
     #[arg(long, default_value = "models")]
-    model: PathBuf,
+    pub(crate) model: PathBuf,
     /// Population of the first CMA-ES run (default: 4 + 3 ln n).
     #[arg(long)]
     population: Option<usize>,
@@ -108,13 +108,13 @@ fn parse_range(text: &str, parts: usize, name: &str) -> Result<Vec<f64>> {
     Ok(v)
 }
 
-struct Search {
-    design: DesignSpace,
-    surrogate: Surrogate,
-    options: OptimizeOptions,
+pub(crate) struct Search {
+    pub(crate) design: DesignSpace,
+    pub(crate) surrogate: Surrogate,
+    pub(crate) options: OptimizeOptions,
 }
 
-fn search(a: &SearchArgs) -> Result<Search> {
+pub(crate) fn search(a: &SearchArgs) -> Result<Search> {
     let surrogate = crate::surrogate::load(&a.model)?;
     let library = Library::shipped()?;
     let options = OptimizeOptions {
@@ -133,7 +133,7 @@ fn search(a: &SearchArgs) -> Result<Search> {
 
 /// The design file of an optimum: the design vector with the AoA, the prediction, and where
 /// it came from.
-fn design_file(o: &Optimum, objective: &Objective, s: &Search) -> DesignFile {
+pub(crate) fn design_file(o: &Optimum, objective: &Objective, s: &Search) -> DesignFile {
     let mut d = DesignFile::new(o.params.clone());
     d.name = Some(format!("optimum at {:.1} deg", o.aoa_deg));
     let p = o.prediction;

@@ -22,6 +22,13 @@ pub struct TrainArgs<'a> {
     pub seed: u64,
 }
 
+impl<'a> TrainArgs<'a> {
+    /// `glidewright train`'s defaults (the paper's recipe with cosine decay) on `data`, into `out`.
+    pub fn defaults(data: &'a Path, out: &'a Path) -> TrainArgs<'a> {
+        TrainArgs { data, out, epochs: 200, lr: 0.1, schedule: "cosine", members: 5, hidden: "64,64,64", seed: 1 }
+    }
+}
+
 pub fn train(a: &TrainArgs) -> Result<()> {
     let csv = a.data.join("cfd.csv");
     let bytes = std::fs::read(&csv).with_context(|| format!("reading {}", csv.display()))?;

@@ -1,7 +1,7 @@
 //! Deforming the rest mesh: the per-frame cost of a handle drag and of a full design change.
 #![allow(missing_docs)] // criterion_group! generates an undocumented function
 use criterion::{criterion_group, criterion_main, Criterion};
-use glidewright_hull::{Ellipsoid, ShapeSpace, PARAMS};
+use glidewright_hull::{validity, Ellipsoid, Library, ShapeSpace, PARAMS};
 
 fn deform(c: &mut Criterion) {
     // resolution 11: 110 stations x 88 points + 2 poles = 9682 vertices (~10k).
@@ -19,5 +19,18 @@ fn deform(c: &mut Criterion) {
     });
 }
 
-criterion_group!(benches, deform);
+/// The validity check of a designer hull (5122 vertices), in full and geometry-only (what a
+/// handle drag runs every frame).
+fn validity(c: &mut Criterion) {
+    let space = ShapeSpace::default();
+    let library = Library::shipped().expect("shipped library");
+    let mesh = space.deform_unchecked(&library.get("seaglider").expect("seaglider").params);
+    let n = mesh.positions.len();
+    c.bench_function(&format!("validity check, seaglider, {n} vertices"), |b| b.iter(|| validity::check(std::hint::black_box(&mesh))));
+    c.bench_function(&format!("validity check_moved (geometry only), {n} vertices"), |b| {
+        b.iter(|| validity::check_moved(std::hint::black_box(&mesh)))
+    });
+}
+
+criterion_group!(benches, deform, validity);
 criterion_main!(benches);

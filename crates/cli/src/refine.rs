@@ -1,0 +1,205 @@
+//! `glidewright refine`: the optimise-verify-retrain loop of issue 6, one step per call.
+//!
+//! A round is the optimum at each angle under the model of its day, as design files in
+//! `DESIGNS/round-N/` and as `design` jobs at the front of the data set's manifest, so the
+//! background campaign verifies them in OpenFOAM before anything else (and, like every row,
+//! resumably). Each call reports every round (predicted against CFD, the paper's Table I) and,
+//! once the latest round is all verified, retrains the surrogate on the data set (which now
+//! holds those designs) and proposes the next round. The report's first round is the table
+//! before, each later one a table after a retraining.
+//!
+//! Verification rides on the campaign rather than running OpenFOAM here: the campaign owns the
+//! data set (one writer, the runner's lock), survives a killed session, and spends the cores.
+
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+
+use anyhow::{Context, Result};
+use glidewright_cfd::dataset::{read_failures, read_rows, DataRow};
+use glidewright_cfd::runner::{Manifest, ShapeJob};
+use glidewright_design::{optimize, Objective};
+use glidewright_hull::DesignFile;
+use serde_json::Value;
+
+use crate::optimize::{design_file, search, SearchArgs};
+
+/// Options of `glidewright refine`.
+#[derive(clap::Args)]
+pub struct RefineArgs {
+    /// Angles of the rounds' optima (deg), comma-separated: the paper's Table I angles.
+    #[arg(long, allow_hyphen_values = true, default_value = "0,4,6,9")]
+    aoa: String,
+    /// The data set (its manifest.json, cfd.csv, failures.csv).
+    #[arg(long, default_value = "models/dataset")]
+    data: PathBuf,
+    /// Where the rounds' design files go (round-1/, round-2/, ...).
+    #[arg(long, default_value = "models/dataset/designs")]
+    designs: PathBuf,
+    /// The report (markdown), rewritten on every call.
+    #[arg(long, default_value = "docs/data/refine.md")]
+    report: PathBuf,
+    /// Report only: neither retrain nor propose a round.
+    #[arg(long)]
+    report_only: bool,
+    #[command(flatten)]
+    search: SearchArgs,
+}
+
+/// A round's design files, in angle order.
+fn round_designs(dir: &Path) -> Result<Vec<(PathBuf, DesignFile)>> {
+    let mut files: Vec<PathBuf> = std::fs::read_dir(dir)?
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| p.extension().is_some_and(|x| x == "json"))
+        .collect();
+    files.sort();
+    let mut designs: Vec<(PathBuf, DesignFile)> = files.into_iter().map(|p| Ok((p.clone(), crate::shapes::read_design(&p)?))).collect::<Result<_>>()?;
+    designs.sort_by(|a, b| aoa_of(&a.1).total_cmp(&aoa_of(&b.1)));
+    Ok(designs)
+}
+
+fn aoa_of(d: &DesignFile) -> f64 {
+    d.extra.get("aoa_deg").and_then(Value::as_f64).unwrap_or(f64::NAN)
+}
+
+/// The manifest job id of round `round`'s design at `aoa`.
+fn job_id(round: usize, aoa: f64) -> String {
+    let sign = if aoa < 0.0 { 'm' } else { 'p' };
+    format!("design-r{round}-aoa{sign}{:.1}", aoa.abs())
+}
+
+/// The existing rounds, numbered from 1.
+fn rounds(designs: &Path) -> Result<Vec<usize>> {
+    let mut n: Vec<usize> = match std::fs::read_dir(designs) {
+        Ok(entries) => entries.filter_map(|e| e.ok()?.file_name().to_str()?.strip_prefix("round-")?.parse().ok()).collect(),
+        Err(_) => Vec::new(),
+    };
+    n.sort_unstable();
+    Ok(n)
+}
+
+/// The L/D of the converged base-shape row `id` at `aoa`, if the data set has it.
+fn base_ld(rows: &[DataRow], aoa: f64, keep: impl Fn(&DataRow) -> bool) -> Option<(f64, String)> {
+    let sign = if aoa < 0.0 { -1.0 } else { 1.0 };
+    rows.iter()
+        .filter(|r| r.source == "base" && r.converged && (r.aoa_deg - aoa).abs() < 1e-6 && keep(r))
+        .map(|r| (r.cl / r.cd, r.shape_id.trim_start_matches("base-").to_string()))
+        .max_by(|a, b| (sign * a.0).total_cmp(&(sign * b.0)))
+}
+
+/// The report of all rounds, and whether the latest is fully verified (or failed).
+fn report(a: &RefineArgs, rounds: &[usize]) -> Result<(String, bool)> {
+    let rows = read_rows(&a.data.join("cfd.csv")).unwrap_or_default();
+    let failures = read_failures(&a.data.join("failures.csv")).unwrap_or_default();
+    let mut text = String::from(
+        "# Optimise, verify with OpenFOAM, retrain: the loop\n\nWritten by `glidewright refine` (each call reports, \
+         and once a round is verified retrains and proposes the next). A round is the optimum at each angle \
+         under the model of its day; the campaign verifies it at the data set's mesh level. Error = \
+         (predicted - CFD) / |CFD|; bar: within 10 %. Baselines: the data set's base-shape rows at that angle.\n",
+    );
+    let mut latest_done = true;
+    for &round in rounds {
+        let designs = round_designs(&a.designs.join(format!("round-{round}")))?;
+        let model = designs.first().and_then(|(_, d)| d.extra.get("model")).and_then(|m| m["weights_fnv64"].as_str()).unwrap_or("?");
+        let _ = write!(
+            text,
+            "\n## Round {round} (model {model})\n\n| AoA (deg) | predicted L/D | CFD L/D | error | CFD vs torpedo | CFD vs best base shape |\n|---|---|---|---|---|---|\n"
+        );
+        let mut done = true;
+        for (_, d) in &designs {
+            let aoa = aoa_of(d);
+            let predicted = d.extra.get("predicted").and_then(|p| p["ld"].as_f64()).unwrap_or(f64::NAN);
+            let id = job_id(round, aoa);
+            let row = rows.iter().find(|r| r.shape_id == id && (r.aoa_deg - aoa).abs() < 1e-6);
+            let failed = failures.iter().find(|f| f.0 == id && (f.1 - aoa).abs() < 1e-6);
+            let cells = match (row, failed) {
+                (Some(r), _) => {
+                    let cfd = r.cl / r.cd;
+                    let torpedo = base_ld(&rows, aoa, |b| b.shape_id == "base-myring_torpedo");
+                    let best = base_ld(&rows, aoa, |_| true);
+                    format!(
+                        "{cfd:.2}{} | {:+.1} % | {} | {}",
+                        if r.converged { "" } else { " (unsettled)" },
+                        100.0 * (predicted - cfd) / cfd.abs(),
+                        torpedo.map_or("no row".into(), |(t, _)| format!("{:.2}x", cfd / t)),
+                        best.map_or("no row".into(), |(b, n)| format!("{:.2}x ({n})", cfd / b)),
+                    )
+                }
+                (None, Some(f)) => format!("failed: {} | | |", f.2),
+                (None, None) => {
+                    done = false;
+                    "pending (the campaign runs it first) | | |".into()
+                }
+            };
+            let _ = writeln!(text, "| {aoa} | {predicted:.2} | {cells} |");
+        }
+        latest_done = done;
+    }
+    Ok((text, latest_done))
+}
+
+/// Proposes round `round`: an optimum per angle under the current model, as design files and
+/// as jobs at the front of the manifest.
+fn propose(a: &RefineArgs, round: usize) -> Result<usize> {
+    let angles: Vec<f64> = a.aoa.split(',').map(|s| s.trim().parse::<f64>()).collect::<Result<_, _>>().with_context(|| format!("--aoa must be comma-separated degrees, not '{}'", a.aoa))?;
+    let s = search(&a.search)?;
+    let dir = a.designs.join(format!("round-{round}"));
+    std::fs::create_dir_all(&dir).with_context(|| format!("creating {}", dir.display()))?;
+    let manifest_path = a.data.join("manifest.json");
+    let mut manifest = Manifest::from_json(&std::fs::read_to_string(&manifest_path).with_context(|| format!("reading {}", manifest_path.display()))?)?;
+    let mut jobs = Vec::new();
+    for &aoa in &angles {
+        let objective = Objective::Aoa(aoa);
+        let o = optimize(&s.design, &s.surrogate, objective, s.options.clone())?;
+        let file = design_file(&o, &objective, &s);
+        std::fs::write(dir.join(format!("aoa_{aoa:+06.2}.json")), file.to_json())?;
+        eprintln!("round {round}: optimum at {aoa} deg, predicted L/D {:.3}", o.prediction.ld);
+        jobs.push(ShapeJob { id: job_id(round, aoa), source: "design".into(), params: Some(o.params.clone()), stl: None, angles: Some(vec![aoa]) });
+    }
+    let added = jobs.len();
+    manifest.shapes.retain(|j| !jobs.iter().any(|n| n.id == j.id));
+    jobs.append(&mut manifest.shapes);
+    manifest.shapes = jobs;
+    manifest.check()?;
+    std::fs::write(&manifest_path, serde_json::to_string_pretty(&manifest)?).with_context(|| format!("writing {}", manifest_path.display()))?;
+    Ok(added)
+}
+
+pub fn run(a: &RefineArgs) -> Result<()> {
+    let mut have = rounds(&a.designs)?;
+    let (mut text, latest_done) = report(a, &have)?;
+    if !a.report_only && latest_done {
+        if let Some(&last) = have.last() {
+            eprintln!("round {last} is verified: retraining on the data set ...");
+            crate::surrogate::train(&crate::surrogate::TrainArgs::defaults(&a.data, &a.search.model))?;
+        }
+        let round = have.last().map_or(1, |r| r + 1);
+        let added = propose(a, round)?;
+        println!(
+            "round {round}: {added} designs added to the front of {}; restart the campaign (scripts/campaign --stop; \
+             scripts/campaign) so it runs them first, then call refine again",
+            a.data.join("manifest.json").display()
+        );
+        have.push(round);
+        text = report(a, &have)?.0;
+    } else if !latest_done {
+        println!("the latest round is not verified yet: the campaign runs its designs first");
+    }
+    print!("{text}");
+    if let Some(dir) = a.report.parent() {
+        std::fs::create_dir_all(dir)?;
+    }
+    std::fs::write(&a.report, text).with_context(|| format!("writing {}", a.report.display()))?;
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn job_ids_are_manifest_safe_and_distinct() {
+        let ids: Vec<String> = [-4.0, 0.0, 4.0, 9.5].iter().map(|&a| job_id(2, a)).collect();
+        assert_eq!(ids, ["design-r2-aoam4.0", "design-r2-aoap0.0", "design-r2-aoap4.0", "design-r2-aoap9.5"]);
+        assert!(ids.iter().all(|id| id.chars().all(|c| c.is_ascii_alphanumeric() || "_-.".contains(c))));
+    }
+}

@@ -1,0 +1,74 @@
+//! `glidewright refine` on a copy of the data set: a round is proposed at the front of the
+//! manifest, reported pending, and once its rows are in the data set it is reported against
+//! them, the model is retrained and the next round proposed.
+use std::path::Path;
+use std::process::Command;
+
+fn refine(dir: &Path) -> String {
+    let out = Command::new(env!("CARGO_BIN_EXE_glidewright"))
+        .args(["refine", "--aoa", "0,9", "--evals", "300", "--restarts", "0"])
+        .arg("--data")
+        .arg(dir)
+        .arg("--designs")
+        .arg(dir.join("designs"))
+        .arg("--report")
+        .arg(dir.join("refine.md"))
+        .arg("--model")
+        .arg(dir.join("models"))
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    String::from_utf8(out.stdout).unwrap()
+}
+
+fn front_ids(dir: &Path) -> Vec<String> {
+    let m: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(dir.join("manifest.json")).unwrap()).unwrap();
+    m["shapes"].as_array().unwrap().iter().take(3).map(|s| s["id"].as_str().unwrap().to_string()).collect()
+}
+
+#[test]
+fn a_round_is_proposed_verified_reported_and_followed_by_the_next() {
+    let root = concat!(env!("CARGO_MANIFEST_DIR"), "/../../models/");
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = tmp.path();
+    std::fs::create_dir(dir.join("models")).unwrap();
+    for f in ["surrogate.json", "surrogate.safetensors"] {
+        std::fs::copy(format!("{root}{f}"), dir.join("models").join(f)).unwrap();
+    }
+    for f in ["manifest.json", "cfd.csv"] {
+        std::fs::copy(format!("{root}dataset/{f}"), dir.join(f)).unwrap();
+    }
+    let first = refine(dir);
+    assert!(first.contains("round 1: 2 designs added"), "{first}");
+    assert_eq!(&front_ids(dir)[..2], ["design-r1-aoap0.0", "design-r1-aoap9.0"]);
+    assert!(first.contains("| 9 |") && first.contains("pending"), "{first}");
+    // Again before the campaign ran them: nothing new is proposed.
+    let again = refine(dir);
+    assert!(again.contains("not verified yet") && !again.contains("Round 2"), "{again}");
+
+    // Stand in for the campaign: rows for the two designs, copied from converged rows of the
+    // data set with the designs' ids and angles (the loop's bookkeeping is what is tested).
+    let csv = std::fs::read_to_string(dir.join("cfd.csv")).unwrap();
+    let header: Vec<&str> = csv.lines().next().unwrap().split(',').collect();
+    let col = |name: &str| header.iter().position(|h| *h == name).unwrap();
+    let template: Vec<&str> = csv.lines().nth(1).unwrap().split(',').collect();
+    let mut text = csv.clone();
+    for (id, aoa) in [("design-r1-aoap0.0", "0"), ("design-r1-aoap9.0", "9")] {
+        let mut row: Vec<String> = template.iter().map(|s| s.to_string()).collect();
+        row[col("shape_id")] = id.into();
+        row[col("source")] = "design".into();
+        row[col("aoa_deg")] = aoa.into();
+        text.push_str(&row.join(","));
+        text.push('\n');
+    }
+    std::fs::write(dir.join("cfd.csv"), text).unwrap();
+
+    let weights_before = std::fs::read(dir.join("models/surrogate.safetensors")).unwrap();
+    let next = refine(dir);
+    assert!(next.contains("round 2: 2 designs added"), "{next}");
+    assert!(next.contains("## Round 1") && next.contains("## Round 2"), "{next}");
+    assert!(next.contains(" %"), "round 1 is reported against its CFD rows: {next}");
+    assert_ne!(std::fs::read(dir.join("models/surrogate.safetensors")).unwrap(), weights_before, "no retraining");
+    assert_eq!(&front_ids(dir)[..2], ["design-r2-aoap0.0", "design-r2-aoap9.0"]);
+    assert!(std::fs::read_to_string(dir.join("refine.md")).unwrap().contains("## Round 2"));
+}
