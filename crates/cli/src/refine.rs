@@ -157,6 +157,28 @@ fn propose(a: &RefineArgs, round: usize) -> Result<usize> {
     }
     let added = jobs.len();
     manifest.shapes.retain(|j| !jobs.iter().any(|n| n.id == j.id));
+    // The baselines at these angles: the torpedo, and the base shape with the best CFD L/D at
+    // the nearest angle the data set has, get the round's angles and run right after it.
+    let rows = read_rows(&a.data.join("cfd.csv")).unwrap_or_default();
+    let mut baselines = vec!["base-myring_torpedo".to_string()];
+    for &aoa in &angles {
+        if let Some(nearest) = rows.iter().filter(|r| r.source == "base").map(|r| r.aoa_deg).min_by(|x, y| (x - aoa).abs().total_cmp(&(y - aoa).abs())) {
+            if let Some((_, name)) = base_ld(&rows, nearest, |_| true) {
+                baselines.push(format!("base-{name}"));
+            }
+        }
+    }
+    let default_angles = manifest.angles.clone();
+    let mut front = Vec::new();
+    for id in baselines {
+        if let Some(k) = manifest.shapes.iter().position(|j| j.id == id) {
+            let mut job = manifest.shapes.remove(k);
+            let list = job.angles.get_or_insert_with(|| default_angles.clone());
+            list.extend(angles.iter().filter(|a| !list.contains(a)).collect::<Vec<_>>());
+            front.push(job);
+        }
+    }
+    jobs.append(&mut front);
     jobs.append(&mut manifest.shapes);
     manifest.shapes = jobs;
     manifest.check()?;
