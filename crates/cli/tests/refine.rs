@@ -35,9 +35,13 @@ fn a_round_is_proposed_verified_reported_and_followed_by_the_next() {
     for f in ["surrogate.json", "surrogate.safetensors"] {
         std::fs::copy(format!("{root}{f}"), dir.join("models").join(f)).unwrap();
     }
-    for f in ["manifest.json", "cfd.csv"] {
-        std::fs::copy(format!("{root}dataset/{f}"), dir.join(f)).unwrap();
-    }
+    // The data set without the real loop's rounds, so this one starts from round 1.
+    let mut manifest: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(format!("{root}dataset/manifest.json")).unwrap()).unwrap();
+    manifest["shapes"].as_array_mut().unwrap().retain(|j| j["source"] != "design");
+    std::fs::write(dir.join("manifest.json"), manifest.to_string()).unwrap();
+    let csv = std::fs::read_to_string(format!("{root}dataset/cfd.csv")).unwrap();
+    let kept: Vec<&str> = csv.lines().filter(|l| l.split(',').nth(1) != Some("design")).collect();
+    std::fs::write(dir.join("cfd.csv"), kept.join("\n") + "\n").unwrap();
     let first = refine(dir);
     assert!(first.contains("round 1: 2 designs added"), "{first}");
     assert_eq!(&front_ids(dir)[..2], ["design-r1-aoap0.0", "design-r1-aoap9.0"]);
