@@ -336,7 +336,9 @@ async function main() {
       dragTo = null;
       showPrediction(designer);
       designer.render();
-      window.glidewrightDragFrames.push(performance.now() - t0);
+      const times = window.glidewrightDragFrames;
+      times.push(performance.now() - t0);
+      if (times.length > 1000) times.shift();
       dirty = false; window.glidewrightFrames = (window.glidewrightFrames || 0) + 1;
     } else if (dirty) { designer.render(); dirty = false; window.glidewrightFrames = (window.glidewrightFrames || 0) + 1; }
     requestAnimationFrame(frame);

@@ -205,7 +205,7 @@ pub fn check_moved(mesh: &TriMesh) -> Result<(), Invalid> {
         return Err(Invalid::NonFinite(i));
     }
     let v = mesh.signed_volume();
-    if !(v > 0.0) {
+    if v.is_nan() || v <= 0.0 {
         return Err(Invalid::NonPositiveVolume(v));
     }
     if let Some((a, b)) = find_self_intersection(mesh) {
