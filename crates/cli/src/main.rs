@@ -151,7 +151,8 @@ fn main() {
             members,
             hidden: &hidden,
             seed,
-        }),
+        })
+        .map(|report| print!("{report}")),
         Command::Eval { model } => surrogate::eval(&model),
         Command::Simulate(args) => simulate::run(&args),
         Command::GliderSim(args) => glider_sim::run(&args),

@@ -192,7 +192,9 @@ pub fn run(a: &RefineArgs) -> Result<()> {
     if !a.report_only && latest_done {
         if let Some(&last) = have.last() {
             eprintln!("round {last} is verified: retraining on the data set ...");
-            crate::surrogate::train(&crate::surrogate::TrainArgs::defaults(&a.data, &a.search.model))?;
+            let report = crate::surrogate::train(&crate::surrogate::TrainArgs::defaults(&a.data, &a.search.model))?;
+            let held_out = report.lines().find(|l| l.starts_with("| network")).unwrap_or_default();
+            eprintln!("retrained: held-out R^2 Cd, Cl, Cm and L/D error {held_out}");
         }
         let round = have.last().map_or(1, |r| r + 1);
         let added = propose(a, round)?;

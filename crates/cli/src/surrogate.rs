@@ -29,7 +29,8 @@ impl<'a> TrainArgs<'a> {
     }
 }
 
-pub fn train(a: &TrainArgs) -> Result<()> {
+/// Trains, writes the model and its report into `a.out`, and returns the report.
+pub fn train(a: &TrainArgs) -> Result<String> {
     let csv = a.data.join("cfd.csv");
     let bytes = std::fs::read(&csv).with_context(|| format!("reading {}", csv.display()))?;
     let rows = dataset::read_rows(&csv)?;
@@ -70,8 +71,7 @@ pub fn train(a: &TrainArgs) -> Result<()> {
     );
     let report = train::report(&t, &opts, rows.len(), &command);
     std::fs::write(a.out.join("surrogate-report.md"), &report)?;
-    print!("{report}");
-    Ok(())
+    Ok(report)
 }
 
 /// Loads `surrogate.json` and `surrogate.safetensors` from the folder `model`.
