@@ -120,7 +120,10 @@ fn report(a: &RefineArgs, rounds: &[usize]) -> Result<(String, bool)> {
                         "{cfd:.2}{} | {:+.1} % | {} | {}",
                         if r.converged { "" } else { " (unsettled)" },
                         100.0 * (predicted - cfd) / cfd.abs(),
-                        torpedo.map_or("no row".into(), |(t, _)| format!("{:.2}x", cfd / t)),
+                        torpedo.map_or("no row".into(), |(t, _)| {
+                            // At zero lift a ratio says nothing.
+                            if t.abs() < 0.1 { format!("torpedo L/D {t:.3}") } else { format!("{:.2}x", cfd / t) }
+                        }),
                         best.map_or("no row".into(), |(b, n)| format!("{:.2}x ({n})", cfd / b)),
                     )
                 }
