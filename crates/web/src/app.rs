@@ -258,7 +258,7 @@ impl App {
         self.begin_preview();
         let space = self.design_space.shape_space();
         let mesh = space.deform_unchecked(&params);
-        self.invalid = validity::check_moved(&mesh).err().map(|e| format!("this hull is not valid: {e}"));
+        self.invalid = fold_reason(&mesh);
         self.design = Design { params, weights: None };
         self.mesh = mesh;
         Ok(())
@@ -311,7 +311,7 @@ impl App {
         self.previewing = false;
         let Some((design, aoa)) = self.history.pop() else { return false };
         self.mesh = self.space().deform_unchecked(&design.params);
-        self.invalid = validity::check_moved(&self.mesh).err().map(|e| format!("this hull is not valid: {e}"));
+        self.invalid = fold_reason(&self.mesh);
         self.design = design;
         self.aoa_deg = aoa;
         true
@@ -570,6 +570,12 @@ fn view(aoa_deg: f64, p: &glidewright_surrogate::Prediction) -> PredictionView {
         ld_std: p.ld_std,
         confident: p.ld_std <= 0.1 * p.ld.abs().max(1.0),
     }
+}
+
+/// Why a moved rest mesh (a drag, an undo) is not a valid hull, for the page; the topology
+/// cannot have changed, so only its geometry is checked.
+fn fold_reason(mesh: &TriMesh) -> Option<String> {
+    validity::check_moved(mesh).err().map(|e| format!("this hull is not valid: {e}"))
 }
 
 /// Hull frame (x aft, y starboard, z up) to the viewer's (y up).
