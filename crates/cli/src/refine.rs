@@ -15,13 +15,14 @@ use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result};
-use glidewright_cfd::dataset::{read_failures, read_rows, DataRow};
+use glidewright_cfd::dataset::{read_failures, read_rows};
 use glidewright_cfd::runner::{Manifest, ShapeJob};
 use glidewright_design::{optimize, Objective};
 use glidewright_hull::DesignFile;
 use serde_json::Value;
 
 use crate::optimize::{design_file, search, SearchArgs};
+use crate::verify::{best_base_ld, ratio_to, tube_holders};
 
 /// Options of `glidewright refine`.
 #[derive(clap::Args)]
@@ -77,24 +78,16 @@ fn rounds(designs: &Path) -> Result<Vec<usize>> {
     Ok(n)
 }
 
-/// The L/D of the converged base-shape row `id` at `aoa`, if the data set has it.
-fn base_ld(rows: &[DataRow], aoa: f64, keep: impl Fn(&DataRow) -> bool) -> Option<(f64, String)> {
-    let sign = if aoa < 0.0 { -1.0 } else { 1.0 };
-    rows.iter()
-        .filter(|r| r.source == "base" && r.converged && (r.aoa_deg - aoa).abs() < 1e-6 && keep(r))
-        .map(|r| (r.cl / r.cd, r.shape_id.trim_start_matches("base-").to_string()))
-        .max_by(|a, b| (sign * a.0).total_cmp(&(sign * b.0)))
-}
-
 /// The report of all rounds, and whether the latest is fully verified (or failed).
 fn report(a: &RefineArgs, rounds: &[usize]) -> Result<(String, bool)> {
     let rows = read_rows(&a.data.join("cfd.csv")).unwrap_or_default();
     let failures = read_failures(&a.data.join("failures.csv")).unwrap_or_default();
+    let holders = tube_holders(&rows);
     let mut text = String::from(
         "# Optimise, verify with OpenFOAM, retrain: the loop\n\nWritten by `glidewright refine` (each call reports, \
          and once a round is verified retrains and proposes the next). A round is the optimum at each angle \
          under the model of its day; the campaign verifies it at the data set's mesh level. Error = \
-         (predicted - CFD) / |CFD|; bar: within 10 %. Baselines: the data set's base-shape rows at that angle.\n",
+         (predicted - CFD) / |CFD|; bar: within 10 %. Baselines: the data set's base-shape rows at that angle; the fair rivals are the base shapes that hold the tube, as every optimum must (0.8 x 0.11 m).\n",
     );
     let mut latest_done = true;
     for &round in rounds {
@@ -102,7 +95,7 @@ fn report(a: &RefineArgs, rounds: &[usize]) -> Result<(String, bool)> {
         let model = designs.first().and_then(|(_, d)| d.extra.get("model")).and_then(|m| m["weights_fnv64"].as_str()).unwrap_or("?");
         let _ = write!(
             text,
-            "\n## Round {round} (model {model})\n\n| AoA (deg) | predicted L/D | CFD L/D | error | CFD vs torpedo | CFD vs best base shape |\n|---|---|---|---|---|---|\n"
+            "\n## Round {round} (model {model})\n\n| AoA (deg) | predicted L/D | CFD L/D | error | CFD vs torpedo | CFD vs best base shape | vs best base shape holding the tube |\n|---|---|---|---|---|---|---|\n"
         );
         let mut done = true;
         for (_, d) in &designs {
@@ -114,23 +107,19 @@ fn report(a: &RefineArgs, rounds: &[usize]) -> Result<(String, bool)> {
             let cells = match (row, failed) {
                 (Some(r), _) => {
                     let cfd = r.cl / r.cd;
-                    let torpedo = base_ld(&rows, aoa, |b| b.shape_id == "base-myring_torpedo");
-                    let best = base_ld(&rows, aoa, |_| true);
                     format!(
-                        "{cfd:.2}{} | {:+.1} % | {} | {}",
+                        "{cfd:.2}{} | {:+.1} % | {} | {} | {}",
                         if r.converged { "" } else { " (unsettled)" },
                         100.0 * (predicted - cfd) / cfd.abs(),
-                        torpedo.map_or("no row".into(), |(t, _)| {
-                            // At zero lift a ratio says nothing.
-                            if t.abs() < 0.1 { format!("torpedo L/D {t:.3}") } else { format!("{:.2}x", cfd / t) }
-                        }),
-                        best.map_or("no row".into(), |(b, n)| format!("{:.2}x ({n})", cfd / b)),
+                        ratio_to(cfd, best_base_ld(&rows, aoa, |b| b.shape_id == "base-myring_torpedo"), false),
+                        ratio_to(cfd, best_base_ld(&rows, aoa, |_| true), true),
+                        ratio_to(cfd, best_base_ld(&rows, aoa, |b| holders.contains(&b.shape_id)), true),
                     )
                 }
-                (None, Some(f)) => format!("failed: {} | | |", f.2),
+                (None, Some(f)) => format!("failed: {} | | | |", f.2),
                 (None, None) => {
                     done = false;
-                    "pending (the campaign runs it first) | | |".into()
+                    "pending (the campaign runs it first) | | | |".into()
                 }
             };
             let _ = writeln!(text, "| {aoa} | {predicted:.2} | {cells} |");
@@ -160,15 +149,21 @@ fn propose(a: &RefineArgs, round: usize) -> Result<usize> {
     }
     let added = jobs.len();
     manifest.shapes.retain(|j| !jobs.iter().any(|n| n.id == j.id));
-    // The baselines at these angles: the torpedo, and the base shape with the best CFD L/D at
-    // the nearest angle the data set has, get the round's angles and run right after it.
+    // The baselines at these angles: the torpedo, the base shape with the best CFD L/D at the
+    // nearest angle the data set has, and every base shape that holds the tube (the optima's
+    // fair rivals) get the round's angles and run right after it.
     let rows = read_rows(&a.data.join("cfd.csv")).unwrap_or_default();
     let mut baselines = vec!["base-myring_torpedo".to_string()];
     for &aoa in &angles {
         if let Some(nearest) = rows.iter().filter(|r| r.source == "base").map(|r| r.aoa_deg).min_by(|x, y| (x - aoa).abs().total_cmp(&(y - aoa).abs())) {
-            if let Some((_, name)) = base_ld(&rows, nearest, |_| true) {
+            if let Some((_, name)) = best_base_ld(&rows, nearest, |_| true) {
                 baselines.push(format!("base-{name}"));
             }
+        }
+    }
+    for id in tube_holders(&rows) {
+        if !baselines.contains(&id) {
+            baselines.push(id);
         }
     }
     let default_angles = manifest.angles.clone();

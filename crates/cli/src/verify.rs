@@ -1,11 +1,14 @@
 //! `glidewright verify`: optimal designs back through OpenFOAM, the paper's Table I done with
 //! CFD instead of a wind tunnel.
 
+use std::collections::BTreeSet;
 use std::fmt::Write as _;
 use std::path::PathBuf;
 
 use anyhow::{bail, Context, Result};
-use glidewright_cfd::{campaign::DATASET_LEVEL, dataset};
+use glidewright_cfd::campaign::DATASET_LEVEL;
+use glidewright_cfd::dataset::{self, DataRow};
+use glidewright_design::{tube_violation, Tube};
 use glidewright_hull::ShapeSpace;
 use serde_json::{json, Value};
 
@@ -33,25 +36,47 @@ pub struct VerifyArgs {
     physics: PhysicsArgs,
 }
 
-/// L/D by CFD of the base shapes at `aoa` in the data set: (torpedo, best base shape and its
-/// name), where the data set has that angle.
-fn baselines(rows: &[dataset::DataRow], aoa: f64) -> (Option<f64>, Option<(f64, String)>) {
-    let at: Vec<&dataset::DataRow> = rows.iter().filter(|r| r.source == "base" && (r.aoa_deg - aoa).abs() < 1e-6 && r.converged).collect();
-    let torpedo = at.iter().find(|r| r.shape_id == "base-myring_torpedo").map(|r| r.cl / r.cd);
+/// The best L/D by CFD among the converged base-shape rows at `aoa` that `keep` accepts, with
+/// the shape's name (a rising glide's best below zero AoA is its most negative).
+pub(crate) fn best_base_ld(rows: &[DataRow], aoa: f64, keep: impl Fn(&DataRow) -> bool) -> Option<(f64, String)> {
     let sign = if aoa < 0.0 { -1.0 } else { 1.0 };
-    let best = at
-        .iter()
-        .max_by(|a, b| (sign * a.cl / a.cd).total_cmp(&(sign * b.cl / b.cd)))
-        .map(|r| (r.cl / r.cd, r.shape_id.trim_start_matches("base-").to_string()));
-    (torpedo, best)
+    rows.iter()
+        .filter(|r| r.source == "base" && r.converged && (r.aoa_deg - aoa).abs() < 1e-6 && keep(r))
+        .map(|r| (r.cl / r.cd, r.shape_id.trim_start_matches("base-").to_string()))
+        .max_by(|a, b| (sign * a.0).total_cmp(&(sign * b.0)))
+}
+
+/// The base shapes among `rows` whose hulls hold the default hardware tube, as every optimum
+/// must: the fair base shapes to beat. Most do not (the winged ones are too thin).
+pub(crate) fn tube_holders(rows: &[DataRow]) -> BTreeSet<String> {
+    let space = ShapeSpace::default();
+    let mut seen = BTreeSet::new();
+    let mut holders = BTreeSet::new();
+    for r in rows.iter().filter(|r| r.source == "base") {
+        if seen.insert(r.shape_id.as_str()) && tube_violation(space.deform_unchecked(&r.params).positions.as_flattened(), &Tube::default()) == 0.0 {
+            holders.insert(r.shape_id.clone());
+        }
+    }
+    holders
+}
+
+/// A ratio of CFD L/D to a baseline's, or why there is none (at zero lift a ratio says nothing).
+pub(crate) fn ratio_to(cfd: f64, base: Option<(f64, String)>, named: bool) -> String {
+    match base {
+        None => "no CFD row at this angle".into(),
+        Some((b, n)) if b.abs() < 0.1 => format!("{n} L/D {b:.3}"),
+        Some((b, n)) if named => format!("{:.2}x ({n})", cfd / b),
+        Some((b, _)) => format!("{:.2}x", cfd / b),
+    }
 }
 
 pub fn run(a: &VerifyArgs) -> Result<()> {
     let level = parse_level(&a.level)?;
     let rows = dataset::read_rows(&a.data.join("cfd.csv")).unwrap_or_default();
     let space = ShapeSpace::default();
+    let holders = tube_holders(&rows);
     let mut table = String::from(
-        "| design | AoA (deg) | predicted L/D | CFD L/D | error | cells | CFD vs torpedo | CFD vs best base shape |\n|---|---|---|---|---|---|---|---|\n",
+        "| design | AoA (deg) | predicted L/D | CFD L/D | error | cells | CFD vs torpedo | CFD vs best base shape | vs best base shape holding the tube |\n|---|---|---|---|---|---|---|---|---|\n",
     );
     for path in &a.designs {
         let design = crate::shapes::read_design(path)?;
@@ -68,26 +93,29 @@ pub fn run(a: &VerifyArgs) -> Result<()> {
         };
         let cfd = cl / cd;
         let error = (predicted - cfd) / cfd.abs();
-        let (torpedo, best) = baselines(&rows, aoa);
+        let torpedo = best_base_ld(&rows, aoa, |r| r.shape_id == "base-myring_torpedo");
+        let best = best_base_ld(&rows, aoa, |_| true);
+        let best_tube = best_base_ld(&rows, aoa, |r| holders.contains(&r.shape_id));
         let line = json!({
             "design": path.display().to_string(), "aoa_deg": aoa, "predicted_ld": predicted, "cfd_ld": cfd,
             "error": error, "cd": cd, "cl": cl, "converged": r["converged"], "cells": result["cells"],
-            "vs_torpedo": torpedo.map(|t| cfd / t), "vs_best_base": best.as_ref().map(|(b, _)| cfd / b),
-            "best_base": best.as_ref().map(|(_, n)| n.clone()), "seconds": result["seconds"],
+            "vs_torpedo": torpedo.as_ref().map(|(t, _)| cfd / t), "vs_best_base": best.as_ref().map(|(b, _)| cfd / b),
+            "best_base": best.as_ref().map(|(_, n)| n.clone()), "vs_best_tube_base": best_tube.as_ref().map(|(b, _)| cfd / b),
+            "best_tube_base": best_tube.as_ref().map(|(_, n)| n.clone()), "seconds": result["seconds"],
         });
         if a.json {
             println!("{line}");
         }
-        let ratio = |v: Option<f64>| v.map_or("no CFD row at this angle".to_string(), |v| format!("{v:.2}x"));
         let _ = writeln!(
             table,
-            "| {} | {aoa} | {predicted:.2} | {cfd:.2}{} | {:+.1} % | {} | {} | {} |",
+            "| {} | {aoa} | {predicted:.2} | {cfd:.2}{} | {:+.1} % | {} | {} | {} | {} |",
             path.file_name().map_or(String::new(), |n| n.to_string_lossy().into_owned()),
             if r["converged"] == true { "" } else { " (unsettled)" },
             100.0 * error,
             result["cells"],
-            ratio(torpedo.map(|t| cfd / t)),
-            best.as_ref().map_or("no CFD row at this angle".to_string(), |(b, n)| format!("{:.2}x ({n})", cfd / b)),
+            ratio_to(cfd, torpedo, false),
+            ratio_to(cfd, best, true),
+            ratio_to(cfd, best_tube, true),
         );
     }
     if !a.json {

@@ -46,6 +46,16 @@ fn a_round_is_proposed_verified_reported_and_followed_by_the_next() {
     assert!(first.contains("round 1: 2 designs added"), "{first}");
     assert_eq!(&front_ids(dir)[..2], ["design-r1-aoap0.0", "design-r1-aoap9.0"]);
     assert!(first.contains("| 9 |") && first.contains("pending"), "{first}");
+    // The base shapes that hold the tube (the fair rivals) follow at the round's angles, ahead
+    // of the rest of the campaign.
+    let m: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(dir.join("manifest.json")).unwrap()).unwrap();
+    let jobs = m["shapes"].as_array().unwrap();
+    let at = |id: &str| jobs.iter().position(|j| j["id"] == id).unwrap();
+    let first_other = jobs.iter().position(|j| j["source"] != "design" && j["source"] != "base").unwrap();
+    for holder in ["base-sea_turtle", "base-ocean_sunfish", "base-boxfish", "base-cuttlefish"] {
+        assert!(at(holder) < first_other, "{holder} is not queued ahead");
+        assert!(jobs[at(holder)]["angles"].as_array().unwrap().iter().any(|a| a == 9.0), "{holder} lacks 9 deg");
+    }
     // Again before the campaign ran them: nothing new is proposed.
     let again = refine(dir);
     assert!(again.contains("not verified yet") && !again.contains("Round 2"), "{again}");

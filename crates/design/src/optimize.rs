@@ -185,11 +185,14 @@ pub struct OptimizeOptions {
     /// Standard deviations of the ensemble by which the objective doubts the model
     /// ([`Surrogate::cautious_ld`]); 0 trusts the mean.
     pub caution: f64,
+    /// Whether each restart doubles the population (IPOP); without, every run keeps the
+    /// first run's population and restarts are local searches from their screened starts.
+    pub ipop: bool,
 }
 
 impl Default for OptimizeOptions {
     fn default() -> Self {
-        OptimizeOptions { seed: 1, restarts: 4, max_evals: 3000, sigma0: 1.0, population: None, tol_ld: 1e-4, tube: Some(Tube::default()), caution: 1.0 }
+        OptimizeOptions { seed: 1, restarts: 4, max_evals: 3000, sigma0: 1.0, population: None, tol_ld: 1e-4, tube: Some(Tube::default()), caution: 1.0, ipop: true }
     }
 }
 
@@ -355,7 +358,8 @@ impl<'a> Optimizer<'a> {
             upper[n - 1] = max / AOA_SCALE;
             bounds = Some((lower, upper));
         }
-        let lambda = options.population.unwrap_or_else(|| Parameters::default_lambda(n)) << run.min(20);
+        let growth = if options.ipop { run.min(20) } else { 0 };
+        let lambda = options.population.unwrap_or_else(|| Parameters::default_lambda(n)) << growth;
         let cma = Options {
             seed: options.seed + run as u64,
             lambda: Some(lambda),

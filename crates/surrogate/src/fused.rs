@@ -169,12 +169,19 @@ enum Isa {
     /// x86-64 with AVX2 and FMA, detected at run time: only [`Isa::detect`] makes it.
     #[cfg(target_arch = "x86_64")]
     Avx2Fma,
+    /// x86-64 with AVX-512F, detected at run time: a 16-wide register per tile row, so the
+    /// tile is 8 rows high to keep as many multiply-adds in flight as the AVX2 tile.
+    #[cfg(target_arch = "x86_64")]
+    Avx512,
 }
 
 impl Isa {
     fn detect() -> Isa {
         #[cfg(target_arch = "x86_64")]
         {
+            if std::arch::is_x86_feature_detected!("avx512f") && std::arch::is_x86_feature_detected!("fma") {
+                return Isa::Avx512;
+            }
             if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma") {
                 return Isa::Avx2Fma;
             }
@@ -192,13 +199,16 @@ impl Isa {
             // the target features `dense_avx2_fma` is compiled with.
             #[cfg(target_arch = "x86_64")]
             Isa::Avx2Fma => unsafe { dense_avx2_fma::<NR, TANH>(x, k, w, b, n, out) },
+            // SAFETY: as above, for AVX-512F and FMA.
+            #[cfg(target_arch = "x86_64")]
+            Isa::Avx512 => unsafe { dense_avx512::<NR, TANH>(x, k, w, b, n, out) },
         }
     }
 }
 
 #[inline(never)]
 fn dense_baseline<const NR: usize, const TANH: bool>(x: &[f32], k: usize, w: &[f32], b: &[f32], n: usize, out: &mut [f32]) {
-    dense::<NR, TANH, false>(x, k, w, b, n, out)
+    dense::<MR, NR, TANH, false>(x, k, w, b, n, out)
 }
 
 #[cfg(target_arch = "x86_64")]
@@ -212,13 +222,20 @@ unsafe fn dense_avx2_fma<const NR: usize, const TANH: bool>(
     n: usize,
     out: &mut [f32],
 ) {
-    dense::<NR, TANH, true>(x, k, w, b, n, out)
+    dense::<MR, NR, TANH, true>(x, k, w, b, n, out)
 }
 
-/// `out = act(x W^T + b)` for `rows = x.len() / k` rows: `w` packed `[n / NR][k][NR]`, `out`
-/// row-major `rows x n`.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f,fma")]
+#[inline(never)]
+unsafe fn dense_avx512<const NR: usize, const TANH: bool>(x: &[f32], k: usize, w: &[f32], b: &[f32], n: usize, out: &mut [f32]) {
+    dense::<{ 2 * MR }, NR, TANH, true>(x, k, w, b, n, out)
+}
+
+/// `out = act(x W^T + b)` for `rows = x.len() / k` rows, in tiles of `TR` rows: `w` packed
+/// `[n / NR][k][NR]`, `out` row-major `rows x n`.
 #[inline(always)]
-fn dense<const NR: usize, const TANH: bool, const FMA: bool>(
+fn dense<const TR: usize, const NR: usize, const TANH: bool, const FMA: bool>(
     x: &[f32],
     k: usize,
     w: &[f32],
@@ -230,7 +247,12 @@ fn dense<const NR: usize, const TANH: bool, const FMA: bool>(
     for (blk, (wb, bb)) in w.chunks_exact(k * NR).zip(b.chunks_exact(NR)).enumerate() {
         let bb: &[f32; NR] = bb.try_into().expect("NR biases");
         let mut r = 0;
-        while r + MR <= rows {
+        while r + TR <= rows {
+            tile::<TR, NR, TANH, FMA>(&x[r * k..(r + TR) * k], k, wb, bb, &mut out[r * n..(r + TR) * n], n, blk * NR);
+            r += TR;
+        }
+        // The rest in tiles of MR rows where the main tile is taller (AVX-512), then singly.
+        while TR > MR && r + MR <= rows {
             tile::<MR, NR, TANH, FMA>(&x[r * k..(r + MR) * k], k, wb, bb, &mut out[r * n..(r + MR) * n], n, blk * NR);
             r += MR;
         }
@@ -338,6 +360,43 @@ mod tests {
         assert_eq!(tanh(0.0), 0.0);
         assert_eq!(tanh(30.0), 1.0);
         assert_eq!(tanh(-1e6), -1.0);
+    }
+
+    /// Every build this CPU can run gives the baseline build's outputs, for row counts that
+    /// use every tile height and the single-row rest.
+    #[test]
+    fn every_isa_matches_the_baseline() {
+        let (inputs, hidden, members) = (7, 20, 2);
+        let mut v = 0.37f32;
+        let mut next = || {
+            v = (v * 3.7 + 0.13).fract();
+            v - 0.5
+        };
+        let widths = [inputs, hidden, hidden, 3];
+        let layers: Vec<Vec<(Vec<f32>, Vec<f32>)>> = (0..members)
+            .map(|_| widths.windows(2).map(|d| ((0..d[0] * d[1]).map(|_| next()).collect(), (0..d[1]).map(|_| next()).collect())).collect())
+            .collect();
+        let f = Fused::new(&layers, &[0.1; 7], &[1.5; 7], &[0.2, 0.3, 0.4], &[2.0, 3.0, 4.0]);
+        #[allow(unused_mut)]
+        let mut isas = vec![Isa::Baseline];
+        #[cfg(target_arch = "x86_64")]
+        {
+            if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma") {
+                isas.push(Isa::Avx2Fma);
+            }
+            if std::arch::is_x86_feature_detected!("avx512f") && std::arch::is_x86_feature_detected!("fma") {
+                isas.push(Isa::Avx512);
+            }
+        }
+        for rows in [1, 3, 4, 8, 12, 13, 64, 77] {
+            let x: Vec<f32> = (0..rows * inputs).map(|_| 4.0 * next()).collect();
+            let base = f.run_with(&x, rows, Isa::Baseline);
+            for &isa in &isas[1..] {
+                let y = f.run_with(&x, rows, isa);
+                let worst = base.iter().zip(&y).map(|(a, b)| (a - b).abs()).fold(0.0, f32::max);
+                assert!(worst < 1e-5, "{isa:?} at {rows} rows differs by {worst}");
+            }
+        }
     }
 
     #[test]
