@@ -188,11 +188,14 @@ pub struct OptimizeOptions {
     /// Whether each restart doubles the population (IPOP); without, every run keeps the
     /// first run's population and restarts are local searches from their screened starts.
     pub ipop: bool,
+    /// Whether the best design is polished at the end by gradient ascent on the objective
+    /// (the surrogate's gradient, through the ensemble's spread), staying inside the tube.
+    pub polish: bool,
 }
 
 impl Default for OptimizeOptions {
     fn default() -> Self {
-        OptimizeOptions { seed: 1, restarts: 4, max_evals: 3000, sigma0: 1.0, population: None, tol_ld: 1e-4, tube: Some(Tube::default()), caution: 1.0, ipop: true }
+        OptimizeOptions { seed: 1, restarts: 9, max_evals: 3000, sigma0: 0.5, population: None, tol_ld: 1e-4, tube: Some(Tube::default()), caution: 1.0, ipop: false, polish: true }
     }
 }
 
@@ -277,9 +280,13 @@ struct Best {
 ///
 /// The first run starts from the mean shape (the paper's start). The objective has several
 /// basins over the hull, and a run from the mean often settles in the nearest, so the
-/// restarts (IPOP: twice the population each) start from the best of a screen of the base
-/// shapes instead (each at half weight with the others sharing the rest, one batch of 20
-/// evaluations), and the budget is shared out so that every run gets its turn.
+/// restarts start from the best of a screen of the base shapes instead (each at half weight
+/// with the others sharing the rest, one batch of 20 evaluations), and the budget is shared
+/// out so that every run gets its turn. By default the restarts keep the first run's
+/// population and a smaller step: on the shipped model, nine such local runs from distinct
+/// basins matched four IPOP runs at 0 and 4 degrees and beat them by ~40 % at 6 and 9, where
+/// the doubled populations got too few generations to leave their basins
+/// (`examples/restarts.rs`).
 pub struct Optimizer<'a> {
     design: &'a DesignSpace,
     surrogate: &'a Surrogate,
@@ -481,6 +488,9 @@ impl<'a> Optimizer<'a> {
             let stop = self.es.stop().unwrap_or(Stop::MaxEvals);
             self.end_run(stop);
         }
+        if self.options.polish {
+            self.polish()?;
+        }
         let best = self
             .best
             .ok_or_else(|| OptimizeError::Infeasible("every candidate reached into the tube".into()))?;
@@ -502,6 +512,76 @@ impl<'a> Optimizer<'a> {
             generations: self.generations,
             runs: self.runs,
         })
+    }
+}
+
+/// Gradient steps of the polish, at most.
+const POLISH_STEPS: usize = 20;
+
+/// First step of the polish, in logit units (a tenth of the restarts' sigma0 of 0.5).
+const POLISH_FIRST_STEP: f64 = 0.05;
+
+impl Optimizer<'_> {
+    /// Gradient ascent from the best design: a step along the objective's gradient (in the
+    /// search variables) is kept when [`Optimizer::evaluate`] finds it better and inside the
+    /// tube, which then makes it the best; the step doubles after a success and halves after
+    /// a failure. CMA-ES ends within its tolerance of a local optimum; this climbs the rest
+    /// of the way at the cost of a few gradients.
+    fn polish(&mut self) -> Result<(), OptimizeError> {
+        let n = self.design.dim();
+        let mut step = POLISH_FIRST_STEP;
+        for _ in 0..POLISH_STEPS {
+            let Some(best) = &self.best else { return Ok(()) };
+            let mut x = best.z.clone();
+            if let Objective::FreeAoa { .. } = self.objective {
+                x.push(best.aoa / AOA_SCALE);
+            }
+            let before = best.objective;
+            let g = self.gradient(&x)?;
+            let norm = g.iter().map(|v| v * v).sum::<f64>().sqrt();
+            if !(norm > 0.0) {
+                return Ok(());
+            }
+            let mut trial: Vec<f64> = x.iter().zip(&g).map(|(xi, gi)| xi + step * gi / norm).collect();
+            if let Objective::FreeAoa { min, max } = self.objective {
+                trial[n] = trial[n].clamp(min / AOA_SCALE, max / AOA_SCALE);
+            }
+            self.evaluate(&[trial])?;
+            if self.best.as_ref().is_some_and(|b| b.objective > before) {
+                step *= 2.0;
+            } else {
+                step *= 0.5;
+            }
+        }
+        Ok(())
+    }
+
+    /// The gradient of the objective (as [`Optimizer::evaluate`] scores it, without the tube)
+    /// with respect to the search variables `x`: the logits, and the AoA variable if free.
+    fn gradient(&mut self, x: &[f64]) -> Result<Vec<f64>, OptimizeError> {
+        let n = self.design.dim();
+        let w = self.design.weights(&x[..n]);
+        let params = self.design.params(&w);
+        let angles = self.objective.angles(x.get(n).map(|a| a * AOA_SCALE));
+        let mut d_params = vec![0.0; params.len()];
+        let mut d_aoa = 0.0;
+        for &aoa in &angles {
+            let (_, gp, ga) = self.surrogate.cautious_ld_gradient(&params, aoa, self.options.caution)?;
+            let sign = if aoa < 0.0 { -1.0 } else { 1.0 } / angles.len() as f64;
+            for (d, g) in d_params.iter_mut().zip(&gp) {
+                *d += sign * g;
+            }
+            d_aoa += sign * ga;
+        }
+        self.evals += angles.len();
+        // params = sum_k w_k v_k and w = softmax(z, 0): dF/dz_i = w_i (dF/dw_i - sum_k w_k dF/dw_k).
+        let d_w: Vec<f64> = self.design.hull.vertices.iter().map(|v| v.iter().zip(&d_params).map(|(a, b)| a * b).sum()).collect();
+        let mean: f64 = w.iter().zip(&d_w).map(|(a, b)| a * b).sum();
+        let mut g: Vec<f64> = (0..n).map(|i| w[i] * (d_w[i] - mean)).collect();
+        if x.len() > n {
+            g.push(d_aoa * AOA_SCALE);
+        }
+        Ok(g)
     }
 }
 

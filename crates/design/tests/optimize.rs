@@ -56,8 +56,23 @@ fn the_free_angle_stays_in_its_range_and_generations_only_improve() {
         last = g.best_ld;
         assert!((2.0..=12.0).contains(&g.best_aoa_deg), "{}", g.best_aoa_deg);
     }
+    // The polish at the end only climbs, and keeps the angle in range.
     let r = o.finish().unwrap();
-    assert_eq!(r.objective, last);
+    assert!(r.objective >= last);
+    assert!((2.0..=12.0).contains(&r.aoa_deg), "{}", r.aoa_deg);
+}
+
+#[test]
+fn the_gradient_polish_climbs_and_keeps_the_tube() {
+    let (design, surrogate) = shipped();
+    for aoa in [4.0, 9.0] {
+        let rough = optimize(&design, &surrogate, Objective::Aoa(aoa), OptimizeOptions { polish: false, ..quick() }).unwrap();
+        let polished = optimize(&design, &surrogate, Objective::Aoa(aoa), quick()).unwrap();
+        assert!(polished.objective >= rough.objective, "{} < {}", polished.objective, rough.objective);
+        assert!(polished.evals > rough.evals, "no polish ran");
+        let mesh = design.shape_space().deform(&polished.params).unwrap();
+        assert_eq!(tube_violation(mesh.positions.as_flattened(), &Tube::default()), 0.0);
+    }
 }
 
 #[test]

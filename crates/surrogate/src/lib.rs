@@ -343,26 +343,46 @@ impl Surrogate {
     /// L/D (as [`Prediction::ld`]: ratio of the ensemble means) and its gradient with respect
     /// to the design vector and the AoA (deg).
     pub fn ld_gradient(&self, params: &[f64], aoa_deg: f64) -> Result<(f64, Vec<f64>, f64), SurrogateError> {
+        self.gradient(params, aoa_deg, None)
+    }
+
+    /// [`Surrogate::cautious_ld`] and its gradient with respect to the design vector and the
+    /// AoA (deg), through the members' spread as well: what an optimiser of the cautious
+    /// objective polishes with. Where the drag floor or the zero-lift clamp holds, the
+    /// gradient is that of the clamped value (zero through the clamped term).
+    pub fn cautious_ld_gradient(&self, params: &[f64], aoa_deg: f64, caution: f64) -> Result<(f64, Vec<f64>, f64), SurrogateError> {
+        self.gradient(params, aoa_deg, Some(caution))
+    }
+
+    /// The gradient of L/D of the ensemble means (`caution` None) or of the cautious L/D.
+    fn gradient(&self, params: &[f64], aoa_deg: f64, caution: Option<f64>) -> Result<(f64, Vec<f64>, f64), SurrogateError> {
         let x = Var::from_tensor(&Self::input_tensor(&[(params, aoa_deg)])?)?;
         let outs = self.forward(x.as_tensor())?;
-        let mut total: Option<Tensor> = None;
-        for o in &outs {
-            total = Some(match total {
-                None => o.clone(),
-                Some(t) => t.add(o)?,
-            });
-        }
-        // The members' sum: its Cl / Cd is the ratio of the means.
-        let total = total.expect("at least one member");
-        let mean = total.narrow(1, 1, 1)?.div(&total.narrow(1, 0, 1)?)?;
-        let grads = mean.backward()?;
+        // (members, 3) -> the means, (1, 3).
+        let stacked = Tensor::cat(&outs, 0)?;
+        let mean = stacked.mean_keepdim(0)?;
+        let value = match caution {
+            None => mean.narrow(1, 1, 1)?.div(&mean.narrow(1, 0, 1)?)?,
+            Some(c) => {
+                // The population spread, as `summarise` computes it; the tiny variance added
+                // keeps sqrt differentiable where all members agree.
+                let std = stacked.broadcast_sub(&mean)?.sqr()?.mean_keepdim(0)?.affine(1.0, 1e-12)?.sqrt()?;
+                let floor = self.meta.output_min.first().copied().unwrap_or(0.0);
+                let cd = (mean.narrow(1, 0, 1)? + std.narrow(1, 0, 1)?.affine(c, 0.0)?)?.maximum(floor as f32)?;
+                let cl = mean.narrow(1, 1, 1)?;
+                let sign = if cl.flatten_all()?.to_vec1::<f32>()?[0] < 0.0 { -1.0 } else { 1.0 };
+                let shrunk = (cl.affine(sign, 0.0)? - std.narrow(1, 1, 1)?.affine(c, 0.0)?)?.relu()?.affine(sign, 0.0)?;
+                shrunk.div(&cd)?
+            }
+        };
+        let grads = value.backward()?;
         let g = grads
             .get(x.as_tensor())
             .ok_or_else(|| SurrogateError::Metadata("no gradient reached the inputs".into()))?
             .flatten_all()?
             .to_vec1::<f32>()?;
-        let ld = mean.flatten_all()?.to_vec1::<f32>()?[0] as f64;
-        Ok((ld, g[..PARAMS].iter().map(|&v| v as f64).collect(), g[PARAMS] as f64))
+        let v = value.flatten_all()?.to_vec1::<f32>()?[0] as f64;
+        Ok((v, g[..PARAMS].iter().map(|&v| v as f64).collect(), g[PARAMS] as f64))
     }
 }
 

@@ -75,6 +75,30 @@ fn the_gradient_of_ld_matches_finite_differences() {
 }
 
 #[test]
+fn the_gradient_of_the_cautious_ld_matches_finite_differences() {
+    let samples = synthetic();
+    let t = train::train(&samples, &TrainOptions { epochs: 30, members: 3, ..options() }, "test").unwrap();
+    let model = Surrogate::from_bytes(&t.json, &t.safetensors).unwrap();
+    let (params, aoa, caution) = (samples[5].params.clone(), 6.0, 1.0);
+    let f = |p: &[f64], a: f64| model.cautious_ld(&model.predict(&[(p, a)]).unwrap()[0], caution);
+    let (value, grad, grad_aoa) = model.cautious_ld_gradient(&params, aoa, caution).unwrap();
+    assert!((value - f(&params, aoa)).abs() < 1e-4 * value.abs().max(1.0), "{value} vs {}", f(&params, aoa));
+    // The spread matters: the cautious gradient is not the mean's.
+    let (_, mean_grad, _) = model.ld_gradient(&params, aoa).unwrap();
+    assert!(grad.iter().zip(&mean_grad).any(|(a, b)| (a - b).abs() > 1e-3 * b.abs().max(1.0)));
+    let fd_aoa = (f(&params, aoa + 0.05) - f(&params, aoa - 0.05)) / 0.1;
+    assert!((fd_aoa - grad_aoa).abs() < 2e-2 * fd_aoa.abs().max(0.1), "d/daoa {grad_aoa} vs {fd_aoa}");
+    for i in [0, 1, 2, 50] {
+        let h = 2e-3;
+        let (mut up, mut down) = (params.clone(), params.clone());
+        up[i] += h;
+        down[i] -= h;
+        let fd = (f(&up, aoa) - f(&down, aoa)) / (2.0 * h);
+        assert!((fd - grad[i]).abs() < 3e-2 * fd.abs().max(1.0), "d/dp{i} {} vs {fd}", grad[i]);
+    }
+}
+
+#[test]
 fn bad_files_and_inputs_are_refused() {
     let t = train::train(&synthetic(), &TrainOptions { epochs: 2, ..options() }, "test").unwrap();
     // A flipped byte in the weights.
