@@ -357,11 +357,16 @@ test('wasm inference agrees with native to 1e-6, and its speed', async () => {
     const [json, weights] = await Promise.all([fetch('models/surrogate.json').then((r) => r.text()), fetch('models/surrogate.safetensors').then((r) => r.arrayBuffer())]);
     const model = new wasm.Model(json, new Uint8Array(weights));
     const predictions = JSON.parse(model.predict_json(JSON.stringify(inputs)));
+    // Best of five rounds, as the native benchmark does, so a busy machine's pauses count less.
     const speed = (batch, repeats) => {
       model.run_batches(batch, 3);
-      const t0 = performance.now();
-      model.run_batches(batch, repeats);
-      return batch * repeats / ((performance.now() - t0) / 1000);
+      let best = 0;
+      for (let round = 0; round < 5; round++) {
+        const t0 = performance.now();
+        model.run_batches(batch, repeats);
+        best = Math.max(best, batch * repeats / ((performance.now() - t0) / 1000));
+      }
+      return best;
     };
     return { predictions, batch1: speed(1, 500), batch64: speed(64, 40) };
   }, inputs);

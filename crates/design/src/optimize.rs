@@ -284,9 +284,9 @@ struct Best {
 /// with the others sharing the rest, one batch of 20 evaluations), and the budget is shared
 /// out so that every run gets its turn. By default the restarts keep the first run's
 /// population and a smaller step: on the shipped model, nine such local runs from distinct
-/// basins matched four IPOP runs at 0 and 4 degrees and beat them by ~40 % at 6 and 9, where
-/// the doubled populations got too few generations to leave their basins
-/// (`examples/restarts.rs`).
+/// basins came within a few % of four IPOP runs at 0, 4 and 6 degrees and beat them by 25-40 %
+/// at 9 (and at 6 on the model before), where the doubled populations got too few generations
+/// to leave their basins (`examples/restarts.rs`, on the models of rounds 8 and 9 of the loop).
 pub struct Optimizer<'a> {
     design: &'a DesignSpace,
     surrogate: &'a Surrogate,
@@ -410,13 +410,7 @@ impl<'a> Optimizer<'a> {
         let mut offset = 0;
         for (i, x) in population.iter().enumerate() {
             let k = angles[i].len();
-            // Below zero AoA a glider flies with negative lift (rising): its efficiency is -L/D.
-            let ld = predictions[offset..offset + k]
-                .iter()
-                .zip(&angles[i])
-                .map(|(p, a)| if *a < 0.0 { -1.0 } else { 1.0 } * self.surrogate.cautious_ld(p, self.options.caution))
-                .sum::<f64>()
-                / k as f64;
+            let ld = self.objective_of(&predictions[offset..offset + k], &angles[i]);
             offset += k;
             fitness.push(-ld + penalties[i]);
             if penalties[i] == 0.0 && ld.is_finite() {
@@ -432,6 +426,18 @@ impl<'a> Optimizer<'a> {
             }
         }
         Ok(fitness)
+    }
+
+    /// The objective from a candidate's predictions at its `angles`: the cautious L/D, mean
+    /// over the angles. Below zero AoA a glider flies with negative lift (rising): its
+    /// efficiency is -L/D.
+    fn objective_of(&self, predictions: &[Prediction], angles: &[f64]) -> f64 {
+        let sum: f64 = predictions
+            .iter()
+            .zip(angles)
+            .map(|(p, a)| if *a < 0.0 { -1.0 } else { 1.0 } * self.surrogate.cautious_ld(p, self.options.caution))
+            .sum();
+        sum / angles.len() as f64
     }
 
     /// Runs one generation; `None` when the optimisation is over.
@@ -557,33 +563,39 @@ impl Optimizer<'_> {
     }
 
     /// The gradient of the objective (as [`Optimizer::evaluate`] scores it, without the tube)
-    /// with respect to the search variables `x`: the logits, and the AoA variable if free.
+    /// with respect to the search variables `x` (the logits, and the AoA variable if free), by
+    /// central differences of the surrogate in one batch. Not candle's autodiff
+    /// ([`Surrogate::cautious_ld_gradient`], which agrees): that would pull candle's tensor
+    /// ops and backward pass into the wasm module, 2.7 MB of its 3.9, for a gradient the
+    /// fused kernel gives in ~40 evaluations.
     fn gradient(&mut self, x: &[f64]) -> Result<Vec<f64>, OptimizeError> {
         let n = self.design.dim();
-        let w = self.design.weights(&x[..n]);
-        let params = self.design.params(&w);
-        let angles = self.objective.angles(x.get(n).map(|a| a * AOA_SCALE));
-        let mut d_params = vec![0.0; params.len()];
-        let mut d_aoa = 0.0;
-        for &aoa in &angles {
-            let (_, gp, ga) = self.surrogate.cautious_ld_gradient(&params, aoa, self.options.caution)?;
-            let sign = if aoa < 0.0 { -1.0 } else { 1.0 } / angles.len() as f64;
-            for (d, g) in d_params.iter_mut().zip(&gp) {
-                *d += sign * g;
+        let mut points = Vec::with_capacity(2 * x.len());
+        for i in 0..x.len() {
+            for h in [GRADIENT_STEP, -GRADIENT_STEP] {
+                let mut p = x.to_vec();
+                p[i] += h;
+                points.push(p);
             }
-            d_aoa += sign * ga;
         }
-        self.evals += angles.len();
-        // params = sum_k w_k v_k and w = softmax(z, 0): dF/dz_i = w_i (dF/dw_i - sum_k w_k dF/dw_k).
-        let d_w: Vec<f64> = self.design.hull.vertices.iter().map(|v| v.iter().zip(&d_params).map(|(a, b)| a * b).sum()).collect();
-        let mean: f64 = w.iter().zip(&d_w).map(|(a, b)| a * b).sum();
-        let mut g: Vec<f64> = (0..n).map(|i| w[i] * (d_w[i] - mean)).collect();
-        if x.len() > n {
-            g.push(d_aoa * AOA_SCALE);
+        let params: Vec<Vec<f64>> = points.iter().map(|p| self.design.params(&self.design.weights(&p[..n]))).collect();
+        let angles: Vec<Vec<f64>> = points.iter().map(|p| self.objective.angles(p.get(n).map(|a| a * AOA_SCALE))).collect();
+        let batch: Vec<(&[f64], f64)> = params.iter().zip(&angles).flat_map(|(p, a)| a.iter().map(move |&aoa| (p.as_slice(), aoa))).collect();
+        let predictions = self.surrogate.predict(&batch)?;
+        self.evals += batch.len();
+        let mut values = Vec::with_capacity(points.len());
+        let mut offset = 0;
+        for a in &angles {
+            values.push(self.objective_of(&predictions[offset..offset + a.len()], a));
+            offset += a.len();
         }
-        Ok(g)
+        Ok((0..x.len()).map(|i| (values[2 * i] - values[2 * i + 1]) / (2.0 * GRADIENT_STEP)).collect())
     }
 }
+
+/// Step of the polish's central differences, in search-variable units (logits): small
+/// against the basins (~1), large against the f32 surrogate's rounding (~1e-7 relative).
+const GRADIENT_STEP: f64 = 1e-3;
 
 /// Degrees per unit of the AoA search variable: a unit logit step and 10 degrees are similar
 /// moves.

@@ -38,7 +38,9 @@ fn optima_lie_in_the_hull_around_the_tube_and_repeat_with_the_seed() {
     assert!((sum - 1.0).abs() < 1e-9 && a.weights.iter().all(|&w| w >= 0.0));
     let mesh = design.shape_space().deform(&a.params).expect("a valid hull");
     assert_eq!(tube_violation(mesh.positions.as_flattened(), &Tube::default()), 0.0);
-    assert!(a.objective.is_finite() && a.evals <= 600 + 48);
+    // The budget, less than a generation over, plus the polish: 20 steps of a 38-point
+    // central-difference gradient and one trial each.
+    assert!(a.objective.is_finite() && a.evals <= 600 + 48 + 20 * 39, "{} evaluations", a.evals);
     let b = optimize(&design, &surrogate, Objective::Aoa(9.0), quick()).unwrap();
     assert_eq!(a.params, b.params);
     let c = optimize(&design, &surrogate, Objective::Aoa(9.0), OptimizeOptions { seed: 2, ..quick() }).unwrap();

@@ -208,8 +208,15 @@ impl Isa {
 
 #[inline(never)]
 fn dense_baseline<const NR: usize, const TANH: bool>(x: &[f32], k: usize, w: &[f32], b: &[f32], n: usize, out: &mut [f32]) {
-    dense::<MR, NR, TANH, false>(x, k, w, b, n, out)
+    dense::<BASELINE_TR, NR, TANH, false>(x, k, w, b, n, out)
 }
+
+/// Tile height of the baseline build. In wasm a 4 x 16 tile is 16 v128 accumulators, every
+/// register the engine has on x86-64, so it spills; 2 rows leave room for the weights.
+#[cfg(target_arch = "wasm32")]
+const BASELINE_TR: usize = 2;
+#[cfg(not(target_arch = "wasm32"))]
+const BASELINE_TR: usize = MR;
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
