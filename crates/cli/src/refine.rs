@@ -87,20 +87,23 @@ fn report(a: &RefineArgs, rounds: &[usize]) -> Result<(String, bool)> {
         "# Optimise, verify with OpenFOAM, retrain: the loop\n\nWritten by `glidewright refine` (each call reports, \
          and once a round is verified retrains and proposes the next). A round is the optimum at each angle \
          under the model of its day; the campaign verifies it at the data set's mesh level. Error = \
-         (predicted - CFD) / |CFD|; bar: within 10 %. Baselines: the data set's base-shape rows at that angle; the fair rivals are the base shapes that hold the tube, as every optimum must (0.8 x 0.11 m).\n",
+         (predicted - CFD) / |CFD|; bar: within 10 %. Spread: the ensemble's standard deviation of L/D there; the optimiser scores a design by its L/D with lift and drag each moved `caution` standard deviations of the ensemble against it. Baselines: the data set's base-shape rows at that angle; the fair rivals are the base shapes that hold the tube, as every optimum must (0.8 x 0.11 m).\n",
     );
     let mut latest_done = true;
     for &round in rounds {
         let designs = round_designs(&a.designs.join(format!("round-{round}")))?;
         let model = designs.first().and_then(|(_, d)| d.extra.get("model")).and_then(|m| m["weights_fnv64"].as_str()).unwrap_or("?");
+        let caution = designs.first().and_then(|(_, d)| d.extra.get("optimizer")).and_then(|o| o["options"]["caution"].as_f64());
+        let caution = caution.map_or(String::new(), |c| format!(", caution {c}"));
         let _ = write!(
             text,
-            "\n## Round {round} (model {model})\n\n| AoA (deg) | predicted L/D | CFD L/D | error | CFD vs torpedo | CFD vs best base shape | vs best base shape holding the tube |\n|---|---|---|---|---|---|---|\n"
+            "\n## Round {round} (model {model}{caution})\n\n| AoA (deg) | predicted L/D | spread | CFD L/D | error | CFD vs torpedo | CFD vs best base shape | vs best base shape holding the tube |\n|---|---|---|---|---|---|---|---|\n"
         );
         let mut done = true;
         for (_, d) in &designs {
             let aoa = aoa_of(d);
             let predicted = d.extra.get("predicted").and_then(|p| p["ld"].as_f64()).unwrap_or(f64::NAN);
+            let spread = d.extra.get("predicted").and_then(|p| p["ld_std"].as_f64()).unwrap_or(f64::NAN);
             let id = job_id(round, aoa);
             let row = rows.iter().find(|r| r.shape_id == id && (r.aoa_deg - aoa).abs() < 1e-6);
             let failed = failures.iter().find(|f| f.0 == id && (f.1 - aoa).abs() < 1e-6);
@@ -122,7 +125,7 @@ fn report(a: &RefineArgs, rounds: &[usize]) -> Result<(String, bool)> {
                     "pending (the campaign runs it first) | | | |".into()
                 }
             };
-            let _ = writeln!(text, "| {aoa} | {predicted:.2} | {cells} |");
+            let _ = writeln!(text, "| {aoa} | {predicted:.2} | {spread:.2} | {cells} |");
         }
         latest_done = done;
     }
