@@ -545,7 +545,8 @@ impl Optimizer<'_> {
             let before = best.objective;
             let g = self.gradient(&x)?;
             let norm = g.iter().map(|v| v * v).sum::<f64>().sqrt();
-            if !(norm > 0.0) {
+            // A flat or NaN gradient: nothing to climb.
+            if norm.is_nan() || norm == 0.0 {
                 return Ok(());
             }
             let mut trial: Vec<f64> = x.iter().zip(&g).map(|(xi, gi)| xi + step * gi / norm).collect();

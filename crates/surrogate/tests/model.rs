@@ -52,26 +52,30 @@ fn training_learns_a_smooth_function_and_the_files_round_trip() {
     }
 }
 
+/// Asserts that `(value, grad, grad_aoa)` at `(params, aoa)` are `f` there and match its
+/// central differences in the AoA and in a few design entries.
+fn assert_gradient_of(f: impl Fn(&[f64], f64) -> f64, params: &[f64], aoa: f64, (value, grad, grad_aoa): (f64, Vec<f64>, f64)) {
+    assert!((value - f(params, aoa)).abs() < 1e-4 * value.abs().max(1.0), "{value} vs {}", f(params, aoa));
+    let fd_aoa = (f(params, aoa + 0.05) - f(params, aoa - 0.05)) / 0.1;
+    assert!((fd_aoa - grad_aoa).abs() < 2e-2 * fd_aoa.abs().max(0.1), "d/daoa {grad_aoa} vs {fd_aoa}");
+    for i in [0, 1, 2, 50] {
+        let h = 2e-3;
+        let (mut up, mut down) = (params.to_vec(), params.to_vec());
+        up[i] += h;
+        down[i] -= h;
+        let fd = (f(&up, aoa) - f(&down, aoa)) / (2.0 * h);
+        assert!((fd - grad[i]).abs() < 3e-2 * fd.abs().max(1.0), "d/dp{i} {} vs {fd}", grad[i]);
+    }
+}
+
 #[test]
 fn the_gradient_of_ld_matches_finite_differences() {
     let samples = synthetic();
     let t = train::train(&samples, &TrainOptions { epochs: 30, ..options() }, "test").unwrap();
     let model = Surrogate::from_bytes(&t.json, &t.safetensors).unwrap();
-    let params = samples[0].params.clone();
-    let aoa = 4.0;
-    let (ld, grad, grad_aoa) = model.ld_gradient(&params, aoa).unwrap();
+    let (params, aoa) = (&samples[0].params, 4.0);
     let ld_at = |p: &[f64], a: f64| model.predict(&[(p, a)]).unwrap()[0].ld;
-    assert!((ld - ld_at(&params, aoa)).abs() < 1e-4 * ld.abs().max(1.0));
-    let fd_aoa = (ld_at(&params, aoa + 0.05) - ld_at(&params, aoa - 0.05)) / 0.1;
-    assert!((fd_aoa - grad_aoa).abs() < 2e-2 * fd_aoa.abs().max(0.1), "d/daoa {grad_aoa} vs {fd_aoa}");
-    for i in [0, 1, 2, 50] {
-        let h = 2e-3;
-        let (mut up, mut down) = (params.clone(), params.clone());
-        up[i] += h;
-        down[i] -= h;
-        let fd = (ld_at(&up, aoa) - ld_at(&down, aoa)) / (2.0 * h);
-        assert!((fd - grad[i]).abs() < 3e-2 * fd.abs().max(1.0), "d/dp{i} {} vs {fd}", grad[i]);
-    }
+    assert_gradient_of(ld_at, params, aoa, model.ld_gradient(params, aoa).unwrap());
 }
 
 #[test]
@@ -79,23 +83,13 @@ fn the_gradient_of_the_cautious_ld_matches_finite_differences() {
     let samples = synthetic();
     let t = train::train(&samples, &TrainOptions { epochs: 30, members: 3, ..options() }, "test").unwrap();
     let model = Surrogate::from_bytes(&t.json, &t.safetensors).unwrap();
-    let (params, aoa, caution) = (samples[5].params.clone(), 6.0, 1.0);
-    let f = |p: &[f64], a: f64| model.cautious_ld(&model.predict(&[(p, a)]).unwrap()[0], caution);
-    let (value, grad, grad_aoa) = model.cautious_ld_gradient(&params, aoa, caution).unwrap();
-    assert!((value - f(&params, aoa)).abs() < 1e-4 * value.abs().max(1.0), "{value} vs {}", f(&params, aoa));
+    let (params, aoa, caution) = (&samples[5].params, 6.0, 1.0);
+    let cautious_at = |p: &[f64], a: f64| model.cautious_ld(&model.predict(&[(p, a)]).unwrap()[0], caution);
+    let gradient = model.cautious_ld_gradient(params, aoa, caution).unwrap();
     // The spread matters: the cautious gradient is not the mean's.
-    let (_, mean_grad, _) = model.ld_gradient(&params, aoa).unwrap();
-    assert!(grad.iter().zip(&mean_grad).any(|(a, b)| (a - b).abs() > 1e-3 * b.abs().max(1.0)));
-    let fd_aoa = (f(&params, aoa + 0.05) - f(&params, aoa - 0.05)) / 0.1;
-    assert!((fd_aoa - grad_aoa).abs() < 2e-2 * fd_aoa.abs().max(0.1), "d/daoa {grad_aoa} vs {fd_aoa}");
-    for i in [0, 1, 2, 50] {
-        let h = 2e-3;
-        let (mut up, mut down) = (params.clone(), params.clone());
-        up[i] += h;
-        down[i] -= h;
-        let fd = (f(&up, aoa) - f(&down, aoa)) / (2.0 * h);
-        assert!((fd - grad[i]).abs() < 3e-2 * fd.abs().max(1.0), "d/dp{i} {} vs {fd}", grad[i]);
-    }
+    let (_, mean_grad, _) = model.ld_gradient(params, aoa).unwrap();
+    assert!(gradient.1.iter().zip(&mean_grad).any(|(a, b)| (a - b).abs() > 1e-3 * b.abs().max(1.0)));
+    assert_gradient_of(cautious_at, params, aoa, gradient);
 }
 
 #[test]
