@@ -81,7 +81,7 @@ pub enum CfdCommand {
         #[arg(long, default_value = "m")]
         units: String,
         /// Angles of attack in degrees, comma-separated.
-        #[arg(long, default_value = "0")]
+        #[arg(long, allow_hyphen_values = true, default_value = "0")]
         aoa: String,
         #[command(flatten)]
         physics: PhysicsArgs,
@@ -114,7 +114,7 @@ pub enum CfdCommand {
         #[arg(long, default_value = "medium,fine,xfine")]
         levels: String,
         /// Angles of attack in degrees, comma-separated.
-        #[arg(long, default_value = "0,10")]
+        #[arg(long, allow_hyphen_values = true, default_value = "0,10")]
         aoa: String,
         #[command(flatten)]
         physics: PhysicsArgs,
@@ -197,7 +197,7 @@ pub enum CfdCommand {
         #[arg(long, default_value_t = 1)]
         seed: u64,
         /// Angles of attack in degrees, comma-separated.
-        #[arg(long, default_value = "-30,-15,0,5,10,15,30")]
+        #[arg(long, allow_hyphen_values = true, default_value = "-30,-15,0,5,10,15,30")]
         aoa: String,
         /// Mesh level.
         #[arg(long, default_value = DATASET_LEVEL)]
@@ -219,7 +219,7 @@ pub enum CfdCommand {
         /// Shape id of the row.
         shape_id: String,
         /// Angle of attack of the row (deg).
-        #[arg(long)]
+        #[arg(long, allow_hyphen_values = true)]
         aoa: f64,
         /// Data-set folder.
         #[arg(long, default_value = "models/dataset")]

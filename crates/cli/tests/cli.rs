@@ -139,3 +139,24 @@ fn bad_optimizer_and_simulator_arguments_are_clear_errors() {
     let o = glidewright(&["optimize", "--aoa", "9", "--model", "/nonexistent"]);
     assert!(String::from_utf8_lossy(&o.stderr).contains("glidewright train"));
 }
+
+#[test]
+fn negative_angles_are_values_not_flags() {
+    // A row at -15 deg: the angle parses, and the error is about the row, not the argument.
+    let o = glidewright(&["cfd", "reproduce", "no-such-shape", "--aoa", "-15", "--data", "/nonexistent"]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success());
+    assert!(!err.contains("unexpected argument"), "{err}");
+}
+
+#[test]
+fn design_reports_whether_the_tube_fits() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("turtle.json");
+    stdout(&glidewright(&["shapes", "morph", "--t", "0", "--out", path.to_str().unwrap(), "sea_turtle", "sea_turtle"]));
+    let v: serde_json::Value = serde_json::from_str(&stdout(&glidewright(&["design", path.to_str().unwrap(), "--json"]))).unwrap();
+    assert_eq!(v["tube_depth_m"], 0.0, "the sea turtle holds the tube");
+    stdout(&glidewright(&["shapes", "morph", "--t", "0", "--out", path.to_str().unwrap(), "shark", "shark"]));
+    let v: serde_json::Value = serde_json::from_str(&stdout(&glidewright(&["design", path.to_str().unwrap(), "--json"]))).unwrap();
+    assert!(v["tube_depth_m"].as_f64().unwrap() > 0.0, "the shark is too slender for it");
+}
