@@ -187,10 +187,18 @@ pub struct OptimizeOptions {
     pub caution: f64,
     /// Whether each restart doubles the population (IPOP); without, every run keeps the
     /// first run's population and restarts are local searches from their screened starts.
+    /// Options saved before it existed ran IPOP.
+    #[serde(default = "saved_before_the_field")]
     pub ipop: bool,
     /// Whether the best design is polished at the end by gradient ascent on the objective
     /// (the surrogate's gradient, through the ensemble's spread), staying inside the tube.
+    /// Options saved before it existed ran none.
+    #[serde(default)]
     pub polish: bool,
+}
+
+fn saved_before_the_field() -> bool {
+    true
 }
 
 impl Default for OptimizeOptions {

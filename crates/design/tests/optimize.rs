@@ -84,3 +84,10 @@ fn objectives_without_a_range_are_refused() {
         assert!(matches!(Optimizer::new(&design, &surrogate, bad, quick()), Err(OptimizeError::Objective(_))));
     }
 }
+
+#[test]
+fn options_saved_before_ipop_and_polish_existed_read_as_they_ran() {
+    let old = r#"{"seed":1,"restarts":4,"max_evals":3000,"sigma0":1.0,"population":null,"tol_ld":0.0001,"tube":null,"caution":1.0}"#;
+    let o: OptimizeOptions = serde_json::from_str(old).unwrap();
+    assert!(o.ipop && !o.polish);
+}
