@@ -3,48 +3,12 @@
 
 #![no_main]
 
-use glidewright_protocol::{
-    Capabilities, CommandResult, Decoder, Device, DivePlan, GliderHardware, GliderState, Host,
-    HostConfig, Telemetry, TelemetrySource, PARAMS,
-};
+use glidewright_protocol::{Capabilities, Decoder, Device, Host, HostConfig, PARAMS};
 use libfuzzer_sys::fuzz_target;
 
-/// Hardware that accepts everything and reports a fixed state.
-struct Null;
-
-impl GliderHardware for Null {
-    fn set_shifter_target(&mut self, mm: f32) {
-        assert!((0.0..=160.0).contains(&mm));
-    }
-    fn set_pump_target(&mut self, _: f32) {}
-    fn set_roll_target(&mut self, _: f32) {}
-    fn start_dive(&mut self, _: &DivePlan) -> CommandResult {
-        CommandResult::Accepted
-    }
-    fn abort(&mut self) {}
-    fn home_shifter(&mut self) -> CommandResult {
-        CommandResult::Accepted
-    }
-    fn zero_depth(&mut self) -> CommandResult {
-        CommandResult::Accepted
-    }
-}
-
-impl TelemetrySource for Null {
-    fn telemetry(&self) -> Telemetry {
-        Telemetry {
-            time_ms: 0,
-            depth_m: 0.0,
-            pitch_deg: 0.0,
-            roll_deg: 0.0,
-            heading_deg: 0.0,
-            shifter_mm: 0.0,
-            pump_ml: 0.0,
-            battery_v: 0.0,
-            state: GliderState::Idle,
-        }
-    }
-}
+#[path = "null_hardware.rs"]
+mod null_hardware;
+use null_hardware::Null;
 
 fuzz_target!(|data: &[u8]| {
     let Some((&chunk, bytes)) = data.split_first() else { return };

@@ -3,31 +3,12 @@
 
 #![no_main]
 
-use glidewright_protocol::{
-    Capabilities, CommandResult, Device, DivePlan, GliderHardware, Host, HostConfig, Message,
-    PARAMS,
-};
+use glidewright_protocol::{Capabilities, Device, Host, HostConfig, Message, PARAMS};
 use libfuzzer_sys::fuzz_target;
 
-struct Null;
-
-impl GliderHardware for Null {
-    fn set_shifter_target(&mut self, mm: f32) {
-        assert!((0.0..=160.0).contains(&mm));
-    }
-    fn set_pump_target(&mut self, _: f32) {}
-    fn set_roll_target(&mut self, _: f32) {}
-    fn start_dive(&mut self, _: &DivePlan) -> CommandResult {
-        CommandResult::Accepted
-    }
-    fn abort(&mut self) {}
-    fn home_shifter(&mut self) -> CommandResult {
-        CommandResult::Accepted
-    }
-    fn zero_depth(&mut self) -> CommandResult {
-        CommandResult::Accepted
-    }
-}
+#[path = "null_hardware.rs"]
+mod null_hardware;
+use null_hardware::Null;
 
 fuzz_target!(|data: &[u8]| {
     let Some((&message_type, payload)) = data.split_first() else { return };
