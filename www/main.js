@@ -1,6 +1,7 @@
 // Page glue only: events in, frames and plots out. State, geometry, the surrogate and the
 // glide dynamics live in the wasm module; this file draws what it returns.
 import init, { Designer } from './pkg/glidewright_web.js';
+import { canvas2d, plotPanel } from './plot.js';
 
 const $ = (id) => document.getElementById(id);
 const canvas = $('view');
@@ -68,17 +69,6 @@ function showPrediction(designer) {
     ? 'The five networks of the ensemble agree here.'
     : 'The ensemble disagrees here: the model is extrapolating, trust CFD over it.';
   c.classList.toggle('warn', !p.confident);
-}
-
-/** A 2D canvas sized to its box in device pixels, cleared: its context and CSS size. */
-function canvas2d(c) {
-  const dpr = window.devicePixelRatio || 1;
-  const w = c.clientWidth, h = c.clientHeight;
-  c.width = Math.round(w * dpr); c.height = Math.round(h * dpr);
-  const ctx = c.getContext('2d');
-  ctx.setTransform(dpr, 0, 0, dpr, 0, 0);
-  ctx.clearRect(0, 0, w, h);
-  return { ctx, w, h };
 }
 
 // --- The efficiency curve: L/D against AoA, the optima and the design on show ---------------
@@ -167,30 +157,6 @@ function drawSilhouette(c, o) {
 
 let glide = null;
 let glideStart = 0;
-
-function plotPanel(ctx, box, xs, ys, { title, xlabel, ylabel, invertY = false, upto }) {
-  const [x0, y0, w, h] = box;
-  const pad = { l: 46, r: 10, t: 18, b: 26 };
-  const lo = (a) => Math.min(...a), hi = (a) => Math.max(...a);
-  let [xmin, xmax, ymin, ymax] = [lo(xs), hi(xs), lo(ys), hi(ys)];
-  if (xmax - xmin < 1e-9) xmax = xmin + 1;
-  if (ymax - ymin < 1e-9) { ymin -= 0.5; ymax += 0.5; }
-  const px = (x) => x0 + pad.l + (x - xmin) / (xmax - xmin) * (w - pad.l - pad.r);
-  const py = (y) => {
-    const f = (y - ymin) / (ymax - ymin);
-    return y0 + pad.t + (invertY ? f : 1 - f) * (h - pad.t - pad.b);
-  };
-  ctx.strokeStyle = '#35506a'; ctx.lineWidth = 1;
-  ctx.strokeRect(x0 + pad.l, y0 + pad.t, w - pad.l - pad.r, h - pad.t - pad.b);
-  ctx.fillStyle = '#c9d6e2'; ctx.font = '12px system-ui, sans-serif';
-  ctx.fillText(title, x0 + pad.l, y0 + 13);
-  ctx.fillText(xlabel, x0 + w - pad.r - ctx.measureText(xlabel).width, y0 + h - 6);
-  ctx.fillText(`${ymin.toFixed(1)}…${ymax.toFixed(1)} ${ylabel}`, x0 + 2, y0 + h - 6);
-  ctx.strokeStyle = '#f0aa28'; ctx.lineWidth = 2; ctx.beginPath();
-  for (let i = 0; i <= upto; i++) { const f = i ? ctx.lineTo.bind(ctx) : ctx.moveTo.bind(ctx); f(px(xs[i]), py(ys[i])); }
-  ctx.stroke();
-  return { px, py };
-}
 
 function drawGlide() {
   const { ctx, w, h } = canvas2d(glideCanvas);

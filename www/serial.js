@@ -3,6 +3,8 @@
 // and the measured glide run in the wasm module's `Link` (crates/web/src/link.rs); this file
 // moves bytes between the port's streams and that object, and shows what it reports.
 
+import { canvas2d, plotPanel } from './plot.js';
+
 const BAUDS = [115200, 9600, 57600, 230400, 460800, 921600];
 const TICK_MS = 20;
 
@@ -21,45 +23,17 @@ function el(tag, props = {}, ...children) {
 
 const fmt = (x, digits = 2) => (x === null || x === undefined || Number.isNaN(x) ? '–' : Number(x).toFixed(digits));
 
-// --- Plots (canvas 2D, as the glide plots of main.js) ----------------------------------------
-
-function plotPanel(ctx, [x0, y0, w, h], xs, ys, { title, unit, invertY = false }) {
-  const pad = { l: 46, r: 10, t: 18, b: 22 };
-  ctx.strokeStyle = '#35506a'; ctx.lineWidth = 1;
-  ctx.strokeRect(x0 + pad.l, y0 + pad.t, w - pad.l - pad.r, h - pad.t - pad.b);
-  ctx.fillStyle = '#c9d6e2'; ctx.font = '12px system-ui, sans-serif';
-  ctx.fillText(title, x0 + pad.l, y0 + 13);
-  if (xs.length < 2) return;
-  let [xmin, xmax] = [xs[0], xs[xs.length - 1]];
-  let [ymin, ymax] = [Math.min(...ys), Math.max(...ys)];
-  if (xmax - xmin < 1e-9) xmax = xmin + 1;
-  if (ymax - ymin < 1e-6) { ymin -= 0.5; ymax += 0.5; }
-  const px = (x) => x0 + pad.l + (x - xmin) / (xmax - xmin) * (w - pad.l - pad.r);
-  const py = (y) => {
-    const f = (y - ymin) / (ymax - ymin);
-    return y0 + pad.t + (invertY ? f : 1 - f) * (h - pad.t - pad.b);
-  };
-  ctx.fillText(`${ymin.toFixed(1)}…${ymax.toFixed(1)} ${unit}`, x0 + 2, y0 + h - 5);
-  const span = `${(xmax - xmin).toFixed(0)} s`;
-  ctx.fillText(span, x0 + w - pad.r - ctx.measureText(span).width, y0 + h - 5);
-  ctx.strokeStyle = '#f0aa28'; ctx.lineWidth = 2; ctx.beginPath();
-  xs.forEach((x, i) => (i ? ctx.lineTo(px(x), py(ys[i])) : ctx.moveTo(px(x), py(ys[i]))));
-  ctx.stroke();
-}
+// --- Plots ------------------------------------------------------------------------------------
 
 function drawPlots(canvas, series) {
-  const dpr = window.devicePixelRatio || 1;
-  const w = canvas.clientWidth, h = canvas.clientHeight;
-  if (!w || !h) return;
-  canvas.width = Math.round(w * dpr); canvas.height = Math.round(h * dpr);
-  const ctx = canvas.getContext('2d');
-  ctx.setTransform(dpr, 0, 0, dpr, 0, 0);
-  ctx.clearRect(0, 0, w, h);
+  if (!canvas.clientWidth || !canvas.clientHeight) return;
+  const { ctx, w, h } = canvas2d(canvas);
   const third = w / 3;
   const t = series?.t ?? [];
-  plotPanel(ctx, [0, 0, third, h], t, series?.depth_m ?? [], { title: 'Depth (down)', unit: 'm', invertY: true });
-  plotPanel(ctx, [third, 0, third, h], t, series?.pitch_deg ?? [], { title: 'Pitch', unit: 'deg' });
-  plotPanel(ctx, [2 * third, 0, third, h], t, series?.shifter_mm ?? [], { title: 'Shifter position', unit: 'mm' });
+  const span = t.length > 1 ? `${(t[t.length - 1] - t[0]).toFixed(0)} s` : '';
+  plotPanel(ctx, [0, 0, third, h], t, series?.depth_m ?? [], { title: 'Depth (down)', xlabel: span, ylabel: 'm', invertY: true });
+  plotPanel(ctx, [third, 0, third, h], t, series?.pitch_deg ?? [], { title: 'Pitch', xlabel: span, ylabel: 'deg' });
+  plotPanel(ctx, [2 * third, 0, third, h], t, series?.shifter_mm ?? [], { title: 'Shifter position', xlabel: span, ylabel: 'mm' });
 }
 
 // --- The panel -------------------------------------------------------------------------------

@@ -1,0 +1,40 @@
+// Canvas 2D plotting shared by the designer's glide plots (main.js) and the glider link's live
+// plots (serial.js).
+
+/** A 2D canvas sized to its box in device pixels, cleared: its context and CSS size. */
+export function canvas2d(c) {
+  const dpr = window.devicePixelRatio || 1;
+  const w = c.clientWidth, h = c.clientHeight;
+  c.width = Math.round(w * dpr); c.height = Math.round(h * dpr);
+  const ctx = c.getContext('2d');
+  ctx.setTransform(dpr, 0, 0, dpr, 0, 0);
+  ctx.clearRect(0, 0, w, h);
+  return { ctx, w, h };
+}
+
+/**
+ * One framed line plot of ys against xs in box [x0, y0, w, h], the first `upto + 1` points
+ * drawn (all by default). Returns the data-to-pixel maps, or null when there is no line yet.
+ */
+export function plotPanel(ctx, [x0, y0, w, h], xs, ys, { title, xlabel, ylabel, invertY = false, upto = xs.length - 1 }) {
+  const pad = { l: 46, r: 10, t: 18, b: 26 };
+  ctx.strokeStyle = '#35506a'; ctx.lineWidth = 1;
+  ctx.strokeRect(x0 + pad.l, y0 + pad.t, w - pad.l - pad.r, h - pad.t - pad.b);
+  ctx.fillStyle = '#c9d6e2'; ctx.font = '12px system-ui, sans-serif';
+  ctx.fillText(title, x0 + pad.l, y0 + 13);
+  if (xs.length < 2) return null;
+  let [xmin, xmax, ymin, ymax] = [Math.min(...xs), Math.max(...xs), Math.min(...ys), Math.max(...ys)];
+  if (xmax - xmin < 1e-9) xmax = xmin + 1;
+  if (ymax - ymin < 1e-9) { ymin -= 0.5; ymax += 0.5; }
+  const px = (x) => x0 + pad.l + (x - xmin) / (xmax - xmin) * (w - pad.l - pad.r);
+  const py = (y) => {
+    const f = (y - ymin) / (ymax - ymin);
+    return y0 + pad.t + (invertY ? f : 1 - f) * (h - pad.t - pad.b);
+  };
+  ctx.fillText(xlabel, x0 + w - pad.r - ctx.measureText(xlabel).width, y0 + h - 6);
+  ctx.fillText(`${ymin.toFixed(1)}…${ymax.toFixed(1)} ${ylabel}`, x0 + 2, y0 + h - 6);
+  ctx.strokeStyle = '#f0aa28'; ctx.lineWidth = 2; ctx.beginPath();
+  for (let i = 0; i <= upto; i++) { if (i) ctx.lineTo(px(xs[i]), py(ys[i])); else ctx.moveTo(px(xs[i]), py(ys[i])); }
+  ctx.stroke();
+  return { px, py };
+}
