@@ -296,10 +296,11 @@ test('a design file and an STL open (picked or dropped); broken ones say why and
   const params = await page.evaluate(() => window.glidewright.params());
   const stl = Buffer.from(await page.evaluate(() => Array.from(window.glidewright.stl())));
   await page.selectOption('#shape', 'dolphin');
+  // Files are read asynchronously: wait for what each one does, then check it.
   await page.setInputFiles('#open-file', { name: 'manta.json', mimeType: 'application/json', buffer: Buffer.from(file) });
-  assert.deepEqual(await page.evaluate(() => window.glidewright.params()), params);
+  await page.waitForFunction((p) => JSON.stringify(window.glidewright.params()) === p, JSON.stringify(params), { timeout: 10000 });
   await page.setInputFiles('#open-file', { name: 'broken.json', mimeType: 'application/json', buffer: Buffer.from(file.slice(0, 200)) });
-  assert.match(await page.getByTestId('error-banner').innerText(), /cannot be opened/);
+  await page.waitForFunction(() => /cannot be opened/.test(document.querySelector('[data-testid=error-banner]').textContent), null, { timeout: 10000 });
   assert.deepEqual(await page.evaluate(() => window.glidewright.params()), params);
   // An STL dropped on the viewer: shown, measured, no prediction.
   const drop = async (name, bytes) => {
