@@ -347,9 +347,11 @@ impl Surrogate {
     }
 
     /// [`Surrogate::cautious_ld`] and its gradient with respect to the design vector and the
-    /// AoA (deg), through the members' spread as well: what an optimiser of the cautious
-    /// objective polishes with. Where the drag floor or the zero-lift clamp holds, the
-    /// gradient is that of the clamped value (zero through the clamped term).
+    /// AoA (deg), through the members' spread as well: the gradient of the optimiser's
+    /// objective, for native callers. (The design crate's polish takes central differences of
+    /// the fused kernel instead, which keeps candle's backward pass out of the wasm module.)
+    /// Where the drag floor or the zero-lift clamp holds, the gradient is that of the clamped
+    /// value (zero through the clamped term).
     pub fn cautious_ld_gradient(&self, params: &[f64], aoa_deg: f64, caution: f64) -> Result<(f64, Vec<f64>, f64), SurrogateError> {
         self.gradient(params, aoa_deg, Some(caution))
     }
