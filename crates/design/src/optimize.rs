@@ -407,19 +407,9 @@ impl<'a> Optimizer<'a> {
             params.push(self.design.params(&w));
             angles.push(self.objective.angles(x.get(n).map(|a| a * AOA_SCALE)));
         }
-        let batch: Vec<(&[f64], f64)> = params
-            .iter()
-            .zip(&angles)
-            .flat_map(|(p, a)| a.iter().map(move |&aoa| (p.as_slice(), aoa)))
-            .collect();
-        let predictions = self.surrogate.predict(&batch)?;
-        self.evals += batch.len();
+        let objectives = self.objectives(&params, &angles)?;
         let mut fitness = Vec::with_capacity(population.len());
-        let mut offset = 0;
-        for (i, x) in population.iter().enumerate() {
-            let k = angles[i].len();
-            let ld = self.objective_of(&predictions[offset..offset + k], &angles[i]);
-            offset += k;
+        for (i, (x, &ld)) in population.iter().zip(&objectives).enumerate() {
             fitness.push(-ld + penalties[i]);
             if penalties[i] == 0.0 && ld.is_finite() {
                 self.run_best = self.run_best.max(ld);
@@ -436,16 +426,27 @@ impl<'a> Optimizer<'a> {
         Ok(fitness)
     }
 
-    /// The objective from a candidate's predictions at its `angles`: the cautious L/D, mean
-    /// over the angles. Below zero AoA a glider flies with negative lift (rising): its
-    /// efficiency is -L/D.
-    fn objective_of(&self, predictions: &[Prediction], angles: &[f64]) -> f64 {
-        let sum: f64 = predictions
+    /// The objective of each candidate, design vector `params[i]` at `angles[i]`, by the
+    /// surrogate in one batch (the evaluations counted): the cautious L/D, mean over the
+    /// angles. Below zero AoA a glider flies with negative lift (rising): its efficiency is
+    /// -L/D.
+    fn objectives(&mut self, params: &[Vec<f64>], angles: &[Vec<f64>]) -> Result<Vec<f64>, OptimizeError> {
+        let batch: Vec<(&[f64], f64)> = params.iter().zip(angles).flat_map(|(p, a)| a.iter().map(move |&aoa| (p.as_slice(), aoa))).collect();
+        let predictions = self.surrogate.predict(&batch)?;
+        self.evals += batch.len();
+        let mut offset = 0;
+        Ok(angles
             .iter()
-            .zip(angles)
-            .map(|(p, a)| if *a < 0.0 { -1.0 } else { 1.0 } * self.surrogate.cautious_ld(p, self.options.caution))
-            .sum();
-        sum / angles.len() as f64
+            .map(|a| {
+                let sum: f64 = predictions[offset..offset + a.len()]
+                    .iter()
+                    .zip(a)
+                    .map(|(p, aoa)| if *aoa < 0.0 { -1.0 } else { 1.0 } * self.surrogate.cautious_ld(p, self.options.caution))
+                    .sum();
+                offset += a.len();
+                sum / a.len() as f64
+            })
+            .collect())
     }
 
     /// Runs one generation; `None` when the optimisation is over.
@@ -589,15 +590,7 @@ impl Optimizer<'_> {
         }
         let params: Vec<Vec<f64>> = points.iter().map(|p| self.design.params(&self.design.weights(&p[..n]))).collect();
         let angles: Vec<Vec<f64>> = points.iter().map(|p| self.objective.angles(p.get(n).map(|a| a * AOA_SCALE))).collect();
-        let batch: Vec<(&[f64], f64)> = params.iter().zip(&angles).flat_map(|(p, a)| a.iter().map(move |&aoa| (p.as_slice(), aoa))).collect();
-        let predictions = self.surrogate.predict(&batch)?;
-        self.evals += batch.len();
-        let mut values = Vec::with_capacity(points.len());
-        let mut offset = 0;
-        for a in &angles {
-            values.push(self.objective_of(&predictions[offset..offset + a.len()], a));
-            offset += a.len();
-        }
+        let values = self.objectives(&params, &angles)?;
         Ok((0..x.len()).map(|i| (values[2 * i] - values[2 * i + 1]) / (2.0 * GRADIENT_STEP)).collect())
     }
 }
