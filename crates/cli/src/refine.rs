@@ -22,7 +22,7 @@ use glidewright_hull::DesignFile;
 use serde_json::Value;
 
 use crate::optimize::{design_file, search, SearchArgs};
-use crate::verify::{best_base_ld, ratio_to, tube_holders};
+use crate::verify::{best_base_ld, tube_holders, Baselines};
 
 /// Options of `glidewright refine`.
 #[derive(clap::Args)]
@@ -111,12 +111,10 @@ fn report(a: &RefineArgs, rounds: &[usize]) -> Result<(String, bool)> {
                 (Some(r), _) => {
                     let cfd = r.cl / r.cd;
                     format!(
-                        "{cfd:.2}{} | {:+.1} % | {} | {} | {}",
+                        "{cfd:.2}{} | {:+.1} % | {}",
                         if r.converged { "" } else { " (unsettled)" },
                         100.0 * (predicted - cfd) / cfd.abs(),
-                        ratio_to(cfd, best_base_ld(&rows, aoa, |b| b.shape_id == "base-myring_torpedo"), false),
-                        ratio_to(cfd, best_base_ld(&rows, aoa, |_| true), true),
-                        ratio_to(cfd, best_base_ld(&rows, aoa, |b| holders.contains(&b.shape_id)), true),
+                        Baselines::at(&rows, &holders, aoa).cells(cfd),
                     )
                 }
                 (None, Some(f)) => format!("failed: {} | | | |", f.2),

@@ -351,7 +351,8 @@ pub fn design(file: &Path, stl: Option<&Path>, obj: Option<&Path>, u: &str, as_j
     let m = mesh.measures();
     let inside = library()?.hull().project(&design.params).distance;
     // Whether the default hardware (the optimiser's tube) fits: 0 when it does.
-    let tube_depth = glidewright_design::tube_violation(mesh.positions.as_flattened(), &glidewright_design::Tube::default());
+    let tube = glidewright_design::Tube::default();
+    let tube_depth = glidewright_design::tube_violation(mesh.positions.as_flattened(), &tube);
     if as_json {
         println!(
             "{}",
@@ -362,13 +363,15 @@ pub fn design(file: &Path, stl: Option<&Path>, obj: Option<&Path>, u: &str, as_j
         );
     } else {
         println!(
-            "volume {:.3} L, wetted area {:.3} m^2, frontal area {:.4} m^2, length {:.3} m, span {:.3} m, height {:.3} m; distance to the hull {inside:.4}; tube (0.8 x 0.11 m) {}",
+            "volume {:.3} L, wetted area {:.3} m^2, frontal area {:.4} m^2, length {:.3} m, span {:.3} m, height {:.3} m; distance to the hull {inside:.4}; tube ({} x {} m) {}",
             1000.0 * m.volume,
             m.wetted_area,
             m.frontal_area,
             m.length,
             m.span,
             m.height,
+            tube.length,
+            tube.diameter,
             if tube_depth == 0.0 { "fits".to_string() } else { format!("cut {tube_depth:.3} m deep (summed over vertices)") }
         );
     }

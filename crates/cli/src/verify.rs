@@ -60,8 +60,32 @@ pub(crate) fn tube_holders(rows: &[DataRow]) -> BTreeSet<String> {
     holders
 }
 
+/// What an optimum at one angle is held against: the torpedo, the best base shape, and the
+/// best base shape that holds the tube, each by CFD L/D with its name.
+pub(crate) struct Baselines {
+    torpedo: Option<(f64, String)>,
+    best: Option<(f64, String)>,
+    best_holding_tube: Option<(f64, String)>,
+}
+
+impl Baselines {
+    /// The baselines at `aoa` among `rows`; `holders` from [`tube_holders`].
+    pub(crate) fn at(rows: &[DataRow], holders: &BTreeSet<String>, aoa: f64) -> Baselines {
+        Baselines {
+            torpedo: best_base_ld(rows, aoa, |r| r.shape_id == "base-myring_torpedo"),
+            best: best_base_ld(rows, aoa, |_| true),
+            best_holding_tube: best_base_ld(rows, aoa, |r| holders.contains(&r.shape_id)),
+        }
+    }
+
+    /// The table cells `torpedo | best | best holding the tube` for an optimum of CFD L/D `cfd`.
+    pub(crate) fn cells(&self, cfd: f64) -> String {
+        format!("{} | {} | {}", ratio_to(cfd, &self.torpedo, false), ratio_to(cfd, &self.best, true), ratio_to(cfd, &self.best_holding_tube, true))
+    }
+}
+
 /// A ratio of CFD L/D to a baseline's, or why there is none (at zero lift a ratio says nothing).
-pub(crate) fn ratio_to(cfd: f64, base: Option<(f64, String)>, named: bool) -> String {
+fn ratio_to(cfd: f64, base: &Option<(f64, String)>, named: bool) -> String {
     match base {
         None => "no CFD row at this angle".into(),
         Some((b, n)) if b.abs() < 0.1 => format!("{n} L/D {b:.3}"),
@@ -93,29 +117,25 @@ pub fn run(a: &VerifyArgs) -> Result<()> {
         };
         let cfd = cl / cd;
         let error = (predicted - cfd) / cfd.abs();
-        let torpedo = best_base_ld(&rows, aoa, |r| r.shape_id == "base-myring_torpedo");
-        let best = best_base_ld(&rows, aoa, |_| true);
-        let best_tube = best_base_ld(&rows, aoa, |r| holders.contains(&r.shape_id));
+        let base = Baselines::at(&rows, &holders, aoa);
         let line = json!({
             "design": path.display().to_string(), "aoa_deg": aoa, "predicted_ld": predicted, "cfd_ld": cfd,
             "error": error, "cd": cd, "cl": cl, "converged": r["converged"], "cells": result["cells"],
-            "vs_torpedo": torpedo.as_ref().map(|(t, _)| cfd / t), "vs_best_base": best.as_ref().map(|(b, _)| cfd / b),
-            "best_base": best.as_ref().map(|(_, n)| n.clone()), "vs_best_tube_base": best_tube.as_ref().map(|(b, _)| cfd / b),
-            "best_tube_base": best_tube.as_ref().map(|(_, n)| n.clone()), "seconds": result["seconds"],
+            "vs_torpedo": base.torpedo.as_ref().map(|(t, _)| cfd / t), "vs_best_base": base.best.as_ref().map(|(b, _)| cfd / b),
+            "best_base": base.best.as_ref().map(|(_, n)| n.clone()), "vs_best_tube_base": base.best_holding_tube.as_ref().map(|(b, _)| cfd / b),
+            "best_tube_base": base.best_holding_tube.as_ref().map(|(_, n)| n.clone()), "seconds": result["seconds"],
         });
         if a.json {
             println!("{line}");
         }
         let _ = writeln!(
             table,
-            "| {} | {aoa} | {predicted:.2} | {cfd:.2}{} | {:+.1} % | {} | {} | {} | {} |",
+            "| {} | {aoa} | {predicted:.2} | {cfd:.2}{} | {:+.1} % | {} | {} |",
             path.file_name().map_or(String::new(), |n| n.to_string_lossy().into_owned()),
             if r["converged"] == true { "" } else { " (unsettled)" },
             100.0 * error,
             result["cells"],
-            ratio_to(cfd, torpedo, false),
-            ratio_to(cfd, best, true),
-            ratio_to(cfd, best_tube, true),
+            base.cells(cfd),
         );
     }
     if !a.json {
