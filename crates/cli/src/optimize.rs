@@ -13,13 +13,14 @@ use serde_json::{json, Value};
 /// Options shared by `optimize` and `sweep`.
 #[derive(clap::Args)]
 pub struct SearchArgs {
-    /// Seed (run k of the restarts uses seed + k).
+    /// Seed (run k uses seed + k).
     #[arg(long, default_value_t = 1)]
     seed: u64,
-    /// Restarts after the first run (IPOP: each doubles the population).
+    /// Runs besides the one from the mean shape, each from a screened base shape; they race,
+    /// the better half going on after each round.
     #[arg(long, default_value_t = OptimizeOptions::default().restarts)]
     restarts: usize,
-    /// Surrogate evaluations per optimisation.
+    /// Surrogate evaluations per optimisation, the polish's quarter included.
     #[arg(long, default_value_t = OptimizeOptions::default().max_evals)]
     evals: usize,
     /// The internal tube the hull must hold: LENGTHxDIAMETER in metres, or `none`.

@@ -11,6 +11,7 @@
 //! **Invariant:** compiles to wasm32; no IO, no threads, no native-only dependencies. Files,
 //! command lines and the DOM stay in the CLI and web crates.
 
+mod blend;
 mod glider;
 mod optimize;
 mod share;

@@ -9,6 +9,8 @@
 //! the cylinder (exact: a large enough weight makes the optimum feasible, not nearly so).
 
 use glidewright_hull::{ConvexHull, Library, ShapeSpace};
+
+use crate::blend::BlendKernel;
 use glidewright_optim::{Cmaes, Options, Parameters, Stop};
 use glidewright_surrogate::{Prediction, Surrogate, SurrogateError};
 use serde::{Deserialize, Serialize};
@@ -39,16 +41,16 @@ const TUBE_PENALTY: f64 = 100.0;
 pub struct DesignSpace {
     space: ShapeSpace,
     hull: ConvexHull,
-    /// Each base shape's vertices, flat xyz (so the blend vectorises).
-    base_positions: Vec<Vec<f32>>,
+    /// The base shapes' vertices, packed for the tube check.
+    kernel: BlendKernel,
 }
 
 impl DesignSpace {
     /// The hull of `library`'s shapes in `space`.
     pub fn new(space: ShapeSpace, library: &Library) -> DesignSpace {
         let hull = library.hull();
-        let base_positions = hull.vertices.iter().map(|p| space.deform_unchecked(p).positions.as_flattened().to_vec()).collect();
-        DesignSpace { space, hull, base_positions }
+        let bases: Vec<_> = hull.vertices.iter().map(|p| space.deform_unchecked(p).positions).collect();
+        DesignSpace { kernel: BlendKernel::new(&bases), space, hull }
     }
 
     /// The shape space behind it.
@@ -73,22 +75,6 @@ impl DesignSpace {
     /// The design vector with weights `w`.
     pub fn params(&self, w: &[f64]) -> Vec<f64> {
         self.hull.point(w)
-    }
-
-    /// The hull vertices with weights `w`, flat xyz, into `out`. Weights under 1e-6 are
-    /// skipped: they move no vertex by more than a micrometre.
-    pub fn positions(&self, w: &[f64], out: &mut Vec<f32>) {
-        out.clear();
-        out.resize(self.base_positions[0].len(), 0.0);
-        for (wk, base) in w.iter().zip(&self.base_positions) {
-            let wk = *wk as f32;
-            if wk < 1e-6 {
-                continue;
-            }
-            for (o, p) in out.iter_mut().zip(base) {
-                *o += wk * p;
-            }
-        }
     }
 }
 
@@ -167,16 +153,17 @@ impl Objective {
 /// Settings of an optimisation.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct OptimizeOptions {
-    /// Seed; run `k` of the restarts uses `seed + k`.
+    /// Seed; run `k` uses `seed + k`.
     pub seed: u64,
-    /// Runs after the first, each with twice the population (IPOP); all from the mean shape.
+    /// Runs besides the first (from the mean shape), each from a screened base shape.
     pub restarts: usize,
-    /// Surrogate evaluations over all runs (a candidate at five band angles counts five).
+    /// Surrogate evaluations in all, the screen's, the runs' and the polish's (a candidate at
+    /// five band angles counts five).
     pub max_evals: usize,
     /// Initial step size of the logits.
     pub sigma0: f64,
-    /// Population of the first run (`None`: CMA-ES's default, 12 for 19 logits); restarts
-    /// double it.
+    /// Population of every run (`None`: CMA-ES's default, 12 for 19 logits); under IPOP,
+    /// of the first, each run after it doubling it.
     pub population: Option<usize>,
     /// A run ends when its best L/D has moved less than this over CMA-ES's history window.
     pub tol_ld: f64,
@@ -185,9 +172,8 @@ pub struct OptimizeOptions {
     /// Standard deviations of the ensemble by which the objective doubts the model
     /// ([`Surrogate::cautious_ld`]); 0 trusts the mean.
     pub caution: f64,
-    /// Whether each restart doubles the population (IPOP); without, every run keeps the
-    /// first run's population and restarts are local searches from their screened starts.
-    /// Options saved before it existed ran IPOP.
+    /// Whether the runs go one after another, each doubling the population (IPOP), instead
+    /// of racing with one population. Options saved before it existed ran IPOP.
     #[serde(default = "saved_before_the_field")]
     pub ipop: bool,
     /// Whether the best design is polished at the end by gradient ascent on the objective
@@ -203,7 +189,7 @@ fn saved_before_the_field() -> bool {
 
 impl Default for OptimizeOptions {
     fn default() -> Self {
-        OptimizeOptions { seed: 1, restarts: 9, max_evals: 3000, sigma0: 0.5, population: None, tol_ld: 1e-4, tube: Some(Tube::default()), caution: 1.0, ipop: false, polish: true }
+        OptimizeOptions { seed: 1, restarts: 9, max_evals: 10000, sigma0: 0.3, population: None, tol_ld: 1e-4, tube: Some(Tube::default()), caution: 1.0, ipop: false, polish: true }
     }
 }
 
@@ -277,60 +263,95 @@ pub struct Optimum {
     pub runs: Vec<RunSummary>,
 }
 
-struct Best {
+/// A candidate as barycentric weights (and the logits it came from, if any).
+struct Blend {
+    weights: Vec<f64>,
+    z: Option<Vec<f64>>,
+    /// Its AoA (deg) for a free-AoA objective.
+    free_aoa: Option<f64>,
+}
+
+/// A scored feasible design.
+#[derive(Clone)]
+struct Point {
     objective: f64,
-    z: Vec<f64>,
+    /// Barycentric weights.
+    weights: Vec<f64>,
+    /// Logits of CMA-ES's candidates; `None` once the simplex polish moved the weights.
+    z: Option<Vec<f64>>,
     aoa: f64,
+}
+
+/// One CMA-ES run of an optimisation.
+struct Slot {
+    es: Cmaes,
+    /// Its best feasible point.
+    best: Option<Point>,
+    /// Why it left the race, once it has.
+    left: Option<String>,
 }
 
 /// CMA-ES over the design space as a state machine: [`Optimizer::step`] runs one generation,
 /// so a page can draw each; [`optimize`] runs it to the end.
 ///
 /// The first run starts from the mean shape (the paper's start). The objective has several
-/// basins over the hull, and a run from the mean often settles in the nearest, so the
-/// restarts start from the best of a screen of the base shapes instead (each at half weight
-/// with the others sharing the rest, one batch of 20 evaluations), and the budget is shared
-/// out so that every run gets its turn. By default the restarts keep the first run's
-/// population and a smaller step: on the shipped model, nine such local runs from distinct
-/// basins came within a few % of four IPOP runs at 0, 4 and 6 degrees and beat them by 25-40 %
-/// at 9 (and at 6 on the model before), where the doubled populations got too few generations
-/// to leave their basins (`examples/restarts.rs`, on the models of rounds 8 and 9 of the loop).
+/// basins over the hull, and a run from the mean often settles in the nearest, so the other
+/// runs start from the best of a screen of the base shapes (each at half weight with the
+/// others sharing the rest, one batch of 20 evaluations).
+///
+/// By default the runs race (successive halving): all of them get an equal share of a round's
+/// budget, a generation at a time in turn, and after each round the better half goes on
+/// (ranked by their best feasible objective), until one is left with the last round. A fixed
+/// split gave each of ten runs ~25 generations, too few for any to converge, and which basin
+/// won was luck of the seed; racing gives the winner ~10x the generations. With `ipop` the
+/// runs go one after another instead, each with twice the population of the one before and
+/// an equal share of what is left.
 pub struct Optimizer<'a> {
     design: &'a DesignSpace,
     surrogate: &'a Surrogate,
     objective: Objective,
     options: OptimizeOptions,
-    es: Cmaes,
-    /// Where the restarts start, best first.
+    /// Where the runs after the first start, best first.
     starts: Vec<Vec<f64>>,
-    run: usize,
-    run_best: f64,
-    runs: Vec<RunSummary>,
+    /// The runs started so far.
+    slots: Vec<Slot>,
+    /// The runs still racing, in turn order.
+    active: Vec<usize>,
+    /// Whose turn it is, in `active`.
+    turn: usize,
+    /// Generations each active run gets this round, and those the current one has had.
+    quota: usize,
+    used: usize,
     evals: usize,
     generations: usize,
-    best: Option<Best>,
+    best: Option<Point>,
+    /// The blend kernel's vertex buffer, reused.
     scratch: Vec<f32>,
 }
 
+/// Weight distance (L1) under which two runs' bests count as one basin when the race halves.
+/// Weight distance (L1, of 2 at most) under which two runs' bests count as one basin when the
+/// race halves.
+const DISTINCT_BASINS: f64 = 0.5;
+
 /// The screen's logit for the favoured shape: weight about a half against 19 others.
-const SCREEN_LOGIT: f64 = 3.0;
+const SCREEN_LOGIT: f64 = 2.0;
 
 impl<'a> Optimizer<'a> {
     /// A fresh optimisation from the mean shape.
     pub fn new(design: &'a DesignSpace, surrogate: &'a Surrogate, objective: Objective, options: OptimizeOptions) -> Result<Self, OptimizeError> {
         objective.check()?;
-        let mean = Self::start_point(design, &objective, vec![0.0; design.dim()]);
-        let es = Self::run_start(&objective, &options, 0, &mean, options.max_evals / (options.restarts + 1))?;
         let mut o = Optimizer {
             design,
             surrogate,
             objective,
             options,
-            es,
             starts: Vec::new(),
-            run: 0,
-            run_best: f64::NEG_INFINITY,
-            runs: Vec::new(),
+            slots: Vec::new(),
+            active: Vec::new(),
+            turn: 0,
+            quota: 0,
+            used: 0,
             evals: 0,
             generations: 0,
             best: None,
@@ -345,12 +366,96 @@ impl<'a> Optimizer<'a> {
                     Self::start_point(design, &o.objective, z)
                 })
                 .collect();
-            let fitness = o.evaluate(&screen)?;
+            let fitness = o.evaluate(&screen)?.0;
             let mut order: Vec<usize> = (0..screen.len()).collect();
             order.sort_by(|&a, &b| fitness[a].total_cmp(&fitness[b]));
             o.starts = order.into_iter().map(|i| screen[i].clone()).collect();
         }
+        let runs = if o.options.ipop { 1 } else { o.options.restarts + 1 };
+        for _ in 0..runs {
+            o.start_run()?;
+        }
+        o.new_round();
         Ok(o)
+    }
+
+    /// Starts the next run: the first from the mean, the others from the screen's starts
+    /// (from the mean again, with a new seed, past the screen's end).
+    fn start_run(&mut self) -> Result<(), OptimizeError> {
+        let run = self.slots.len();
+        let mean = Self::start_point(self.design, &self.objective, vec![0.0; self.design.dim()]);
+        let x0 = if run == 0 { mean } else { self.starts.get(run - 1).cloned().unwrap_or(mean) };
+        // A racing run may in the end get the whole budget; an IPOP run its share of the rest.
+        let budget = match self.options.ipop {
+            true => (search_budget(&self.options) - self.evals) / (self.options.restarts + 1 - run),
+            false => search_budget(&self.options),
+        };
+        let es = Self::run_start(&self.objective, &self.options, run, &x0, budget)?;
+        self.slots.push(Slot { es, best: None, left: None });
+        self.active.push(run);
+        Ok(())
+    }
+
+    /// Shares the rest of the search budget out over the active runs for one round: the
+    /// rounds left are those that halve the field down to one, plus that one's.
+    fn new_round(&mut self) {
+        self.turn = 0;
+        self.used = 0;
+        if self.options.ipop {
+            self.quota = usize::MAX;
+            return;
+        }
+        let racing = self.active.len().max(1);
+        let rounds = 1 + (usize::BITS - (racing - 1).leading_zeros()) as usize;
+        let lambda = self.active.first().map_or(1, |&r| self.slots[r].es.lambda());
+        let left = search_budget(&self.options).saturating_sub(self.evals);
+        self.quota = (left / rounds / racing / lambda).max(1);
+    }
+
+    /// Ends the round: runs that stopped leave, and of the others the better half goes on.
+    fn end_round(&mut self) {
+        let mut going: Vec<usize> = Vec::new();
+        for &r in &self.active {
+            match self.slots[r].es.stop() {
+                Some(stop) => self.slots[r].left = Some(stop.to_string()),
+                None => going.push(r),
+            }
+        }
+        let objective = |slots: &[Slot], r: usize| slots[r].best.as_ref().map_or(f64::NEG_INFINITY, |p| p.objective);
+        going.sort_by(|&a, &b| objective(&self.slots, b).total_cmp(&objective(&self.slots, a)));
+        let keep = if self.options.ipop { going.len() } else { going.len().div_ceil(2) };
+        // Best first, but one run per basin while there is room: runs whose bests lie close
+        // together climb the same hill, and keeping two of them would drop a run on another
+        // that is slower to start (at 6 deg on the shipped model, the best basin's run was
+        // halved behind four runs on one lesser hill).
+        let mut kept: Vec<usize> = Vec::with_capacity(keep);
+        for &r in &going {
+            let distinct = kept.iter().all(|&k| self.basin_distance(r, k) > DISTINCT_BASINS);
+            if kept.len() < keep && distinct {
+                kept.push(r);
+            }
+        }
+        for &r in &going {
+            if kept.len() < keep && !kept.contains(&r) {
+                kept.push(r);
+            }
+        }
+        for &r in &going {
+            if !kept.contains(&r) {
+                self.slots[r].left = Some("halved".into());
+            }
+        }
+        kept.sort_by(|&a, &b| objective(&self.slots, b).total_cmp(&objective(&self.slots, a)));
+        self.active = kept;
+    }
+
+    /// How far apart the bests of runs `a` and `b` lie: the L1 distance of their weights (0 to
+    /// 2; infinite if either has none).
+    fn basin_distance(&self, a: usize, b: usize) -> f64 {
+        match (&self.slots[a].best, &self.slots[b].best) {
+            (Some(p), Some(q)) => p.weights.iter().zip(&q.weights).map(|(x, y)| (x - y).abs()).sum(),
+            _ => f64::INFINITY,
+        }
     }
 
     /// Logits `z`, with the AoA variable appended for a free-AoA objective (mid-range).
@@ -388,42 +493,50 @@ impl<'a> Optimizer<'a> {
         Cmaes::new(x0, options.sigma0, cma).map_err(|e| OptimizeError::Cmaes(e.to_string()))
     }
 
-    /// Fitness (negated objective plus the tube penalty) of search points, counting the
-    /// evaluations and keeping the best feasible one.
-    fn evaluate(&mut self, population: &[Vec<f64>]) -> Result<Vec<f64>, OptimizeError> {
+    /// Fitness (negated objective plus the tube penalty) of search points and each one as a
+    /// point where it is feasible, counting the evaluations and keeping the best.
+    fn evaluate(&mut self, population: &[Vec<f64>]) -> Result<(Vec<f64>, Vec<Option<Point>>), OptimizeError> {
         let n = self.design.dim();
-        let mut penalties = Vec::with_capacity(population.len());
-        let mut params = Vec::with_capacity(population.len());
-        let mut angles = Vec::with_capacity(population.len());
-        for x in population {
-            let w = self.design.weights(&x[..n]);
-            penalties.push(match &self.options.tube {
-                Some(tube) => {
-                    self.design.positions(&w, &mut self.scratch);
-                    TUBE_PENALTY * tube_violation(&self.scratch, tube)
-                }
-                None => 0.0,
-            });
-            params.push(self.design.params(&w));
-            angles.push(self.objective.angles(x.get(n).map(|a| a * AOA_SCALE)));
-        }
-        let objectives = self.objectives(&params, &angles)?;
-        let mut fitness = Vec::with_capacity(population.len());
-        for (i, (x, &ld)) in population.iter().zip(&objectives).enumerate() {
-            fitness.push(-ld + penalties[i]);
-            if penalties[i] == 0.0 && ld.is_finite() {
-                self.run_best = self.run_best.max(ld);
-                if self.best.as_ref().is_none_or(|b| ld > b.objective) {
-                    let aoa = match self.objective {
-                        Objective::Aoa(a) => a,
-                        Objective::FreeAoa { .. } => x[n] * AOA_SCALE,
-                        Objective::Band { min, max } => 0.5 * (min + max),
-                    };
-                    self.best = Some(Best { objective: ld, z: x[..n].to_vec(), aoa });
-                }
+        let blends: Vec<Blend> = population
+            .iter()
+            .map(|x| Blend { weights: self.design.weights(&x[..n]), z: Some(x[..n].to_vec()), free_aoa: x.get(n).map(|a| a * AOA_SCALE) })
+            .collect();
+        self.evaluate_blends(blends)
+    }
+
+    /// [`Optimizer::evaluate`] of blends given by their weights (feasible: inside the tube,
+    /// with a finite objective).
+    fn evaluate_blends(&mut self, blends: Vec<Blend>) -> Result<(Vec<f64>, Vec<Option<Point>>), OptimizeError> {
+        let penalties: Vec<f64> = match &self.options.tube {
+            Some(tube) => {
+                let weights: Vec<&[f64]> = blends.iter().map(|b| b.weights.as_slice()).collect();
+                self.design.kernel.tube_violations(&weights, tube, &mut self.scratch).into_iter().map(|d| TUBE_PENALTY * d).collect()
             }
+            None => vec![0.0; blends.len()],
+        };
+        let params: Vec<Vec<f64>> = blends.iter().map(|b| self.design.params(&b.weights)).collect();
+        let angles: Vec<Vec<f64>> = blends.iter().map(|b| self.objective.angles(b.free_aoa)).collect();
+        let objectives = self.objectives(&params, &angles)?;
+        let mut fitness = Vec::with_capacity(blends.len());
+        let mut points = Vec::with_capacity(blends.len());
+        for (i, (b, &ld)) in blends.into_iter().zip(&objectives).enumerate() {
+            fitness.push(-ld + penalties[i]);
+            if penalties[i] != 0.0 || !ld.is_finite() {
+                points.push(None);
+                continue;
+            }
+            let aoa = match self.objective {
+                Objective::Aoa(a) => a,
+                Objective::FreeAoa { .. } => b.free_aoa.expect("free-AoA candidates carry an angle"),
+                Objective::Band { min, max } => 0.5 * (min + max),
+            };
+            let point = Point { objective: ld, weights: b.weights, z: b.z, aoa };
+            if self.best.as_ref().is_none_or(|p| ld > p.objective) {
+                self.best = Some(point.clone());
+            }
+            points.push(Some(point));
         }
-        Ok(fitness)
+        Ok((fitness, points))
     }
 
     /// The objective of each candidate, design vector `params[i]` at `angles[i]`, by the
@@ -451,45 +564,52 @@ impl<'a> Optimizer<'a> {
 
     /// Runs one generation; `None` when the optimisation is over.
     pub fn step(&mut self) -> Result<Option<Generation>, OptimizeError> {
-        if self.evals >= self.options.max_evals {
-            return Ok(None);
-        }
-        if let Some(stop) = self.es.stop() {
-            self.end_run(stop);
-            if self.run >= self.options.restarts || stop == Stop::FTarget {
+        let run = loop {
+            if self.evals >= search_budget(&self.options) {
                 return Ok(None);
             }
-            self.run += 1;
-            self.run_best = f64::NEG_INFINITY;
-            // More restarts than screened shapes start again from the mean (with a new seed).
-            let start = self.starts.get(self.run - 1).cloned().unwrap_or_else(|| Self::start_point(self.design, &self.objective, vec![0.0; self.design.dim()]));
-            let budget = (self.options.max_evals - self.evals) / (self.options.restarts + 1 - self.run);
-            self.es = Self::run_start(&self.objective, &self.options, self.run, &start, budget)?;
+            match self.active.get(self.turn) {
+                Some(&r) if self.slots[r].es.stop().is_none() && self.used < self.quota => break r,
+                Some(&r) if self.slots[r].es.stop() == Some(Stop::FTarget) => return Ok(None),
+                Some(_) => {
+                    self.turn += 1;
+                    self.used = 0;
+                }
+                None => {
+                    self.end_round();
+                    // An IPOP run that stopped makes way for the next, with twice its population.
+                    if self.options.ipop && self.active.is_empty() && self.slots.len() <= self.options.restarts {
+                        self.start_run()?;
+                    }
+                    if self.active.is_empty() {
+                        return Ok(None);
+                    }
+                    self.new_round();
+                }
+            }
+        };
+        let population = self.slots[run].es.ask();
+        let (fitness, points) = self.evaluate(&population)?;
+        self.slots[run].es.tell(&population, &fitness).map_err(|e| OptimizeError::Cmaes(e.to_string()))?;
+        let best = &mut self.slots[run].best;
+        for p in points.into_iter().flatten() {
+            if best.as_ref().is_none_or(|b| p.objective > b.objective) {
+                *best = Some(p);
+            }
         }
-        let population = self.es.ask();
-        let fitness = self.evaluate(&population)?;
-        self.es.tell(&population, &fitness).map_err(|e| OptimizeError::Cmaes(e.to_string()))?;
+        self.used += 1;
         self.generations += 1;
-        Ok(Some(self.progress()))
+        Ok(Some(self.progress(run)))
     }
 
-    fn end_run(&mut self, stop: Stop) {
-        self.runs.push(RunSummary {
-            lambda: self.es.lambda(),
-            generations: self.es.generation(),
-            best_ld: self.run_best,
-            stop: stop.to_string(),
-        });
-    }
-
-    fn progress(&self) -> Generation {
+    fn progress(&self, run: usize) -> Generation {
         let (best_ld, best_params, best_aoa_deg) = match &self.best {
-            Some(b) => (b.objective, self.design.params(&self.design.weights(&b.z)), b.aoa),
+            Some(b) => (b.objective, self.design.params(&b.weights), b.aoa),
             None => (f64::NEG_INFINITY, Vec::new(), f64::NAN),
         };
         Generation {
-            run: self.run,
-            generation: self.es.generation(),
+            run,
+            generation: self.slots[run].es.generation(),
             evals: self.evals,
             best_ld,
             best_params,
@@ -499,17 +619,23 @@ impl<'a> Optimizer<'a> {
 
     /// The best feasible design found, checked for a valid hull.
     pub fn finish(mut self) -> Result<Optimum, OptimizeError> {
-        if self.runs.len() <= self.run {
-            let stop = self.es.stop().unwrap_or(Stop::MaxEvals);
-            self.end_run(stop);
-        }
         if self.options.polish {
-            self.polish()?;
+            self.polish_runs()?;
         }
+        let runs = self
+            .slots
+            .iter()
+            .map(|s| RunSummary {
+                lambda: s.es.lambda(),
+                generations: s.es.generation(),
+                best_ld: s.best.as_ref().map_or(f64::NEG_INFINITY, |p| p.objective),
+                stop: s.left.clone().unwrap_or_else(|| s.es.stop().unwrap_or(Stop::MaxEvals).to_string()),
+            })
+            .collect();
         let best = self
             .best
             .ok_or_else(|| OptimizeError::Infeasible("every candidate reached into the tube".into()))?;
-        let weights = self.design.weights(&best.z);
+        let weights = best.weights;
         let params = self.design.params(&weights);
         self.design
             .space
@@ -525,53 +651,126 @@ impl<'a> Optimizer<'a> {
             prediction,
             evals: self.evals,
             generations: self.generations,
-            runs: self.runs,
+            runs,
         })
     }
 }
 
+/// Share of the budget CMA-ES gets when the best designs are polished; the rest is the
+/// polish's.
+const SEARCH_SHARE: f64 = 0.75;
+
+/// Run bests polished, best first, the budget shared between them. Polishing the best three
+/// (the best run's basin is not always the one whose polished optimum is best) did no better
+/// on ten seeds at 0, 4, 6 and 9 degrees than giving the best one all of it.
+const POLISHED_RUNS: usize = 1;
+
+/// First step of the gradient polish, in logit units (a tenth of the restarts' sigma0).
+const POLISH_FIRST_STEP: f64 = 0.05;
+
 /// Gradient steps of the polish, at most.
 const POLISH_STEPS: usize = 20;
 
-/// First step of the polish, in logit units (a tenth of the restarts' sigma0 of 0.5).
-const POLISH_FIRST_STEP: f64 = 0.05;
+/// Largest and smallest weight the simplex polish moves from one base shape to another.
+const SIMPLEX_FIRST_MOVE: f64 = 0.1;
+const SIMPLEX_LAST_MOVE: f64 = 0.005;
+
+/// Evaluations CMA-ES's runs may use.
+fn search_budget(options: &OptimizeOptions) -> usize {
+    if options.polish {
+        (options.max_evals as f64 * SEARCH_SHARE) as usize
+    } else {
+        options.max_evals
+    }
+}
 
 impl Optimizer<'_> {
-    /// Gradient ascent from the best design: a step along the objective's gradient (in the
-    /// search variables) is kept when [`Optimizer::evaluate`] finds it better and inside the
-    /// tube, which then makes it the best; the step doubles after a success and halves after
-    /// a failure. CMA-ES ends within its tolerance of a local optimum; this climbs the rest
-    /// of the way at the cost of a few gradients.
-    fn polish(&mut self) -> Result<(), OptimizeError> {
+    /// Polishes the best points of the [`POLISHED_RUNS`] best runs, each with its share of
+    /// what is left of the budget: first by the gradient, then by the simplex search. The
+    /// best of all is [`Optimizer::finish`]'s result.
+    fn polish_runs(&mut self) -> Result<(), OptimizeError> {
+        let mut starts: Vec<Point> = self.slots.iter().filter_map(|s| s.best.clone()).collect();
+        starts.sort_by(|a, b| b.objective.total_cmp(&a.objective));
+        starts.truncate(POLISHED_RUNS);
+        let count = starts.len();
+        for (i, start) in starts.into_iter().enumerate() {
+            let limit = self.evals + self.options.max_evals.saturating_sub(self.evals) / (count - i);
+            let point = self.gradient_polish(start, limit)?;
+            self.simplex_polish(point, limit)?;
+        }
+        Ok(())
+    }
+
+    /// Gradient ascent from `point` (which CMA-ES's logits must have reached): a step along
+    /// the objective's gradient in the search variables is taken when it scores better and
+    /// stays inside the tube; the step doubles after a success and halves after a failure.
+    /// CMA-ES ends within its tolerance of a local optimum; this climbs the rest of the way
+    /// at the cost of a few gradients. Stops at `limit` evaluations.
+    fn gradient_polish(&mut self, mut point: Point, limit: usize) -> Result<Point, OptimizeError> {
         let n = self.design.dim();
         let mut step = POLISH_FIRST_STEP;
         for _ in 0..POLISH_STEPS {
-            let Some(best) = &self.best else { return Ok(()) };
-            let mut x = best.z.clone();
+            let Some(z) = &point.z else { break };
+            let mut x = z.clone();
             if let Objective::FreeAoa { .. } = self.objective {
-                x.push(best.aoa / AOA_SCALE);
+                x.push(point.aoa / AOA_SCALE);
             }
-            let before = best.objective;
+            if self.evals + 2 * x.len() + 1 > limit {
+                break;
+            }
             let g = self.gradient(&x)?;
             let norm = g.iter().map(|v| v * v).sum::<f64>().sqrt();
             // A flat or NaN gradient: nothing to climb.
             if norm.is_nan() || norm == 0.0 {
-                return Ok(());
+                break;
             }
             let mut trial: Vec<f64> = x.iter().zip(&g).map(|(xi, gi)| xi + step * gi / norm).collect();
             if let Objective::FreeAoa { min, max } = self.objective {
                 trial[n] = trial[n].clamp(min / AOA_SCALE, max / AOA_SCALE);
             }
-            self.evaluate(&[trial])?;
-            if self.best.as_ref().is_some_and(|b| b.objective > before) {
-                step *= 2.0;
-            } else {
-                step *= 0.5;
+            let blend = Blend { weights: self.design.weights(&trial[..n]), z: Some(trial[..n].to_vec()), free_aoa: trial.get(n).map(|a| a * AOA_SCALE) };
+            match self.evaluate_blends(vec![blend])?.1.pop().flatten() {
+                Some(better) if better.objective > point.objective => {
+                    point = better;
+                    step *= 2.0;
+                }
+                _ => step *= 0.5,
             }
         }
-        Ok(())
+        Ok(point)
     }
 
+    /// Pattern search on the simplex from `point`: every move of `delta` weight from a base
+    /// shape in the blend to any other is scored in one batch and the best improvement
+    /// taken; without one, `delta` halves. The logits cannot do this: a shape at weight
+    /// 1e-3 has a logit gradient of ~1e-3, so CMA-ES and the gradient leave it out even
+    /// where taking it in pays. Stops at `limit` evaluations.
+    fn simplex_polish(&mut self, mut point: Point, limit: usize) -> Result<Point, OptimizeError> {
+        let mut delta = SIMPLEX_FIRST_MOVE;
+        while delta >= SIMPLEX_LAST_MOVE {
+            let w = &point.weights;
+            let free_aoa = matches!(self.objective, Objective::FreeAoa { .. }).then_some(point.aoa);
+            let mut moves = Vec::new();
+            for from in (0..w.len()).filter(|&i| w[i] > 1e-3) {
+                for to in (0..w.len()).filter(|&j| j != from) {
+                    let mut m = w.clone();
+                    let t = delta.min(w[from]);
+                    m[from] -= t;
+                    m[to] += t;
+                    moves.push(Blend { weights: m, z: None, free_aoa });
+                }
+            }
+            if self.evals + moves.len() > limit {
+                break;
+            }
+            let best = self.evaluate_blends(moves)?.1.into_iter().flatten().max_by(|a, b| a.objective.total_cmp(&b.objective));
+            match best {
+                Some(better) if better.objective > point.objective => point = better,
+                _ => delta *= 0.5,
+            }
+        }
+        Ok(point)
+    }
     /// The gradient of the objective (as [`Optimizer::evaluate`] scores it, without the tube)
     /// with respect to the search variables `x` (the logits, and the AoA variable if free), by
     /// central differences of the surrogate in one batch. Not candle's autodiff

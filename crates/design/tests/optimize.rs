@@ -38,9 +38,8 @@ fn optima_lie_in_the_hull_around_the_tube_and_repeat_with_the_seed() {
     assert!((sum - 1.0).abs() < 1e-9 && a.weights.iter().all(|&w| w >= 0.0));
     let mesh = design.shape_space().deform(&a.params).expect("a valid hull");
     assert_eq!(tube_violation(mesh.positions.as_flattened(), &Tube::default()), 0.0);
-    // The budget, less than a generation over, plus the polish: 20 steps of a 38-point
-    // central-difference gradient and one trial each.
-    assert!(a.objective.is_finite() && a.evals <= 600 + 48 + 20 * 39, "{} evaluations", a.evals);
+    // The polish stays inside what the search left of the budget.
+    assert!(a.objective.is_finite() && a.evals <= 600, "{} evaluations", a.evals);
     let b = optimize(&design, &surrogate, Objective::Aoa(9.0), quick()).unwrap();
     assert_eq!(a.params, b.params);
     let c = optimize(&design, &surrogate, Objective::Aoa(9.0), OptimizeOptions { seed: 2, ..quick() }).unwrap();
@@ -65,16 +64,35 @@ fn the_free_angle_stays_in_its_range_and_generations_only_improve() {
 }
 
 #[test]
-fn the_gradient_polish_climbs_and_keeps_the_tube() {
+fn the_polish_climbs_from_where_the_search_ended_and_keeps_the_tube() {
     let (design, surrogate) = shipped();
     for aoa in [4.0, 9.0] {
-        let rough = optimize(&design, &surrogate, Objective::Aoa(aoa), OptimizeOptions { polish: false, ..quick() }).unwrap();
-        let polished = optimize(&design, &surrogate, Objective::Aoa(aoa), quick()).unwrap();
-        assert!(polished.objective >= rough.objective, "{} < {}", polished.objective, rough.objective);
-        assert!(polished.evals > rough.evals, "no polish ran");
+        let options = OptimizeOptions { max_evals: 2000, ..quick() };
+        let mut o = Optimizer::new(&design, &surrogate, Objective::Aoa(aoa), options).unwrap();
+        let mut searched = None;
+        while let Some(g) = o.step().unwrap() {
+            searched = Some(g);
+        }
+        let searched = searched.unwrap();
+        let polished = o.finish().unwrap();
+        assert!(polished.objective > searched.best_ld, "{aoa} deg: {} after the polish, {} before", polished.objective, searched.best_ld);
+        assert!(polished.evals > searched.evals, "no polish ran");
         let mesh = design.shape_space().deform(&polished.params).unwrap();
         assert_eq!(tube_violation(mesh.positions.as_flattened(), &Tube::default()), 0.0);
     }
+}
+
+#[test]
+fn the_runs_race_and_the_winner_gets_the_most_generations() {
+    let (design, surrogate) = shipped();
+    let o = optimize(&design, &surrogate, Objective::Aoa(6.0), OptimizeOptions { max_evals: 3000, ..OptimizeOptions::default() }).unwrap();
+    assert_eq!(o.runs.len(), 10);
+    let halved = o.runs.iter().filter(|r| r.stop == "halved").count();
+    assert!(halved >= 8, "{:?}", o.runs);
+    let most = o.runs.iter().max_by_key(|r| r.generations).unwrap();
+    assert_ne!(most.stop, "halved", "{:?}", o.runs);
+    // The winner had at least three times the generations of an even split.
+    assert!(most.generations * most.lambda >= 3 * 3000 * 3 / 4 / 10, "{:?}", o.runs);
 }
 
 #[test]
