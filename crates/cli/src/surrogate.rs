@@ -43,6 +43,7 @@ pub fn train(a: &TrainArgs) -> Result<String> {
             params: r.params.clone(),
             aoa_deg: r.aoa_deg,
             target: [r.cd, r.cl, r.cm],
+            base: r.source == "base",
         })
         .collect();
     let schedule = match a.schedule {

@@ -116,14 +116,19 @@ pub enum SurrogateError {
     Tensor(#[from] candle_core::Error),
 }
 
-/// FNV-1a, 64 bit: a checksum for corruption, not for security.
+/// FNV-1a, 64 bit, as hex: a checksum for corruption, not for security.
 pub fn fnv64(bytes: &[u8]) -> String {
+    format!("{:016x}", fnv1a(bytes))
+}
+
+/// FNV-1a, 64 bit.
+pub(crate) fn fnv1a(bytes: &[u8]) -> u64 {
     let mut h: u64 = 0xcbf2_9ce4_8422_2325;
     for &b in bytes {
         h ^= b as u64;
         h = h.wrapping_mul(0x0100_0000_01b3);
     }
-    format!("{h:016x}")
+    h
 }
 
 /// One folded layer: y = x W^T + b.

@@ -14,7 +14,7 @@ use candle_nn::{AdamW, BatchNorm, Optimizer as _, ParamsAdamW};
 use rand::{seq::SliceRandom as _, Rng as _, SeedableRng as _};
 use rand_chacha::ChaCha8Rng;
 
-use crate::{fnv64, tensor_name, Metadata, Surrogate, SurrogateError, FORMAT, INPUTS, OUTPUTS};
+use crate::{fnv1a, fnv64, tensor_name, Metadata, Surrogate, SurrogateError, FORMAT, INPUTS, OUTPUTS};
 use glidewright_hull::{LAYOUT_VERSION, PARAMS};
 
 /// One training example: a CFD row.
@@ -28,6 +28,9 @@ pub struct Sample {
     pub aoa_deg: f64,
     /// Cd, Cl, Cm.
     pub target: [f64; 3],
+    /// Whether it is a base shape: a corner of the design space, which every design blends,
+    /// so it is never held out (held out, it would measure extrapolation outside the space).
+    pub base: bool,
 }
 
 /// Learning-rate schedule after the warm-up.
@@ -94,16 +97,38 @@ impl TrainOptions {
     }
 }
 
-/// Salt of the split's generator, so the split does not share a stream with the weights.
+/// Salt of the split's hash, so the split does not follow the weights' seed stream.
 const SPLIT_SALT: u64 = 0x5EED_0001;
 
-/// Held-out shapes: a seeded shuffle of the distinct shape ids, the first `fraction` of them
-/// (at least one and never all, when there are two or more).
+/// Held-out shapes: those whose hash (of the seed and the id) falls in the lowest
+/// `fraction` of its range, at least one when there are two or more; base shapes never.
+///
+/// A shape's side depends on nothing but its id and the seed, so it stays put as the data set
+/// grows and successive reports measure on the same shapes plus new ones. (A seeded shuffle
+/// of all ids did not: with 18 more rows, 13 of the 19 held-out shapes had been training
+/// shapes the retrain before, and the held-out boxfish base shape, predicted at L/D 118
+/// against 1.2, made half the report's L/D error.)
 pub fn split_shapes(samples: &[Sample], fraction: f64, seed: u64) -> BTreeSet<String> {
-    let mut ids: Vec<&str> = samples.iter().map(|s| s.shape_id.as_str()).collect::<BTreeSet<_>>().into_iter().collect();
-    ids.shuffle(&mut ChaCha8Rng::seed_from_u64(seed ^ SPLIT_SALT));
-    let n = ((ids.len() as f64 * fraction).round() as usize).clamp(usize::from(ids.len() > 1), ids.len().saturating_sub(1));
-    ids[..n].iter().map(|s| s.to_string()).collect()
+    let ids: BTreeSet<&str> = samples.iter().filter(|s| !s.base).map(|s| s.shape_id.as_str()).collect();
+    let key = |id: &str| {
+        let salted: Vec<u8> = (seed ^ SPLIT_SALT).to_le_bytes().into_iter().chain(id.bytes()).collect();
+        // FNV-1a leaves ids that differ in their last bytes close in the high bits; the
+        // finaliser of MurmurHash3 spreads them over the range.
+        let mut h = fnv1a(&salted);
+        h ^= h >> 33;
+        h = h.wrapping_mul(0xff51_afd7_ed55_8ccd);
+        h ^= h >> 33;
+        h = h.wrapping_mul(0xc4ce_b9fe_1a85_ec53);
+        h ^= h >> 33;
+        h as f64 / 2f64.powi(64)
+    };
+    let mut held: BTreeSet<String> = ids.iter().filter(|id| key(id) < fraction).map(|id| id.to_string()).collect();
+    if held.is_empty() && ids.len() > 1 {
+        if let Some(first) = ids.iter().min_by(|a, b| key(a).total_cmp(&key(b))) {
+            held.insert(first.to_string());
+        }
+    }
+    held
 }
 
 fn features(s: &Sample) -> Vec<f64> {

@@ -18,14 +18,14 @@ fn synthetic() -> Vec<Sample> {
             let cd = 0.1 + 4.0 * params[0] * params[0] + 0.0004 * a * a;
             let cl = 0.06 * a + 2.0 * params[1];
             let cm = 0.01 * a - params[2];
-            out.push(Sample { shape_id: format!("s{shape}"), params: params.clone(), aoa_deg: a, target: [cd, cl, cm] });
+            out.push(Sample { shape_id: format!("s{shape}"), params: params.clone(), aoa_deg: a, target: [cd, cl, cm], base: false });
         }
     }
     out
 }
 
 fn options() -> TrainOptions {
-    TrainOptions { members: 2, epochs: 120, lr: 0.01, batch: 32, schedule: Schedule::Cosine, ..TrainOptions::paper() }
+    TrainOptions { members: 2, epochs: 200, lr: 0.01, batch: 32, schedule: Schedule::Cosine, ..TrainOptions::paper() }
 }
 
 #[test]
@@ -109,4 +109,22 @@ fn bad_files_and_inputs_are_refused() {
     assert!(model.predict(&[(&short, 0.0)]).is_err());
     let nan = vec![f64::NAN; PARAMS];
     assert!(model.predict(&[(&nan, 0.0)]).is_err());
+}
+
+#[test]
+fn the_split_keeps_each_shape_on_its_side_as_the_data_grows_and_never_holds_out_a_base_shape() {
+    let sample = |id: String, base| Sample { shape_id: id, params: vec![0.0; PARAMS], aoa_deg: 0.0, target: [0.0; 3], base };
+    let small: Vec<Sample> = (0..50).map(|i| sample(format!("m{i}"), false)).chain((0..20).map(|i| sample(format!("base-{i}"), true))).collect();
+    let mut big = small.clone();
+    big.extend((50..400).map(|i| sample(format!("m{i}"), false)));
+    let (a, b) = (train::split_shapes(&small, 0.2, 1), train::split_shapes(&big, 0.2, 1));
+    assert!(!a.is_empty());
+    for i in 0..50 {
+        let id = format!("m{i}");
+        assert_eq!(a.contains(&id), b.contains(&id), "{id} changed sides");
+    }
+    assert!(b.iter().all(|id| id.starts_with('m')), "{b:?}");
+    let share = b.len() as f64 / 400.0;
+    assert!((0.14..0.26).contains(&share), "{share}");
+    assert_ne!(train::split_shapes(&big, 0.2, 2), b, "the seed picks the split");
 }
