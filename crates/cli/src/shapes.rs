@@ -201,7 +201,7 @@ pub fn run(cmd: ShapesCommand) -> Result<()> {
             out,
             units: u,
         } => {
-            if !(alpha > 0.0) {
+            if alpha.is_nan() || alpha <= 0.0 {
                 bail!("--alpha must be positive");
             }
             let lib = library()?;
@@ -249,7 +249,7 @@ pub fn run(cmd: ShapesCommand) -> Result<()> {
             resolution,
             out,
         } => {
-            if !(length > 0.0 && width > 0.0 && height > 0.0) || !(1..=40).contains(&resolution) {
+            if !(length > 0.0 && width > 0.0 && height > 0.0 && (1..=40).contains(&resolution)) {
                 bail!("extents must be positive and --resolution in 1..=40");
             }
             let mesh = glidewright_hull::Ellipsoid { length, width, height, resolution }.mesh();

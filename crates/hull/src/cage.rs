@@ -212,7 +212,7 @@ mod tests {
         assert_eq!(param_names().len(), PARAMS);
         assert_eq!(PARAMS, 95);
         // Every handle coordinate is reachable, mirrored or direct, except y on the plane.
-        let mut reach = vec![[false; 3]; HANDLES];
+        let mut reach = [[false; 3]; HANDLES];
         for s in &cage.slots {
             reach[s.handle][s.axis] = true;
             reach[cage.mirror[s.handle]][s.axis] = true;
