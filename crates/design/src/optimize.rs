@@ -236,7 +236,7 @@ pub struct RunSummary {
     pub generations: usize,
     /// Its best objective among feasible candidates.
     pub best_ld: f64,
-    /// Why it stopped (pycma's names).
+    /// Why it stopped (pycma's names), or `halved` where the race dropped it.
     pub stop: String,
 }
 
@@ -296,8 +296,8 @@ struct Slot {
 ///
 /// The first run starts from the mean shape (the paper's start). The objective has several
 /// basins over the hull, and a run from the mean often settles in the nearest, so the other
-/// runs start from the best of a screen of the base shapes (each at half weight with the
-/// others sharing the rest, one batch of 20 evaluations).
+/// runs start from the best of a screen of the base shapes (each favoured in a blend of all,
+/// one batch of 20 evaluations).
 ///
 /// By default the runs race (successive halving): all of them get an equal share of a round's
 /// budget, a generation at a time in turn, and after each round the better half goes on
@@ -329,12 +329,13 @@ pub struct Optimizer<'a> {
     scratch: Vec<f32>,
 }
 
-/// Weight distance (L1) under which two runs' bests count as one basin when the race halves.
 /// Weight distance (L1, of 2 at most) under which two runs' bests count as one basin when the
 /// race halves.
 const DISTINCT_BASINS: f64 = 0.5;
 
-/// The screen's logit for the favoured shape: weight about a half against 19 others.
+/// The screen's logit for the favoured shape: weight 0.28 against 0.04 for each of the 19
+/// others. A start that leans toward a shape, not one half made of it (logit 3): over ten
+/// seeds at the Table I angles that reached 99.5 % of the best found on average, against 99.0.
 const SCREEN_LOGIT: f64 = 2.0;
 
 impl<'a> Optimizer<'a> {
