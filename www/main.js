@@ -2,6 +2,7 @@
 // glide dynamics live in the wasm module; this file draws what it returns.
 import init, { Designer } from './pkg/glidewright_web.js';
 import { canvas2d, plotPanel } from './plot.js';
+import { wasmBuild, wasmUrl } from './simd.js';
 
 const $ = (id) => document.getElementById(id);
 const canvas = $('view');
@@ -282,7 +283,8 @@ async function loadModel(designer) {
 }
 
 async function main() {
-  await init();
+  await init({ module_or_path: wasmUrl() });
+  window.glidewrightWasmBuild = wasmBuild();
   const fit = () => {
     const dpr = window.devicePixelRatio || 1;
     canvas.width = Math.max(1, Math.round(canvas.clientWidth * dpr));
@@ -391,7 +393,8 @@ async function main() {
   const stopWorker = () => { worker?.terminate(); worker = null; optimizeButton.disabled = !model; cancelButton.hidden = true; };
   optimizeButton.addEventListener('click', () => {
     if (!model || worker) return;
-    worker = new Worker(new URL('worker.js', import.meta.url), { type: 'module' });
+    // The address's query goes along, so the worker loads the page's wasm build.
+    worker = new Worker(new URL(`worker.js${location.search}`, import.meta.url), { type: 'module' });
     optimizeButton.disabled = true; cancelButton.hidden = false;
     optimizeStatus.textContent = `optimising at ${designer.aoa()}°…`;
     const startLd = JSON.parse(designer.prediction_json())?.ld;

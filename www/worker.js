@@ -1,8 +1,9 @@
 // The optimiser's Web Worker: its own wasm instance runs CMA-ES a generation at a time and
 // posts each one, so the page never freezes. Cancel = the page terminates this worker.
 import init, { OptimizeJob } from './pkg/glidewright_web.js';
+import { wasmUrl } from './simd.js';
 
-const ready = init();
+const ready = init({ module_or_path: wasmUrl() });
 
 self.onmessage = async ({ data }) => {
   await ready;

@@ -347,39 +347,62 @@ test('at phone width the layout fits, one column, controls in reach', async () =
   await phone.close();
 });
 
-test('wasm inference agrees with native to 1e-6, and its speed', async () => {
+test('both wasm builds agree with native to 1e-6, and their speed', async () => {
   const bin = process.env.GLIDEWRIGHT_BIN || join(root, 'target', 'release', 'glidewright');
   const shapes = JSON.parse(spawnSync(bin, ['shapes', 'list', '--json'], { encoding: 'utf8' }).stdout);
   const inputs = shapes.flatMap((s) => [-30, -7.5, 0, 9, 30].map((aoa_deg) => ({ params: s.params, aoa_deg })));
   const native = spawnSync(bin, ['eval', '--model', join(root, 'models')], { input: inputs.map((i) => JSON.stringify(i)).join('\n'), encoding: 'utf8' })
     .stdout.trim().split('\n').map((l) => JSON.parse(l));
   const result = await page.evaluate(async (inputs) => {
-    const wasm = await import('./pkg/glidewright_web.js');
+    const { wasmUrl } = await import('./simd.js');
     const [json, weights] = await Promise.all([fetch('models/surrogate.json').then((r) => r.text()), fetch('models/surrogate.safetensors').then((r) => r.arrayBuffer())]);
-    const model = new wasm.Model(json, new Uint8Array(weights));
-    const predictions = JSON.parse(model.predict_json(JSON.stringify(inputs)));
-    // Best of five rounds, as the native benchmark does, so a busy machine's pauses count less.
-    const speed = (batch, repeats) => {
-      model.run_batches(batch, 3);
-      let best = 0;
-      for (let round = 0; round < 5; round++) {
-        const t0 = performance.now();
+    const builds = {};
+    for (const build of ['simd128', 'relaxed']) {
+      // A query makes a module instance of the glue of its own, with this build loaded into it.
+      const wasm = await import(`./pkg/glidewright_web.js?build=${build}`);
+      await wasm.default({ module_or_path: wasmUrl(build) });
+      const model = new wasm.Model(json, new Uint8Array(weights));
+      const predictions = JSON.parse(model.predict_json(JSON.stringify(inputs)));
+      // Best of five rounds, as the native benchmark does, so a busy machine's pauses count less.
+      const speed = (batch, repeats) => {
+        // A whole round first, so the engine has tiered the module up before the timing.
         model.run_batches(batch, repeats);
-        best = Math.max(best, batch * repeats / ((performance.now() - t0) / 1000));
-      }
-      return best;
-    };
-    return { predictions, batch1: speed(1, 500), batch64: speed(64, 40) };
-  }, inputs);
-  let worst = 0;
-  for (let i = 0; i < inputs.length; i++) {
-    for (const k of ['cd', 'cl', 'cm']) {
-      const [a, b] = [native[i][k], result.predictions[i][k]];
-      worst = Math.max(worst, Math.abs(a - b) / Math.max(1, Math.abs(a)));
+        let best = 0;
+        for (let round = 0; round < 5; round++) {
+          const t0 = performance.now();
+          model.run_batches(batch, repeats);
+          best = Math.max(best, batch * repeats / ((performance.now() - t0) / 1000));
+        }
+        return best;
+      };
+      builds[build] = { predictions, batch1: speed(1, 500), batch64: speed(64, 40) };
     }
+    return { builds, loaded: window.glidewrightWasmBuild };
+  }, inputs);
+  for (const [build, r] of Object.entries(result.builds)) {
+    let worst = 0;
+    for (let i = 0; i < inputs.length; i++) {
+      for (const k of ['cd', 'cl', 'cm']) {
+        const [a, b] = [native[i][k], r.predictions[i][k]];
+        worst = Math.max(worst, Math.abs(a - b) / Math.max(1, Math.abs(a)));
+      }
+    }
+    console.log(`wasm (${build}) vs native: worst difference ${worst.toExponential(2)} over ${inputs.length} inputs; ${r.batch1.toFixed(0)} evaluations/s at batch 1, ${r.batch64.toFixed(0)} at batch 64`);
+    assert.ok(worst <= 1e-6, `wasm (${build}) and native differ by ${worst}`);
   }
-  console.log(`wasm vs native: worst difference ${worst.toExponential(2)} over ${inputs.length} inputs; wasm (simd128) ${result.batch1.toFixed(0)} evaluations/s at batch 1, ${result.batch64.toFixed(0)} at batch 64`);
-  assert.ok(worst <= 1e-6, `wasm and native differ by ${worst}`);
+  // Chromium has run relaxed SIMD since version 114: the page must have seen it (else the
+  // probe module in www/simd.js is wrong and every browser gets the slower build).
+  assert.equal(result.loaded, 'relaxed');
+});
+
+test('with ?simd=simd128 the page runs the simd128 build', async () => {
+  const other = await browser.newPage();
+  other.on('pageerror', (e) => consoleErrors.push(String(e)));
+  await other.goto(`${url}?simd=simd128`);
+  await other.waitForFunction(() => window.glidewrightModelReady === true && window.glidewrightFrames > 0, null, { timeout: 30000 });
+  assert.equal(await other.evaluate(() => window.glidewrightWasmBuild), 'simd128');
+  assert.match(await other.getByTestId('ld-value').innerText(), /^-?\d+\.\d\d$/);
+  await other.close();
 });
 
 test('once loaded, the designer works offline (server stopped)', async () => {

@@ -215,9 +215,7 @@ fn blend<const W: usize, const FMA: bool>(k: &BlendKernel, w: &[f32], out: &mut 
             for (base, wk) in bases.chunks_exact(W).zip(w.chunks_exact(GROUP)) {
                 let base: &[f32; W] = base.try_into().expect("W lanes");
                 for (a, &wg) in acc.iter_mut().zip(wk) {
-                    for (al, &bl) in a.iter_mut().zip(base) {
-                        *al = if FMA { wg.mul_add(bl, *al) } else { *al + wg * bl };
-                    }
+                    glidewright_surrogate::lanes::madd::<W, FMA>(wg, base, a);
                 }
             }
             for (g, a) in acc.iter().enumerate() {

@@ -286,11 +286,8 @@ fn tile<const R: usize, const NR: usize, const TANH: bool, const FMA: bool>(
     let mut acc = [[0f32; NR]; R];
     for (i, wr) in w.chunks_exact(NR).enumerate() {
         let wr: &[f32; NR] = wr.try_into().expect("NR weights");
-        for r in 0..R {
-            let xv = xs[r][i];
-            for c in 0..NR {
-                acc[r][c] = if FMA { xv.mul_add(wr[c], acc[r][c]) } else { acc[r][c] + xv * wr[c] };
-            }
+        for (a, x) in acc.iter_mut().zip(&xs) {
+            crate::lanes::madd::<NR, FMA>(x[i], wr, a);
         }
     }
     for r in 0..R {

@@ -42,6 +42,7 @@
 //! Depends on the hull crate only for the design-vector layout.
 
 mod fused;
+pub mod lanes;
 #[cfg(feature = "train")]
 pub mod train;
 
