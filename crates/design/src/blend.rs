@@ -11,10 +11,12 @@
 //! structure-of-arrays result, branch-free, in vector lanes.
 //!
 //! Like the surrogate's fused kernel it is plain safe Rust over fixed-size arrays that LLVM
-//! vectorises (SSE2 natively, simd128 in wasm), compiled again with AVX2+FMA and AVX-512 on
-//! x86-64 and chosen at run time, the only `unsafe` here. No crate does this: it is a
-//! 20-term weighted sum, not a GEMM worth one, and `multiversion`'s dispatch would add a
-//! proc-macro dependency for the three functions below.
+//! vectorises (SSE2 natively, simd128 in wasm), compiled again with AVX2+FMA on x86-64 and
+//! chosen at run time, the only `unsafe` here; its multiply-add is the surrogate's
+//! [`glidewright_surrogate::lanes::madd`], relaxed SIMD in that wasm build. No crate does
+//! this: it is a 20-term weighted sum, not a GEMM worth one, and `multiversion`'s dispatch
+//! would add a proc-macro dependency for the four functions below. Packing, with the search
+//! for the extreme vertices, takes ~19 ms natively, once per design space.
 
 use crate::Tube;
 
