@@ -375,7 +375,7 @@ test('both wasm builds agree with native to 1e-6, and their speed', async () => 
         }
         return best;
       };
-      builds[build] = { predictions, batch1: speed(1, 500), batch64: speed(64, 40) };
+      builds[build] = { predictions, batch1: speed(1, 2000), batch64: speed(64, 160) };
     }
     return { builds, loaded: window.glidewrightWasmBuild };
   }, inputs);

@@ -293,8 +293,10 @@ fn tile<const R: usize, const NR: usize, const TANH: bool, const FMA: bool>(
     for r in 0..R {
         let o: &mut [f32; NR] = (&mut out[r * n + col..r * n + col + NR]).try_into().expect("NR outputs");
         for c in 0..NR {
-            let v = acc[r][c] + b[c];
-            o[c] = if TANH { tanh(v) } else { v };
+            o[c] = acc[r][c] + b[c];
+        }
+        if TANH {
+            crate::lanes::tanh(o);
         }
     }
 }

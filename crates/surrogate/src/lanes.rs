@@ -1,5 +1,5 @@
-//! `acc += x * w` over a fixed number of f32 lanes: the multiply-add of both hot loops, the
-//! fused kernel's tiles and the design crate's blend of base meshes.
+//! Lane arithmetic of the hot loops: `acc += x * w` over a fixed number of f32 lanes (the
+//! fused kernel's tiles and the design crate's blend of base meshes) and the tiles' tanh.
 //!
 //! Plain lane-by-lane Rust that LLVM vectorises, a fused multiply-add where the build has FMA
 //! (`FMA`, the x86-64 builds chosen at run time). The wasm build with relaxed SIMD
@@ -11,6 +11,7 @@
 /// `acc[i] += x * w[i]` for every lane. `N` must be a multiple of 4.
 #[inline(always)]
 pub fn madd<const N: usize, const FMA: bool>(x: f32, w: &[f32; N], acc: &mut [f32; N]) {
+    debug_assert!(N % 4 == 0, "madd lanes come in fours");
     #[cfg(all(target_arch = "wasm32", target_feature = "relaxed-simd"))]
     {
         use core::arch::wasm32::{f32x4, f32x4_extract_lane, f32x4_relaxed_madd, f32x4_splat};
@@ -27,6 +28,46 @@ pub fn madd<const N: usize, const FMA: bool>(x: f32, w: &[f32; N], acc: &mut [f3
     #[cfg(not(all(target_arch = "wasm32", target_feature = "relaxed-simd")))]
     for (a, &wi) in acc.iter_mut().zip(w) {
         *a = if FMA { x.mul_add(wi, *a) } else { *a + x * wi };
+    }
+}
+
+/// [`crate::fused::tanh`] of every lane, in place. In the relaxed-SIMD wasm build the same
+/// polynomials run on v128 with relaxed multiply-adds in their Horner steps (a quarter of the
+/// kernel's work was tanh); elsewhere lane by lane, which LLVM vectorises.
+#[inline(always)]
+pub(crate) fn tanh<const N: usize>(v: &mut [f32; N]) {
+    debug_assert!(N % 4 == 0, "tanh lanes come in fours");
+    #[cfg(all(target_arch = "wasm32", target_feature = "relaxed-simd"))]
+    for c in v.chunks_exact_mut(4) {
+        use core::arch::wasm32::*;
+        let m = |a, b, c| f32x4_relaxed_madd(a, b, c);
+        let k = f32x4_splat;
+        let x = f32x4(c[0], c[1], c[2], c[3]);
+        let a = f32x4_abs(x);
+        let s = f32x4_mul(a, a);
+        // The steps of `fused::tanh` and `fused::exp_small`, with the same constants.
+        let p = m(m(m(m(k(-0.006_610_228), s, k(0.021_309_389)), s, k(-0.053_909_43)), s, k(0.133_331_14)), s, k(-0.333_333_3));
+        let small = m(f32x4_mul(a, s), p, a);
+        let y = f32x4_pmin(f32x4_add(a, a), k(20.0));
+        let t = m(y, k(std::f32::consts::LOG2_E), k(12_582_912.0));
+        let n = f32x4_sub(t, k(12_582_912.0));
+        let r = m(n, k(2.121_944_4e-4), m(n, k(-0.693_359_4), y));
+        let z = f32x4_mul(r, r);
+        let p = m(m(m(m(m(k(1.987_569_1e-4), r, k(1.398_199_9e-3)), r, k(8.333_452e-3)), r, k(4.166_579_6e-2)), r, k(0.166_666_65)), r, k(0.5));
+        let e = m(p, z, f32x4_add(r, k(1.0)));
+        let scale = i32x4_add(i32x4_shl(t, 23), i32x4_splat(0x3f80_0000));
+        let big = f32x4_sub(k(1.0), f32x4_div(k(2.0), f32x4_add(f32x4_mul(e, scale), k(1.0))));
+        let tanh = v128_bitselect(small, big, f32x4_lt(a, k(0.55)));
+        // The sign of x back on: tanh's magnitude bits and x's sign bit.
+        let out = v128_or(v128_andnot(tanh, k(-0.0)), v128_and(x, k(-0.0)));
+        c[0] = f32x4_extract_lane::<0>(out);
+        c[1] = f32x4_extract_lane::<1>(out);
+        c[2] = f32x4_extract_lane::<2>(out);
+        c[3] = f32x4_extract_lane::<3>(out);
+    }
+    #[cfg(not(all(target_arch = "wasm32", target_feature = "relaxed-simd")))]
+    for x in v.iter_mut() {
+        *x = crate::fused::tanh(*x);
     }
 }
 
