@@ -398,8 +398,11 @@ test('both wasm builds agree with native to 1e-6, and their speed', async () => 
 test('with ?simd=simd128 the page runs the simd128 build', async () => {
   const other = await browser.newPage();
   other.on('pageerror', (e) => consoleErrors.push(String(e)));
-  await other.goto(`${url}?simd=simd128`);
-  await other.waitForFunction(() => window.glidewrightModelReady === true && window.glidewrightFrames > 0, null, { timeout: 30000 });
+  // A second page beside the first loads slowly on a busy machine (the share-link test's took
+  // 25 s in a fresh-clone run beside the CFD workers): wait for the page's own signals, not
+  // for the load event.
+  await other.goto(`${url}?simd=simd128`, { waitUntil: 'commit' });
+  await other.waitForFunction(() => window.glidewrightModelReady === true && window.glidewrightFrames > 0, null, { timeout: 90000 });
   assert.equal(await other.evaluate(() => window.glidewrightWasmBuild), 'simd128');
   assert.match(await other.getByTestId('ld-value').innerText(), /^-?\d+\.\d\d$/);
   await other.close();
