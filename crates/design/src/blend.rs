@@ -103,10 +103,11 @@ impl BlendKernel {
         scratch.resize(GROUP * 3 * self.padded, 0.0);
         let out = scratch.as_mut_slice();
         let mut depths = Vec::with_capacity(weights.len());
+        let mut w = vec![0.0f32; self.shapes * GROUP];
         for group in weights.chunks(GROUP) {
             // Shape-major, so the kernel reads one shape's GROUP weights at a time; missing
             // candidates are zero weights whose results are dropped.
-            let mut w = vec![0.0f32; self.shapes * GROUP];
+            w.fill(0.0);
             for (g, wg) in group.iter().enumerate() {
                 debug_assert_eq!(wg.len(), self.shapes);
                 for (k, v) in wg.iter().enumerate() {

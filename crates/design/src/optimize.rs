@@ -729,8 +729,7 @@ impl Optimizer<'_> {
             if let Objective::FreeAoa { min, max } = self.objective {
                 trial[n] = trial[n].clamp(min / AOA_SCALE, max / AOA_SCALE);
             }
-            let blend = Blend { weights: self.design.weights(&trial[..n]), z: Some(trial[..n].to_vec()), free_aoa: trial.get(n).map(|a| a * AOA_SCALE) };
-            match self.evaluate_blends(vec![blend])?.1.pop().flatten() {
+            match self.evaluate(&[trial])?.1.pop().flatten() {
                 Some(better) if better.objective > point.objective => {
                     point = better;
                     step *= 2.0;

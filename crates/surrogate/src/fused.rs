@@ -301,21 +301,36 @@ fn tile<const R: usize, const NR: usize, const TANH: bool, const FMA: bool>(
     }
 }
 
+/// tanh's polynomial below |x| = [`TANH_SMALL`]: tanh(x) = x + x^3 p(x^2), p's coefficients
+/// highest power first, fitted on [0, 0.55^2] (error 1.3e-8 in p).
+pub(crate) const TANH_P: [f32; 5] = [-0.006_610_228, 0.021_309_389, -0.053_909_43, 0.133_331_14, -0.333_333_3];
+/// Where tanh switches from its polynomial to `1 - 2 / (e^{2|x|} + 1)`.
+pub(crate) const TANH_SMALL: f32 = 0.55;
+/// The cap on 2|x| before the exponential (tanh is 1.0 in f32 from 9.01 on).
+pub(crate) const EXP_CAP: f32 = 20.0;
+/// 1.5 * 2^23: adding it rounds an f32 to an integer, held in the low bits.
+pub(crate) const ROUND: f32 = 12_582_912.0;
+/// ln 2 split in two (Cephes' C1 = 0.693359375 exactly, and the rest), so that n * LN2_HI is
+/// exact: ln 2 = LN2_HI - LN2_LO.
+pub(crate) const LN2_HI: f32 = 0.693_359_4;
+pub(crate) const LN2_LO: f32 = 2.121_944_4e-4;
+/// Cephes' expf polynomial, highest power first.
+pub(crate) const EXP_P: [f32; 6] = [1.987_569_1e-4, 1.398_199_9e-3, 8.333_452e-3, 4.166_579_6e-2, 0.166_666_65, 0.5];
+
 /// tanh in f32 without branches or calls, so that it vectorises: an odd minimax polynomial
 /// below |x| = 0.55, `1 - 2 / (e^{2|x|} + 1)` above (with a Cephes-style `exp`), the sign put
 /// back. Within ~2 ulp of the correctly rounded tanh (tested against f64). Finite inputs only.
+/// [`crate::lanes::tanh`] runs the same steps on v128 in the relaxed-SIMD wasm build.
 #[inline(always)]
 pub(crate) fn tanh(x: f32) -> f32 {
     let a = x.abs();
-    // Small |x|: tanh(x) = x + x^3 p(x^2), p fitted on [0, 0.55^2] (error 1.3e-8 in p).
     let s = a * a;
-    let p = (((-0.006_610_228_f32 * s + 0.021_309_389) * s - 0.053_909_43) * s + 0.133_331_14) * s - 0.333_333_3;
+    let p = TANH_P[1..].iter().fold(TANH_P[0], |p, &c| p * s + c);
     let small = a + a * s * p;
-    // Large |x|: e = exp(2|x|), with 2|x| capped at 20 (tanh is 1.0 in f32 from 9.01 on).
     let y = 2.0 * a;
-    let y = if y < 20.0 { y } else { 20.0 };
+    let y = if y < EXP_CAP { y } else { EXP_CAP };
     let big = 1.0 - 2.0 / (exp_small(y) + 1.0);
-    let t = if a < 0.55 { small } else { big };
+    let t = if a < TANH_SMALL { small } else { big };
     t.copysign(x)
 }
 
@@ -323,14 +338,11 @@ pub(crate) fn tanh(x: f32) -> f32 {
 /// |r| <= ln 2 / 2, Cephes' degree-7 expf polynomial, times 2^n built in the exponent bits.
 #[inline(always)]
 fn exp_small(y: f32) -> f32 {
-    const LOG2E: f32 = std::f32::consts::LOG2_E;
-    const ROUND: f32 = 12_582_912.0; // 1.5 * 2^23: adding it rounds to an integer
-    let t = y * LOG2E + ROUND;
+    let t = y * std::f32::consts::LOG2_E + ROUND;
     let n = t - ROUND;
-    // ln 2 split in two (Cephes' C1 = 0.693359375 exactly, C2) so n * C1 is exact.
-    let r = y - n * 0.693_359_4 + n * 2.121_944_4e-4;
+    let r = y - n * LN2_HI + n * LN2_LO;
     let z = r * r;
-    let p = ((((1.987_569_1e-4_f32 * r + 1.398_199_9e-3) * r + 8.333_452e-3) * r + 4.166_579_6e-2) * r + 0.166_666_65) * r + 0.5;
+    let p = EXP_P[1..].iter().fold(EXP_P[0], |p, &c| p * r + c);
     let e = p * z + r + 1.0;
     // The low bits of t hold n; shifted into the exponent field and biased they make 2^n.
     let scale = f32::from_bits((t.to_bits() << 23).wrapping_add(0x3f80_0000));

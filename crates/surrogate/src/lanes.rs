@@ -39,25 +39,26 @@ pub(crate) fn tanh<const N: usize>(v: &mut [f32; N]) {
     debug_assert!(N % 4 == 0, "tanh lanes come in fours");
     #[cfg(all(target_arch = "wasm32", target_feature = "relaxed-simd"))]
     for c in v.chunks_exact_mut(4) {
+        use crate::fused::{EXP_CAP, EXP_P, LN2_HI, LN2_LO, ROUND, TANH_P, TANH_SMALL};
         use core::arch::wasm32::*;
         let m = |a, b, c| f32x4_relaxed_madd(a, b, c);
         let k = f32x4_splat;
         let x = f32x4(c[0], c[1], c[2], c[3]);
         let a = f32x4_abs(x);
         let s = f32x4_mul(a, a);
-        // The steps of `fused::tanh` and `fused::exp_small`, with the same constants.
-        let p = m(m(m(m(k(-0.006_610_228), s, k(0.021_309_389)), s, k(-0.053_909_43)), s, k(0.133_331_14)), s, k(-0.333_333_3));
+        // The steps of `fused::tanh` and `fused::exp_small`.
+        let p = TANH_P[1..].iter().fold(k(TANH_P[0]), |p, &c| m(p, s, k(c)));
         let small = m(f32x4_mul(a, s), p, a);
-        let y = f32x4_pmin(f32x4_add(a, a), k(20.0));
-        let t = m(y, k(std::f32::consts::LOG2_E), k(12_582_912.0));
-        let n = f32x4_sub(t, k(12_582_912.0));
-        let r = m(n, k(2.121_944_4e-4), m(n, k(-0.693_359_4), y));
+        let y = f32x4_pmin(f32x4_add(a, a), k(EXP_CAP));
+        let t = m(y, k(std::f32::consts::LOG2_E), k(ROUND));
+        let n = f32x4_sub(t, k(ROUND));
+        let r = m(n, k(LN2_LO), m(n, k(-LN2_HI), y));
         let z = f32x4_mul(r, r);
-        let p = m(m(m(m(m(k(1.987_569_1e-4), r, k(1.398_199_9e-3)), r, k(8.333_452e-3)), r, k(4.166_579_6e-2)), r, k(0.166_666_65)), r, k(0.5));
+        let p = EXP_P[1..].iter().fold(k(EXP_P[0]), |p, &c| m(p, r, k(c)));
         let e = m(p, z, f32x4_add(r, k(1.0)));
         let scale = i32x4_add(i32x4_shl(t, 23), i32x4_splat(0x3f80_0000));
         let big = f32x4_sub(k(1.0), f32x4_div(k(2.0), f32x4_add(f32x4_mul(e, scale), k(1.0))));
-        let tanh = v128_bitselect(small, big, f32x4_lt(a, k(0.55)));
+        let tanh = v128_bitselect(small, big, f32x4_lt(a, k(TANH_SMALL)));
         // The sign of x back on: tanh's magnitude bits and x's sign bit.
         let out = v128_or(v128_andnot(tanh, k(-0.0)), v128_and(x, k(-0.0)));
         c[0] = f32x4_extract_lane::<0>(out);
