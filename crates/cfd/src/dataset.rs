@@ -31,6 +31,10 @@ pub struct DataRow {
     pub cm_std: f64,
     /// Settled (see `AngleResult::converged`).
     pub converged: bool,
+    /// Settled only on the robust retry.
+    pub retried: bool,
+    /// Iterations of the try that counted.
+    pub iterations: usize,
     /// Cells of the mesh.
     pub cells: usize,
     /// Mesh level name.
@@ -61,10 +65,11 @@ pub fn read_rows(path: &Path) -> Result<Vec<DataRow>, RunnerError> {
             .position(|h| h == name)
             .ok_or_else(|| RunnerError::Manifest(format!("{} has no column {name}", path.display())))
     };
-    let [id, source, aoa, cd, cl, cm, cd_std, cl_std, cm_std, converged, cells, level, turb, iters, speed, rho, nu, mesh_s, solve_s] =
+    let [id, source, aoa, cd, cl, cm, cd_std, cl_std, cm_std, converged, retried, counted, cells, level, turb, iters, speed, rho, nu, mesh_s, solve_s] =
         [
-            "shape_id", "source", "aoa_deg", "cd", "cl", "cm", "cd_std", "cl_std", "cm_std", "converged", "cells",
-            "mesh_level", "turbulence", "iterations_per_try", "speed", "rho", "nu", "mesh_seconds", "solve_seconds",
+            "shape_id", "source", "aoa_deg", "cd", "cl", "cm", "cd_std", "cl_std", "cm_std", "converged", "retried",
+            "iterations", "cells", "mesh_level", "turbulence", "iterations_per_try", "speed", "rho", "nu", "mesh_seconds",
+            "solve_seconds",
         ]
         .map(col);
     let p0 = col("p0")?;
@@ -89,6 +94,8 @@ pub fn read_rows(path: &Path) -> Result<Vec<DataRow>, RunnerError> {
             cl_std: f(&cl_std, "cl_std")?,
             cm_std: f(&cm_std, "cm_std")?,
             converged: s(&converged) == "true",
+            retried: s(&retried) == "true",
+            iterations: f(&counted, "iterations")? as usize,
             cells: f(&cells, "cells")? as usize,
             mesh_level: s(&level),
             turbulence: s(&turb),

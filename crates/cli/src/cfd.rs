@@ -546,8 +546,10 @@ fn reproduce(shape_id: &str, aoa: f64, data: &Path, as_json: bool) -> Result<()>
     let rel = |key: &str, stored: f64| (a[key].as_f64().unwrap_or(f64::NAN) - stored) / stored.abs().max(1e-12);
     let out = json!({
         "shape_id": shape_id, "aoa_deg": aoa, "cells": new["cells"], "stored_cells": row.cells,
-        "new": {"cd": a["cd"], "cl": a["cl"], "cm": a["cm"], "cd_std": a["cd_std"], "cl_std": a["cl_std"], "converged": a["converged"]},
-        "stored": {"cd": row.cd, "cl": row.cl, "cm": row.cm, "cd_std": row.cd_std, "cl_std": row.cl_std, "converged": row.converged},
+        "new": {"cd": a["cd"], "cl": a["cl"], "cm": a["cm"], "cd_std": a["cd_std"], "cl_std": a["cl_std"], "converged": a["converged"],
+                "retried": a["retried"], "iterations": a["iterations"]},
+        "stored": {"cd": row.cd, "cl": row.cl, "cm": row.cm, "cd_std": row.cd_std, "cl_std": row.cl_std, "converged": row.converged,
+                   "retried": row.retried, "iterations": row.iterations},
         "relative_difference": {"cd": rel("cd", row.cd), "cl": rel("cl", row.cl), "cm": rel("cm", row.cm)},
         "seconds": new["seconds"],
     });

@@ -83,6 +83,10 @@ enum Command {
         /// Seed of the split, initialisation and batches.
         #[arg(long, default_value_t = 1)]
         seed: u64,
+        /// Cross-validation folds by shape for the report (each trains the ensemble again); 0
+        /// skips them.
+        #[arg(long, default_value_t = 5)]
+        folds: usize,
     },
     /// Surrogate predictions: JSON lines {"params": [...], "aoa_deg": x} on stdin, one JSON line
     /// each on stdout.
@@ -142,6 +146,7 @@ fn main() {
             members,
             hidden,
             seed,
+            folds,
         } => surrogate::train(&surrogate::TrainArgs {
             data: &data,
             out: &out,
@@ -151,6 +156,7 @@ fn main() {
             members,
             hidden: &hidden,
             seed,
+            folds,
         })
         .map(|report| print!("{report}")),
         Command::Eval { model } => surrogate::eval(&model),

@@ -20,12 +20,14 @@ pub struct TrainArgs<'a> {
     pub members: usize,
     pub hidden: &'a str,
     pub seed: u64,
+    /// Cross-validation folds for the report (0: none).
+    pub folds: usize,
 }
 
 impl<'a> TrainArgs<'a> {
     /// `glidewright train`'s defaults (the paper's recipe with cosine decay) on `data`, into `out`.
     pub fn defaults(data: &'a Path, out: &'a Path) -> TrainArgs<'a> {
-        TrainArgs { data, out, epochs: 200, lr: 0.1, schedule: "cosine", members: 5, hidden: "64,64,64", seed: 1 }
+        TrainArgs { data, out, epochs: 200, lr: 0.1, schedule: "cosine", members: 5, hidden: "64,64,64", seed: 1, folds: 5 }
     }
 }
 
@@ -66,11 +68,18 @@ pub fn train(a: &TrainArgs) -> Result<String> {
     std::fs::create_dir_all(a.out)?;
     std::fs::write(a.out.join("surrogate.safetensors"), &t.safetensors)?;
     std::fs::write(a.out.join("surrogate.json"), &t.json)?;
+    let cv = match a.folds {
+        0 => None,
+        folds => {
+            eprintln!("cross-validating over {folds} folds ...");
+            Some(train::cross_validate(&samples, &opts, folds)?)
+        }
+    };
     let command = format!(
-        "glidewright train --epochs {} --lr {} --schedule {} --members {} --hidden {} --seed {}",
-        a.epochs, a.lr, a.schedule, a.members, a.hidden, a.seed
+        "glidewright train --epochs {} --lr {} --schedule {} --members {} --hidden {} --seed {} --folds {}",
+        a.epochs, a.lr, a.schedule, a.members, a.hidden, a.seed, a.folds
     );
-    let report = train::report(&t, &opts, rows.len(), &command);
+    let report = train::report(&t, &opts, rows.len(), &command, cv.as_ref());
     std::fs::write(a.out.join("surrogate-report.md"), &report)?;
     Ok(report)
 }

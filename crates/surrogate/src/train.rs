@@ -110,18 +110,7 @@ const SPLIT_SALT: u64 = 0x5EED_0001;
 /// against 1.2, made half the report's L/D error.)
 pub fn split_shapes(samples: &[Sample], fraction: f64, seed: u64) -> BTreeSet<String> {
     let ids: BTreeSet<&str> = samples.iter().filter(|s| !s.base).map(|s| s.shape_id.as_str()).collect();
-    let key = |id: &str| {
-        let salted: Vec<u8> = (seed ^ SPLIT_SALT).to_le_bytes().into_iter().chain(id.bytes()).collect();
-        // FNV-1a leaves ids that differ in their last bytes close in the high bits; the
-        // finaliser of MurmurHash3 spreads them over the range.
-        let mut h = fnv1a(&salted);
-        h ^= h >> 33;
-        h = h.wrapping_mul(0xff51_afd7_ed55_8ccd);
-        h ^= h >> 33;
-        h = h.wrapping_mul(0xc4ce_b9fe_1a85_ec53);
-        h ^= h >> 33;
-        h as f64 / 2f64.powi(64)
-    };
+    let key = |id: &str| shape_key(id, seed);
     let mut held: BTreeSet<String> = ids.iter().filter(|id| key(id) < fraction).map(|id| id.to_string()).collect();
     if held.is_empty() && ids.len() > 1 {
         if let Some(first) = ids.iter().min_by(|a, b| key(a).total_cmp(&key(b))) {
@@ -129,6 +118,33 @@ pub fn split_shapes(samples: &[Sample], fraction: f64, seed: u64) -> BTreeSet<St
         }
     }
     held
+}
+
+/// A shape's place in [0, 1) for the split: a hash of the seed and its id alone.
+fn shape_key(id: &str, seed: u64) -> f64 {
+    let salted: Vec<u8> = (seed ^ SPLIT_SALT).to_le_bytes().into_iter().chain(id.bytes()).collect();
+    // FNV-1a leaves ids that differ in their last bytes close in the high bits; the
+    // finaliser of MurmurHash3 spreads them over the range.
+    let mut h = fnv1a(&salted);
+    h ^= h >> 33;
+    h = h.wrapping_mul(0xff51_afd7_ed55_8ccd);
+    h ^= h >> 33;
+    h = h.wrapping_mul(0xc4ce_b9fe_1a85_ec53);
+    h ^= h >> 33;
+    h as f64 / 2f64.powi(64)
+}
+
+/// The cross-validation folds: fold `f` holds the non-base shapes whose key lies in
+/// [f / folds, (f + 1) / folds), so fold 0 is the held-out split of `split_shapes` at fraction
+/// 1 / folds. Empty folds are left out.
+pub fn fold_shapes(samples: &[Sample], folds: usize, seed: u64) -> Vec<BTreeSet<String>> {
+    let mut out = vec![BTreeSet::new(); folds];
+    for s in samples.iter().filter(|s| !s.base) {
+        let f = ((shape_key(&s.shape_id, seed) * folds as f64) as usize).min(folds - 1);
+        out[f].insert(s.shape_id.clone());
+    }
+    out.retain(|f| !f.is_empty());
+    out
 }
 
 fn features(s: &Sample) -> Vec<f64> {
@@ -352,6 +368,8 @@ pub struct Trained {
     pub safetensors: Vec<u8>,
     /// Held-out scores of the network and the baselines: ("network" | "knn" | "ridge", scores).
     pub scores: Vec<(String, Scores)>,
+    /// The held-out rows and each model's predictions of them, in the order of `scores`.
+    pub held_out: (Vec<Sample>, Vec<Vec<[f64; 3]>>),
     /// Member 0's learning curves.
     pub curve: Curve,
     /// Rows used for training and held out.
@@ -364,6 +382,16 @@ pub struct Trained {
 
 /// Trains the ensemble on `samples` (rows of a data set whose hash is `dataset_hash`).
 pub fn train(samples: &[Sample], o: &TrainOptions, dataset_hash: &str) -> Result<Trained, SurrogateError> {
+    train_holding_out(samples, o, split_shapes(samples, o.test_fraction, o.seed), dataset_hash)
+}
+
+/// Trains on every shape but `test_shapes`, and scores on those.
+fn train_holding_out(
+    samples: &[Sample],
+    o: &TrainOptions,
+    test_shapes: BTreeSet<String>,
+    dataset_hash: &str,
+) -> Result<Trained, SurrogateError> {
     let start = std::time::Instant::now();
     let bad = |s: String| Err(SurrogateError::Metadata(s));
     if samples.iter().any(|s| s.params.len() != PARAMS) {
@@ -372,7 +400,6 @@ pub fn train(samples: &[Sample], o: &TrainOptions, dataset_hash: &str) -> Result
     if o.batch < 2 || o.epochs == 0 || o.members == 0 || o.hidden.is_empty() {
         return bad("batch must be at least 2 and epochs, members and layers at least 1".into());
     }
-    let test_shapes = split_shapes(samples, o.test_fraction, o.seed);
     let (test, trainset): (Vec<&Sample>, Vec<&Sample>) = samples.iter().partition(|s| test_shapes.contains(&s.shape_id));
     if trainset.len() < o.batch.min(8) || test.is_empty() {
         return bad(format!("{} training and {} held-out rows are too few", trainset.len(), test.len()));
@@ -451,6 +478,7 @@ pub fn train(samples: &[Sample], o: &TrainOptions, dataset_hash: &str) -> Result
         ("knn".to_string(), score(&test, &knn)),
         ("ridge".to_string(), score(&test, &lin)),
     ];
+    let held_out = (test.iter().map(|s| (*s).clone()).collect(), vec![net_pred, knn, lin]);
     let net_scores = &scores[0].1;
     meta.training = serde_json::json!({
         "optimizer": "Adam", "lr": o.lr, "batch": o.batch, "epochs": o.epochs, "warmup_epochs": o.warmup,
@@ -464,6 +492,7 @@ pub fn train(samples: &[Sample], o: &TrainOptions, dataset_hash: &str) -> Result
         json,
         safetensors,
         scores,
+        held_out,
         curve,
         rows: (trainset.len(), test.len()),
         test_shapes,
@@ -471,13 +500,59 @@ pub fn train(samples: &[Sample], o: &TrainOptions, dataset_hash: &str) -> Result
     })
 }
 
-/// `models/surrogate-report.md`.
-pub fn report(t: &Trained, o: &TrainOptions, dataset_rows: usize, command: &str) -> String {
+/// Cross-validated accuracy: every non-base shape held out once.
+pub struct CrossValidation {
+    /// Folds trained.
+    pub folds: usize,
+    /// Rows and shapes scored (all held out once).
+    pub rows: usize,
+    /// Shapes scored.
+    pub shapes: usize,
+    /// Scores of the pooled held-out predictions, as in [`Trained::scores`].
+    pub scores: Vec<(String, Scores)>,
+    /// Wall time of all folds (s).
+    pub seconds: f64,
+}
+
+/// Trains once per fold of [`fold_shapes`], each time holding that fold's shapes out, and
+/// scores all held-out predictions together. With ~15 held-out shapes a single split's R^2
+/// swings by tenths as one bluff shape moves in or out; pooled over every shape it does not.
+pub fn cross_validate(samples: &[Sample], o: &TrainOptions, folds: usize) -> Result<CrossValidation, SurrogateError> {
+    if folds < 2 {
+        return Err(SurrogateError::Metadata("cross-validation needs at least 2 folds".into()));
+    }
+    let start = std::time::Instant::now();
+    let splits = fold_shapes(samples, folds, o.seed);
+    let shapes = splits.iter().map(|f| f.len()).sum();
+    let mut rows: Vec<Sample> = Vec::new();
+    let mut predictions: Vec<Vec<[f64; 3]>> = Vec::new();
+    let mut names: Vec<String> = Vec::new();
+    for test_shapes in splits {
+        let t = train_holding_out(samples, o, test_shapes, "")?;
+        rows.extend(t.held_out.0);
+        predictions.resize(t.held_out.1.len(), Vec::new());
+        for (all, fold) in predictions.iter_mut().zip(t.held_out.1) {
+            all.extend(fold);
+        }
+        names = t.scores.into_iter().map(|(n, _)| n).collect();
+    }
+    let refs: Vec<&Sample> = rows.iter().collect();
+    Ok(CrossValidation {
+        folds,
+        rows: rows.len(),
+        shapes,
+        scores: names.into_iter().zip(&predictions).map(|(n, p)| (n, score(&refs, p))).collect(),
+        seconds: start.elapsed().as_secs_f64(),
+    })
+}
+
+/// `models/surrogate-report.md`; `cv`, if given, adds the cross-validated figures.
+pub fn report(t: &Trained, o: &TrainOptions, dataset_rows: usize, command: &str, cv: Option<&CrossValidation>) -> String {
     let mut s = format!(
         "# Surrogate report\n\nGenerated by `{command}` from `models/dataset/cfd.csv` ({dataset_rows} rows). Held out: {} \
          shapes ({} rows), never seen in training; trained on {} rows. Ensemble of {} members, hidden {:?}, tanh, batch \
          norm folded; Adam lr {}, batch {}, {} warm-up epochs, {} epochs, {:?} schedule, seed {}. Training time: {:.1} s \
-         on this machine.\n\n## Held-out accuracy\n\n| model | R^2 Cd | R^2 Cl | R^2 Cm | L/D error |\n|---|---|---|---|---|\n",
+         on this machine.\n\n## Held-out accuracy\n\n",
         t.test_shapes.len(),
         t.rows.1,
         t.rows.0,
@@ -491,21 +566,16 @@ pub fn report(t: &Trained, o: &TrainOptions, dataset_rows: usize, command: &str)
         o.seed,
         t.seconds
     );
-    for (name, sc) in &t.scores {
+    scores_tables(&mut s, &t.scores, "held-out rows", "L/D error per angle");
+    if let Some(cv) = cv {
         let _ = writeln!(
             s,
-            "| {name} | {:.4} | {:.4} | {:.4} | {:.1} % |",
-            sc.r2[0],
-            sc.r2[1],
-            sc.r2[2],
-            100.0 * sc.ld_error
+            "\n## Cross-validated accuracy\n\n{} folds by shape with the same settings: each non-base shape is held out \
+             once, and the figures pool the {} held-out rows of all {} such shapes ({:.0} s). A single split holds out too \
+             few shapes to measure on; these are the figures to compare.\n",
+            cv.folds, cv.rows, cv.shapes, cv.seconds
         );
-    }
-    let _ = writeln!(s, "\nL/D error = mean |predicted - CFD L/D| / mean |CFD L/D| over the held-out rows.\n\n## L/D error per angle\n");
-    let _ = writeln!(s, "| AoA (deg) | rows | network | knn | ridge |\n|---|---|---|---|---|");
-    for (i, (a, _, n)) in t.scores[0].1.ld_error_by_angle.iter().enumerate() {
-        let cell = |k: usize| t.scores[k].1.ld_error_by_angle.get(i).map_or("-".into(), |e| format!("{:.1} %", 100.0 * e.1));
-        let _ = writeln!(s, "| {a} | {n} | {} | {} | {} |", cell(0), cell(1), cell(2));
+        scores_tables(&mut s, &cv.scores, "rows of all folds", "Cross-validated L/D error per angle");
     }
     let _ = writeln!(s, "\n## Learning curve (member 0, MSE of normalised outputs)\n\n| epoch | train | held out |\n|---|---|---|");
     let n = t.curve.train.len();
@@ -513,4 +583,22 @@ pub fn report(t: &Trained, o: &TrainOptions, dataset_rows: usize, command: &str)
         let _ = writeln!(s, "| {} | {:.5} | {:.5} |", e + 1, t.curve.train[e], t.curve.test[e]);
     }
     s
+}
+
+/// The accuracy table of `scores` and its per-angle L/D table.
+fn scores_tables(s: &mut String, scores: &[(String, Scores)], over: &str, angle_heading: &str) {
+    let _ = writeln!(s, "| model | R^2 Cd | R^2 Cl | R^2 Cm | L/D error |\n|---|---|---|---|---|");
+    for (name, sc) in scores {
+        let _ = writeln!(s, "| {name} | {:.4} | {:.4} | {:.4} | {:.1} % |", sc.r2[0], sc.r2[1], sc.r2[2], 100.0 * sc.ld_error);
+    }
+    let _ = writeln!(s, "\nL/D error = mean |predicted - CFD L/D| / mean |CFD L/D| over the {over}.\n\n### {angle_heading}\n");
+    let header: String = scores.iter().map(|(n, _)| format!(" {n} |")).collect();
+    let _ = writeln!(s, "| AoA (deg) | rows |{header}\n|---|---|{}", "---|".repeat(scores.len()));
+    for (i, (a, _, n)) in scores[0].1.ld_error_by_angle.iter().enumerate() {
+        let cells: String = scores
+            .iter()
+            .map(|(_, sc)| sc.ld_error_by_angle.get(i).map_or(" - |".into(), |e| format!(" {:.1} % |", 100.0 * e.1)))
+            .collect();
+        let _ = writeln!(s, "| {a} | {n} |{cells}");
+    }
 }

@@ -128,3 +128,22 @@ fn the_split_keeps_each_shape_on_its_side_as_the_data_grows_and_never_holds_out_
     assert!((0.14..0.26).contains(&share), "{share}");
     assert_ne!(train::split_shapes(&big, 0.2, 2), b, "the seed picks the split");
 }
+
+#[test]
+fn cross_validation_holds_out_every_non_base_shape_exactly_once() {
+    let mut samples = synthetic();
+    for s in samples.iter_mut().filter(|s| s.shape_id.len() == 2) {
+        s.base = true; // s0..s9 stand in for base shapes
+    }
+    let folds = train::fold_shapes(&samples, 5, 1);
+    assert_eq!(folds.len(), 5);
+    let all: Vec<&String> = folds.iter().flatten().collect();
+    assert_eq!(all.len(), 50, "a shape in two folds, or one missing");
+    assert!(all.iter().all(|id| id.len() > 2), "a base shape was held out");
+    assert_eq!(folds[0], train::split_shapes(&samples, 0.2, 1), "fold 0 is the shipped model's split");
+    let cv = train::cross_validate(&samples, &TrainOptions { epochs: 60, ..options() }, 5).unwrap();
+    assert_eq!((cv.shapes, cv.rows), (50, 250));
+    let network = &cv.scores[0];
+    assert_eq!(network.0, "network");
+    assert!(network.1.r2[1] > 0.9, "the network did not learn lift: {:?}", network.1);
+}
