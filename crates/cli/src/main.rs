@@ -87,6 +87,10 @@ enum Command {
         /// skips them.
         #[arg(long, default_value_t = 5)]
         folds: usize,
+        /// Train on the first N rows of cfd.csv only: the data set only grows at its end, so
+        /// this retrains a model as it was trained when the set had N rows.
+        #[arg(long)]
+        rows: Option<usize>,
     },
     /// Surrogate predictions: JSON lines {"params": [...], "aoa_deg": x} on stdin, one JSON line
     /// each on stdout.
@@ -147,6 +151,7 @@ fn main() {
             hidden,
             seed,
             folds,
+            rows,
         } => surrogate::train(&surrogate::TrainArgs {
             data: &data,
             out: &out,
@@ -157,6 +162,7 @@ fn main() {
             hidden: &hidden,
             seed,
             folds,
+            rows,
         })
         .map(|report| print!("{report}")),
         Command::Eval { model } => surrogate::eval(&model),

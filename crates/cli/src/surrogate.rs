@@ -22,20 +22,32 @@ pub struct TrainArgs<'a> {
     pub seed: u64,
     /// Cross-validation folds for the report (0: none).
     pub folds: usize,
+    /// Train on the first this many rows of `cfd.csv` only (None: all).
+    pub rows: Option<usize>,
 }
 
 impl<'a> TrainArgs<'a> {
     /// `glidewright train`'s defaults (the paper's recipe with cosine decay) on `data`, into `out`.
     pub fn defaults(data: &'a Path, out: &'a Path) -> TrainArgs<'a> {
-        TrainArgs { data, out, epochs: 200, lr: 0.1, schedule: "cosine", members: 5, hidden: "64,64,64", seed: 1, folds: 5 }
+        TrainArgs { data, out, epochs: 200, lr: 0.1, schedule: "cosine", members: 5, hidden: "64,64,64", seed: 1, folds: 5, rows: None }
     }
 }
 
 /// Trains, writes the model and its report into `a.out`, and returns the report.
 pub fn train(a: &TrainArgs) -> Result<String> {
     let csv = a.data.join("cfd.csv");
-    let bytes = std::fs::read(&csv).with_context(|| format!("reading {}", csv.display()))?;
-    let rows = dataset::read_rows(&csv)?;
+    let mut bytes = std::fs::read(&csv).with_context(|| format!("reading {}", csv.display()))?;
+    let mut rows = dataset::read_rows(&csv)?;
+    if let Some(n) = a.rows {
+        if n > rows.len() {
+            bail!("--rows {n}: {} has only {} rows", csv.display(), rows.len());
+        }
+        // cfd.csv only grows at its end, so its first n rows are the data set as it was then,
+        // and the hash of those bytes is the one a model trained on it then recorded.
+        rows.truncate(n);
+        let end = bytes.iter().enumerate().filter(|(_, b)| **b == b'\n').nth(n).map_or(bytes.len(), |(i, _)| i + 1);
+        bytes.truncate(end);
+    }
     // Unsettled rows carry their spread as uncertainty; the surrogate learns from settled ones.
     let samples: Vec<Sample> = rows
         .iter()
@@ -75,10 +87,13 @@ pub fn train(a: &TrainArgs) -> Result<String> {
             Some(train::cross_validate(&samples, &opts, folds)?)
         }
     };
-    let command = format!(
+    let mut command = format!(
         "glidewright train --epochs {} --lr {} --schedule {} --members {} --hidden {} --seed {} --folds {}",
         a.epochs, a.lr, a.schedule, a.members, a.hidden, a.seed, a.folds
     );
+    if let Some(n) = a.rows {
+        command += &format!(" --rows {n}");
+    }
     let report = train::report(&t, &opts, rows.len(), &command, cv.as_ref());
     std::fs::write(a.out.join("surrogate-report.md"), &report)?;
     Ok(report)
