@@ -83,6 +83,11 @@ enum Command {
         /// Seed of the split, initialisation and batches.
         #[arg(long, default_value_t = 1)]
         seed: u64,
+        /// What the network learns for drag: log (ln Cd, the default: it beat linear on the
+        /// cross-validated figures of three seeds, docs/data/cd-scale.md) or linear (the paper's
+        /// Cd).
+        #[arg(long, default_value = "log")]
+        cd_scale: String,
         /// Cross-validation folds by shape for the report (each trains the ensemble again); 0
         /// skips them.
         #[arg(long, default_value_t = 5)]
@@ -150,6 +155,7 @@ fn main() {
             members,
             hidden,
             seed,
+            cd_scale,
             folds,
             rows,
         } => surrogate::train(&surrogate::TrainArgs {
@@ -161,6 +167,7 @@ fn main() {
             members,
             hidden: &hidden,
             seed,
+            cd_scale: &cd_scale,
             folds,
             rows,
         })

@@ -20,6 +20,8 @@ pub struct TrainArgs<'a> {
     pub members: usize,
     pub hidden: &'a str,
     pub seed: u64,
+    /// "log" (learn ln Cd) or "linear".
+    pub cd_scale: &'a str,
     /// Cross-validation folds for the report (0: none).
     pub folds: usize,
     /// Train on the first this many rows of `cfd.csv` only (None: all).
@@ -29,7 +31,7 @@ pub struct TrainArgs<'a> {
 impl<'a> TrainArgs<'a> {
     /// `glidewright train`'s defaults (the paper's recipe with cosine decay) on `data`, into `out`.
     pub fn defaults(data: &'a Path, out: &'a Path) -> TrainArgs<'a> {
-        TrainArgs { data, out, epochs: 200, lr: 0.1, schedule: "cosine", members: 5, hidden: "64,64,64", seed: 1, folds: 5, rows: None }
+        TrainArgs { data, out, epochs: 200, lr: 0.1, schedule: "cosine", members: 5, hidden: "64,64,64", seed: 1, cd_scale: "log", folds: 5, rows: None }
     }
 }
 
@@ -65,6 +67,11 @@ pub fn train(a: &TrainArgs) -> Result<String> {
         "cosine" => Schedule::Cosine,
         other => bail!("--schedule must be constant or cosine, not '{other}'"),
     };
+    let log_cd = match a.cd_scale {
+        "log" => true,
+        "linear" => false,
+        other => bail!("--cd-scale must be log or linear, not '{other}'"),
+    };
     let hidden: Vec<usize> = a.hidden.split(',').map(|w| w.trim().parse::<usize>()).collect::<Result<_, _>>().ok().filter(|h: &Vec<usize>| !h.is_empty() && h.iter().all(|&w| w > 0)).with_context(|| format!("--hidden must be comma-separated positive widths, not '{}'", a.hidden))?;
     let opts = TrainOptions {
         hidden,
@@ -73,6 +80,7 @@ pub fn train(a: &TrainArgs) -> Result<String> {
         schedule,
         members: a.members,
         seed: a.seed,
+        log_cd,
         ..TrainOptions::paper()
     };
     eprintln!("training on {} settled rows of {} ...", samples.len(), rows.len());
@@ -88,8 +96,8 @@ pub fn train(a: &TrainArgs) -> Result<String> {
         }
     };
     let mut command = format!(
-        "glidewright train --epochs {} --lr {} --schedule {} --members {} --hidden {} --seed {} --folds {}",
-        a.epochs, a.lr, a.schedule, a.members, a.hidden, a.seed, a.folds
+        "glidewright train --epochs {} --lr {} --schedule {} --members {} --hidden {} --seed {} --cd-scale {} --folds {}",
+        a.epochs, a.lr, a.schedule, a.members, a.hidden, a.seed, a.cd_scale, a.folds
     );
     if let Some(n) = a.rows {
         command += &format!(" --rows {n}");

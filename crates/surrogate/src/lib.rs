@@ -84,6 +84,12 @@ pub struct Metadata {
     /// Largest value of each output in the training rows.
     #[serde(default)]
     pub output_max: Vec<f64>,
+    /// Per output, whether the network predicts its natural logarithm (the denormalised output
+    /// is then exponentiated, in every member before the ensemble statistics). Drag is positive
+    /// and spans 20x over the data set, so learning ln Cd weighs relative errors alike and can
+    /// never predict zero or negative drag. Empty in files from before it: none.
+    #[serde(default)]
+    pub output_log: Vec<bool>,
     /// Training settings, data-set hash, held-out shapes and metrics (free-form, from `train`).
     pub training: serde_json::Value,
     /// Shape ids held out of training (the test split).
@@ -169,6 +175,8 @@ pub struct Surrogate {
     input_std: Tensor,
     output_mean: Tensor,
     output_std: Tensor,
+    /// [`Metadata::output_log`], one entry per output.
+    output_log: [bool; 3],
     /// The same weights as `members`, packed for the fused kernel behind [`Surrogate::predict`].
     fused: fused::Fused,
 }
@@ -213,6 +221,11 @@ impl Surrogate {
         if !sizes_ok {
             return Err(SurrogateError::Metadata("normalisation or architecture sizes do not match the inputs".into()));
         }
+        let output_log = match meta.output_log.as_slice() {
+            [] => [false; 3],
+            &[cd, cl, cm] => [cd, cl, cm],
+            other => return Err(SurrogateError::Metadata(format!("output_log has {} entries, expected 3", other.len()))),
+        };
         if meta.activation != "tanh" {
             return Err(SurrogateError::Metadata(format!("activation '{}' is not supported", meta.activation)));
         }
@@ -262,13 +275,14 @@ impl Surrogate {
             input_std: row(&meta.input_std)?,
             output_mean: row(&meta.output_mean)?,
             output_std: row(&meta.output_std)?,
+            output_log,
             members,
             meta,
         })
     }
 
-    /// Raw inputs (n x INPUTS) -> each member's denormalised outputs (n x 3).
-    fn forward(&self, x: &Tensor) -> Result<Vec<Tensor>, SurrogateError> {
+    /// Raw inputs (n x INPUTS) -> each member's denormalised network outputs (n x 3).
+    fn network(&self, x: &Tensor) -> Result<Vec<Tensor>, SurrogateError> {
         let z = x.broadcast_sub(&self.input_mean)?.broadcast_div(&self.input_std)?;
         let mut out = Vec::with_capacity(self.members.len());
         for layers in &self.members {
@@ -282,6 +296,30 @@ impl Surrogate {
             out.push(h.broadcast_mul(&self.output_std)?.broadcast_add(&self.output_mean)?);
         }
         Ok(out)
+    }
+
+    /// Raw inputs (n x INPUTS) -> each member's coefficients (n x 3): [`Surrogate::network`]
+    /// with the outputs of [`Metadata::output_log`] exponentiated.
+    fn forward(&self, x: &Tensor) -> Result<Vec<Tensor>, SurrogateError> {
+        let outs = self.network(x)?;
+        if !self.output_log.contains(&true) {
+            return Ok(outs);
+        }
+        let coefficients = |y: &Tensor| -> candle_core::Result<Tensor> {
+            let columns = (0..3)
+                .map(|k| {
+                    let c = y.narrow(1, k, 1)?;
+                    if self.output_log[k] { c.exp() } else { Ok(c) }
+                })
+                .collect::<candle_core::Result<Vec<_>>>()?;
+            Tensor::cat(&columns, 1)
+        };
+        Ok(outs.iter().map(coefficients).collect::<candle_core::Result<_>>()?)
+    }
+
+    /// Output `k` of a member from its denormalised network output.
+    fn coefficient(&self, k: usize, y: f64) -> f64 {
+        if self.output_log[k] { y.exp() } else { y }
     }
 
     /// The batch as f32 rows of INPUTS, checked.
@@ -331,7 +369,7 @@ impl Surrogate {
         let x = Self::input_rows(batch)?;
         let rows = batch.len();
         let outs = self.fused.run(&x, rows);
-        Ok(summarise(self.meta.members, rows, |m, i, k| outs[(m * rows + i) * 3 + k] as f64))
+        Ok(summarise(self.meta.members, rows, |m, i, k| self.coefficient(k, outs[(m * rows + i) * 3 + k] as f64)))
     }
 
     /// The same predictions through candle's tensor ops (the forward pass [`Surrogate::ld_gradient`]
@@ -449,7 +487,7 @@ mod tests {
         let x = Surrogate::input_rows(&batch).unwrap();
         let fused = s.fused.run(&x, rows);
         let candle: Vec<f64> = {
-            let outs = s.forward(&Surrogate::input_tensor(&batch).unwrap()).unwrap();
+            let outs = s.network(&Surrogate::input_tensor(&batch).unwrap()).unwrap();
             let mut v = vec![0f64; s.members.len() * rows * 3];
             for (m, o) in outs.iter().enumerate() {
                 for (r, row) in o.to_vec2::<f32>().unwrap().iter().enumerate() {
@@ -472,14 +510,15 @@ mod tests {
         // change of each member's Cl and Cd can make, (max(1, |Cl|) + |L/D| max(1, |Cd|)) / |Cd|
         // at the worst-conditioned member or mean (candle's own f32 values are that far from f64).
         let n = s.members.len();
+        let candle_coefficient = |m: usize, i: usize, k: usize| s.coefficient(k, candle[(m * rows + i) * 3 + k]);
         let (pf, pc) = (
-            summarise(n, rows, |m, i, k| fused[(m * rows + i) * 3 + k] as f64),
-            summarise(n, rows, |m, i, k| candle[(m * rows + i) * 3 + k]),
+            summarise(n, rows, |m, i, k| s.coefficient(k, fused[(m * rows + i) * 3 + k] as f64)),
+            summarise(n, rows, candle_coefficient),
         );
         for (i, (p, q)) in pf.iter().zip(&pc).enumerate() {
             let cond = |cd: f64, cl: f64| (cl.abs().max(1.0) + (cl / cd).abs() * cd.abs().max(1.0)) / cd.abs();
             let cond =
-                (0..n).map(|m| cond(candle[(m * rows + i) * 3], candle[(m * rows + i) * 3 + 1])).fold(cond(q.cd, q.cl), f64::max);
+                (0..n).map(|m| cond(candle_coefficient(m, i, 0), candle_coefficient(m, i, 1))).fold(cond(q.cd, q.cl), f64::max);
             assert!((p.ld - q.ld).abs() <= 1e-6 * cond, "row {i}: L/D {} vs {}", p.ld, q.ld);
             assert!((p.ld_std - q.ld_std).abs() <= 1e-6 * cond, "row {i}: L/D spread {} vs {}", p.ld_std, q.ld_std);
         }

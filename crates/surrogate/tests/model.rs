@@ -71,11 +71,35 @@ fn assert_gradient_of(f: impl Fn(&[f64], f64) -> f64, params: &[f64], aoa: f64, 
 #[test]
 fn the_gradient_of_ld_matches_finite_differences() {
     let samples = synthetic();
-    let t = train::train(&samples, &TrainOptions { epochs: 30, ..options() }, "test").unwrap();
+    // Through a network that learns Cd and through one that learns ln Cd.
+    for log_cd in [false, true] {
+        let t = train::train(&samples, &TrainOptions { epochs: 30, log_cd, ..options() }, "test").unwrap();
+        let model = Surrogate::from_bytes(&t.json, &t.safetensors).unwrap();
+        assert_eq!(model.meta.output_log, [log_cd, false, false]);
+        let (params, aoa) = (&samples[0].params, 4.0);
+        let ld_at = |p: &[f64], a: f64| model.predict(&[(p, a)]).unwrap()[0].ld;
+        assert_gradient_of(ld_at, params, aoa, model.ld_gradient(params, aoa).unwrap());
+    }
+}
+
+#[test]
+fn a_network_of_ln_cd_predicts_positive_drag_and_its_candle_path_agrees() {
+    let samples = synthetic();
+    let t = train::train(&samples, &TrainOptions { log_cd: true, ..options() }, "test").unwrap();
+    assert!(t.scores[0].1.r2[0] > 0.7, "R^2 of Cd {:?}", t.scores[0].1.r2);
     let model = Surrogate::from_bytes(&t.json, &t.safetensors).unwrap();
-    let (params, aoa) = (&samples[0].params, 4.0);
-    let ld_at = |p: &[f64], a: f64| model.predict(&[(p, a)]).unwrap()[0].ld;
-    assert_gradient_of(ld_at, params, aoa, model.ld_gradient(params, aoa).unwrap());
+    // Far outside the data, where a linear output would happily go below zero.
+    let far: Vec<Vec<f64>> = (0..20).map(|i| vec![(i as f64 - 10.0) * 0.05; glidewright_hull::PARAMS]).collect();
+    let batch: Vec<(&[f64], f64)> = far.iter().map(|p| (p.as_slice(), 40.0)).collect();
+    let (fused, candle) = (model.predict(&batch).unwrap(), model.predict_candle(&batch).unwrap());
+    for (f, c) in fused.iter().zip(&candle) {
+        assert!(f.cd > 0.0, "{f:?}");
+        assert!((f.cd - c.cd).abs() < 1e-5 * c.cd && (f.ld - c.ld).abs() < 1e-4 * c.ld.abs().max(1.0), "{f:?} vs {c:?}");
+    }
+    // A metadata file with the wrong number of entries is refused.
+    let bad = t.json.replace("\"output_log\": [\n    true,", "\"output_log\": [\n    true,\n    true,");
+    assert_ne!(bad, t.json);
+    assert!(matches!(Surrogate::from_bytes(&bad, &t.safetensors), Err(SurrogateError::Metadata(_))));
 }
 
 #[test]
