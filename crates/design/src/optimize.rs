@@ -555,7 +555,7 @@ impl<'a> Optimizer<'a> {
                 let sum: f64 = predictions[offset..offset + a.len()]
                     .iter()
                     .zip(a)
-                    .map(|(p, aoa)| if *aoa < 0.0 { -1.0 } else { 1.0 } * self.surrogate.cautious_ld(p, self.options.caution))
+                    .map(|(p, aoa)| self.surrogate.cautious_ld_toward(p, self.options.caution, if *aoa < 0.0 { -1.0 } else { 1.0 }))
                     .sum();
                 offset += a.len();
                 sum / a.len() as f64

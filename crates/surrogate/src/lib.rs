@@ -354,10 +354,27 @@ impl Surrogate {
         if p.cd.is_nan() || p.cd <= 0.0 {
             return f64::NAN;
         }
-        let floor = self.meta.output_min.first().copied().unwrap_or(0.0);
-        let cd = (p.cd + caution * p.cd_std).max(floor);
         let cl = p.cl.signum() * (p.cl.abs() - caution * p.cl_std).max(0.0);
-        cl / cd
+        cl / self.cautious_cd(p, caution)
+    }
+
+    /// The optimiser's objective: [`Surrogate::cautious_ld`] for lift wanted in direction
+    /// `sign` (+1 at positive angles, -1 at negative), (sign Cl - caution spread) / cautious Cd.
+    /// Where the lift is confident it is `sign * cautious_ld`; where the spread outweighs the
+    /// lift it goes negative, the more so the less lift, instead of `cautious_ld`'s flat zero.
+    /// On that flat a CMA-ES run saw no change and stopped (tolfun) within 1-4 generations,
+    /// so at 0 deg one start in ten could die before leaving it.
+    pub fn cautious_ld_toward(&self, p: &Prediction, caution: f64, sign: f64) -> f64 {
+        if p.cd.is_nan() || p.cd <= 0.0 {
+            return f64::NAN;
+        }
+        (sign * p.cl - caution * p.cl_std) / self.cautious_cd(p, caution)
+    }
+
+    /// Drag grown by `caution` spreads and held at least at the smallest trained Cd.
+    fn cautious_cd(&self, p: &Prediction, caution: f64) -> f64 {
+        let floor = self.meta.output_min.first().copied().unwrap_or(0.0);
+        (p.cd + caution * p.cd_std).max(floor)
     }
 
     /// Predictions for a batch of (design vector, AoA in degrees), by the fused f32 kernel
@@ -475,6 +492,21 @@ mod tests {
             }
         }
         out
+    }
+
+    #[test]
+    fn the_objective_has_a_slope_where_the_spread_outweighs_the_lift() {
+        let s = shipped();
+        let p = |cl: f64| Prediction { cd: 0.2, cl, cm: 0.0, ld: cl / 0.2, ld_std: 0.0, cd_std: 0.01, cl_std: 0.1 };
+        // Confident lift: the signed cautious L/D, for either wanted direction.
+        assert_eq!(s.cautious_ld_toward(&p(0.5), 2.0, 1.0), s.cautious_ld(&p(0.5), 2.0));
+        assert_eq!(s.cautious_ld_toward(&p(-0.5), 2.0, -1.0), -s.cautious_ld(&p(-0.5), 2.0));
+        // Within two spreads of zero, cautious_ld is flat; the objective keeps falling.
+        let lifts = [0.15, 0.1, 0.0, -0.1];
+        assert!(lifts.iter().all(|&cl| s.cautious_ld(&p(cl), 2.0) == 0.0));
+        let objective: Vec<f64> = lifts.iter().map(|&cl| s.cautious_ld_toward(&p(cl), 2.0, 1.0)).collect();
+        assert!(objective.windows(2).all(|w| w[1] < w[0]) && objective[0] < 0.0, "{objective:?}");
+        assert!(s.cautious_ld_toward(&Prediction { cd: -0.1, ..p(0.5) }, 2.0, 1.0).is_nan());
     }
 
     #[test]
