@@ -334,10 +334,12 @@ pub(crate) fn tanh(x: f32) -> f32 {
     t.copysign(x)
 }
 
-/// e^y for y in [0, 20] (no overflow or denormal handling needed there): y = n ln 2 + r,
+/// e^y for y in [-20, 20] (no overflow or denormal handling needed there): y = n ln 2 + r,
 /// |r| <= ln 2 / 2, Cephes' degree-7 expf polynomial, times 2^n built in the exponent bits.
+/// tanh's exponential, and the one that turns a network's ln Cd into Cd: in wasm, libm's f64
+/// `exp` for five members cost ~3 % of a batched prediction.
 #[inline(always)]
-fn exp_small(y: f32) -> f32 {
+pub(crate) fn exp_small(y: f32) -> f32 {
     let t = y * std::f32::consts::LOG2_E + ROUND;
     let n = t - ROUND;
     let r = y - n * LN2_HI + n * LN2_LO;
@@ -419,7 +421,7 @@ mod tests {
 
     #[test]
     fn exp_matches_std() {
-        let mut y = 0.0f32;
+        let mut y = -20.0f32;
         while y <= 20.0 {
             let (a, e) = (exp_small(y), (y as f64).exp());
             assert!(((a as f64 - e) / e).abs() < 2.5e-7, "exp({y}) = {a}, expected {e}");
