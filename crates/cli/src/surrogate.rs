@@ -29,7 +29,8 @@ pub struct TrainArgs<'a> {
 }
 
 impl<'a> TrainArgs<'a> {
-    /// `glidewright train`'s defaults (the paper's recipe with cosine decay) on `data`, into `out`.
+    /// `glidewright train`'s defaults (the paper's recipe with cosine decay, learning ln Cd) on
+    /// `data`, into `out`.
     pub fn defaults(data: &'a Path, out: &'a Path) -> TrainArgs<'a> {
         TrainArgs { data, out, epochs: 200, lr: 0.1, schedule: "cosine", members: 5, hidden: "64,64,64", seed: 1, cd_scale: "log", folds: 5, rows: None }
     }

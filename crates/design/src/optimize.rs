@@ -542,8 +542,8 @@ impl<'a> Optimizer<'a> {
 
     /// The objective of each candidate, design vector `params[i]` at `angles[i]`, by the
     /// surrogate in one batch (the evaluations counted): the cautious L/D, mean over the
-    /// angles. Below zero AoA a glider flies with negative lift (rising): its efficiency is
-    /// -L/D.
+    /// angles, as [`Surrogate::cautious_ld_toward`] extends it below zero lift. Below zero AoA
+    /// a glider flies with negative lift (rising): its efficiency is -L/D.
     fn objectives(&mut self, params: &[Vec<f64>], angles: &[Vec<f64>]) -> Result<Vec<f64>, OptimizeError> {
         let batch: Vec<(&[f64], f64)> = params.iter().zip(angles).flat_map(|(p, a)| a.iter().map(move |&aoa| (p.as_slice(), aoa))).collect();
         let predictions = self.surrogate.predict(&batch)?;
@@ -774,7 +774,7 @@ impl Optimizer<'_> {
     /// The gradient of the objective (as [`Optimizer::evaluate`] scores it, without the tube)
     /// with respect to the search variables `x` (the logits, and the AoA variable if free), by
     /// central differences of the surrogate in one batch. Not candle's autodiff
-    /// ([`Surrogate::cautious_ld_gradient`], which agrees): that would pull candle's tensor
+    /// ([`Surrogate::cautious_ld_gradient`], which agrees where the lift is confident): that would pull candle's tensor
     /// ops and backward pass into the wasm module, 2.7 MB of its 3.9, for a gradient the
     /// fused kernel gives in ~40 evaluations.
     fn gradient(&mut self, x: &[f64]) -> Result<Vec<f64>, OptimizeError> {

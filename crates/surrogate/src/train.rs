@@ -515,7 +515,7 @@ fn train_holding_out(
 pub struct CrossValidation {
     /// Folds trained.
     pub folds: usize,
-    /// Rows and shapes scored (all held out once).
+    /// Rows scored (each held out once).
     pub rows: usize,
     /// Shapes scored.
     pub shapes: usize,
