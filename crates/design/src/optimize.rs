@@ -774,9 +774,9 @@ impl Optimizer<'_> {
     /// The gradient of the objective (as [`Optimizer::evaluate`] scores it, without the tube)
     /// with respect to the search variables `x` (the logits, and the AoA variable if free), by
     /// central differences of the surrogate in one batch. Not candle's autodiff
-    /// ([`Surrogate::cautious_ld_gradient`], which agrees where the lift is confident): that would pull candle's tensor
-    /// ops and backward pass into the wasm module, 2.7 MB of its 3.9, for a gradient the
-    /// fused kernel gives in ~40 evaluations.
+    /// ([`Surrogate::cautious_ld_gradient`], which agrees where the lift is confident): that
+    /// would pull candle's tensor ops and backward pass into the wasm module, 2.7 MB of its
+    /// 3.9, for a gradient the fused kernel gives in ~40 evaluations.
     fn gradient(&mut self, x: &[f64]) -> Result<Vec<f64>, OptimizeError> {
         let n = self.design.dim();
         let mut points = Vec::with_capacity(2 * x.len());
