@@ -93,7 +93,7 @@ pub fn train(a: &TrainArgs) -> Result<String> {
         0 => None,
         folds => {
             eprintln!("cross-validating over {folds} folds ...");
-            Some(train::cross_validate(&samples, &opts, folds)?)
+            Some(train::cross_validate(&samples, &opts, folds, Some(&t))?)
         }
     };
     let mut command = format!(

@@ -170,7 +170,7 @@ pub struct OptimizeOptions {
     /// The tube to fit, or `None`.
     pub tube: Option<Tube>,
     /// Standard deviations of the ensemble by which the objective doubts the model
-    /// ([`Surrogate::cautious_ld`]); 0 trusts the mean.
+    /// ([`Surrogate::cautious_ld_toward`]); 0 trusts the mean.
     pub caution: f64,
     /// Whether the runs go one after another, each doubling the population (IPOP), instead
     /// of racing with one population. Options saved before it existed ran IPOP.
@@ -774,7 +774,7 @@ impl Optimizer<'_> {
     /// The gradient of the objective (as [`Optimizer::evaluate`] scores it, without the tube)
     /// with respect to the search variables `x` (the logits, and the AoA variable if free), by
     /// central differences of the surrogate in one batch. Not candle's autodiff
-    /// ([`Surrogate::cautious_ld_gradient`], which agrees where the lift is confident): that
+    /// ([`Surrogate::cautious_ld_gradient`] of the same objective): that
     /// would pull candle's tensor ops and backward pass into the wasm module, 2.7 MB of its
     /// 3.9, for a gradient the fused kernel gives in ~40 evaluations.
     fn gradient(&mut self, x: &[f64]) -> Result<Vec<f64>, OptimizeError> {

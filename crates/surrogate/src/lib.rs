@@ -346,25 +346,15 @@ impl Surrogate {
         Ok(Tensor::from_vec(Self::input_rows(batch)?, (batch.len(), INPUTS), &Device::Cpu)?)
     }
 
-    /// A cautious L/D for prediction `p`: lift shrunk toward zero and drag grown, each by
-    /// `caution` standard deviations of the members, and drag held at least at the smallest
-    /// Cd the model was trained on (no lower drag was ever measured), so a design only the
-    /// model's extrapolation makes good scores low and an optimiser maximising this stays
-    /// where the data is. NaN where the mean drag is not positive: no hull has that.
-    pub fn cautious_ld(&self, p: &Prediction, caution: f64) -> f64 {
-        if p.cd.is_nan() || p.cd <= 0.0 {
-            return f64::NAN;
-        }
-        let cl = p.cl.signum() * (p.cl.abs() - caution * p.cl_std).max(0.0);
-        cl / self.cautious_cd(p, caution)
-    }
-
-    /// The optimiser's objective: [`Surrogate::cautious_ld`] for lift wanted in direction
-    /// `sign` (+1 at positive angles, -1 at negative), (sign Cl - caution spread) / cautious Cd.
-    /// Where the lift is confident it is `sign * cautious_ld`; where the spread outweighs the
-    /// lift it goes negative, the more so the less lift, instead of `cautious_ld`'s flat zero.
-    /// On that flat a CMA-ES run saw no change and stopped (tolfun) within 1-4 generations,
-    /// so at 0 deg one start in ten could die before leaving it.
+    /// The optimiser's objective, a cautious L/D for prediction `p` with lift wanted in
+    /// direction `sign` (+1 at positive angles, -1 at negative): (sign Cl - caution spread of
+    /// Cl) / (Cd + caution spread of Cd), the drag held at least at the smallest Cd the model
+    /// was trained on (no lower drag was ever measured). A design only the model's
+    /// extrapolation makes good scores low, so an optimiser maximising this stays where the
+    /// data is. Where the spread outweighs the lift it goes negative, the more so the less
+    /// lift: a clamp at zero lift made a flat there, on which a CMA-ES run saw no change and
+    /// stopped (tolfun) within 1-4 generations, so at 0 deg one start in ten died before
+    /// leaving it. NaN where the mean drag is not positive: no hull has that.
     pub fn cautious_ld_toward(&self, p: &Prediction, caution: f64, sign: f64) -> f64 {
         if p.cd.is_nan() || p.cd <= 0.0 {
             return f64::NAN;
@@ -408,35 +398,39 @@ impl Surrogate {
         self.gradient(params, aoa_deg, None)
     }
 
-    /// [`Surrogate::cautious_ld`] and its gradient with respect to the design vector and the
-    /// AoA (deg), through the members' spread as well: the gradient of the optimiser's
+    /// [`Surrogate::cautious_ld_toward`] and its gradient with respect to the design vector and
+    /// the AoA (deg), through the members' spread as well: the gradient of the optimiser's
     /// objective, for native callers. (The design crate's polish takes central differences of
     /// the fused kernel instead, which keeps candle's backward pass out of the wasm module.)
-    /// Where the drag floor or the zero-lift clamp holds, the gradient is that of the clamped
-    /// value (zero through the clamped term).
-    pub fn cautious_ld_gradient(&self, params: &[f64], aoa_deg: f64, caution: f64) -> Result<(f64, Vec<f64>, f64), SurrogateError> {
-        self.gradient(params, aoa_deg, Some(caution))
+    /// Where the drag floor holds, the gradient is that of the floored value (zero through Cd).
+    pub fn cautious_ld_gradient(
+        &self,
+        params: &[f64],
+        aoa_deg: f64,
+        caution: f64,
+        sign: f64,
+    ) -> Result<(f64, Vec<f64>, f64), SurrogateError> {
+        self.gradient(params, aoa_deg, Some((caution, sign)))
     }
 
-    /// The gradient of L/D of the ensemble means (`caution` None) or of the cautious L/D.
-    fn gradient(&self, params: &[f64], aoa_deg: f64, caution: Option<f64>) -> Result<(f64, Vec<f64>, f64), SurrogateError> {
+    /// The gradient of L/D of the ensemble means (`cautious` None) or of the cautious L/D
+    /// (`cautious` = (caution, sign)).
+    fn gradient(&self, params: &[f64], aoa_deg: f64, cautious: Option<(f64, f64)>) -> Result<(f64, Vec<f64>, f64), SurrogateError> {
         let x = Var::from_tensor(&Self::input_tensor(&[(params, aoa_deg)])?)?;
         let outs = self.forward(x.as_tensor())?;
         // (members, 3) -> the means, (1, 3).
         let stacked = Tensor::cat(&outs, 0)?;
         let mean = stacked.mean_keepdim(0)?;
-        let value = match caution {
+        let value = match cautious {
             None => mean.narrow(1, 1, 1)?.div(&mean.narrow(1, 0, 1)?)?,
-            Some(c) => {
+            Some((c, sign)) => {
                 // The population spread, as `summarise` computes it; the tiny variance added
                 // keeps sqrt differentiable where all members agree.
                 let std = stacked.broadcast_sub(&mean)?.sqr()?.mean_keepdim(0)?.affine(1.0, 1e-12)?.sqrt()?;
                 let floor = self.meta.output_min.first().copied().unwrap_or(0.0);
                 let cd = (mean.narrow(1, 0, 1)? + std.narrow(1, 0, 1)?.affine(c, 0.0)?)?.maximum(floor as f32)?;
-                let cl = mean.narrow(1, 1, 1)?;
-                let sign = if cl.flatten_all()?.to_vec1::<f32>()?[0] < 0.0 { -1.0 } else { 1.0 };
-                let shrunk = (cl.affine(sign, 0.0)? - std.narrow(1, 1, 1)?.affine(c, 0.0)?)?.relu()?.affine(sign, 0.0)?;
-                shrunk.div(&cd)?
+                let lift = (mean.narrow(1, 1, 1)?.affine(sign, 0.0)? - std.narrow(1, 1, 1)?.affine(c, 0.0)?)?;
+                lift.div(&cd)?
             }
         };
         let grads = value.backward()?;
@@ -499,12 +493,12 @@ mod tests {
     fn the_objective_has_a_slope_where_the_spread_outweighs_the_lift() {
         let s = shipped();
         let p = |cl: f64| Prediction { cd: 0.2, cl, cm: 0.0, ld: cl / 0.2, ld_std: 0.0, cd_std: 0.01, cl_std: 0.1 };
-        // Confident lift: the signed cautious L/D, for either wanted direction.
-        assert_eq!(s.cautious_ld_toward(&p(0.5), 2.0, 1.0), s.cautious_ld(&p(0.5), 2.0));
-        assert_eq!(s.cautious_ld_toward(&p(-0.5), 2.0, -1.0), -s.cautious_ld(&p(-0.5), 2.0));
-        // Within two spreads of zero, cautious_ld is flat; the objective keeps falling.
+        // Confident lift: lift shrunk and drag grown by two spreads, in either wanted direction.
+        let confident = (0.5 - 2.0 * 0.1) / (0.2 + 2.0 * 0.01);
+        assert!((s.cautious_ld_toward(&p(0.5), 2.0, 1.0) - confident).abs() < 1e-12);
+        assert_eq!(s.cautious_ld_toward(&p(-0.5), 2.0, -1.0), s.cautious_ld_toward(&p(0.5), 2.0, 1.0));
+        // Within two spreads of zero lift (where a clamp would be flat) the objective keeps falling.
         let lifts = [0.15, 0.1, 0.0, -0.1];
-        assert!(lifts.iter().all(|&cl| s.cautious_ld(&p(cl), 2.0) == 0.0));
         let objective: Vec<f64> = lifts.iter().map(|&cl| s.cautious_ld_toward(&p(cl), 2.0, 1.0)).collect();
         assert!(objective.windows(2).all(|w| w[1] < w[0]) && objective[0] < 0.0, "{objective:?}");
         assert!(s.cautious_ld_toward(&Prediction { cd: -0.1, ..p(0.5) }, 2.0, 1.0).is_nan());

@@ -528,7 +528,16 @@ pub struct CrossValidation {
 /// Trains once per fold of [`fold_shapes`], each time holding that fold's shapes out, and
 /// scores all held-out predictions together. With ~15 held-out shapes a single split's R^2
 /// swings by tenths as one bluff shape moves in or out; pooled over every shape it does not.
-pub fn cross_validate(samples: &[Sample], o: &TrainOptions, folds: usize) -> Result<CrossValidation, SurrogateError> {
+///
+/// `trained`, a model [`train`] made from the same samples and options, stands in for the fold
+/// that holds out its split (fold 0 at the default 5 folds and 0.2 test fraction): training is
+/// deterministic, so that fold would train the same ensemble again.
+pub fn cross_validate(
+    samples: &[Sample],
+    o: &TrainOptions,
+    folds: usize,
+    trained: Option<&Trained>,
+) -> Result<CrossValidation, SurrogateError> {
     if folds < 2 {
         return Err(SurrogateError::Metadata("cross-validation needs at least 2 folds".into()));
     }
@@ -539,13 +548,19 @@ pub fn cross_validate(samples: &[Sample], o: &TrainOptions, folds: usize) -> Res
     let mut predictions: Vec<Vec<[f64; 3]>> = Vec::new();
     let mut names: Vec<String> = Vec::new();
     for test_shapes in splits {
-        let t = train_holding_out(samples, o, test_shapes, "")?;
-        rows.extend(t.held_out.0);
-        predictions.resize(t.held_out.1.len(), Vec::new());
-        for (all, fold) in predictions.iter_mut().zip(t.held_out.1) {
+        let (held_out, scores) = match trained {
+            Some(t) if t.test_shapes == test_shapes => (t.held_out.clone(), t.scores.clone()),
+            _ => {
+                let t = train_holding_out(samples, o, test_shapes, "")?;
+                (t.held_out, t.scores)
+            }
+        };
+        rows.extend(held_out.0);
+        predictions.resize(held_out.1.len(), Vec::new());
+        for (all, fold) in predictions.iter_mut().zip(held_out.1) {
             all.extend(fold);
         }
-        names = t.scores.into_iter().map(|(n, _)| n).collect();
+        names = scores.into_iter().map(|(n, _)| n).collect();
     }
     let refs: Vec<&Sample> = rows.iter().collect();
     Ok(CrossValidation {

@@ -3,7 +3,6 @@
 //! freshly trained one with odd widths, at batch sizes around the kernel's tiles and blocks
 //! (see `worst` for the scales).
 
-use glidewright_hull::PARAMS;
 use glidewright_surrogate::{Prediction, Surrogate};
 use rand::{Rng as _, SeedableRng as _};
 
@@ -82,6 +81,7 @@ fn fused_matches_candle_on_the_shipped_model() {
 #[cfg(feature = "train")]
 #[test]
 fn fused_matches_candle_on_a_small_odd_model() {
+    use glidewright_hull::PARAMS;
     use glidewright_surrogate::train::{self, Sample, Schedule, TrainOptions};
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
     let mut samples = Vec::new();

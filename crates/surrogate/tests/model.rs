@@ -108,8 +108,8 @@ fn the_gradient_of_the_cautious_ld_matches_finite_differences() {
     let t = train::train(&samples, &TrainOptions { epochs: 30, members: 3, ..options() }, "test").unwrap();
     let model = Surrogate::from_bytes(&t.json, &t.safetensors).unwrap();
     let (params, aoa, caution) = (&samples[5].params, 6.0, 1.0);
-    let cautious_at = |p: &[f64], a: f64| model.cautious_ld(&model.predict(&[(p, a)]).unwrap()[0], caution);
-    let gradient = model.cautious_ld_gradient(params, aoa, caution).unwrap();
+    let cautious_at = |p: &[f64], a: f64| model.cautious_ld_toward(&model.predict(&[(p, a)]).unwrap()[0], caution, 1.0);
+    let gradient = model.cautious_ld_gradient(params, aoa, caution, 1.0).unwrap();
     // The spread matters: the cautious gradient is not the mean's.
     let (_, mean_grad, _) = model.ld_gradient(params, aoa).unwrap();
     assert!(gradient.1.iter().zip(&mean_grad).any(|(a, b)| (a - b).abs() > 1e-3 * b.abs().max(1.0)));
@@ -165,9 +165,14 @@ fn cross_validation_holds_out_every_non_base_shape_exactly_once() {
     assert_eq!(all.len(), 50, "a shape in two folds, or one missing");
     assert!(all.iter().all(|id| id.len() > 2), "a base shape was held out");
     assert_eq!(folds[0], train::split_shapes(&samples, 0.2, 1), "fold 0 is the shipped model's split");
-    let cv = train::cross_validate(&samples, &TrainOptions { epochs: 60, ..options() }, 5).unwrap();
+    let o = TrainOptions { epochs: 60, ..options() };
+    let cv = train::cross_validate(&samples, &o, 5, None).unwrap();
     assert_eq!((cv.shapes, cv.rows), (50, 250));
     let network = &cv.scores[0];
     assert_eq!(network.0, "network");
     assert!(network.1.r2[1] > 0.9, "the network did not learn lift: {:?}", network.1);
+    // The shipped split's model stands in for fold 0 and changes no figure.
+    let split = train::train(&samples, &o, "").unwrap();
+    let reused = train::cross_validate(&samples, &o, 5, Some(&split)).unwrap();
+    assert_eq!(reused.scores, cv.scores);
 }
