@@ -19,8 +19,9 @@
 //! **Numerics.** The input normalisation and output denormalisation are the candle path's f32
 //! operations, done at the same points (not folded into the weights, which would change the
 //! rounding); sums run in a different order and, with FMA, round once per multiply-add, and
-//! [`tanh`] is a vectorisable approximation within ~2 ulp of the correctly rounded value:
-//! the results agree with the candle forward pass to ~1e-7 of the output scale (tests/fused.rs).
+//! [`tanh`] is a vectorisable rational approximation within 5-7 ulp of the correctly rounded
+//! value: the results agree with the candle forward pass within 1e-6 of the output scale
+//! (tests/fused.rs).
 
 /// Outputs per register tile in a hidden layer (the padding unit of hidden widths).
 pub(crate) const NR: usize = 16;
@@ -296,18 +297,30 @@ fn tile<const R: usize, const NR: usize, const TANH: bool, const FMA: bool>(
             o[c] = acc[r][c] + b[c];
         }
         if TANH {
-            crate::lanes::tanh(o);
+            crate::lanes::tanh::<NR, FMA>(o);
         }
     }
 }
 
-/// tanh's polynomial below |x| = [`TANH_SMALL`]: tanh(x) = x + x^3 p(x^2), p's coefficients
-/// highest power first, fitted on [0, 0.55^2] (error 1.3e-8 in p).
-pub(crate) const TANH_P: [f32; 5] = [-0.006_610_228, 0.021_309_389, -0.053_909_43, 0.133_331_14, -0.333_333_3];
-/// Where tanh switches from its polynomial to `1 - 2 / (e^{2|x|} + 1)`.
-pub(crate) const TANH_SMALL: f32 = 0.55;
-/// The cap on 2|x| before the exponential (tanh is 1.0 in f32 from 9.01 on).
-pub(crate) const EXP_CAP: f32 = 20.0;
+/// tanh(x) = x P(x^2) / Q(x^2) on |x| <= [`TANH_CLAMP`]: Eigen's rational approximation
+/// (`generic_fast_tanh_float`, MathFunctionsImpl.h), numerator coefficients highest power
+/// first, x^13 down to x.
+#[allow(clippy::excessive_precision)] // Eigen's literals, as published
+pub(crate) const TANH_P: [f32; 7] = [
+    -2.76076847742355e-16,
+    2.00018790482477e-13,
+    -8.60467152213735e-11,
+    5.12229709037114e-08,
+    1.48572235717979e-05,
+    6.37261928875436e-04,
+    4.89352455891786e-03,
+];
+/// The denominator's coefficients, x^6 down to 1.
+#[allow(clippy::excessive_precision)]
+pub(crate) const TANH_Q: [f32; 4] = [1.19825839466702e-06, 1.18534705686654e-04, 2.26843463243900e-03, 4.89352518554385e-03];
+/// Where the rational is clamped: beyond it, it holds 1 - 2.4e-7 (tanh is 1.0 in f32 from 9.01).
+#[allow(clippy::excessive_precision)]
+pub(crate) const TANH_CLAMP: f32 = 7.99881172180175781;
 /// 1.5 * 2^23: adding it rounds an f32 to an integer, held in the low bits.
 pub(crate) const ROUND: f32 = 12_582_912.0;
 /// ln 2 split in two (Cephes' C1 = 0.693359375 exactly, and the rest), so that n * LN2_HI is
@@ -317,21 +330,19 @@ pub(crate) const LN2_LO: f32 = 2.121_944_4e-4;
 /// Cephes' expf polynomial, highest power first.
 pub(crate) const EXP_P: [f32; 6] = [1.987_569_1e-4, 1.398_199_9e-3, 8.333_452e-3, 4.166_579_6e-2, 0.166_666_65, 0.5];
 
-/// tanh in f32 without branches or calls, so that it vectorises: an odd minimax polynomial
-/// below |x| = 0.55, `1 - 2 / (e^{2|x|} + 1)` above (with a Cephes-style `exp`), the sign put
-/// back. Within ~2 ulp of the correctly rounded tanh (tested against f64). Finite inputs only.
+/// tanh in f32 without branches or calls, so that it vectorises: a clamp, two Horner
+/// polynomials and one division. Within 5 ulp of the correctly rounded tanh with FMA, 7
+/// without (tested against f64), i.e. 3e-7 / 4e-7 absolute at most. It replaced a 2-ulp tanh
+/// (an odd polynomial below 0.55, `1 - 2 / (e^{2|x|} + 1)` above, both computed and one
+/// picked) that took a quarter of a batched prediction: the rational is ~10 % faster overall,
+/// and the fused outputs still agree with candle's (std tanh) within the tests' 1e-6.
 /// [`crate::lanes::tanh`] runs the same steps on v128 in the relaxed-SIMD wasm build.
 #[inline(always)]
-pub(crate) fn tanh(x: f32) -> f32 {
-    let a = x.abs();
-    let s = a * a;
-    let p = TANH_P[1..].iter().fold(TANH_P[0], |p, &c| p * s + c);
-    let small = a + a * s * p;
-    let y = 2.0 * a;
-    let y = if y < EXP_CAP { y } else { EXP_CAP };
-    let big = 1.0 - 2.0 / (exp_small(y) + 1.0);
-    let t = if a < TANH_SMALL { small } else { big };
-    t.copysign(x)
+pub(crate) fn tanh<const FMA: bool>(x: f32) -> f32 {
+    let x = x.clamp(-TANH_CLAMP, TANH_CLAMP);
+    let s = x * x;
+    let horner = |c: &[f32]| c[1..].iter().fold(c[0], |p, &c| if FMA { p.mul_add(s, c) } else { p * s + c });
+    x * horner(&TANH_P) / horner(&TANH_Q)
 }
 
 /// e^y for y in [-20, 20] (no overflow or denormal handling needed there): y = n ln 2 + r,
@@ -362,24 +373,37 @@ mod tests {
         (a as f64 - exact).abs() / ulp
     }
 
-    #[test]
-    fn tanh_is_within_two_ulp() {
+    /// The worst ulp of `f` against f64's tanh, geometric steps from 1e-30 to 12 (denser than
+    /// 1e-5 relative), both signs.
+    fn worst_ulp(f: impl Fn(f32) -> f32) -> (f64, f32) {
         let mut worst: (f64, f32) = (0.0, 0.0);
         let mut x = 1e-30f32;
-        // Geometric steps up to 12 (denser than 1e-5 relative), both signs.
         while x < 12.0 {
             for v in [x, -x] {
-                let u = ulps(tanh(v), (v as f64).tanh());
+                let u = ulps(f(v), (v as f64).tanh());
                 if u > worst.0 {
                     worst = (u, v);
                 }
             }
             x *= 1.000_01;
         }
-        assert!(worst.0 <= 2.0, "worst {} ulp at {}", worst.0, worst.1);
-        assert_eq!(tanh(0.0), 0.0);
-        assert_eq!(tanh(30.0), 1.0);
-        assert_eq!(tanh(-1e6), -1.0);
+        worst
+    }
+
+    #[test]
+    fn tanh_is_within_five_ulp_with_fma_and_seven_without() {
+        for (fma, bound) in [(true, 5.0), (false, 7.0)] {
+            let f = if fma { tanh::<true> } else { tanh::<false> };
+            let worst = worst_ulp(f);
+            eprintln!("fma {fma}: worst {:.2} ulp at {}", worst.0, worst.1);
+            assert!(worst.0 <= bound, "fma {fma}: worst {} ulp at {}", worst.0, worst.1);
+            assert_eq!(f(0.0), 0.0);
+            // Past the clamp it stays where it was, 2.4e-7 short of 1 (tanh reaches 1.0 in f32
+            // at 9.01), and never above 1.
+            assert_eq!((f(30.0), f(-1e6)), (f(TANH_CLAMP), -f(TANH_CLAMP)));
+            assert!(1.0 - f(30.0) < 3e-7);
+            assert!((0..=100).all(|i| f(TANH_CLAMP * i as f32 / 100.0) <= 1.0), "a tanh above 1");
+        }
     }
 
     /// Every build this CPU can run gives the baseline build's outputs, for row counts that

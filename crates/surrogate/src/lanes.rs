@@ -32,35 +32,20 @@ pub fn madd<const N: usize, const FMA: bool>(x: f32, w: &[f32; N], acc: &mut [f3
 }
 
 /// [`crate::fused::tanh`] of every lane, in place. In the relaxed-SIMD wasm build the same
-/// polynomials run on v128 with relaxed multiply-adds in their Horner steps (a quarter of the
-/// kernel's work was tanh); elsewhere lane by lane, which LLVM vectorises.
+/// steps run on v128 with relaxed multiply-adds in the Horner steps; elsewhere lane by lane,
+/// which LLVM vectorises.
 #[inline(always)]
-pub(crate) fn tanh<const N: usize>(v: &mut [f32; N]) {
+pub(crate) fn tanh<const N: usize, const FMA: bool>(v: &mut [f32; N]) {
     debug_assert!(N % 4 == 0, "tanh lanes come in fours");
     #[cfg(all(target_arch = "wasm32", target_feature = "relaxed-simd"))]
     for c in v.chunks_exact_mut(4) {
-        use crate::fused::{EXP_CAP, EXP_P, LN2_HI, LN2_LO, ROUND, TANH_P, TANH_SMALL};
+        use crate::fused::{TANH_CLAMP, TANH_P, TANH_Q};
         use core::arch::wasm32::*;
-        let m = |a, b, c| f32x4_relaxed_madd(a, b, c);
         let k = f32x4_splat;
-        let x = f32x4(c[0], c[1], c[2], c[3]);
-        let a = f32x4_abs(x);
-        let s = f32x4_mul(a, a);
-        // The steps of `fused::tanh` and `fused::exp_small`.
-        let p = TANH_P[1..].iter().fold(k(TANH_P[0]), |p, &c| m(p, s, k(c)));
-        let small = m(f32x4_mul(a, s), p, a);
-        let y = f32x4_pmin(f32x4_add(a, a), k(EXP_CAP));
-        let t = m(y, k(std::f32::consts::LOG2_E), k(ROUND));
-        let n = f32x4_sub(t, k(ROUND));
-        let r = m(n, k(LN2_LO), m(n, k(-LN2_HI), y));
-        let z = f32x4_mul(r, r);
-        let p = EXP_P[1..].iter().fold(k(EXP_P[0]), |p, &c| m(p, r, k(c)));
-        let e = m(p, z, f32x4_add(r, k(1.0)));
-        let scale = i32x4_add(i32x4_shl(t, 23), i32x4_splat(0x3f80_0000));
-        let big = f32x4_sub(k(1.0), f32x4_div(k(2.0), f32x4_add(f32x4_mul(e, scale), k(1.0))));
-        let tanh = v128_bitselect(small, big, f32x4_lt(a, k(TANH_SMALL)));
-        // The sign of x back on: tanh's magnitude bits and x's sign bit.
-        let out = v128_or(v128_andnot(tanh, k(-0.0)), v128_and(x, k(-0.0)));
+        let x = f32x4_pmax(f32x4_pmin(f32x4(c[0], c[1], c[2], c[3]), k(TANH_CLAMP)), k(-TANH_CLAMP));
+        let s = f32x4_mul(x, x);
+        let horner = |c: &[f32]| c[1..].iter().fold(k(c[0]), |p, &c| f32x4_relaxed_madd(p, s, k(c)));
+        let out = f32x4_div(f32x4_mul(x, horner(&TANH_P)), horner(&TANH_Q));
         c[0] = f32x4_extract_lane::<0>(out);
         c[1] = f32x4_extract_lane::<1>(out);
         c[2] = f32x4_extract_lane::<2>(out);
@@ -68,7 +53,7 @@ pub(crate) fn tanh<const N: usize>(v: &mut [f32; N]) {
     }
     #[cfg(not(all(target_arch = "wasm32", target_feature = "relaxed-simd")))]
     for x in v.iter_mut() {
-        *x = crate::fused::tanh(*x);
+        *x = crate::fused::tanh::<FMA>(*x);
     }
 }
 

@@ -23,8 +23,8 @@
 //! **Why hand-written.** The kernel is a register tile (4 rows x 16 outputs) written as plain
 //! loops over fixed-size arrays, which LLVM vectorises for x86-64 and for wasm32 with simd128,
 //! with bias and tanh applied to the tile in registers, so a layer is one pass; tanh is a
-//! branch-free approximation (~2 ulp), since a libm call per element costs more than the
-//! products. The one `unsafe` is the x86-64 run-time switch to the same code compiled with
+//! branch-free rational approximation (within 5-7 ulp), since a libm call per element costs
+//! more than the products. The one `unsafe` is the x86-64 run-time switch to the same code compiled with
 //! AVX2+FMA (after `is_x86_feature_detected!`). The GEMM crates (`gemm`, candle's own, and
 //! `matrixmultiply`; both have simd128 kernels) take raw pointers (`unsafe` at every call) and
 //! leave bias and tanh to separate sweeps; the benchmark times `gemm` doing only a forward
