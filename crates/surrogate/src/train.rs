@@ -408,7 +408,7 @@ fn train_holding_out(
         return bad(format!("{} training and {} held-out rows are too few", trainset.len(), test.len()));
     }
     let x_rows: Vec<Vec<f64>> = trainset.iter().map(|s| features(s)).collect();
-    if o.log_cd && samples.iter().any(|s| !(s.target[0] > 0.0)) {
+    if o.log_cd && samples.iter().any(|s| s.target[0].is_nan() || s.target[0] <= 0.0) {
         return bad("ln Cd needs every Cd positive".into());
     }
     let learned = |s: &Sample| -> Vec<f64> {
