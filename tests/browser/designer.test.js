@@ -245,7 +245,9 @@ test('dragging a cage handle reshapes the hull (mirrored), the prediction follow
   const lds = new Set();
   for (let k = 1; k <= 30; k++) {
     await page.mouse.move(x - 0.5 * k, y - k);
-    if (k % 10 === 0) { await page.waitForTimeout(50); lds.add(await page.getByTestId('ld-value').innerText()); }
+    // The model's L/D at full precision: the page shows two decimals, which a 10-pixel step of
+    // this handle need not change.
+    if (k % 10 === 0) { await page.waitForTimeout(50); lds.add(JSON.parse(await page.evaluate(() => window.glidewright.prediction_json())).ld); }
   }
   await page.mouse.up();
   const after = await page.evaluate(() => ({ params: window.glidewright.params(), ld: document.querySelector('[data-testid=ld-value]').textContent, span: window.glidewright.measures_json(), frames: window.glidewrightDragFrames }));
