@@ -17,15 +17,15 @@
 //! [`Surrogate::predict_candle`], the per-op path `predict` used to be, kept as the reference
 //! the kernel is tested and benchmarked against. At these sizes (96 -> 64 -> 64 -> 64 -> 3)
 //! candle spends its time allocating and dispatching per op, not multiplying: natively the
-//! kernel is ~5x faster at batch 1 and ~7x at batch 12 and 64 (benches/inference.rs prints
+//! kernel is ~6x faster at batch 1 and ~10x at batch 12 and 64 (benches/inference.rs prints
 //! the figures and ratios).
 //!
 //! **Why hand-written.** The kernel is a register tile (4 rows x 16 outputs) written as plain
 //! loops over fixed-size arrays, which LLVM vectorises for x86-64 and for wasm32 with simd128,
 //! with bias and tanh applied to the tile in registers, so a layer is one pass; tanh is a
 //! branch-free rational approximation (within 5-7 ulp), since a libm call per element costs
-//! more than the products. The one `unsafe` is the x86-64 run-time switch to the same code compiled with
-//! AVX2+FMA (after `is_x86_feature_detected!`). The GEMM crates (`gemm`, candle's own, and
+//! more than the products. The one `unsafe` is the x86-64 run-time switch to the same code
+//! compiled with AVX2+FMA or AVX-512 (after `is_x86_feature_detected!`). The GEMM crates (`gemm`, candle's own, and
 //! `matrixmultiply`; both have simd128 kernels) take raw pointers (`unsafe` at every call) and
 //! leave bias and tanh to separate sweeps; the benchmark times `gemm` doing only a forward
 //! pass's products, which natively runs at about the fused pass's whole rate (within ~25%
