@@ -335,8 +335,8 @@ pub(crate) const EXP_P: [f32; 6] = [1.987_569_1e-4, 1.398_199_9e-3, 8.333_452e-3
 /// without (tested against f64), i.e. 3e-7 / 4e-7 absolute at most. It replaced a 2-ulp tanh
 /// (an odd polynomial below 0.55, `1 - 2 / (e^{2|x|} + 1)` above, both computed and one
 /// picked) that took a quarter of a batched prediction: with this one a batch of 64 runs ~20 %
-/// faster natively and ~10 % in wasm,
-/// and the fused outputs still agree with candle's (std tanh) within the tests' 1e-6.
+/// faster natively and ~10 % in wasm, and the fused outputs still agree with candle's (std
+/// tanh) within the tests' 1e-6.
 /// [`crate::lanes::tanh`] runs the same steps on v128 in the relaxed-SIMD wasm build.
 #[inline(always)]
 pub(crate) fn tanh<const FMA: bool>(x: f32) -> f32 {
