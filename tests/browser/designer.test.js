@@ -404,7 +404,13 @@ test('with ?simd=simd128 the page runs the simd128 build', async () => {
   // 25 s in a fresh-clone run beside the CFD workers): wait for the page's own signals, not
   // for the load event.
   await other.goto(`${url}?simd=simd128`, { waitUntil: 'commit' });
-  await other.waitForFunction(() => window.glidewrightModelReady === true && window.glidewrightFrames > 0, null, { timeout: 90000 });
+  // Frames come from requestAnimationFrame, which Chromium may throttle in a page behind another.
+  await other.bringToFront();
+  await other.waitForFunction(() => window.glidewrightModelReady === true && window.glidewrightFrames > 0, null, { timeout: 90000 }).catch(async (e) => {
+    // Say how far the page got: a fresh-clone run once timed out here, and passed on its rerun.
+    const state = await other.evaluate(() => ({ ready: window.glidewrightModelReady, frames: window.glidewrightFrames, build: window.glidewrightWasmBuild, visibility: document.visibilityState }));
+    throw new Error(`${e.message}; page state ${JSON.stringify(state)}`);
+  });
   assert.equal(await other.evaluate(() => window.glidewrightWasmBuild), 'simd128');
   assert.match(await other.getByTestId('ld-value').innerText(), /^-?\d+\.\d\d$/);
   await other.close();
