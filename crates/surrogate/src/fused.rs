@@ -322,13 +322,13 @@ pub(crate) const TANH_Q: [f32; 4] = [1.19825839466702e-06, 1.18534705686654e-04,
 #[allow(clippy::excessive_precision)]
 pub(crate) const TANH_CLAMP: f32 = 7.99881172180175781;
 /// 1.5 * 2^23: adding it rounds an f32 to an integer, held in the low bits.
-pub(crate) const ROUND: f32 = 12_582_912.0;
+const ROUND: f32 = 12_582_912.0;
 /// ln 2 split in two (Cephes' C1 = 0.693359375 exactly, and the rest), so that n * LN2_HI is
 /// exact: ln 2 = LN2_HI - LN2_LO.
-pub(crate) const LN2_HI: f32 = 0.693_359_4;
-pub(crate) const LN2_LO: f32 = 2.121_944_4e-4;
+const LN2_HI: f32 = 0.693_359_4;
+const LN2_LO: f32 = 2.121_944_4e-4;
 /// Cephes' expf polynomial, highest power first.
-pub(crate) const EXP_P: [f32; 6] = [1.987_569_1e-4, 1.398_199_9e-3, 8.333_452e-3, 4.166_579_6e-2, 0.166_666_65, 0.5];
+const EXP_P: [f32; 6] = [1.987_569_1e-4, 1.398_199_9e-3, 8.333_452e-3, 4.166_579_6e-2, 0.166_666_65, 0.5];
 
 /// tanh in f32 without branches or calls, so that it vectorises: a clamp, two Horner
 /// polynomials and one division. Within 5 ulp of the correctly rounded tanh with FMA, 7
@@ -348,8 +348,8 @@ pub(crate) fn tanh<const FMA: bool>(x: f32) -> f32 {
 
 /// e^y for y in [-20, 20] (no overflow or denormal handling needed there): y = n ln 2 + r,
 /// |r| <= ln 2 / 2, Cephes' degree-7 expf polynomial, times 2^n built in the exponent bits.
-/// tanh's exponential, and the one that turns a network's ln Cd into Cd: in wasm, libm's f64
-/// `exp` for five members cost ~3 % of a batched prediction.
+/// It turns a network's ln Cd into Cd: in wasm, libm's f64 `exp` for five members cost ~3 %
+/// of a batched prediction.
 #[inline(always)]
 pub(crate) fn exp_small(y: f32) -> f32 {
     let t = y * std::f32::consts::LOG2_E + ROUND;
