@@ -6,7 +6,7 @@ use std::path::Path;
 
 use glidewright_hull::PARAMS;
 
-use crate::runner::{Manifest, RunnerError};
+use crate::runner::{job_key, Manifest, RunnerError};
 
 /// One row of `cfd.csv`, as the surrogate and `cfd reproduce` read it.
 #[derive(Clone, Debug, PartialEq)]
@@ -124,6 +124,15 @@ pub fn read_failures(path: &Path) -> Result<Vec<(String, f64, String, String)>, 
     Ok(out)
 }
 
+/// The shapes with a row at each of `angles` (a failed job leaves a gap).
+pub fn shapes_at_angles<'a>(rows: &'a [DataRow], angles: &[f64]) -> BTreeSet<&'a str> {
+    let done: BTreeSet<_> = rows.iter().map(|r| job_key(&r.shape_id, r.aoa_deg)).collect();
+    rows.iter()
+        .map(|r| r.shape_id.as_str())
+        .filter(|id| angles.iter().all(|&a| done.contains(&job_key(id, a))))
+        .collect()
+}
+
 /// The coverage report (`models/dataset/README.md`): rows, shapes, angles, failures, CFD hours,
 /// and how the shapes spread over the hull.
 pub fn coverage_report(rows: &[DataRow], failures: &[(String, f64, String, String)], manifest: Option<&Manifest>) -> String {
@@ -151,6 +160,11 @@ pub fn coverage_report(rows: &[DataRow], failures: &[(String, f64, String, Strin
         );
         let _ = writeln!(
             s,
+            "| shapes with a row at every campaign angle | {} |",
+            shapes_at_angles(rows, &m.angles).len()
+        );
+        let _ = writeln!(
+            s,
             "| settings | mesh level {}, {} iterations per try, {}, U = {} m/s, nu = {:e} m^2/s |",
             m.mesh_level, m.iterations, m.turbulence, m.flow.speed, m.flow.nu
         );
@@ -159,9 +173,32 @@ pub fn coverage_report(rows: &[DataRow], failures: &[(String, f64, String, Strin
     for r in rows {
         by_source.entry(r.source.as_str()).or_default().insert(r.shape_id.as_str());
     }
-    let _ = writeln!(s, "\n## Shapes by source\n\n| source | shapes |\n|---|---|");
+    // The campaign's target counts shapes with a row at every one of the manifest's default angles;
+    // the loop's designs run at their own angles and only count where they happen to cover them.
+    let complete = manifest.map(|m| shapes_at_angles(rows, &m.angles));
+    match (&complete, manifest) {
+        (Some(_), Some(m)) => {
+            let angles: Vec<String> = m.angles.iter().map(|a| format!("{a}")).collect();
+            let _ = writeln!(
+                s,
+                "\n## Shapes by source\n\n| source | shapes | with a row at every campaign angle ({} deg) |\n|---|---|---|",
+                angles.join(", ")
+            );
+        }
+        _ => {
+            let _ = writeln!(s, "\n## Shapes by source\n\n| source | shapes |\n|---|---|");
+        }
+    }
     for (src, ids) in &by_source {
-        let _ = writeln!(s, "| {src} | {} |", ids.len());
+        match &complete {
+            Some(done) => {
+                let n = ids.iter().filter(|id| done.contains(**id)).count();
+                let _ = writeln!(s, "| {src} | {} | {n} |", ids.len());
+            }
+            None => {
+                let _ = writeln!(s, "| {src} | {} |", ids.len());
+            }
+        }
     }
     let mut by_angle: BTreeMap<String, (usize, f64, f64)> = BTreeMap::new();
     for r in rows {
@@ -219,4 +256,47 @@ pub fn coverage_report(rows: &[DataRow], failures: &[(String, f64, String, Strin
         }
     }
     s
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn row(shape_id: &str, source: &str, aoa_deg: f64) -> DataRow {
+        DataRow {
+            shape_id: shape_id.into(),
+            source: source.into(),
+            aoa_deg,
+            cd: 0.1,
+            cl: 0.2,
+            cm: 0.0,
+            cd_std: 0.0,
+            cl_std: 0.0,
+            cm_std: 0.0,
+            converged: true,
+            retried: false,
+            iterations: 100,
+            cells: 1000,
+            mesh_level: "fine".into(),
+            turbulence: "kOmegaSST".into(),
+            iterations_per_try: 300,
+            speed: 0.25,
+            rho: 1025.0,
+            nu: 1.05e-6,
+            seconds: 60.0,
+            params: Vec::new(),
+        }
+    }
+
+    #[test]
+    fn a_shape_counts_only_with_every_campaign_angle() {
+        let angles = [-30.0, 0.0, 5.0];
+        let mut rows: Vec<DataRow> = angles.iter().map(|&a| row("full", "morph", a)).collect();
+        rows.extend([row("gap", "sample", -30.0), row("gap", "sample", 5.0)]);
+        // A design at its own angles, one of which is shared, with 5.0 written as 5.000000001.
+        rows.extend([row("design", "design", 0.0), row("design", "design", 4.0)]);
+        rows.extend([row("close", "morph", -30.0), row("close", "morph", 0.0), row("close", "morph", 5.000000001)]);
+        let done = shapes_at_angles(&rows, &angles);
+        assert_eq!(done, BTreeSet::from(["full", "close"]));
+    }
 }
