@@ -4,8 +4,10 @@
 //! Owns the case writer ([`case`]: blockMesh + snappyHexMesh + simpleFoam k-omega SST with
 //! forceCoeffs, half domain with a symmetry plane), running the OpenFOAM tools ([`run`]) and
 //! reading their output ([`coeffs`]: averaged coefficients with their spread, residuals,
-//! divergence detection), and the resumable many-case runner ([`runner`]: manifest, workers,
-//! CSV rows, Slurm-task merge).
+//! divergence detection), the resumable many-case runner ([`runner`]: manifest, workers,
+//! CSV rows, Slurm-task merge), the data-set campaign's shape order ([`campaign`]), reading the
+//! data set back and its coverage report ([`dataset`]), and the axisymmetric sphere case of the
+//! validation ([`wedge`]).
 //!
 //! **Invariant:** native only; it shells out to Debian's OpenFOAM v1912 (`/usr/bin`, with
 //! `WM_PROJECT_DIR=/usr/share/openfoam`) and never to anything else. It depends on the hull

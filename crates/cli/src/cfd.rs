@@ -228,15 +228,16 @@ pub enum CfdCommand {
         #[arg(long)]
         json: bool,
     },
-    /// Throughput benchmark: the first shapes of the data-set manifest at all its angles, with
-    /// one worker per core; prints (shape, angle) samples per hour.
+    /// Throughput benchmark: the data-set manifest's first morphs and hull samples (what most of
+    /// the data set is) at all their angles, with one worker per core; prints (shape, angle)
+    /// samples per hour. Base shapes and the loop's designs, which `refine` moves to the front
+    /// of the manifest, are passed over.
     Bench {
         /// Shapes to run.
         #[arg(long, default_value_t = 4)]
         shapes: usize,
-        /// Skip this many shapes of the manifest first (default: past the 20 base shapes, to
-        /// time the morphs and samples that make up most of the data set).
-        #[arg(long, default_value_t = 20)]
+        /// Skip this many of the manifest's morphs and samples first.
+        #[arg(long, default_value_t = 0)]
         from: usize,
         /// Manifest to take them from.
         #[arg(long, default_value = "models/dataset/manifest.json")]
@@ -479,12 +480,18 @@ pub fn run(cmd: CfdCommand) -> Result<()> {
         } => {
             let text = std::fs::read_to_string(&manifest).with_context(|| format!("reading {}", manifest.display()))?;
             let mut m = Manifest::from_json(&text)?;
-            m.shapes = m.shapes.into_iter().skip(from).take(shapes).collect();
+            m.shapes = m
+                .shapes
+                .into_iter()
+                .filter(|s| s.source == "morph" || s.source == "sample")
+                .skip(from)
+                .take(shapes)
+                .collect();
             if let Some(level) = level {
                 m.mesh_level = parse_level(&level)?.name.to_string();
             }
             if m.shapes.is_empty() {
-                bail!("the manifest has no shapes past the first {from}");
+                bail!("the manifest has no morphs or samples past the first {from}");
             }
             let tmp = tempfile::tempdir()?;
             let opts = RunOptions {

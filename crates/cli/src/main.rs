@@ -1,6 +1,7 @@
 //! `glidewright`: the native lab. Argument parsing and glue only; the work lives in the
 //! library crates (`glidewright-hull`, `glidewright-basefit`, `glidewright-cfd`,
-//! `glidewright-surrogate`, `glidewright-dynamics`, `glidewright-design`, `glidewright-optim`). Exit code 0 on success, 1 on
+//! `glidewright-surrogate`, `glidewright-dynamics`, `glidewright-design`, `glidewright-protocol`,
+//! `glidewright-sim`; CMA-ES comes through `glidewright-design`). Exit code 0 on success, 1 on
 //! any error (printed as one readable chain on stderr), 2 on bad usage (clap).
 
 mod cfd;

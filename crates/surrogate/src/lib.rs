@@ -20,7 +20,8 @@
 //! kernel is ~6x faster at batch 1 and ~10x at batch 12 and 64 (benches/inference.rs prints
 //! the figures and ratios).
 //!
-//! **Why hand-written.** The kernel is a register tile (4 rows x 16 outputs) written as plain
+//! **Why hand-written.** The kernel is a register tile (4 rows x 16 outputs natively, 2 rows
+//! in wasm32) written as plain
 //! loops over fixed-size arrays, which LLVM vectorises for x86-64 and for wasm32 with simd128,
 //! with bias and tanh applied to the tile in registers, so a layer is one pass; tanh is a
 //! branch-free rational approximation (within 5-7 ulp), since a libm call per element costs
