@@ -89,6 +89,11 @@ enum Command {
         /// Cd).
         #[arg(long, default_value = "log")]
         cd_scale: String,
+        /// What each ensemble member trains on: none (every row; members differ in their
+        /// initialisation only) or shapes (each its own bootstrap draw of the non-base shapes,
+        /// so the ensemble's spread grows where the data is thin).
+        #[arg(long, default_value = "none")]
+        resample: String,
         /// Cross-validation folds by shape for the report (each trains the ensemble again); 0
         /// skips them.
         #[arg(long, default_value_t = 5)]
@@ -157,6 +162,7 @@ fn main() {
             hidden,
             seed,
             cd_scale,
+            resample,
             folds,
             rows,
         } => surrogate::train(&surrogate::TrainArgs {
@@ -169,6 +175,7 @@ fn main() {
             hidden: &hidden,
             seed,
             cd_scale: &cd_scale,
+            resample: &resample,
             folds,
             rows,
         })

@@ -143,10 +143,12 @@ pub(crate) fn design_file(o: &Optimum, objective: &Objective, s: &Search) -> Des
         "predicted".into(),
         json!({"cd": p.cd, "cl": p.cl, "cm": p.cm, "ld": p.ld, "ld_std": p.ld_std, "confident": o.confident}),
     );
-    d.extra.insert(
-        "model".into(),
-        json!({"weights_fnv64": s.surrogate.meta.weights_fnv64, "dataset_fnv64": s.surrogate.meta.training.get("dataset_fnv64")}),
-    );
+    let training = &s.surrogate.meta.training;
+    let mut model = json!({"weights_fnv64": s.surrogate.meta.weights_fnv64, "dataset_fnv64": training.get("dataset_fnv64")});
+    if let Some(resample) = training.get("members_resample") {
+        model["members_resample"] = resample.clone();
+    }
+    d.extra.insert("model".into(), model);
     d.extra.insert("optimizer".into(), json!({"objective": objective, "options": s.options, "evals": o.evals}));
     d
 }

@@ -42,6 +42,10 @@ pub struct RefineArgs {
     /// Report only: neither retrain nor propose a round.
     #[arg(long)]
     report_only: bool,
+    /// What each member of the retrained ensemble trains on (`glidewright train --resample`):
+    /// none or shapes.
+    #[arg(long, default_value = "none")]
+    resample: String,
     #[command(flatten)]
     search: SearchArgs,
 }
@@ -94,7 +98,10 @@ fn report(a: &RefineArgs, rounds: &[usize]) -> Result<(String, bool)> {
         let designs = round_designs(&a.designs.join(format!("round-{round}")))?;
         let model = designs.first().and_then(|(_, d)| d.extra.get("model")).and_then(|m| m["weights_fnv64"].as_str()).unwrap_or("?");
         let caution = designs.first().and_then(|(_, d)| d.extra.get("optimizer")).and_then(|o| o["options"]["caution"].as_f64());
-        let caution = caution.map_or(String::new(), |c| format!(", caution {c}"));
+        let mut caution = caution.map_or(String::new(), |c| format!(", caution {c}"));
+        if designs.first().and_then(|(_, d)| d.extra.get("model")).is_some_and(|m| m.get("members_resample").is_some()) {
+            caution += ", members on bootstrap draws of the shapes";
+        }
         let _ = write!(
             text,
             "\n## Round {round} (model {model}{caution})\n\n| AoA (deg) | predicted L/D | spread | CFD L/D | error | CFD vs torpedo | CFD vs best base shape | vs best base shape holding the tube |\n|---|---|---|---|---|---|---|---|\n"
@@ -191,7 +198,8 @@ pub fn run(a: &RefineArgs) -> Result<()> {
     if !a.report_only && latest_done {
         if let Some(&last) = have.last() {
             eprintln!("round {last} is verified: retraining on the data set ...");
-            let report = crate::surrogate::train(&crate::surrogate::TrainArgs::defaults(&a.data, &a.search.model))?;
+            let train = crate::surrogate::TrainArgs { resample: &a.resample, ..crate::surrogate::TrainArgs::defaults(&a.data, &a.search.model) };
+            let report = crate::surrogate::train(&train)?;
             let held_out = report.lines().find(|l| l.starts_with("| network")).unwrap_or_default();
             eprintln!("retrained: held-out R^2 Cd, Cl, Cm and L/D error {held_out}");
         }

@@ -22,6 +22,8 @@ pub struct TrainArgs<'a> {
     pub seed: u64,
     /// "log" (learn ln Cd) or "linear".
     pub cd_scale: &'a str,
+    /// "none" or "shapes" (each member on a bootstrap draw of the shapes).
+    pub resample: &'a str,
     /// Cross-validation folds for the report (0: none).
     pub folds: usize,
     /// Train on the first this many rows of `cfd.csv` only (None: all).
@@ -32,7 +34,7 @@ impl<'a> TrainArgs<'a> {
     /// `glidewright train`'s defaults (the paper's recipe with cosine decay, learning ln Cd) on
     /// `data`, into `out`.
     pub fn defaults(data: &'a Path, out: &'a Path) -> TrainArgs<'a> {
-        TrainArgs { data, out, epochs: 200, lr: 0.1, schedule: "cosine", members: 5, hidden: "64,64,64", seed: 1, cd_scale: "log", folds: 5, rows: None }
+        TrainArgs { data, out, epochs: 200, lr: 0.1, schedule: "cosine", members: 5, hidden: "64,64,64", seed: 1, cd_scale: "log", resample: "none", folds: 5, rows: None }
     }
 }
 
@@ -73,6 +75,11 @@ pub fn train(a: &TrainArgs) -> Result<String> {
         "linear" => false,
         other => bail!("--cd-scale must be log or linear, not '{other}'"),
     };
+    let resample_shapes = match a.resample {
+        "none" => false,
+        "shapes" => true,
+        other => bail!("--resample must be none or shapes, not '{other}'"),
+    };
     let hidden: Vec<usize> = a.hidden.split(',').map(|w| w.trim().parse::<usize>()).collect::<Result<_, _>>().ok().filter(|h: &Vec<usize>| !h.is_empty() && h.iter().all(|&w| w > 0)).with_context(|| format!("--hidden must be comma-separated positive widths, not '{}'", a.hidden))?;
     let opts = TrainOptions {
         hidden,
@@ -82,6 +89,7 @@ pub fn train(a: &TrainArgs) -> Result<String> {
         members: a.members,
         seed: a.seed,
         log_cd,
+        resample_shapes,
         ..TrainOptions::paper()
     };
     eprintln!("training on {} settled rows of {} ...", samples.len(), rows.len());
@@ -100,6 +108,9 @@ pub fn train(a: &TrainArgs) -> Result<String> {
         "glidewright train --epochs {} --lr {} --schedule {} --members {} --hidden {} --seed {} --cd-scale {} --folds {}",
         a.epochs, a.lr, a.schedule, a.members, a.hidden, a.seed, a.cd_scale, a.folds
     );
+    if resample_shapes {
+        command += " --resample shapes";
+    }
     if let Some(n) = a.rows {
         command += &format!(" --rows {n}");
     }
