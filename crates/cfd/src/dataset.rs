@@ -158,11 +158,7 @@ pub fn coverage_report(rows: &[DataRow], failures: &[(String, f64, String, Strin
             jobs,
             100.0 * (rows.len() + failures.len()) as f64 / jobs.max(1) as f64
         );
-        let _ = writeln!(
-            s,
-            "| shapes with a row at every campaign angle | {} |",
-            shapes_at_angles(rows, &m.angles).len()
-        );
+        let _ = writeln!(s, "| shapes with a row at every campaign angle | {} |", shapes_at_angles(rows, &m.angles).len());
         let _ = writeln!(
             s,
             "| settings | mesh level {}, {} iterations per try, {}, U = {} m/s, nu = {:e} m^2/s |",
@@ -175,23 +171,23 @@ pub fn coverage_report(rows: &[DataRow], failures: &[(String, f64, String, Strin
     }
     // The campaign's target counts shapes with a row at every one of the manifest's default angles;
     // the loop's designs run at their own angles and only count where they happen to cover them.
-    let complete = manifest.map(|m| shapes_at_angles(rows, &m.angles));
-    match (&complete, manifest) {
-        (Some(_), Some(m)) => {
-            let angles: Vec<String> = m.angles.iter().map(|a| format!("{a}")).collect();
+    let complete = manifest.map(|m| (shapes_at_angles(rows, &m.angles), &m.angles));
+    match &complete {
+        Some((_, angles)) => {
+            let angles: Vec<String> = angles.iter().map(|a| a.to_string()).collect();
             let _ = writeln!(
                 s,
                 "\n## Shapes by source\n\n| source | shapes | with a row at every campaign angle ({} deg) |\n|---|---|---|",
                 angles.join(", ")
             );
         }
-        _ => {
+        None => {
             let _ = writeln!(s, "\n## Shapes by source\n\n| source | shapes |\n|---|---|");
         }
     }
     for (src, ids) in &by_source {
         match &complete {
-            Some(done) => {
+            Some((done, _)) => {
                 let n = ids.iter().filter(|id| done.contains(**id)).count();
                 let _ = writeln!(s, "| {src} | {} | {n} |", ids.len());
             }
