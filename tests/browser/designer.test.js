@@ -197,6 +197,13 @@ test('the share link reproduces the design exactly; a damaged one says so and sh
   const params = await page.evaluate(() => window.glidewright.params());
   const other = await browser.newPage();
   other.on('pageerror', (e) => consoleErrors.push(String(e)));
+  // What the page asked for and what it said, for the timeout's message below.
+  const pending = new Set();
+  const said = [];
+  other.on('request', (r) => pending.add(r.url()));
+  other.on('requestfinished', (r) => pending.delete(r.url()));
+  other.on('requestfailed', (r) => { pending.delete(r.url()); said.push(`failed ${r.url()}: ${r.failure()?.errorText}`); });
+  other.on('console', (m) => said.push(`${m.type()}: ${m.text()}`));
   await other.goto(link);
   await other.waitForFunction(() => window.glidewrightModelReady !== undefined, null, { timeout: 30000 });
   assert.deepEqual(await other.evaluate(() => window.glidewright.params()), params);
@@ -400,6 +407,13 @@ test('both wasm builds agree with native to 1e-6, and their speed', async () => 
 test('with ?simd=simd128 the page runs the simd128 build', async () => {
   const other = await browser.newPage();
   other.on('pageerror', (e) => consoleErrors.push(String(e)));
+  // What the page asked for and what it said, for the timeout's message below.
+  const pending = new Set();
+  const said = [];
+  other.on('request', (r) => pending.add(r.url()));
+  other.on('requestfinished', (r) => pending.delete(r.url()));
+  other.on('requestfailed', (r) => { pending.delete(r.url()); said.push(`failed ${r.url()}: ${r.failure()?.errorText}`); });
+  other.on('console', (m) => said.push(`${m.type()}: ${m.text()}`));
   // A second page beside the first loads slowly on a busy machine (the share-link test's took
   // 25 s in a fresh-clone run beside the CFD workers): wait for the page's own signals, not
   // for the load event.
@@ -408,8 +422,8 @@ test('with ?simd=simd128 the page runs the simd128 build', async () => {
   await other.bringToFront();
   await other.waitForFunction(() => window.glidewrightModelReady === true && window.glidewrightFrames > 0, null, { timeout: 90000 }).catch(async (e) => {
     // Say how far the page got: a fresh-clone run once timed out here, and passed on its rerun.
-    const state = await other.evaluate(() => ({ ready: window.glidewrightModelReady, frames: window.glidewrightFrames, build: window.glidewrightWasmBuild, visibility: document.visibilityState }));
-    throw new Error(`${e.message}; page state ${JSON.stringify(state)}`);
+    const state = await other.evaluate(() => ({ ready: window.glidewrightModelReady, frames: window.glidewrightFrames, build: window.glidewrightWasmBuild, visibility: document.visibilityState, controlled: navigator.serviceWorker.controller !== null, readyState: document.readyState }));
+    throw new Error(`${e.message}; page state ${JSON.stringify(state)}; requests still open: ${JSON.stringify([...pending])}; console: ${JSON.stringify(said)}`);
   });
   assert.equal(await other.evaluate(() => window.glidewrightWasmBuild), 'simd128');
   assert.match(await other.getByTestId('ld-value').innerText(), /^-?\d+\.\d\d$/);

@@ -57,7 +57,11 @@ pub fn serve(www: &Path, models: &Path, port: u16) -> Result<()> {
                 .with_header(tiny_http::Header::from_bytes("Cache-Control", "no-cache").expect("valid header")),
             None => tiny_http::Response::from_string("not found").with_status_code(404),
         };
-        let _ = request.respond(response);
+        // Written on a thread of its own: a client that stops reading (a tab in the background
+        // stalls its downloads) blocks only its own response, never the next tab's.
+        std::thread::spawn(move || {
+            let _ = request.respond(response);
+        });
     }
     Ok(())
 }
