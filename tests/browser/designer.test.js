@@ -197,13 +197,6 @@ test('the share link reproduces the design exactly; a damaged one says so and sh
   const params = await page.evaluate(() => window.glidewright.params());
   const other = await browser.newPage();
   other.on('pageerror', (e) => consoleErrors.push(String(e)));
-  // What the page asked for and what it said, for the timeout's message below.
-  const pending = new Set();
-  const said = [];
-  other.on('request', (r) => pending.add(r.url()));
-  other.on('requestfinished', (r) => pending.delete(r.url()));
-  other.on('requestfailed', (r) => { pending.delete(r.url()); said.push(`failed ${r.url()}: ${r.failure()?.errorText}`); });
-  other.on('console', (m) => said.push(`${m.type()}: ${m.text()}`));
   await other.goto(link);
   await other.waitForFunction(() => window.glidewrightModelReady !== undefined, null, { timeout: 30000 });
   assert.deepEqual(await other.evaluate(() => window.glidewright.params()), params);
