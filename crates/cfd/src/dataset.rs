@@ -142,6 +142,9 @@ pub fn coverage_report(rows: &[DataRow], failures: &[(String, f64, String, Strin
          solver, OpenFOAM version); the settings are described in `docs/cfd.md`.\n\n",
     );
     let shapes: BTreeSet<&str> = rows.iter().map(|r| r.shape_id.as_str()).collect();
+    // The campaign's target counts shapes with a row at every one of the manifest's default angles;
+    // the loop's designs run at their own angles and only count where they happen to cover them.
+    let complete = manifest.map(|m| (shapes_at_angles(rows, &m.angles), &m.angles));
     let hours: f64 = rows.iter().map(|r| r.seconds).sum::<f64>() / 3600.0;
     let converged = rows.iter().filter(|r| r.converged).count();
     let _ = writeln!(s, "## Totals\n\n| | |\n|---|---|");
@@ -158,7 +161,7 @@ pub fn coverage_report(rows: &[DataRow], failures: &[(String, f64, String, Strin
             jobs,
             100.0 * (rows.len() + failures.len()) as f64 / jobs.max(1) as f64
         );
-        let _ = writeln!(s, "| shapes with a row at every campaign angle | {} |", shapes_at_angles(rows, &m.angles).len());
+        let _ = writeln!(s, "| shapes with a row at every campaign angle | {} |", complete.as_ref().map_or(0, |(done, _)| done.len()));
         let _ = writeln!(
             s,
             "| settings | mesh level {}, {} iterations per try, {}, U = {} m/s, nu = {:e} m^2/s |",
@@ -169,9 +172,6 @@ pub fn coverage_report(rows: &[DataRow], failures: &[(String, f64, String, Strin
     for r in rows {
         by_source.entry(r.source.as_str()).or_default().insert(r.shape_id.as_str());
     }
-    // The campaign's target counts shapes with a row at every one of the manifest's default angles;
-    // the loop's designs run at their own angles and only count where they happen to cover them.
-    let complete = manifest.map(|m| (shapes_at_angles(rows, &m.angles), &m.angles));
     match &complete {
         Some((_, angles)) => {
             let angles: Vec<String> = angles.iter().map(|a| a.to_string()).collect();
