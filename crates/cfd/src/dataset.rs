@@ -55,9 +55,12 @@ pub struct DataRow {
     pub params: Vec<f64>,
 }
 
-/// Reads `cfd.csv`.
+/// Reads `cfd.csv`. A last line without its newline (a row being appended, or torn by a kill
+/// that the next runner start cuts off) is left out.
 pub fn read_rows(path: &Path) -> Result<Vec<DataRow>, RunnerError> {
-    let mut reader = csv::Reader::from_path(path)?;
+    let mut bytes = std::fs::read(path)?;
+    bytes.truncate(bytes.iter().rposition(|&b| b == b'\n').map_or(0, |i| i + 1));
+    let mut reader = csv::Reader::from_reader(bytes.as_slice());
     let header: Vec<String> = reader.headers()?.iter().map(String::from).collect();
     let col = |name: &str| {
         header
@@ -82,7 +85,11 @@ pub fn read_rows(path: &Path) -> Result<Vec<DataRow>, RunnerError> {
             r[k].parse::<f64>().map_err(|_| bad(what))
         };
         let s = |k: &Result<usize, RunnerError>| k.as_ref().map(|&k| r[k].to_string()).unwrap_or_default();
-        let params: Vec<f64> = (p0..p0 + PARAMS).filter_map(|k| r.get(k)).filter(|v| !v.is_empty()).map(|v| v.parse().unwrap_or(f64::NAN)).collect();
+        let params = (p0..p0 + PARAMS)
+            .filter_map(|k| r.get(k))
+            .filter(|v| !v.is_empty())
+            .map(|v| v.parse::<f64>().ok().filter(|x| x.is_finite()).ok_or_else(|| bad("design parameter")))
+            .collect::<Result<Vec<f64>, _>>()?;
         rows.push(DataRow {
             shape_id: s(&id),
             source: s(&source),
@@ -108,6 +115,15 @@ pub fn read_rows(path: &Path) -> Result<Vec<DataRow>, RunnerError> {
         });
     }
     Ok(rows)
+}
+
+/// [`read_rows`], or no rows if the file does not exist yet (a data set not started).
+pub fn read_rows_if_present(path: &Path) -> Result<Vec<DataRow>, RunnerError> {
+    if path.exists() {
+        read_rows(path)
+    } else {
+        Ok(Vec::new())
+    }
 }
 
 /// (shape_id, aoa_deg, stage, reason) of `failures.csv`.
@@ -294,5 +310,35 @@ mod tests {
         rows.extend([row("close", "morph", -30.0), row("close", "morph", 0.0), row("close", "morph", 5.000000001)]);
         let done = shapes_at_angles(&rows, &angles);
         assert_eq!(done, BTreeSet::from(["full", "close"]));
+    }
+
+    #[test]
+    fn a_torn_last_row_is_left_out_and_a_garbled_parameter_refused() {
+        let header = crate::runner::row_header();
+        let line = |id: &str, p0: &str| {
+            let cells: Vec<String> = header
+                .iter()
+                .map(|h| match h.as_str() {
+                    "shape_id" => id.to_string(),
+                    "p0" => p0.to_string(),
+                    "source" | "mesh_level" | "turbulence" | "openfoam_version" => "x".into(),
+                    "converged" | "retried" => "true".into(),
+                    _ => "1".into(),
+                })
+                .collect();
+            cells.join(",")
+        };
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("cfd.csv");
+        let whole = format!("{}\n{}\n{}\n", header.join(","), line("a", "0.5"), line("b", "0.25"));
+        let torn = &line("c", "0.1")[..40];
+        std::fs::write(&path, format!("{whole}{torn}")).unwrap();
+        let rows = read_rows(&path).unwrap();
+        assert_eq!(rows.iter().map(|r| r.shape_id.as_str()).collect::<Vec<_>>(), ["a", "b"]);
+        assert_eq!(rows[1].params[0], 0.25);
+
+        std::fs::write(&path, format!("{whole}{}\n", line("c", "0.1x"))).unwrap();
+        let err = read_rows(&path).unwrap_err().to_string();
+        assert!(err.contains("row 4") && err.contains("design parameter"), "{err}");
     }
 }

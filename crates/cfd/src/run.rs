@@ -25,12 +25,14 @@ pub enum CfdError {
         source: std::io::Error,
     },
     /// A tool exited with an error; the tail of its log says why.
-    #[error("{tool} failed (exit {code:?}); see {log}: {tail}")]
+    #[error("{tool} failed (exit {code:?}, signal {signal:?}); see {log}: {tail}")]
     Tool {
         /// The tool.
         tool: String,
         /// Exit code.
         code: Option<i32>,
+        /// The signal that ended it, if one did.
+        signal: Option<i32>,
         /// Its log file.
         log: String,
         /// The log's last lines.
@@ -47,6 +49,23 @@ pub enum CfdError {
     /// Writing or reading case files failed.
     #[error("case files: {0}")]
     Io(#[from] std::io::Error),
+}
+
+impl CfdError {
+    /// Whether the machine, not the case, failed: a tool missing, file I/O, or a tool killed
+    /// from outside (the out-of-memory killer's SIGKILL, a SIGTERM, a hang-up). A runner stops
+    /// on these and leaves the job pending rather than record the shape as failed.
+    pub fn is_machine(&self) -> bool {
+        const SIGHUP: i32 = 1;
+        const SIGINT: i32 = 2;
+        const SIGKILL: i32 = 9;
+        const SIGTERM: i32 = 15;
+        match self {
+            CfdError::Spawn { .. } | CfdError::Io(_) => true,
+            CfdError::Tool { signal: Some(s), .. } => [SIGHUP, SIGINT, SIGKILL, SIGTERM].contains(s),
+            CfdError::Tool { .. } | CfdError::Diverged { .. } => false,
+        }
+    }
 }
 
 fn foam_command(dir: &Path, tool: &str) -> Command {
@@ -67,6 +86,7 @@ fn check_exit(tool: &str, status: std::process::ExitStatus, log_path: &Path) -> 
     Err(CfdError::Tool {
         tool: tool.to_string(),
         code: status.code(),
+        signal: std::os::unix::process::ExitStatusExt::signal(&status),
         log: log_path.display().to_string(),
         tail: tail.into_iter().rev().collect::<Vec<_>>().join(" | "),
     })
@@ -147,6 +167,9 @@ fn solve_once(m: &Meshed, s: &CaseSettings, aoa_deg: f64, suffix: &str) -> Resul
     let solved = foam_until(&m.dir, "simpleFoam", suffix, || settling.settled_at(&read_rows()).is_some());
     let log = std::fs::read_to_string(m.dir.join(format!("log.simpleFoam{suffix}"))).unwrap_or_default();
     if let Err(e) = solved {
+        if e.is_machine() && crash_reason(&log).is_none() {
+            return Err(e);
+        }
         return Err(CfdError::Diverged {
             aoa_deg,
             reason: crash_reason(&log).unwrap_or_else(|| format!("simpleFoam stopped: {e}")),
@@ -194,9 +217,12 @@ fn crash_reason(log: &str) -> Option<String> {
         Some(n) => format!("in iteration {}", n.trim()),
         None => "before the first iteration".to_string(),
     };
-    let what = if log.contains("sigFpe") || log.contains("Floating point exception") {
+    // Every log's header announces the trap ("trapFpe: Floating point exception trapping
+    // enabled"): only the lines after it can tell of one.
+    let body = || log.lines().filter(|l| !l.starts_with("trapFpe") && !l.trim_start().starts_with("sigFpe :"));
+    let what = if body().any(|l| l.contains("sigFpe") || l.contains("Floating point exception")) {
         "floating-point exception (the solution blew up)"
-    } else if log.contains("FOAM FATAL") {
+    } else if body().any(|l| l.contains("FOAM FATAL")) {
         "FOAM FATAL ERROR"
     } else {
         return None;
@@ -247,6 +273,7 @@ pub fn solve_angle(m: &Meshed, s: &CaseSettings, aoa_deg: f64) -> Result<AngleRe
     let tag = format!(".{aoa_deg}");
     match solve_once(m, s, aoa_deg, &tag) {
         Ok(r) if r.converged => Ok(r),
+        Err(e) if e.is_machine() => Err(e),
         first => {
             let robust = CaseSettings {
                 relax_u: 0.5,
@@ -256,11 +283,29 @@ pub fn solve_angle(m: &Meshed, s: &CaseSettings, aoa_deg: f64) -> Result<AngleRe
             };
             match solve_once(m, &robust, aoa_deg, &format!("{tag}.retry")) {
                 Ok(r) => Ok(AngleResult { retried: true, ..r }),
+                Err(e) if e.is_machine() => Err(e),
                 Err(e) => match first {
                     Ok(unsettled) => Ok(unsettled),
                     Err(_) => Err(e),
                 },
             }
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::crash_reason;
+
+    #[test]
+    fn only_a_trap_after_the_header_is_a_blow_up() {
+        // The header of every v1912 log, then a few iterations.
+        let header = "Build  : 1912\nsigFpe : Enabling floating point exception trapping (FOAM_SIGFPE).\n\
+                      trapFpe: Floating point exception trapping enabled (FOAM_SIGFPE).\nTime = 1\nTime = 2\n";
+        assert_eq!(crash_reason(header), None, "a killed solver's log is not a blow-up");
+        let fpe = format!("{header}#0  Foam::error::printStack(Foam::Ostream&)\n#1  Foam::sigFpe::sigHandler(int)\n");
+        assert!(crash_reason(&fpe).unwrap().contains("in iteration 2: floating-point exception"));
+        let fatal = format!("{header}--> FOAM FATAL ERROR:\n");
+        assert!(crash_reason(&fatal).unwrap().contains("FOAM FATAL"));
     }
 }

@@ -22,7 +22,7 @@ use glidewright_hull::{ShapeSpace, TriMesh, LAYOUT_VERSION, PARAMS};
 use serde::{Deserialize, Serialize};
 
 use crate::case::{CaseSettings, Turbulence};
-use crate::run::{self, CfdError, OPENFOAM_VERSION};
+use crate::run::{self, OPENFOAM_VERSION};
 use crate::{AngleResult, Flow, MeshLevel};
 
 /// What to run: the settings every case shares, and the shapes with their angles.
@@ -75,7 +75,7 @@ pub enum RunnerError {
     #[error("manifest: {0}")]
     Manifest(String),
     /// Another runner holds the output folder.
-    #[error("{0} is in use by runner process {1} (remove the lock file if that process is gone)")]
+    #[error("{0} is in use by runner process {1}")]
     Locked(PathBuf, String),
     /// An output CSV exists with other columns.
     #[error("{0} has other columns than this build writes; move it aside or merge it")]
@@ -136,7 +136,8 @@ impl Manifest {
         let turbulence = Turbulence::by_name(&self.turbulence)
             .ok_or_else(|| RunnerError::Manifest(format!("unknown turbulence model '{}'", self.turbulence)))?;
         let f = self.flow;
-        if !(f.rho > 0.0 && f.nu > 0.0 && f.speed > 0.0) || self.iterations < 20 {
+        let positive = |x: f64| x.is_finite() && x > 0.0;
+        if !(positive(f.rho) && positive(f.nu) && positive(f.speed)) || self.iterations < 20 {
             return Err(RunnerError::Manifest("flow must be positive and iterations at least 20".into()));
         }
         Ok((level, turbulence))
@@ -199,7 +200,8 @@ impl CsvLog {
             if !bytes.is_empty() && !bytes.ends_with(b"\n") {
                 let keep = bytes.iter().rposition(|&b| b == b'\n').map_or(0, |i| i + 1);
                 bytes.truncate(keep);
-                std::fs::write(path, &bytes)?;
+                // In place: rewriting the whole file would leave it empty if killed midway.
+                std::fs::OpenOptions::new().write(true).open(path)?.set_len(keep as u64)?;
             }
             if !bytes.is_empty() {
                 let mut reader = csv::Reader::from_reader(bytes.as_slice());
@@ -283,15 +285,33 @@ struct Lock(PathBuf);
 impl Lock {
     fn take(out: &Path) -> Result<Lock, RunnerError> {
         let path = out.join(".runner.lock");
-        if let Ok(pid) = std::fs::read_to_string(&path) {
-            let pid = pid.trim().to_string();
-            if !pid.is_empty() && Path::new("/proc").join(&pid).exists() && pid != std::process::id().to_string() {
-                return Err(RunnerError::Locked(out.to_path_buf(), pid));
+        for _ in 0..2 {
+            // create_new: of two runners started at once, only one gets the lock.
+            match std::fs::OpenOptions::new().write(true).create_new(true).open(&path) {
+                Ok(mut f) => {
+                    std::io::Write::write_all(&mut f, std::process::id().to_string().as_bytes())?;
+                    return Ok(Lock(path));
+                }
+                Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => {
+                    let pid = std::fs::read_to_string(&path).unwrap_or_default().trim().to_string();
+                    if is_runner(&pid) {
+                        return Err(RunnerError::Locked(out.to_path_buf(), pid));
+                    }
+                    // Left by a killed run (its pid gone or now another program's).
+                    std::fs::remove_file(&path)?;
+                }
+                Err(e) => return Err(e.into()),
             }
         }
-        std::fs::write(&path, std::process::id().to_string())?;
-        Ok(Lock(path))
+        Err(RunnerError::Locked(out.to_path_buf(), "unknown".into()))
     }
+}
+
+/// Whether `pid` is a live process running this same program (a pid left in a stale lock may
+/// have been reused by anything after a reboot).
+fn is_runner(pid: &str) -> bool {
+    let comm = |p: &str| std::fs::read_to_string(Path::new("/proc").join(p).join("comm")).ok();
+    !pid.is_empty() && pid.chars().all(|c| c.is_ascii_digit()) && comm(pid).is_some() && comm(pid) == comm("self")
 }
 
 impl Drop for Lock {
@@ -462,7 +482,7 @@ pub fn run_manifest(
         let meshed = match run::mesh_case(&dir, &hull, &settings, angles[0]) {
             Ok(m) => m,
             // The machine, not the shape: stop, so the jobs stay pending.
-            Err(e @ (CfdError::Spawn { .. } | CfdError::Io(_))) => return Err(RunnerError::Machine(e.to_string())),
+            Err(e) if e.is_machine() => return Err(RunnerError::Machine(e.to_string())),
             Err(e) => {
                 for &a in angles {
                     fail(job, a, "mesh", &e.to_string())?;
@@ -485,7 +505,7 @@ pub fn run_manifest(
                     report(job, a, &format!("cd {:.4} cl {:.4} in {solve_s:.0} s", r.cd, r.cl));
                     summary.push(serde_json::to_value(&r).unwrap_or_default());
                 }
-                Err(e @ (CfdError::Spawn { .. } | CfdError::Io(_))) => return Err(RunnerError::Machine(e.to_string())),
+                Err(e) if e.is_machine() => return Err(RunnerError::Machine(e.to_string())),
                 Err(e) => fail(job, a, "solve", &e.to_string())?,
             }
         }
@@ -582,6 +602,21 @@ mod tests {
         let text = std::fs::read_to_string(&path).unwrap();
         assert_eq!(text.lines().count(), 4, "{text}");
         assert!(text.lines().all(|l| l.split(',').count() == row_header().len()));
+    }
+
+    #[test]
+    fn a_live_runner_holds_the_lock_and_a_stale_one_does_not() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join(".runner.lock");
+        // A pid that is live but another program's (init), as after a reboot: stale.
+        std::fs::write(&path, "1").unwrap();
+        let lock = Lock::take(dir.path()).unwrap();
+        assert_eq!(std::fs::read_to_string(&path).unwrap(), std::process::id().to_string());
+        assert!(matches!(Lock::take(dir.path()), Err(RunnerError::Locked(..))), "a second runner got the lock");
+        drop(lock);
+        assert!(!path.exists());
+        std::fs::write(&path, "not a pid").unwrap();
+        assert!(Lock::take(dir.path()).is_ok());
     }
 
     #[test]

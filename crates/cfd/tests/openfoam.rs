@@ -78,3 +78,38 @@ fn a_case_that_diverges_on_the_retry_too_is_an_error_with_its_reason() {
     assert!(err.to_string().contains("blew up"), "{err}");
     assert!(dir.path().join("case/log.simpleFoam.0.retry").exists(), "no retry was made");
 }
+
+#[test]
+fn a_solver_killed_from_outside_is_a_machine_error_not_a_divergence() {
+    let hull = Ellipsoid { resolution: 4, ..Ellipsoid::default() }.mesh();
+    let settings = CaseSettings { iterations: 2000, ..coarse_settings(&hull) };
+    let dir = tempfile::tempdir().unwrap();
+    let case = dir.path().join("case");
+    let meshed = run::mesh_case(&case, &hull, &settings, 0.0).unwrap();
+    // The out-of-memory killer's way: SIGKILL to this case's simpleFoam (found by its working
+    // directory, so that other tests' solvers are left alone).
+    let killer = std::thread::spawn({
+        let case = case.canonicalize().unwrap();
+        move || {
+            for _ in 0..600 {
+                for entry in std::fs::read_dir("/proc").unwrap().flatten() {
+                    let p = entry.path();
+                    let comm = std::fs::read_to_string(p.join("comm")).unwrap_or_default();
+                    if comm.trim() == "simpleFoam" && std::fs::read_link(p.join("cwd")).ok().as_deref() == Some(case.as_path()) {
+                        std::thread::sleep(std::time::Duration::from_millis(500));
+                        let pid = entry.file_name().to_string_lossy().to_string();
+                        assert!(std::process::Command::new("kill").args(["-s", "KILL", &pid]).status().unwrap().success());
+                        return;
+                    }
+                }
+                std::thread::sleep(std::time::Duration::from_millis(50));
+            }
+            panic!("simpleFoam never started");
+        }
+    });
+    let err = run::solve_angle(&meshed, &settings, 0.0).unwrap_err();
+    killer.join().unwrap();
+    eprintln!("{err}");
+    assert!(err.is_machine(), "{err}");
+    assert!(!case.join("log.simpleFoam.0.retry").exists(), "a killed solver was retried as if it had diverged");
+}

@@ -10,7 +10,7 @@ use glidewright_cfd::campaign::{self, CampaignOptions, DATASET_LEVEL};
 use glidewright_cfd::runner::{self, Manifest, RunOptions};
 use glidewright_cfd::dataset;
 use glidewright_cfd::wedge::{SphereWedge, WedgeModel};
-use glidewright_hull::{Library, ShapeSpace};
+use glidewright_hull::{ConvexHull, Library, ShapeSpace};
 use glidewright_cfd::{run, Flow, MeshLevel};
 use glidewright_hull::formats::{self, Units};
 use glidewright_hull::TriMesh;
@@ -44,7 +44,8 @@ impl PhysicsArgs {
             "laminar" => Turbulence::Laminar,
             other => bail!("--turbulence must be kOmegaSST or laminar, not '{other}'"),
         };
-        if !(self.speed > 0.0 && self.rho > 0.0 && self.nu > 0.0) {
+        let positive = |x: f64| x.is_finite() && x > 0.0;
+        if !(positive(self.speed) && positive(self.rho) && positive(self.nu)) {
             bail!("--speed, --rho and --nu must be positive");
         }
         if self.iterations < 20 {
@@ -429,6 +430,9 @@ pub fn run(cmd: CfdCommand) -> Result<()> {
             out,
         } => {
             parse_level(&level)?;
+            if !ConvexHull::ALPHA_RANGE.contains(&alpha) {
+                bail!("--alpha must be in {:?}, not {alpha}", ConvexHull::ALPHA_RANGE);
+            }
             let opts = CampaignOptions {
                 extra_shapes: extra,
                 sample_pool: pool,
@@ -590,7 +594,7 @@ fn sphere(re: &str, level: &str, turbulence: &str, iterations: usize, wedge_tu: 
     }
     let res: Vec<f64> = re
         .split(',')
-        .map(|r| r.trim().parse::<f64>().ok().filter(|v| *v > 0.0))
+        .map(|r| r.trim().parse::<f64>().ok().filter(|v| v.is_finite() && *v > 0.0))
         .collect::<Option<_>>()
         .with_context(|| format!("--re must be positive numbers, comma-separated, not '{re}'"))?;
     let d = 0.1;

@@ -15,7 +15,7 @@ use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result};
-use glidewright_cfd::dataset::{read_failures, read_rows};
+use glidewright_cfd::dataset::{read_failures, read_rows_if_present};
 use glidewright_cfd::runner::{Manifest, ShapeJob};
 use glidewright_design::{optimize, Objective};
 use glidewright_hull::DesignFile;
@@ -84,8 +84,8 @@ fn rounds(designs: &Path) -> Result<Vec<usize>> {
 
 /// The report of all rounds, and whether the latest is fully verified (or failed).
 fn report(a: &RefineArgs, rounds: &[usize]) -> Result<(String, bool)> {
-    let rows = read_rows(&a.data.join("cfd.csv")).unwrap_or_default();
-    let failures = read_failures(&a.data.join("failures.csv")).unwrap_or_default();
+    let rows = read_rows_if_present(&a.data.join("cfd.csv"))?;
+    let failures = read_failures(&a.data.join("failures.csv"))?;
     let holders = tube_holders(&rows);
     let mut text = String::from(
         "# Optimise, verify with OpenFOAM, retrain: the loop\n\nWritten by `glidewright refine` (each call reports, \
@@ -138,20 +138,20 @@ fn report(a: &RefineArgs, rounds: &[usize]) -> Result<(String, bool)> {
 }
 
 /// Proposes round `round`: an optimum per angle under the current model, as design files and
-/// as jobs at the front of the manifest.
+/// as jobs at the front of the manifest. Nothing is written until every optimisation is done
+/// and the new manifest checks out; then the manifest, then the round's folder, each whole (a
+/// stop between the two leaves no round folder, so the next call proposes the round again).
 fn propose(a: &RefineArgs, round: usize) -> Result<usize> {
     let angles: Vec<f64> = a.aoa.split(',').map(|s| s.trim().parse::<f64>()).collect::<Result<_, _>>().with_context(|| format!("--aoa must be comma-separated degrees, not '{}'", a.aoa))?;
     let s = search(&a.search)?;
-    let dir = a.designs.join(format!("round-{round}"));
-    std::fs::create_dir_all(&dir).with_context(|| format!("creating {}", dir.display()))?;
     let manifest_path = a.data.join("manifest.json");
     let mut manifest = Manifest::from_json(&std::fs::read_to_string(&manifest_path).with_context(|| format!("reading {}", manifest_path.display()))?)?;
     let mut jobs = Vec::new();
+    let mut files = Vec::new();
     for &aoa in &angles {
         let objective = Objective::Aoa(aoa);
         let o = optimize(&s.design, &s.surrogate, objective, s.options.clone())?;
-        let file = design_file(&o, &objective, &s);
-        std::fs::write(dir.join(format!("aoa_{aoa:+06.2}.json")), file.to_json())?;
+        files.push((format!("aoa_{aoa:+06.2}.json"), design_file(&o, &objective, &s).to_json()));
         eprintln!("round {round}: optimum at {aoa} deg, predicted L/D {:.3}", o.prediction.ld);
         jobs.push(ShapeJob { id: job_id(round, aoa), source: "design".into(), params: Some(o.params.clone()), stl: None, angles: Some(vec![aoa]) });
     }
@@ -160,7 +160,7 @@ fn propose(a: &RefineArgs, round: usize) -> Result<usize> {
     // The baselines at these angles: the torpedo, the base shape with the best CFD L/D at the
     // nearest angle the data set has, and every base shape that holds the tube (the optima's
     // fair rivals) get the round's angles and run right after it.
-    let rows = read_rows(&a.data.join("cfd.csv")).unwrap_or_default();
+    let rows = read_rows_if_present(&a.data.join("cfd.csv"))?;
     let mut baselines = vec!["base-myring_torpedo".to_string()];
     for &aoa in &angles {
         if let Some(nearest) = rows.iter().filter(|r| r.source == "base").map(|r| r.aoa_deg).min_by(|x, y| (x - aoa).abs().total_cmp(&(y - aoa).abs())) {
@@ -188,8 +188,28 @@ fn propose(a: &RefineArgs, round: usize) -> Result<usize> {
     jobs.append(&mut manifest.shapes);
     manifest.shapes = jobs;
     manifest.check()?;
-    std::fs::write(&manifest_path, serde_json::to_string_pretty(&manifest)?).with_context(|| format!("writing {}", manifest_path.display()))?;
+
+    write_whole(&manifest_path, serde_json::to_string_pretty(&manifest)?.as_bytes())?;
+    let dir = a.designs.join(format!("round-{round}"));
+    let partial = a.designs.join(format!("round-{round}.partial"));
+    if partial.exists() {
+        std::fs::remove_dir_all(&partial)?;
+    }
+    std::fs::create_dir_all(&partial).with_context(|| format!("creating {}", partial.display()))?;
+    for (name, json) in files {
+        std::fs::write(partial.join(name), json)?;
+    }
+    std::fs::rename(&partial, &dir).with_context(|| format!("moving {} to {}", partial.display(), dir.display()))?;
     Ok(added)
+}
+
+/// Writes `path` through a temporary file and a rename, so that a stop midway leaves the old
+/// file whole.
+fn write_whole(path: &Path, bytes: &[u8]) -> Result<()> {
+    let tmp = path.with_extension("tmp");
+    std::fs::write(&tmp, bytes).with_context(|| format!("writing {}", tmp.display()))?;
+    std::fs::rename(&tmp, path).with_context(|| format!("writing {}", path.display()))?;
+    Ok(())
 }
 
 pub fn run(a: &RefineArgs) -> Result<()> {

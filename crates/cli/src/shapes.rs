@@ -7,7 +7,7 @@ use anyhow::{bail, Context, Result};
 use clap::Subcommand;
 use glidewright_basefit::{fit_library, FitOptions};
 use glidewright_hull::formats::{self, Units};
-use glidewright_hull::{validity, DesignFile, Library, ShapeSpace, TriMesh};
+use glidewright_hull::{validity, ConvexHull, DesignFile, Library, ShapeSpace, TriMesh};
 use serde_json::json;
 
 #[derive(Subcommand)]
@@ -201,8 +201,8 @@ pub fn run(cmd: ShapesCommand) -> Result<()> {
             out,
             units: u,
         } => {
-            if alpha.is_nan() || alpha <= 0.0 {
-                bail!("--alpha must be positive");
+            if !ConvexHull::ALPHA_RANGE.contains(&alpha) {
+                bail!("--alpha must be in {:?}, not {alpha}", ConvexHull::ALPHA_RANGE);
             }
             let lib = library()?;
             let space = ShapeSpace::default();
@@ -249,7 +249,8 @@ pub fn run(cmd: ShapesCommand) -> Result<()> {
             resolution,
             out,
         } => {
-            if !(length > 0.0 && width > 0.0 && height > 0.0 && (1..=40).contains(&resolution)) {
+            let positive = |x: f64| x.is_finite() && x > 0.0;
+            if !(positive(length) && positive(width) && positive(height) && (1..=40).contains(&resolution)) {
                 bail!("extents must be positive and --resolution in 1..=40");
             }
             let mesh = glidewright_hull::Ellipsoid { length, width, height, resolution }.mesh();

@@ -96,7 +96,7 @@ fn ratio_to(cfd: f64, base: &Option<(f64, String)>, named: bool) -> String {
 
 pub fn run(a: &VerifyArgs) -> Result<()> {
     let level = parse_level(&a.level)?;
-    let rows = dataset::read_rows(&a.data.join("cfd.csv")).unwrap_or_default();
+    let rows = dataset::read_rows_if_present(&a.data.join("cfd.csv"))?;
     let space = ShapeSpace::default();
     let holders = tube_holders(&rows);
     let mut table = String::from(

@@ -5,8 +5,14 @@ use std::path::Path;
 use std::process::Command;
 
 fn refine(dir: &Path) -> String {
-    let out = Command::new(env!("CARGO_BIN_EXE_glidewright"))
-        .args(["refine", "--aoa", "0,9", "--evals", "300", "--restarts", "0"])
+    let out = refine_at(dir, "0,9");
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    String::from_utf8(out.stdout).unwrap()
+}
+
+fn refine_at(dir: &Path, aoa: &str) -> std::process::Output {
+    Command::new(env!("CARGO_BIN_EXE_glidewright"))
+        .args(["refine", "--aoa", aoa, "--evals", "300", "--restarts", "0"])
         .arg("--data")
         .arg(dir)
         .arg("--designs")
@@ -16,9 +22,7 @@ fn refine(dir: &Path) -> String {
         .arg("--model")
         .arg(dir.join("models"))
         .output()
-        .unwrap();
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
-    String::from_utf8(out.stdout).unwrap()
+        .unwrap()
 }
 
 fn front_ids(dir: &Path) -> Vec<String> {
@@ -26,11 +30,10 @@ fn front_ids(dir: &Path) -> Vec<String> {
     m["shapes"].as_array().unwrap().iter().take(3).map(|s| s["id"].as_str().unwrap().to_string()).collect()
 }
 
-#[test]
-fn a_round_is_proposed_verified_reported_and_followed_by_the_next() {
+/// A copy of the shipped model and data set in `dir`, without the real loop's rounds, so that
+/// a loop there starts from round 1.
+fn copy_data_set(dir: &Path) {
     let root = concat!(env!("CARGO_MANIFEST_DIR"), "/../../models/");
-    let tmp = tempfile::tempdir().unwrap();
-    let dir = tmp.path();
     std::fs::create_dir(dir.join("models")).unwrap();
     for f in ["surrogate.json", "surrogate.safetensors"] {
         std::fs::copy(format!("{root}{f}"), dir.join("models").join(f)).unwrap();
@@ -42,6 +45,29 @@ fn a_round_is_proposed_verified_reported_and_followed_by_the_next() {
     let csv = std::fs::read_to_string(format!("{root}dataset/cfd.csv")).unwrap();
     let kept: Vec<&str> = csv.lines().filter(|l| l.split(',').nth(1) != Some("design")).collect();
     std::fs::write(dir.join("cfd.csv"), kept.join("\n") + "\n").unwrap();
+}
+
+#[test]
+fn a_round_that_cannot_be_finished_writes_nothing() {
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = tmp.path();
+    copy_data_set(dir);
+    let manifest = std::fs::read(dir.join("manifest.json")).unwrap();
+    // The second angle is out of the manifest's range: refused after the first one's optimum.
+    let out = refine_at(dir, "0,95");
+    assert!(!out.status.success());
+    assert_eq!(std::fs::read(dir.join("manifest.json")).unwrap(), manifest, "the manifest changed");
+    let left: Vec<_> = std::fs::read_dir(dir.join("designs")).map(|d| d.flatten().map(|e| e.file_name()).collect()).unwrap_or_default();
+    assert!(left.is_empty(), "a half round was left: {left:?}");
+    // The loop goes on as if the call had not been made.
+    assert!(refine(dir).contains("round 1: 2 designs added"));
+}
+
+#[test]
+fn a_round_is_proposed_verified_reported_and_followed_by_the_next() {
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = tmp.path();
+    copy_data_set(dir);
     let first = refine(dir);
     assert!(first.contains("round 1: 2 designs added"), "{first}");
     assert_eq!(&front_ids(dir)[..2], ["design-r1-aoap0.0", "design-r1-aoap9.0"]);

@@ -109,11 +109,13 @@ pub fn decode_link(fragment: &str, shapes: usize) -> Result<DesignLink, LinkErro
     if !aoa_deg.is_finite() || values.iter().any(|v| !v.is_finite()) {
         return Err(LinkError::Design("a value is not a finite number".into()));
     }
+    // Finite weights can still sum to infinity (20 of 1e308), which would normalise to zeros.
+    let total: f64 = values.iter().sum();
     let design = match data[2] {
         0 if n == PARAMS => LinkedDesign::Params(values),
         0 => return Err(LinkError::Design(DesignError::Length { got: n, want: PARAMS }.to_string())),
-        1 if n == shapes && values.iter().all(|&w| w >= 0.0) && values.iter().sum::<f64>() > 0.0 => LinkedDesign::Weights(values),
-        1 => return Err(LinkError::Design(format!("{n} weights for {shapes} base shapes, or a negative weight"))),
+        1 if n == shapes && values.iter().all(|&w| w >= 0.0) && total > 0.0 && total.is_finite() => LinkedDesign::Weights(values),
+        1 => return Err(LinkError::Design(format!("{n} weights for {shapes} base shapes, a negative weight, or a sum that is zero or overflows"))),
         k => return Err(LinkError::Design(format!("unknown design kind {k}"))),
     };
     Ok(DesignLink { design, aoa_deg })
@@ -157,5 +159,11 @@ mod tests {
         let future = format!("g1{}", URL_SAFE_NO_PAD.encode(&bytes));
         assert!(matches!(decode_link(&future, 20), Err(LinkError::Version { link: 9, .. })));
         assert!(matches!(decode_link(&text, 19), Err(LinkError::Design(_))));
+    }
+
+    #[test]
+    fn a_crafted_link_whose_weights_sum_to_infinity_is_refused() {
+        let huge = DesignLink { design: LinkedDesign::Weights(vec![1e308; 20]), aoa_deg: 0.0 };
+        assert!(matches!(decode_link(&encode_link(&huge), 20), Err(LinkError::Design(_))));
     }
 }

@@ -49,8 +49,8 @@ pub enum StlError {
     Truncated {
         /// Triangle count from the header.
         triangles: u32,
-        /// Bytes that count needs.
-        expected: usize,
+        /// Bytes that count needs (u64: on wasm32 a usize overflows at counts over 85 million).
+        expected: u64,
         /// Bytes present.
         got: usize,
     },
@@ -93,7 +93,7 @@ pub fn parse_stl(bytes: &[u8], units: Units) -> Result<TriMesh, StlError> {
         let n = u32::from_le_bytes([bytes[80], bytes[81], bytes[82], bytes[83]]);
         return Err(StlError::Truncated {
             triangles: n,
-            expected: 84 + 50 * n as usize,
+            expected: binary_size(n),
             got: bytes.len(),
         });
     } else if bytes.is_empty() {
@@ -149,15 +149,20 @@ fn looks_binary(bytes: &[u8]) -> bool {
     if bytes.len() < 84 {
         return false;
     }
-    let n = u32::from_le_bytes([bytes[80], bytes[81], bytes[82], bytes[83]]) as usize;
+    let n = u32::from_le_bytes([bytes[80], bytes[81], bytes[82], bytes[83]]);
     // Binary files may also start with "solid"; the exact size decides.
-    bytes.len() == 84 + 50 * n || !bytes[..5].eq_ignore_ascii_case(b"solid")
+    bytes.len() as u64 == binary_size(n) || !bytes[..5].eq_ignore_ascii_case(b"solid")
+}
+
+/// The size of a binary STL with `n` triangles, in u64 so that a header's count cannot wrap it.
+fn binary_size(n: u32) -> u64 {
+    84 + 50 * u64::from(n)
 }
 
 fn parse_binary(bytes: &[u8]) -> Result<Vec<[Vec3; 3]>, StlError> {
     let n = u32::from_le_bytes([bytes[80], bytes[81], bytes[82], bytes[83]]);
-    let expected = 84 + 50 * n as usize;
-    if bytes.len() < expected {
+    let expected = binary_size(n);
+    if (bytes.len() as u64) < expected {
         return Err(StlError::Truncated {
             triangles: n,
             expected,
@@ -331,6 +336,11 @@ mod tests {
         let e = err(&good[..good.len() - 7]);
         assert!(matches!(e, StlError::Truncated { .. }), "{e}");
         assert!(e.to_string().contains("truncated"));
+
+        // The "unknown" count some writers leave: 4.3e9 triangles would wrap a 32-bit usize.
+        let mut huge = good[..100].to_vec();
+        huge[80..84].copy_from_slice(&u32::MAX.to_le_bytes());
+        assert!(matches!(err(&huge), StlError::Truncated { triangles: u32::MAX, .. }));
 
         let mut zero = good[..84].to_vec();
         zero[80..84].copy_from_slice(&0u32.to_le_bytes());

@@ -145,10 +145,16 @@ impl ConvexHull {
             .collect()
     }
 
+    /// The concentrations [`ConvexHull::sample`] takes: below, every gamma draw can underflow
+    /// to zero (weights 0/0); above, every sample is the centroid to many digits.
+    pub const ALPHA_RANGE: std::ops::RangeInclusive<f64> = 0.01..=1000.0;
+
     /// `n` random hull points with Dirichlet(`alpha`) weights; `alpha = 1` is uniform on the
-    /// simplex, smaller values lean towards the vertices. Deterministic in `seed`.
+    /// simplex, smaller values lean towards the vertices. Deterministic in `seed`. Panics if
+    /// `alpha` is outside [`ConvexHull::ALPHA_RANGE`].
     pub fn sample(&self, n: usize, alpha: f64, seed: u64) -> Vec<(Vec<f64>, Vec<f64>)> {
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        assert!(Self::ALPHA_RANGE.contains(&alpha), "Dirichlet alpha {alpha} out of range");
         let gamma = Gamma::new(alpha, 1.0).expect("alpha > 0");
         (0..n)
             .map(|_| {

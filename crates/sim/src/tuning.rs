@@ -366,7 +366,11 @@ impl DiveLog {
             Leg::Descent => slope,
             Leg::Ascent => -slope,
         };
-        if vertical <= 0.0 {
+        if !(vertical.is_finite() && pitch_deg.is_finite()) {
+            // A glider's telemetry can carry NaN (a sensor read failing): say so, not "steady".
+            steady = false;
+            notes.push("a depth or pitch reading in this leg is not a number: its figures are not usable");
+        } else if vertical <= 0.0 {
             steady = false;
             notes.push("the depth went the wrong way for this leg");
         }
@@ -526,6 +530,11 @@ mod tests {
             ..MeasureOptions::default()
         });
         assert!(m.legs[0].effective_ld.is_none() && m.legs[0].note.as_deref().unwrap().contains("by hand"));
+        // A NaN depth from a failing sensor is not a steady glide, and the note says why.
+        let mut log = log_at(-20.0);
+        log.push(sample(100 * 200, f32::NAN, -20.0, GliderState::Descending));
+        let leg = &log.measured_glide(&MeasureOptions { aoa_deg: Some(5.0), ..MeasureOptions::default() }).legs[0];
+        assert!(!leg.steady && leg.note.as_deref().unwrap().contains("not a number"), "{leg:?}");
     }
 
     /// The simulator knows the truth: its model's speeds. A deep dive measured from telemetry

@@ -286,7 +286,9 @@ impl App {
 
     /// Shows the hull point with barycentric `weights` over the base shapes.
     pub fn set_weights(&mut self, weights: Vec<f64>) -> Result<(), String> {
-        if weights.len() != self.library.shapes.len() || weights.iter().any(|w| !(w.is_finite() && *w >= 0.0)) || weights.iter().sum::<f64>() <= 0.0 {
+        // Finite weights can still sum to infinity, which would normalise them all to zero.
+        let total: f64 = weights.iter().sum();
+        if weights.len() != self.library.shapes.len() || weights.iter().any(|w| !(w.is_finite() && *w >= 0.0)) || !(total > 0.0 && total.is_finite()) {
             return Err(format!("a design needs {} non-negative weights", self.library.shapes.len()));
         }
         let params = self.design_space.params(&weights);
