@@ -95,8 +95,8 @@ fn a_solver_killed_from_outside_is_a_machine_error_not_a_divergence() {
                 for entry in std::fs::read_dir("/proc").unwrap().flatten() {
                     let p = entry.path();
                     let comm = std::fs::read_to_string(p.join("comm")).unwrap_or_default();
+                    // At once: a coarse case could settle (and exit cleanly) within a second.
                     if comm.trim() == "simpleFoam" && std::fs::read_link(p.join("cwd")).ok().as_deref() == Some(case.as_path()) {
-                        std::thread::sleep(std::time::Duration::from_millis(500));
                         let pid = entry.file_name().to_string_lossy().to_string();
                         assert!(std::process::Command::new("kill").args(["-s", "KILL", &pid]).status().unwrap().success());
                         return;
