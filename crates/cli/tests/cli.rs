@@ -160,3 +160,22 @@ fn design_reports_whether_the_tube_fits() {
     let v: serde_json::Value = serde_json::from_str(&stdout(&glidewright(&["design", path.to_str().unwrap(), "--json"]))).unwrap();
     assert!(v["tube_depth_m"].as_f64().unwrap() > 0.0, "the shark is too slender for it");
 }
+
+#[test]
+fn infinite_or_out_of_range_numbers_are_refused_before_anything_is_written() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = |name: &str| dir.path().join(name).to_str().unwrap().to_string();
+    let stl = out("e.stl");
+    let e = glidewright(&["shapes", "ellipsoid", "--length", "inf", "--out", &stl]);
+    assert!(!e.status.success() && String::from_utf8_lossy(&e.stderr).contains("extents must be positive"));
+    let samples = out("samples");
+    // Below the range every gamma draw can underflow to zero; inf is no concentration at all.
+    for alpha in ["1e-9", "inf"] {
+        let e = glidewright(&["shapes", "sample", "--n", "2", "--alpha", alpha, "--out", &samples]);
+        assert!(!e.status.success() && String::from_utf8_lossy(&e.stderr).contains("--alpha must be in"), "{alpha}");
+    }
+    let manifest = out("manifest.json");
+    let e = glidewright(&["cfd", "manifest", "--speed", "inf", "--out", &manifest]);
+    assert!(!e.status.success(), "{}", String::from_utf8_lossy(&e.stdout));
+    assert!(std::fs::read_dir(dir.path()).unwrap().next().is_none(), "something was written");
+}
