@@ -167,12 +167,10 @@ fn solve_once(m: &Meshed, s: &CaseSettings, aoa_deg: f64, suffix: &str) -> Resul
     let solved = foam_until(&m.dir, "simpleFoam", suffix, || settling.settled_at(&read_rows()).is_some());
     let log = std::fs::read_to_string(m.dir.join(format!("log.simpleFoam{suffix}"))).unwrap_or_default();
     if let Err(e) = solved {
-        if e.is_machine() && crash_reason(&log).is_none() {
-            return Err(e);
-        }
-        return Err(CfdError::Diverged {
-            aoa_deg,
-            reason: crash_reason(&log).unwrap_or_else(|| format!("simpleFoam stopped: {e}")),
+        return Err(match crash_reason(&log) {
+            Some(reason) => CfdError::Diverged { aoa_deg, reason },
+            None if e.is_machine() => e,
+            None => CfdError::Diverged { aoa_deg, reason: format!("simpleFoam stopped: {e}") },
         });
     }
     let text = std::fs::read_to_string(&coefficients)?;
