@@ -296,6 +296,10 @@ async function main() {
   // A handle drag moves the hull once per frame, to the pointer's latest position: the frame's
   // work (deform, prediction, draw calls) is timed for the drag-frame benchmark.
   let dragTo = null;
+  // The optimiser's latest generation, drawn at the next frame: the worker posts generations
+  // faster than a slow machine can upload a hull to the GPU, and a backlog of uploads would
+  // freeze the page until it is worked off.
+  let previewParams = null;
   window.glidewrightDragFrames = [];
   const frame = () => {
     if (dragTo) {
@@ -308,6 +312,10 @@ async function main() {
       times.push(performance.now() - t0);
       if (times.length > 1000) times.shift();
       dirty = false; window.glidewrightFrames = (window.glidewrightFrames || 0) + 1;
+    } else if (previewParams) {
+      try { designer.preview_params(previewParams); } catch (e) { showError(String(e)); }
+      previewParams = null;
+      designer.render(); dirty = false; window.glidewrightFrames = (window.glidewrightFrames || 0) + 1;
     } else if (dirty) { designer.render(); dirty = false; window.glidewrightFrames = (window.glidewrightFrames || 0) + 1; }
     requestAnimationFrame(frame);
   };
@@ -401,9 +409,10 @@ async function main() {
     worker.onmessage = ({ data }) => {
       if (data.type === 'generation') {
         const g = data.generation;
-        if (g.best_params.length) { designer.preview_params(g.best_params); dirty = true; }
+        if (g.best_params.length) previewParams = g.best_params;
         optimizeStatus.textContent = `run ${g.run + 1}, generation ${g.generation}: best cautious L/D ${g.best_ld.toFixed(3)} after ${g.evals} evaluations`;
       } else if (data.type === 'done') {
+        previewParams = null;
         const r = data.result;
         designer.set_weights(r.weights);
         designer.reframe();
@@ -413,6 +422,7 @@ async function main() {
         window.glidewrightLastOptimisation = { ms: data.ms, ld: r.prediction.ld, start: startLd, evals: r.evals };
         stopWorker();
       } else {
+        previewParams = null;
         designer.end_preview();
         showError(`The optimisation failed: ${data.message}`);
         optimizeStatus.textContent = 'failed';
@@ -424,6 +434,8 @@ async function main() {
   });
   cancelButton.addEventListener('click', () => {
     stopWorker();
+    // The best design so far is kept, drawn or not.
+    if (previewParams) { try { designer.preview_params(previewParams); } catch (e) { showError(String(e)); } previewParams = null; }
     designer.end_preview();
     designChanged();
     optimizeStatus.textContent = 'cancelled: the best design so far is kept (Undo goes back)';

@@ -179,16 +179,27 @@ test('classroom mode draws the forces and explains them in plain words', async (
   await page.getByTestId('classroom-toggle').uncheck();
 });
 
-test('Optimise runs in a worker, each generation drawn, and raises L/D', async () => {
+test('Optimise runs in a worker, its latest generation drawn every frame, and raises L/D', async () => {
   await page.getByTestId('aoa-input').fill('9');
   await page.getByTestId('aoa-input').dispatchEvent('change');
   await page.getByTestId('optimize-button').click();
   // The page stays responsive while it runs: the AoA field still answers.
   await page.waitForFunction(() => /generation/.test(document.querySelector('[data-testid=optimize-status]').textContent), null, { timeout: 20000 });
   assert.equal(await page.evaluate(() => window.glidewright.aoa()), 9);
-  await page.waitForFunction(() => /done/.test(document.querySelector('[data-testid=optimize-status]').textContent), null, { timeout: 60000 });
+  // The slowest answer of the page's main thread while the worker runs: generations arrive
+  // faster than a loaded machine draws them, and drawing each one froze the page for minutes.
+  let slowest = 0;
+  const t0 = Date.now();
+  for (;;) {
+    const t = Date.now();
+    const s = await page.evaluate(() => document.querySelector('[data-testid=optimize-status]').textContent);
+    slowest = Math.max(slowest, Date.now() - t);
+    if (/done/.test(s)) break;
+    assert.ok(Date.now() - t0 < 60000, `the optimisation did not finish in 60 s: ${s}`);
+    await new Promise((resolve) => setTimeout(resolve, 50));
+  }
   const r = await page.evaluate(() => window.glidewrightLastOptimisation);
-  console.log(`optimisation in the browser: ${r.ms.toFixed(0)} ms, ${r.evals} evaluations, L/D ${r.start.toFixed(3)} -> ${r.ld.toFixed(3)}`);
+  console.log(`optimisation in the browser: ${r.ms.toFixed(0)} ms, ${r.evals} evaluations, L/D ${r.start.toFixed(3)} -> ${r.ld.toFixed(3)}; slowest main-thread answer meanwhile ${slowest} ms`);
   assert.ok(r.ld > r.start, `L/D did not rise: ${r.start} -> ${r.ld}`);
 });
 
