@@ -18,7 +18,7 @@
 
 use base64::engine::general_purpose::URL_SAFE_NO_PAD;
 use base64::Engine as _;
-use glidewright_hull::{DesignError, LAYOUT_VERSION, PARAMS};
+use glidewright_hull::{ConvexHull, DesignError, LAYOUT_VERSION, PARAMS};
 
 /// The link's format version.
 const LINK_VERSION: u8 = 1;
@@ -109,12 +109,10 @@ pub fn decode_link(fragment: &str, shapes: usize) -> Result<DesignLink, LinkErro
     if !aoa_deg.is_finite() || values.iter().any(|v| !v.is_finite()) {
         return Err(LinkError::Design("a value is not a finite number".into()));
     }
-    // Finite weights can still sum to infinity (20 of 1e308), which would normalise to zeros.
-    let total: f64 = values.iter().sum();
     let design = match data[2] {
         0 if n == PARAMS => LinkedDesign::Params(values),
         0 => return Err(LinkError::Design(DesignError::Length { got: n, want: PARAMS }.to_string())),
-        1 if n == shapes && values.iter().all(|&w| w >= 0.0) && total > 0.0 && total.is_finite() => LinkedDesign::Weights(values),
+        1 if ConvexHull::are_weights(&values, shapes) => LinkedDesign::Weights(values),
         1 => return Err(LinkError::Design(format!("{n} weights for {shapes} base shapes, a negative weight, or a sum that is zero or overflows"))),
         k => return Err(LinkError::Design(format!("unknown design kind {k}"))),
     };

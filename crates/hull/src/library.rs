@@ -110,6 +110,14 @@ pub struct Projection {
 }
 
 impl ConvexHull {
+    /// Whether `w` can weight a hull of `vertices` points: one finite, non-negative weight per
+    /// vertex, summing to a positive finite number. Finite weights can still sum to infinity
+    /// (20 of 1e308), which [`ConvexHull::point`] would normalise to zeros.
+    pub fn are_weights(w: &[f64], vertices: usize) -> bool {
+        let total: f64 = w.iter().sum();
+        w.len() == vertices && w.iter().all(|x| x.is_finite() && *x >= 0.0) && total > 0.0 && total.is_finite()
+    }
+
     /// The design vector with barycentric weights `w` (need not be normalised).
     pub fn point(&self, w: &[f64]) -> Vec<f64> {
         let total: f64 = w.iter().sum();
@@ -261,6 +269,16 @@ mod tests {
         ConvexHull {
             vertices: vec![vec![0.0, 0.0, 0.0], vec![1.0, 0.0, 0.0], vec![0.0, 1.0, 0.0]],
         }
+    }
+
+    #[test]
+    fn weights_are_one_per_vertex_non_negative_with_a_finite_positive_sum() {
+        assert!(ConvexHull::are_weights(&[0.0, 2.0, 1.0], 3));
+        assert!(!ConvexHull::are_weights(&[1.0, 1.0], 3));
+        assert!(!ConvexHull::are_weights(&[1.0, -0.5, 1.0], 3));
+        assert!(!ConvexHull::are_weights(&[0.0, 0.0, 0.0], 3));
+        assert!(!ConvexHull::are_weights(&[1.0, f64::NAN, 1.0], 3));
+        assert!(!ConvexHull::are_weights(&[1e308, 1e308, 1e308], 3));
     }
 
     #[test]

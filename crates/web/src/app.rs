@@ -3,7 +3,7 @@
 use glidewright_design::{decode_link, encode_link, glider_for_design, DesignLink, DesignSpace, LinkedDesign};
 use glidewright_dynamics::{glide_from_rest, Hardware, SimOptions, Steady, Trim};
 use glidewright_hull::space::MAX_OFFSET;
-use glidewright_hull::{formats, validity, DesignFile, Library, LibraryError, Measures, ShapeSpace, TriMesh};
+use glidewright_hull::{formats, validity, ConvexHull, DesignFile, Library, LibraryError, Measures, ShapeSpace, TriMesh};
 use glidewright_surrogate::Surrogate;
 use serde::Serialize;
 
@@ -286,9 +286,7 @@ impl App {
 
     /// Shows the hull point with barycentric `weights` over the base shapes.
     pub fn set_weights(&mut self, weights: Vec<f64>) -> Result<(), String> {
-        // Finite weights can still sum to infinity, which would normalise them all to zero.
-        let total: f64 = weights.iter().sum();
-        if weights.len() != self.library.shapes.len() || weights.iter().any(|w| !(w.is_finite() && *w >= 0.0)) || !(total > 0.0 && total.is_finite()) {
+        if !ConvexHull::are_weights(&weights, self.library.shapes.len()) {
             return Err(format!("a design needs {} non-negative weights", self.library.shapes.len()));
         }
         let params = self.design_space.params(&weights);
