@@ -300,6 +300,12 @@ async function main() {
   // faster than a slow machine can upload a hull to the GPU, and a backlog of uploads would
   // freeze the page until it is worked off.
   let previewParams = null;
+  const drawPreview = () => {
+    if (!previewParams) return false;
+    try { designer.preview_params(previewParams); } catch (e) { showError(String(e)); }
+    previewParams = null;
+    return true;
+  };
   window.glidewrightDragFrames = [];
   const frame = () => {
     if (dragTo) {
@@ -312,11 +318,7 @@ async function main() {
       times.push(performance.now() - t0);
       if (times.length > 1000) times.shift();
       dirty = false; window.glidewrightFrames = (window.glidewrightFrames || 0) + 1;
-    } else if (previewParams) {
-      try { designer.preview_params(previewParams); } catch (e) { showError(String(e)); }
-      previewParams = null;
-      designer.render(); dirty = false; window.glidewrightFrames = (window.glidewrightFrames || 0) + 1;
-    } else if (dirty) { designer.render(); dirty = false; window.glidewrightFrames = (window.glidewrightFrames || 0) + 1; }
+    } else if (drawPreview() || dirty) { designer.render(); dirty = false; window.glidewrightFrames = (window.glidewrightFrames || 0) + 1; }
     requestAnimationFrame(frame);
   };
   let glideTimer = 0;
@@ -435,7 +437,7 @@ async function main() {
   cancelButton.addEventListener('click', () => {
     stopWorker();
     // The best design so far is kept, drawn or not.
-    if (previewParams) { try { designer.preview_params(previewParams); } catch (e) { showError(String(e)); } previewParams = null; }
+    drawPreview();
     designer.end_preview();
     designChanged();
     optimizeStatus.textContent = 'cancelled: the best design so far is kept (Undo goes back)';
