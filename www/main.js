@@ -400,7 +400,8 @@ async function main() {
   // --- Optimise in a Web Worker ------------------------------------------------------------
   const optimizeButton = $('optimize'), cancelButton = $('cancel'), optimizeStatus = $('optimize-status');
   let worker = null;
-  const stopWorker = () => { worker?.terminate(); worker = null; optimizeButton.disabled = !model; cancelButton.hidden = true; };
+  // A generation not drawn yet goes with its worker.
+  const stopWorker = () => { worker?.terminate(); worker = null; previewParams = null; optimizeButton.disabled = !model; cancelButton.hidden = true; };
   optimizeButton.addEventListener('click', () => {
     if (!model || worker) return;
     // The address's query goes along, so the worker loads the page's wasm build.
@@ -414,7 +415,6 @@ async function main() {
         if (g.best_params.length) previewParams = g.best_params;
         optimizeStatus.textContent = `run ${g.run + 1}, generation ${g.generation}: best cautious L/D ${g.best_ld.toFixed(3)} after ${g.evals} evaluations`;
       } else if (data.type === 'done') {
-        previewParams = null;
         const r = data.result;
         designer.set_weights(r.weights);
         designer.reframe();
@@ -424,7 +424,6 @@ async function main() {
         window.glidewrightLastOptimisation = { ms: data.ms, ld: r.prediction.ld, start: startLd, evals: r.evals };
         stopWorker();
       } else {
-        previewParams = null;
         designer.end_preview();
         showError(`The optimisation failed: ${data.message}`);
         optimizeStatus.textContent = 'failed';
@@ -435,9 +434,9 @@ async function main() {
     worker.postMessage({ json: model.json, weights: model.weights, aoa: designer.aoa(), seed: 1 });
   });
   cancelButton.addEventListener('click', () => {
-    stopWorker();
     // The best design so far is kept, drawn or not.
     drawPreview();
+    stopWorker();
     designer.end_preview();
     designChanged();
     optimizeStatus.textContent = 'cancelled: the best design so far is kept (Undo goes back)';
