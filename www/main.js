@@ -430,7 +430,13 @@ async function main() {
         stopWorker();
       }
     };
-    worker.onerror = (e) => { showError(`The optimiser could not start: ${e.message}`); stopWorker(); };
+    // A worker that fails to load or crashes mid-run: the designs it previewed stay one undo step.
+    worker.onerror = (e) => {
+      designer.end_preview();
+      showError(`The optimiser stopped: ${e.message}`);
+      optimizeStatus.textContent = 'failed';
+      stopWorker();
+    };
     worker.postMessage({ json: model.json, weights: model.weights, aoa: designer.aoa(), seed: 1 });
   });
   cancelButton.addEventListener('click', () => {

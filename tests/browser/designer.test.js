@@ -227,6 +227,40 @@ test('Undo returns to the design before the optimisation', async () => {
   assert.notDeepEqual(await page.evaluate(() => window.glidewright.params()), optimised);
 });
 
+test('a worker that crashes mid-run says so, and the design it previewed stays one undo step', async () => {
+  // A stand-in Worker that previews one design and then crashes when the test says.
+  const other = await browser.newPage();
+  await other.addInitScript(() => {
+    window.Worker = class {
+      constructor() { window.glidewrightFakeWorker = this; }
+      postMessage() {
+        const g = { run: 0, generation: 1, best_ld: 1, evals: 10, best_params: window.glidewrightFakeBest };
+        setTimeout(() => this.onmessage({ data: { type: 'generation', generation: g } }), 0);
+      }
+      terminate() {}
+    };
+  });
+  await other.goto(url);
+  await other.waitForFunction(() => window.glidewrightModelReady !== undefined, null, { timeout: 30000 });
+  await other.selectOption('#shape', 'manta_ray');
+  const previewed = await other.evaluate(() => window.glidewright.params());
+  await other.selectOption('#shape', 'sea_turtle');
+  const start = await other.evaluate(() => window.glidewright.params());
+  await other.evaluate((p) => { window.glidewrightFakeBest = p; }, previewed);
+  await other.getByTestId('optimize-button').click();
+  await other.waitForFunction((p) => JSON.stringify(window.glidewright.params()) === JSON.stringify(p), previewed, { timeout: 20000 });
+  await other.evaluate(() => window.glidewrightFakeWorker.onerror(new ErrorEvent('error', { message: 'out of memory' })));
+  assert.match(await other.getByTestId('error-banner').innerText(), /optimiser stopped: out of memory/);
+  assert.equal(await other.getByTestId('optimize-button').isDisabled(), false);
+  // An edit after the crash, then undo: back to the previewed design, then to the one before.
+  await other.selectOption('#shape', 'penguin');
+  await other.locator('#undo').click();
+  assert.deepEqual(await other.evaluate(() => window.glidewright.params()), previewed);
+  await other.locator('#undo').click();
+  assert.deepEqual(await other.evaluate(() => window.glidewright.params()), start);
+  await other.close();
+});
+
 test('the STL download is a binary STL of the hull in millimetres', async () => {
   const [download] = await Promise.all([page.waitForEvent('download'), page.getByTestId('download-stl').click()]);
   const chunks = [];
