@@ -400,8 +400,13 @@ async function main() {
   // --- Optimise in a Web Worker ------------------------------------------------------------
   const optimizeButton = $('optimize'), cancelButton = $('cancel'), optimizeStatus = $('optimize-status');
   let worker = null;
-  // A generation not drawn yet goes with its worker.
-  const stopWorker = () => { worker?.terminate(); worker = null; previewParams = null; optimizeButton.disabled = !model; cancelButton.hidden = true; };
+  // A generation not drawn yet goes with its worker; the designs it previewed become one undo step.
+  const stopWorker = () => {
+    worker?.terminate(); worker = null; previewParams = null;
+    designer.end_preview();
+    optimizeButton.disabled = !model; cancelButton.hidden = true;
+  };
+  const failRun = (message) => { showError(message); optimizeStatus.textContent = 'failed'; stopWorker(); };
   optimizeButton.addEventListener('click', () => {
     if (!model || worker) return;
     // The address's query goes along, so the worker loads the page's wasm build.
@@ -424,26 +429,17 @@ async function main() {
         window.glidewrightLastOptimisation = { ms: data.ms, ld: r.prediction.ld, start: startLd, evals: r.evals };
         stopWorker();
       } else {
-        designer.end_preview();
-        showError(`The optimisation failed: ${data.message}`);
-        optimizeStatus.textContent = 'failed';
-        stopWorker();
+        failRun(`The optimisation failed: ${data.message}`);
       }
     };
-    // A worker that fails to load or crashes mid-run: the designs it previewed stay one undo step.
-    worker.onerror = (e) => {
-      designer.end_preview();
-      showError(`The optimiser stopped: ${e.message}`);
-      optimizeStatus.textContent = 'failed';
-      stopWorker();
-    };
+    // A worker that fails to load or crashes mid-run.
+    worker.onerror = (e) => failRun(`The optimiser stopped: ${e.message}`);
     worker.postMessage({ json: model.json, weights: model.weights, aoa: designer.aoa(), seed: 1 });
   });
   cancelButton.addEventListener('click', () => {
     // The best design so far is kept, drawn or not.
     drawPreview();
     stopWorker();
-    designer.end_preview();
     designChanged();
     optimizeStatus.textContent = 'cancelled: the best design so far is kept (Undo goes back)';
   });
