@@ -240,8 +240,11 @@ test('a worker that crashes mid-run says so, and the design it previewed stays o
       terminate() {}
     };
   });
-  await other.goto(url);
-  await other.waitForFunction(() => window.glidewrightModelReady !== undefined, null, { timeout: 30000 });
+  // A second page on a busy machine: wait for its own signals, not the load event (as the
+  // simd128 test does), and bring it to the front, since the preview is drawn in a frame.
+  await other.goto(url, { waitUntil: 'commit' });
+  await other.bringToFront();
+  await other.waitForFunction(() => window.glidewrightModelReady === true, null, { timeout: 90000 });
   await other.selectOption('#shape', 'manta_ray');
   const previewed = await other.evaluate(() => window.glidewright.params());
   await other.selectOption('#shape', 'sea_turtle');
@@ -259,6 +262,7 @@ test('a worker that crashes mid-run says so, and the design it previewed stays o
   await other.locator('#undo').click();
   assert.deepEqual(await other.evaluate(() => window.glidewright.params()), start);
   await other.close();
+  await page.bringToFront();
 });
 
 test('the STL download is a binary STL of the hull in millimetres', async () => {
