@@ -274,7 +274,8 @@ impl App {
         self.invalid.as_deref()
     }
 
-    /// Keeps the previewed design as the current one (an optimisation was cancelled).
+    /// Keeps the previewed design as the current one: an optimisation run ended (done, failed,
+    /// crashed or cancelled), and the designs it previewed are one undo step.
     pub fn end_preview(&mut self) {
         self.previewing = false;
     }

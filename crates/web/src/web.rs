@@ -412,7 +412,7 @@ impl Designer {
         Ok(())
     }
 
-    /// Keeps the previewed design (an optimisation was cancelled).
+    /// Keeps the previewed design: the optimisation run that previewed it ended, however it ended.
     pub fn end_preview(&mut self) {
         self.app.end_preview();
     }
