@@ -57,52 +57,10 @@ enum Command {
         json: bool,
     },
     /// Train the neural surrogate on the CFD data set (models/surrogate.*, surrogate-report.md).
-    Train {
-        /// Data-set folder (its cfd.csv).
-        #[arg(long, default_value = "models/dataset")]
-        data: PathBuf,
-        /// Where the model and report go.
-        #[arg(long, default_value = "models")]
-        out: PathBuf,
-        /// Epochs.
-        #[arg(long, default_value_t = 200)]
-        epochs: usize,
-        /// Peak learning rate (Adam).
-        #[arg(long, default_value_t = 0.1)]
-        lr: f64,
-        /// After the 10 warm-up epochs: constant (the paper's recipe) or cosine decay, the
-        /// default because it beats constant on held-out shapes (`scripts/compare-schedules`,
-        /// docs/data/schedules.md).
-        #[arg(long, default_value = "cosine")]
-        schedule: String,
-        /// Ensemble members.
-        #[arg(long, default_value_t = 5)]
-        members: usize,
-        /// Hidden-layer widths, comma-separated (three: the paper's 4-layer MLP).
-        #[arg(long, default_value = "64,64,64")]
-        hidden: String,
-        /// Seed of the split, initialisation and batches.
-        #[arg(long, default_value_t = 1)]
-        seed: u64,
-        /// What the network learns for drag: log (ln Cd, the default: it beat linear on the
-        /// cross-validated figures of three seeds, docs/data/cd-scale.md) or linear (the paper's
-        /// Cd).
-        #[arg(long, default_value = "log")]
-        cd_scale: String,
-        /// What each ensemble member trains on: none (every row; members differ in their
-        /// initialisation only) or shapes (each its own bootstrap draw of the non-base shapes,
-        /// so the ensemble's spread grows where the data is thin).
-        #[arg(long, default_value = "none")]
-        resample: String,
-        /// Cross-validation folds by shape for the report (each trains the ensemble again); 0
-        /// skips them.
-        #[arg(long, default_value_t = 5)]
-        folds: usize,
-        /// Train on the first N rows of cfd.csv only: the data set only grows at its end, so
-        /// this retrains a model as it was trained when the set had N rows.
-        #[arg(long)]
-        rows: Option<usize>,
-    },
+    Train(surrogate::TrainArgs),
+    /// The recipe study: each training choice cross-validated by shape, side by side
+    /// (docs/data/recipe.md).
+    Recipe(surrogate::RecipeStudyArgs),
     /// Surrogate predictions: JSON lines {"params": [...], "aoa_deg": x} on stdin, one JSON line
     /// each on stdout.
     Eval {
@@ -152,34 +110,8 @@ fn main() {
             json,
         } => shapes::design(&file, stl.as_deref(), obj.as_deref(), &units, json),
         Command::Serve { dir, models, port } => serve::serve(&dir, &models, port),
-        Command::Train {
-            data,
-            out,
-            epochs,
-            lr,
-            schedule,
-            members,
-            hidden,
-            seed,
-            cd_scale,
-            resample,
-            folds,
-            rows,
-        } => surrogate::train(&surrogate::TrainArgs {
-            data: &data,
-            out: &out,
-            epochs,
-            lr,
-            schedule: &schedule,
-            members,
-            hidden: &hidden,
-            seed,
-            cd_scale: &cd_scale,
-            resample: &resample,
-            folds,
-            rows,
-        })
-        .map(|report| print!("{report}")),
+        Command::Train(args) => surrogate::train(&args).map(|report| print!("{report}")),
+        Command::Recipe(args) => surrogate::recipe_study(&args).map(|table| print!("{table}")),
         Command::Eval { model } => surrogate::eval(&model),
         Command::Simulate(args) => simulate::run(&args),
         Command::GliderSim(args) => glider_sim::run(&args),

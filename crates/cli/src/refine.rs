@@ -44,8 +44,8 @@ pub struct RefineArgs {
     report_only: bool,
     /// What each member of the retrained ensemble trains on (`glidewright train --resample`):
     /// none or shapes.
-    #[arg(long, default_value = "none")]
-    resample: String,
+    #[arg(long, value_enum, default_value_t = crate::surrogate::Resample::None)]
+    resample: crate::surrogate::Resample,
     #[command(flatten)]
     search: SearchArgs,
 }
@@ -218,7 +218,8 @@ pub fn run(a: &RefineArgs) -> Result<()> {
     if !a.report_only && latest_done {
         if let Some(&last) = have.last() {
             eprintln!("round {last} is verified: retraining on the data set ...");
-            let train = crate::surrogate::TrainArgs { resample: &a.resample, ..crate::surrogate::TrainArgs::defaults(&a.data, &a.search.model) };
+            let mut train = crate::surrogate::TrainArgs::defaults(&a.data, &a.search.model);
+            train.recipe.resample = a.resample;
             let report = crate::surrogate::train(&train)?;
             let held_out = report.lines().find(|l| l.starts_with("| network")).unwrap_or_default();
             eprintln!("retrained: held-out R^2 Cd, Cl, Cm and L/D error {held_out}");

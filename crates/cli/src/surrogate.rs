@@ -1,60 +1,202 @@
 //! `glidewright train` and `glidewright eval`: the neural surrogate.
 
 use std::io::{BufRead as _, Write as _};
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 use anyhow::{bail, Context, Result};
 use glidewright_cfd::dataset;
 use glidewright_hull::ShapeSpace;
+use glidewright_surrogate::recipe;
 use glidewright_surrogate::train::{self, Sample, Schedule, TrainOptions};
 use glidewright_surrogate::{fnv64, Surrogate};
 use serde_json::json;
 
-/// Options of `glidewright train` beyond the paper's defaults.
-pub struct TrainArgs<'a> {
-    pub data: &'a Path,
-    pub out: &'a Path,
-    pub epochs: usize,
-    pub lr: f64,
-    pub schedule: &'a str,
-    pub members: usize,
-    pub hidden: &'a str,
-    pub seed: u64,
-    /// "log" (learn ln Cd) or "linear".
-    pub cd_scale: &'a str,
-    /// "none" or "shapes" (each member on a bootstrap draw of the shapes).
-    pub resample: &'a str,
-    /// Cross-validation folds for the report (0: none).
-    pub folds: usize,
-    /// Train on the first this many rows of `cfd.csv` only (None: all).
-    pub rows: Option<usize>,
+/// After the warm-up.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum ScheduleArg {
+    /// Constant at the peak rate (the paper's recipe).
+    Constant,
+    /// Cosine decay to zero.
+    Cosine,
 }
 
-impl<'a> TrainArgs<'a> {
-    /// `glidewright train`'s defaults (the paper's recipe with cosine decay, learning ln Cd) on
-    /// `data`, into `out`.
-    pub fn defaults(data: &'a Path, out: &'a Path) -> TrainArgs<'a> {
-        TrainArgs { data, out, epochs: 200, lr: 0.1, schedule: "cosine", members: 5, hidden: "64,64,64", seed: 1, cd_scale: "log", resample: "none", folds: 5, rows: None }
+/// What the network learns for drag.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum CdScale {
+    /// ln Cd.
+    Log,
+    /// Cd (the paper's).
+    Linear,
+}
+
+/// What each ensemble member trains on.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum Resample {
+    /// Every row; members differ in their initialisation only.
+    None,
+    /// Each its own bootstrap draw of the non-base shapes.
+    Shapes,
+}
+
+/// The training recipe: `glidewright train`'s options, `TrainOptions` at the edge.
+#[derive(clap::Args, Clone, Debug)]
+pub struct RecipeArgs {
+    /// Epochs.
+    #[arg(long, default_value_t = 200)]
+    pub epochs: usize,
+    /// Peak learning rate (Adam).
+    #[arg(long, default_value_t = 0.1)]
+    pub lr: f64,
+    /// After the 10 warm-up epochs: constant (the paper's recipe) or cosine decay, the default
+    /// because it beats constant on held-out shapes (docs/data/schedules.md).
+    #[arg(long, value_enum, default_value_t = ScheduleArg::Cosine)]
+    pub schedule: ScheduleArg,
+    /// Ensemble members.
+    #[arg(long, default_value_t = 5)]
+    pub members: usize,
+    /// Hidden-layer widths, comma-separated (three: the paper's 4-layer MLP).
+    #[arg(long, default_value = "64,64,64")]
+    pub hidden: String,
+    /// Seed of the folds, initialisation and batches (the lockbox is fixed).
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// What the network learns for drag: log (ln Cd, the default: it beat linear on the
+    /// cross-validated figures of three seeds, docs/data/cd-scale.md) or linear (the paper's Cd).
+    #[arg(long, value_enum, default_value_t = CdScale::Log)]
+    pub cd_scale: CdScale,
+    /// What each ensemble member trains on: none (every row) or shapes (each its own
+    /// bootstrap draw of the non-base shapes, so the ensemble's spread grows where the data is
+    /// thin; worse on held-out shapes, docs/data/resample.md).
+    #[arg(long, value_enum, default_value_t = Resample::None)]
+    pub resample: Resample,
+    /// Adam's decoupled weight decay (AdamW); 0 is the paper's plain Adam.
+    #[arg(long, default_value_t = 0.0)]
+    pub weight_decay: f64,
+    /// Give the network the hull's shape features (volume-scaled areas, extents, centroid)
+    /// beside the design vector and the angle.
+    #[arg(long)]
+    pub hull_features: bool,
+}
+
+impl Default for RecipeArgs {
+    fn default() -> Self {
+        <RecipeCli as clap::Parser>::parse_from(["recipe"]).recipe
     }
 }
 
-/// Trains, writes the model and its report into `a.out`, and returns the report.
-pub fn train(a: &TrainArgs) -> Result<String> {
-    let csv = a.data.join("cfd.csv");
+/// A parser of the recipe alone, for its defaults.
+#[derive(clap::Parser)]
+struct RecipeCli {
+    #[command(flatten)]
+    recipe: RecipeArgs,
+}
+
+impl RecipeArgs {
+    /// The library's options.
+    pub fn options(&self) -> Result<TrainOptions> {
+        let hidden: Vec<usize> = self
+            .hidden
+            .split(',')
+            .map(|w| w.trim().parse::<usize>())
+            .collect::<Result<_, _>>()
+            .ok()
+            .filter(|h: &Vec<usize>| !h.is_empty() && h.iter().all(|&w| w > 0))
+            .with_context(|| format!("--hidden must be comma-separated positive widths, not '{}'", self.hidden))?;
+        if !(self.weight_decay.is_finite() && self.weight_decay >= 0.0) {
+            bail!("--weight-decay must be a finite number >= 0, not {}", self.weight_decay);
+        }
+        Ok(TrainOptions {
+            hidden,
+            epochs: self.epochs,
+            lr: self.lr,
+            schedule: match self.schedule {
+                ScheduleArg::Constant => Schedule::Constant,
+                ScheduleArg::Cosine => Schedule::Cosine,
+            },
+            members: self.members,
+            seed: self.seed,
+            log_cd: self.cd_scale == CdScale::Log,
+            resample_shapes: self.resample == Resample::Shapes,
+            weight_decay: self.weight_decay,
+            hull_features: self.hull_features,
+            ..TrainOptions::paper()
+        })
+    }
+
+    /// The options as `glidewright train` flags, for the report's command line.
+    fn flags(&self) -> String {
+        fn value(v: impl clap::ValueEnum) -> String {
+            v.to_possible_value().map(|p| p.get_name().to_string()).unwrap_or_default()
+        }
+        let mut f = format!(
+            "--epochs {} --lr {} --schedule {} --members {} --hidden {} --seed {} --cd-scale {}",
+            self.epochs,
+            self.lr,
+            value(self.schedule),
+            self.members,
+            self.hidden,
+            self.seed,
+            value(self.cd_scale)
+        );
+        if self.resample == Resample::Shapes {
+            f += " --resample shapes";
+        }
+        if self.weight_decay != 0.0 {
+            f += &format!(" --weight-decay {}", self.weight_decay);
+        }
+        if self.hull_features {
+            f += " --hull-features";
+        }
+        f
+    }
+}
+
+/// `glidewright train`.
+#[derive(clap::Args, Clone, Debug)]
+pub struct TrainArgs {
+    /// Data-set folder (its cfd.csv).
+    #[arg(long, default_value = "models/dataset")]
+    pub data: PathBuf,
+    /// Where the model and report go.
+    #[arg(long, default_value = "models")]
+    pub out: PathBuf,
+    #[command(flatten)]
+    pub recipe: RecipeArgs,
+    /// Cross-validation folds by shape over the shapes outside the lockbox, for the report
+    /// (each trains the ensemble again); 0 skips them.
+    #[arg(long, default_value_t = 5)]
+    pub folds: usize,
+    /// Train on the first N rows of cfd.csv only: the data set only grows at its end, so this
+    /// retrains a model as it was trained when the set had N rows.
+    #[arg(long)]
+    pub rows: Option<usize>,
+}
+
+impl TrainArgs {
+    /// `glidewright train`'s defaults on `data`, into `out`.
+    pub fn defaults(data: &Path, out: &Path) -> TrainArgs {
+        TrainArgs { data: data.to_path_buf(), out: out.to_path_buf(), recipe: RecipeArgs::default(), folds: 5, rows: None }
+    }
+}
+
+/// The converged rows of `data`'s cfd.csv (its first `rows` only, if given) as training
+/// samples, with the row count and the FNV-64 hash of the bytes they came from.
+pub fn samples(data: &Path, rows: Option<usize>) -> Result<(Vec<Sample>, usize, String)> {
+    let csv = data.join("cfd.csv");
     let mut bytes = std::fs::read(&csv).with_context(|| format!("reading {}", csv.display()))?;
-    let mut rows = dataset::read_rows(&csv)?;
-    if let Some(n) = a.rows {
-        if n > rows.len() {
-            bail!("--rows {n}: {} has only {} rows", csv.display(), rows.len());
+    let mut all = dataset::read_rows(&csv)?;
+    if let Some(n) = rows {
+        if n > all.len() {
+            bail!("--rows {n}: {} has only {} rows", csv.display(), all.len());
         }
         // cfd.csv only grows at its end, so its first n rows are the data set as it was then,
         // and the hash of those bytes is the one a model trained on it then recorded.
-        rows.truncate(n);
+        all.truncate(n);
         let end = bytes.iter().enumerate().filter(|(_, b)| **b == b'\n').nth(n).map_or(bytes.len(), |(i, _)| i + 1);
         bytes.truncate(end);
     }
     // Unsettled rows carry their spread as uncertainty; the surrogate learns from settled ones.
-    let samples: Vec<Sample> = rows
+    let samples = all
         .iter()
         .filter(|r| r.converged && r.params.len() == glidewright_hull::PARAMS)
         .map(|r| Sample {
@@ -65,58 +207,113 @@ pub fn train(a: &TrainArgs) -> Result<String> {
             base: r.source == "base",
         })
         .collect();
-    let schedule = match a.schedule {
-        "constant" => Schedule::Constant,
-        "cosine" => Schedule::Cosine,
-        other => bail!("--schedule must be constant or cosine, not '{other}'"),
-    };
-    let log_cd = match a.cd_scale {
-        "log" => true,
-        "linear" => false,
-        other => bail!("--cd-scale must be log or linear, not '{other}'"),
-    };
-    let resample_shapes = match a.resample {
-        "none" => false,
-        "shapes" => true,
-        other => bail!("--resample must be none or shapes, not '{other}'"),
-    };
-    let hidden: Vec<usize> = a.hidden.split(',').map(|w| w.trim().parse::<usize>()).collect::<Result<_, _>>().ok().filter(|h: &Vec<usize>| !h.is_empty() && h.iter().all(|&w| w > 0)).with_context(|| format!("--hidden must be comma-separated positive widths, not '{}'", a.hidden))?;
-    let opts = TrainOptions {
-        hidden,
-        epochs: a.epochs,
-        lr: a.lr,
-        schedule,
-        members: a.members,
-        seed: a.seed,
-        log_cd,
-        resample_shapes,
-        ..TrainOptions::paper()
-    };
-    eprintln!("training on {} settled rows of {} ...", samples.len(), rows.len());
-    let t = train::train(&samples, &opts, &fnv64(&bytes))?;
-    std::fs::create_dir_all(a.out)?;
+    Ok((samples, all.len(), fnv64(&bytes)))
+}
+
+/// Trains, writes the model and its report into `a.out`, and returns the report.
+pub fn train(a: &TrainArgs) -> Result<String> {
+    let opts = a.recipe.options()?;
+    let (samples, rows, hash) = samples(&a.data, a.rows)?;
+    eprintln!("training on the {} settled rows outside the lockbox, of {rows} ...", train::outside_lockbox(&samples).len());
+    let t = train::train(&samples, &opts, &hash)?;
+    std::fs::create_dir_all(&a.out)?;
     std::fs::write(a.out.join("surrogate.safetensors"), &t.safetensors)?;
     std::fs::write(a.out.join("surrogate.json"), &t.json)?;
     let cv = match a.folds {
         0 => None,
         folds => {
             eprintln!("cross-validating over {folds} folds ...");
-            Some(train::cross_validate(&samples, &opts, folds, Some(&t))?)
+            Some(train::cross_validate(&samples, &opts, folds)?)
         }
     };
-    let mut command = format!(
-        "glidewright train --epochs {} --lr {} --schedule {} --members {} --hidden {} --seed {} --cd-scale {} --folds {}",
-        a.epochs, a.lr, a.schedule, a.members, a.hidden, a.seed, a.cd_scale, a.folds
-    );
-    if resample_shapes {
-        command += " --resample shapes";
-    }
+    let mut command = format!("glidewright train {} --folds {}", a.recipe.flags(), a.folds);
     if let Some(n) = a.rows {
         command += &format!(" --rows {n}");
     }
-    let report = train::report(&t, &opts, rows.len(), &command, cv.as_ref());
+    let report = train::report(&t, &opts, rows, &command, cv.as_ref());
     std::fs::write(a.out.join("surrogate-report.md"), &report)?;
     Ok(report)
+}
+
+/// `glidewright recipe`: the recipe study.
+#[derive(clap::Args, Clone, Debug)]
+pub struct RecipeStudyArgs {
+    /// Data-set folder (its cfd.csv).
+    #[arg(long, default_value = "models/dataset")]
+    pub data: PathBuf,
+    /// The first N rows of cfd.csv (the campaign appends while a study runs; pin it so every
+    /// variant sees the same rows). Default: all rows.
+    #[arg(long)]
+    pub rows: Option<usize>,
+    /// The table.
+    #[arg(long, default_value = "docs/data/recipe.md")]
+    pub out: PathBuf,
+    /// Each variant's result, kept so a killed study resumes where it stopped.
+    #[arg(long, default_value = "docs/data/recipe")]
+    pub cache: PathBuf,
+    /// Cross-validation folds by shape.
+    #[arg(long, default_value_t = 5)]
+    pub folds: usize,
+    /// Only these variants (comma-separated names); the table still lists every one run before.
+    #[arg(long)]
+    pub only: Option<String>,
+    /// The default recipe the variants change one thing of.
+    #[command(flatten)]
+    pub recipe: RecipeArgs,
+}
+
+/// Runs the study's variants not yet in the cache, then writes the table of all; returns it.
+pub fn recipe_study(a: &RecipeStudyArgs) -> Result<String> {
+    let default = a.recipe.options()?;
+    let (samples, rows, hash) = samples(&a.data, a.rows)?;
+    let variants = recipe::variants(&default);
+    if let Some(only) = &a.only {
+        for name in only.split(',') {
+            if !variants.iter().any(|v| v.name == name) {
+                let names: Vec<&str> = variants.iter().map(|v| v.name).collect();
+                bail!("--only: no variant '{name}' (there are {})", names.join(", "));
+            }
+        }
+    }
+    let key = fnv64(format!("{hash} {} --folds {}", a.recipe.flags(), a.folds).as_bytes());
+    std::fs::create_dir_all(&a.cache)?;
+    let mut outcomes = Vec::new();
+    for v in &variants {
+        let path = a.cache.join(format!("{}-{key}.json", v.name));
+        let cached = std::fs::read_to_string(&path).ok().and_then(|t| serde_json::from_str::<recipe::Outcome>(&t).ok());
+        let wanted = a.only.as_ref().is_none_or(|o| o.split(',').any(|n| n == v.name));
+        let outcome = match cached {
+            Some(o) => o,
+            None if wanted => {
+                eprintln!("recipe: {} ({}) ...", v.name, v.change);
+                let o = recipe::run(&samples, v, a.folds, default.seed)?;
+                eprintln!("recipe: {} L/D error {:.1} %, {:.0} s", v.name, 100.0 * o.scores.ld_error, o.seconds);
+                // Written whole, then renamed: a killed study leaves no half file to trust.
+                let tmp = path.with_extension("json.tmp");
+                std::fs::write(&tmp, serde_json::to_string_pretty(&o)?)?;
+                std::fs::rename(&tmp, &path)?;
+                o
+            }
+            None => continue,
+        };
+        outcomes.push(outcome);
+    }
+    let pool = train::outside_lockbox(&samples);
+    let shapes: std::collections::BTreeSet<&str> = pool.iter().filter(|s| !s.base).map(|s| s.shape_id.as_str()).collect();
+    let about = format!(
+        "Data: the first {rows} rows of `models/dataset/cfd.csv` (hash {hash}), {} converged; outside the lockbox {} rows, \
+         {} non-base shapes held out in turn.",
+        samples.len(),
+        pool.len(),
+        shapes.len()
+    );
+    let command = format!("glidewright recipe --rows {rows} {} --folds {}", a.recipe.flags(), a.folds);
+    let table = recipe::markdown(&outcomes, &command, &about);
+    if let Some(dir) = a.out.parent() {
+        std::fs::create_dir_all(dir)?;
+    }
+    std::fs::write(&a.out, &table)?;
+    Ok(table)
 }
 
 /// Loads `surrogate.json` and `surrogate.safetensors` from the folder `model`.

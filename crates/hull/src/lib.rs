@@ -24,6 +24,7 @@
 pub mod cage;
 pub mod design;
 pub mod ellipsoid;
+pub mod features;
 pub mod formats;
 pub mod library;
 pub mod mesh;
@@ -34,6 +35,7 @@ pub mod validity;
 pub use cage::{Cage, LAYOUT_VERSION, PARAMS};
 pub use design::{DesignFile, DesignFileError};
 pub use ellipsoid::Ellipsoid;
+pub use features::{features, FeatureSpace, FEATURES, FEATURE_NAMES};
 pub use library::{BaseShape, ConvexHull, Library, LibraryError};
 pub use mesh::{Measures, References, TriMesh, Vec3};
 pub use space::{DesignError, ShapeSpace};

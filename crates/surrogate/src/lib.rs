@@ -46,9 +46,11 @@ mod fused;
 pub mod lanes;
 #[cfg(feature = "train")]
 pub mod train;
+#[cfg(feature = "train")]
+pub mod recipe;
 
 use candle_core::{DType, Device, Tensor, Var};
-use glidewright_hull::{LAYOUT_VERSION, PARAMS};
+use glidewright_hull::{FeatureSpace, FEATURES, FEATURE_NAMES, LAYOUT_VERSION, PARAMS};
 use serde::{Deserialize, Serialize};
 
 /// Network inputs: the design vector and the angle of attack (deg).
@@ -91,6 +93,11 @@ pub struct Metadata {
     /// never predict zero or negative drag. Empty in files from before it: none.
     #[serde(default)]
     pub output_log: Vec<bool>,
+    /// Names of the inputs after the design vector and the angle: the hull's shape features
+    /// ([`glidewright_hull::FEATURE_NAMES`], computed by the model itself from the design vector
+    /// in [`glidewright_hull::FeatureSpace`]), or none. Empty in files from before them.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub input_features: Vec<String>,
     /// Training settings, data-set hash, held-out shapes and metrics (free-form, from `train`).
     pub training: serde_json::Value,
     /// Shape ids held out of training (the test split).
@@ -180,6 +187,9 @@ pub struct Surrogate {
     output_log: [bool; 3],
     /// The same weights as `members`, packed for the fused kernel behind [`Surrogate::predict`].
     fused: fused::Fused,
+    /// Where the hull features of [`Metadata::input_features`] are measured; `None` for a
+    /// model of the design vector and angle alone.
+    features: Option<FeatureSpace>,
 }
 
 /// Ensemble statistics of `rows` predictions from each member's outputs `out(member, row, k)`
@@ -213,14 +223,29 @@ impl Surrogate {
         if meta.layout_version != LAYOUT_VERSION {
             return Err(SurrogateError::Layout(meta.layout_version));
         }
-        let sizes_ok = meta.input_mean.len() == INPUTS
-            && meta.input_std.len() == INPUTS
+        let features = match meta.input_features.as_slice() {
+            [] => None,
+            names if names == FEATURE_NAMES => Some(FeatureSpace::default()),
+            names => {
+                return Err(SurrogateError::Metadata(format!(
+                    "input_features {names:?} are not the hull features this build computes ({FEATURE_NAMES:?})"
+                )))
+            }
+        };
+        let inputs = INPUTS + meta.input_features.len();
+        let sizes_ok = meta.input_mean.len() == inputs
+            && meta.input_std.len() == inputs
             && meta.output_mean.len() == OUTPUTS.len()
             && meta.output_std.len() == OUTPUTS.len()
             && meta.members > 0
             && !meta.hidden.is_empty();
         if !sizes_ok {
-            return Err(SurrogateError::Metadata("normalisation or architecture sizes do not match the inputs".into()));
+            return Err(SurrogateError::Metadata(format!(
+                "the normalisation has {} inputs, but the model's inputs are {inputs} (design vector and angle{}), or the \
+                 architecture is empty",
+                meta.input_mean.len(),
+                if meta.input_features.is_empty() { ", no hull features listed in input_features".to_string() } else { format!(" and {} hull features", meta.input_features.len()) }
+            )));
         }
         let output_log = match meta.output_log.as_slice() {
             [] => [false; 3],
@@ -237,7 +262,7 @@ impl Surrogate {
         }
         let tensors = candle_core::safetensors::load_buffer(safetensors, &Device::Cpu)
             .map_err(|e| SurrogateError::Weights(e.to_string()))?;
-        let widths: Vec<usize> = std::iter::once(INPUTS).chain(meta.hidden.iter().copied()).chain([OUTPUTS.len()]).collect();
+        let widths: Vec<usize> = std::iter::once(inputs).chain(meta.hidden.iter().copied()).chain([OUTPUTS.len()]).collect();
         let mut members = Vec::new();
         let mut plain = Vec::new();
         for m in 0..meta.members {
@@ -272,6 +297,7 @@ impl Surrogate {
         let fused = fused::Fused::new(&plain, &meta.input_mean, &meta.input_std, &meta.output_mean, &meta.output_std);
         Ok(Surrogate {
             fused,
+            features,
             input_mean: row(&meta.input_mean)?,
             input_std: row(&meta.input_std)?,
             output_mean: row(&meta.output_mean)?,
@@ -324,9 +350,14 @@ impl Surrogate {
         if self.output_log[k] { fused::exp_small((y as f32).clamp(-20.0, 20.0)) as f64 } else { y }
     }
 
-    /// The batch as f32 rows of INPUTS, checked.
-    fn input_rows(batch: &[(&[f64], f64)]) -> Result<Vec<f32>, SurrogateError> {
-        let mut data = Vec::with_capacity(batch.len() * INPUTS);
+    /// Network inputs per row: [`INPUTS`], and the hull features if the model takes them.
+    pub fn inputs(&self) -> usize {
+        INPUTS + self.meta.input_features.len()
+    }
+
+    /// The batch as f32 rows of [`Surrogate::inputs`], checked; with hull features, one
+    /// deformation per run of rows with the same design vector.
+    fn input_rows(&self, batch: &[(&[f64], f64)]) -> Result<Vec<f32>, SurrogateError> {
         for (index, (params, aoa)) in batch.iter().enumerate() {
             if params.len() != PARAMS {
                 return Err(SurrogateError::Input {
@@ -337,14 +368,34 @@ impl Surrogate {
             if !(aoa.is_finite() && params.iter().all(|p| p.is_finite())) {
                 return Err(SurrogateError::Input { index, reason: "not a finite number".into() });
             }
+        }
+        let mut hull = Vec::new();
+        if let Some(space) = &self.features {
+            let (mut scratch, mut positions, mut angles) = (Vec::new(), Vec::new(), Vec::new());
+            let mut start = 0;
+            while start < batch.len() {
+                let same = batch[start..].iter().take_while(|(p, _)| *p == batch[start].0).count();
+                angles.clear();
+                angles.extend(batch[start..start + same].iter().map(|(_, a)| *a));
+                space.features_into(batch[start].0, &angles, &mut scratch, &mut positions, &mut hull);
+                start += same;
+            }
+        }
+        let mut data = Vec::with_capacity(batch.len() * self.inputs());
+        for (index, (params, aoa)) in batch.iter().enumerate() {
             data.extend(params.iter().map(|&p| p as f32));
             data.push(*aoa as f32);
+            if self.features.is_some() {
+                let f: [f64; FEATURES] =
+                    hull[index].ok_or_else(|| SurrogateError::Input { index, reason: "the hull has no volume".into() })?;
+                data.extend(f.iter().map(|&v| v as f32));
+            }
         }
         Ok(data)
     }
 
-    fn input_tensor(batch: &[(&[f64], f64)]) -> Result<Tensor, SurrogateError> {
-        Ok(Tensor::from_vec(Self::input_rows(batch)?, (batch.len(), INPUTS), &Device::Cpu)?)
+    fn input_tensor(&self, batch: &[(&[f64], f64)]) -> Result<Tensor, SurrogateError> {
+        Ok(Tensor::from_vec(self.input_rows(batch)?, (batch.len(), self.inputs()), &Device::Cpu)?)
     }
 
     /// The optimiser's objective, a cautious L/D for prediction `p` with lift wanted in
@@ -375,7 +426,7 @@ impl Surrogate {
         if batch.is_empty() {
             return Ok(Vec::new());
         }
-        let x = Self::input_rows(batch)?;
+        let x = self.input_rows(batch)?;
         let rows = batch.len();
         let outs = self.fused.run(&x, rows);
         Ok(summarise(self.meta.members, rows, |m, i, k| self.coefficient(k, outs[(m * rows + i) * 3 + k] as f64)))
@@ -388,7 +439,7 @@ impl Surrogate {
         if batch.is_empty() {
             return Ok(Vec::new());
         }
-        let x = Self::input_tensor(batch)?;
+        let x = self.input_tensor(batch)?;
         let outs: Vec<Vec<Vec<f32>>> = self.forward(&x)?.iter().map(|t| t.to_vec2::<f32>()).collect::<Result<_, _>>()?;
         Ok(summarise(outs.len(), batch.len(), |m, i, k| outs[m][i][k] as f64))
     }
@@ -417,7 +468,11 @@ impl Surrogate {
     /// The gradient of L/D of the ensemble means (`cautious` None) or of the cautious L/D
     /// (`cautious` = (caution, sign)).
     fn gradient(&self, params: &[f64], aoa_deg: f64, cautious: Option<(f64, f64)>) -> Result<(f64, Vec<f64>, f64), SurrogateError> {
-        let x = Var::from_tensor(&Self::input_tensor(&[(params, aoa_deg)])?)?;
+        if self.features.is_some() {
+            // The features are no candle ops, so autodiff would miss their share of the slope.
+            return Err(SurrogateError::Metadata("the gradient of a model with hull features is not available".into()));
+        }
+        let x = Var::from_tensor(&self.input_tensor(&[(params, aoa_deg)])?)?;
         let outs = self.forward(x.as_tensor())?;
         // (members, 3) -> the means, (1, 3).
         let stacked = Tensor::cat(&outs, 0)?;
@@ -512,10 +567,10 @@ mod tests {
         let rows = 300;
         let batch: Vec<(&[f64], f64)> =
             (0..rows).map(|i| (library.shapes[i % library.shapes.len()].params.as_slice(), -30.0 + (i % 61) as f64)).collect();
-        let x = Surrogate::input_rows(&batch).unwrap();
+        let x = s.input_rows(&batch).unwrap();
         let fused = s.fused.run(&x, rows);
         let candle: Vec<f64> = {
-            let outs = s.network(&Surrogate::input_tensor(&batch).unwrap()).unwrap();
+            let outs = s.network(&s.input_tensor(&batch).unwrap()).unwrap();
             let mut v = vec![0f64; s.members.len() * rows * 3];
             for (m, o) in outs.iter().enumerate() {
                 for (r, row) in o.to_vec2::<f32>().unwrap().iter().enumerate() {

@@ -14,8 +14,8 @@ use candle_nn::{AdamW, BatchNorm, Optimizer as _, ParamsAdamW};
 use rand::{seq::SliceRandom as _, Rng as _, SeedableRng as _};
 use rand_chacha::ChaCha8Rng;
 
-use crate::{fnv1a, fnv64, tensor_name, Metadata, Surrogate, SurrogateError, FORMAT, INPUTS, OUTPUTS};
-use glidewright_hull::{LAYOUT_VERSION, PARAMS};
+use crate::{fnv1a, fnv64, tensor_name, Metadata, Surrogate, SurrogateError, FORMAT, OUTPUTS};
+use glidewright_hull::{FeatureSpace, FEATURE_NAMES, LAYOUT_VERSION, PARAMS};
 
 /// One training example: a CFD row.
 #[derive(Clone, Debug, PartialEq)]
@@ -66,9 +66,13 @@ pub struct TrainOptions {
     /// where the data is thin and the ensemble's spread says so. Off: every member sees every
     /// row and they differ only in initialisation and batch order.
     pub resample_shapes: bool,
-    /// Share of the shapes held out.
-    pub test_fraction: f64,
-    /// Seed of the split, the initialisation and the batches.
+    /// Give the network the hull's shape features ([`glidewright_hull::FeatureSpace`], as the
+    /// loaded model computes them) beside the design vector and the angle.
+    pub hull_features: bool,
+    /// Adam's decoupled weight decay (AdamW; 0: plain Adam, the paper's).
+    pub weight_decay: f64,
+    /// Seed of the folds, the initialisation and the batches (not of the lockbox, which is
+    /// fixed: [`lockbox_shapes`]).
     pub seed: u64,
 }
 
@@ -87,7 +91,8 @@ impl TrainOptions {
             schedule: Schedule::Constant,
             log_cd: false,
             resample_shapes: false,
-            test_fraction: 0.2,
+            hull_features: false,
+            weight_decay: 0.0,
             seed: 1,
         }
     }
@@ -129,27 +134,38 @@ fn bootstrap_rows(trainset: &[&Sample], seed: u64, member: usize) -> Vec<u32> {
     rows
 }
 
-/// Salt of the split's hash, so the split does not follow the weights' seed stream.
+/// Salt of the folds' hash, so the folds do not follow the weights' seed stream.
 const SPLIT_SALT: u64 = 0x5EED_0001;
 
-/// Held-out shapes: those whose hash (of the seed and the id) falls in the lowest
-/// `fraction` of its range, at least one when there are two or more; base shapes never.
+/// The lockbox's own seed of [`shape_key`]: no training seed, so its shapes are the same
+/// whatever `--seed` a study or a model uses.
+const LOCKBOX_SEED: u64 = 0x10C4_B0C5_0000_0001;
+
+/// Share of the non-base shapes in the lockbox: 15 % puts ~50 of today's ~320 non-base shapes
+/// there (the issue's floor is 40), and leaves the rest to train and cross-validate on.
+pub const LOCKBOX_FRACTION: f64 = 0.15;
+
+/// The lockbox: the non-base shapes whose key under a fixed seed falls in the lowest
+/// [`LOCKBOX_FRACTION`] of its range, never trained on, never used to choose a recipe (the
+/// cross-validation leaves them out too), scored once per shipped model.
 ///
-/// A shape's side depends on nothing but its id and the seed, so it stays put as the data set
-/// grows and successive reports measure on the same shapes plus new ones. (A seeded shuffle
-/// of all ids did not: with 18 more rows, 13 of the 19 held-out shapes had been training
-/// shapes the retrain before, and the held-out boxfish base shape, predicted at L/D 118
-/// against 1.2, made half the report's L/D error.)
-pub fn split_shapes(samples: &[Sample], fraction: f64, seed: u64) -> BTreeSet<String> {
-    let ids: BTreeSet<&str> = samples.iter().filter(|s| !s.base).map(|s| s.shape_id.as_str()).collect();
-    let key = |id: &str| shape_key(id, seed);
-    let mut held: BTreeSet<String> = ids.iter().filter(|id| key(id) < fraction).map(|id| id.to_string()).collect();
-    if held.is_empty() && ids.len() > 1 {
-        if let Some(first) = ids.iter().min_by(|a, b| key(a).total_cmp(&key(b))) {
-            held.insert(first.to_string());
-        }
-    }
-    held
+/// A shape's side depends on nothing but its id, so it stays put as the data set grows and new
+/// shapes join the lockbox in the same share. (A seeded shuffle of all ids did not: with 18
+/// more rows, 13 of 19 held-out shapes had been training shapes the retrain before.) Base
+/// shapes never: they are the corners of the space every design blends, and held out they
+/// would measure extrapolation outside it.
+pub fn lockbox_shapes(samples: &[Sample]) -> BTreeSet<String> {
+    samples
+        .iter()
+        .filter(|s| !s.base && shape_key(&s.shape_id, LOCKBOX_SEED) < LOCKBOX_FRACTION)
+        .map(|s| s.shape_id.clone())
+        .collect()
+}
+
+/// The samples outside the lockbox: everything a model trains on and a recipe is chosen on.
+pub fn outside_lockbox(samples: &[Sample]) -> Vec<Sample> {
+    let lockbox = lockbox_shapes(samples);
+    samples.iter().filter(|s| !lockbox.contains(&s.shape_id)).cloned().collect()
 }
 
 /// A shape's place in [0, 1) for the split: a hash of the seed and its id alone.
@@ -166,9 +182,9 @@ fn shape_key(id: &str, seed: u64) -> f64 {
     h as f64 / 2f64.powi(64)
 }
 
-/// The cross-validation folds: fold `f` holds the non-base shapes whose key lies in
-/// [f / folds, (f + 1) / folds), so fold 0 is the held-out split of `split_shapes` at fraction
-/// 1 / folds. Empty folds are left out.
+/// The cross-validation folds of `samples` (callers pass [`outside_lockbox`]'s): fold `f`
+/// holds the non-base shapes whose key under `seed` lies in [f / folds, (f + 1) / folds).
+/// Empty folds are left out.
 pub fn fold_shapes(samples: &[Sample], folds: usize, seed: u64) -> Vec<BTreeSet<String>> {
     let mut out = vec![BTreeSet::new(); folds];
     for s in samples.iter().filter(|s| !s.base) {
@@ -179,8 +195,28 @@ pub fn fold_shapes(samples: &[Sample], folds: usize, seed: u64) -> Vec<BTreeSet<
     out
 }
 
-fn features(s: &Sample) -> Vec<f64> {
+/// The design vector and the angle of `s`.
+fn inputs(s: &Sample) -> Vec<f64> {
     s.params.iter().copied().chain([s.aoa_deg]).collect()
+}
+
+/// The network's input rows: [`inputs`], and the hull's features after them if `hull` is on,
+/// measured as [`Surrogate::predict`] measures them.
+fn input_table(rows: &[&Sample], hull: bool) -> Result<Vec<Vec<f64>>, SurrogateError> {
+    let space = hull.then(FeatureSpace::default);
+    let (mut scratch, mut positions, mut f) = (Vec::new(), Vec::new(), Vec::new());
+    rows.iter()
+        .map(|s| {
+            let mut x = inputs(s);
+            if let Some(space) = &space {
+                f.clear();
+                space.features_into(&s.params, &[s.aoa_deg], &mut scratch, &mut positions, &mut f);
+                let values = f[0].ok_or_else(|| SurrogateError::Metadata(format!("{}: the hull has no volume", s.shape_id)))?;
+                x.extend(values);
+            }
+            Ok(x)
+        })
+        .collect()
 }
 
 /// Column means and spreads (a constant column gets spread 1).
@@ -280,7 +316,7 @@ pub struct Curve {
 }
 
 /// Accuracy on held-out rows.
-#[derive(Clone, Debug, Default, PartialEq)]
+#[derive(Clone, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Scores {
     /// R^2 of Cd, Cl, Cm.
     pub r2: [f64; 3],
@@ -348,14 +384,14 @@ pub struct Ridge {
 
 impl Ridge {
     fn row(&self, s: &Sample) -> Vec<f64> {
-        let x: Vec<f64> = features(s).iter().zip(&self.mean).zip(&self.std).map(|((v, m), d)| (v - m) / d).collect();
+        let x: Vec<f64> = inputs(s).iter().zip(&self.mean).zip(&self.std).map(|((v, m), d)| (v - m) / d).collect();
         let a = x[PARAMS];
         x.into_iter().chain([a * a, a * a * a, 1.0]).collect()
     }
 
     /// Fits on `train`.
     pub fn fit(train: &[&Sample]) -> Ridge {
-        let (mean, std) = column_stats(&train.iter().map(|s| features(s)).collect::<Vec<_>>());
+        let (mean, std) = column_stats(&train.iter().map(|s| inputs(s)).collect::<Vec<_>>());
         let mut r = Ridge { mean, std, coef: Vec::new() };
         let rows: Vec<Vec<f64>> = train.iter().map(|s| r.row(s)).collect();
         let k = rows.first().map_or(0, |x| x.len());
@@ -392,6 +428,94 @@ impl Ridge {
     }
 }
 
+/// A Gaussian process per output (ln Cd, Cl, Cm), the other model family the recipe study
+/// sets beside the network: a squared-exponential kernel with one length over the normalised
+/// design vector and its own over the angle, plus noise, each output's three chosen on a grid
+/// by the log marginal likelihood of the training rows (the grid, not gradient steps on 98
+/// ARD lengths: scikit-learn's ARD fit did not finish one fold in 15 minutes here).
+pub struct Gp {
+    mean: Vec<f64>,
+    std: Vec<f64>,
+    train: Vec<Vec<f64>>,
+    /// Per output: (length over the design, length over the angle, output mean and spread,
+    /// the kernel's weights of the training rows).
+    outputs: Vec<(f64, f64, f64, f64, Vec<f64>)>,
+}
+
+impl Gp {
+    fn kernel(a: &[f64], b: &[f64], length: f64, aoa_length: f64) -> f64 {
+        let d: f64 = a[..PARAMS].iter().zip(&b[..PARAMS]).map(|(x, y)| (x - y).powi(2)).sum();
+        (-0.5 * d / (length * length) - 0.5 * (a[PARAMS] - b[PARAMS]).powi(2) / (aoa_length * aoa_length)).exp()
+    }
+
+    /// Fits on `train` (learning ln Cd, as the network does by default).
+    pub fn fit(train: &[&Sample]) -> Gp {
+        let (mean, std) = column_stats(&train.iter().map(|s| inputs(s)).collect::<Vec<_>>());
+        let rows: Vec<Vec<f64>> = train.iter().map(|s| inputs(s).iter().zip(&mean).zip(&std).map(|((v, m), d)| (v - m) / d).collect()).collect();
+        let n = rows.len();
+        // Squared distances over the design and over the angle, once for every grid point.
+        let design = nalgebra::DMatrix::from_fn(n, n, |i, j| rows[i][..PARAMS].iter().zip(&rows[j][..PARAMS]).map(|(x, y)| (x - y).powi(2)).sum::<f64>());
+        let angle = nalgebra::DMatrix::from_fn(n, n, |i, j| (rows[i][PARAMS] - rows[j][PARAMS]).powi(2));
+        let mut outputs = Vec::new();
+        for k in 0..3 {
+            let y: Vec<f64> = train.iter().map(|s| if k == 0 { s.target[0].ln() } else { s.target[k] }).collect();
+            let (y_mean, y_std) = column_stats(&y.iter().map(|v| vec![*v]).collect::<Vec<_>>());
+            let y = nalgebra::DVector::from_iterator(n, y.iter().map(|v| (v - y_mean[0]) / y_std[0]));
+            let mut best: Option<(f64, f64, f64, Vec<f64>)> = None;
+            for length in [4.0, 6.0, 9.0, 13.0] {
+                for aoa_length in [0.25, 0.5, 1.0] {
+                    let kernel = nalgebra::DMatrix::from_fn(n, n, |i, j| {
+                        (-0.5 * design[(i, j)] / (length * length) - 0.5 * angle[(i, j)] / (aoa_length * aoa_length)).exp()
+                    });
+                    for noise in [1e-4, 1e-3, 1e-2] {
+                        let Some(chol) = (&kernel + nalgebra::DMatrix::identity(n, n) * noise).cholesky() else { continue };
+                        let alpha = chol.solve(&y);
+                        let log_det: f64 = chol.l_dirty().diagonal().iter().map(|d| 2.0 * d.ln()).sum();
+                        let evidence = -0.5 * y.dot(&alpha) - 0.5 * log_det;
+                        if best.as_ref().is_none_or(|b| evidence > b.0) {
+                            best = Some((evidence, length, aoa_length, alpha.iter().copied().collect()));
+                        }
+                    }
+                }
+            }
+            let (_, length, aoa_length, alpha) = best.unwrap_or((0.0, 1.0, 1.0, vec![0.0; n]));
+            outputs.push((length, aoa_length, y_mean[0], y_std[0], alpha));
+        }
+        Gp { mean, std, train: rows, outputs }
+    }
+
+    /// Predicts one row.
+    pub fn predict(&self, s: &Sample) -> [f64; 3] {
+        let x: Vec<f64> = inputs(s).iter().zip(&self.mean).zip(&self.std).map(|((v, m), d)| (v - m) / d).collect();
+        let mut out = [0.0; 3];
+        for (k, (length, aoa_length, y_mean, y_std, alpha)) in self.outputs.iter().enumerate() {
+            let z: f64 = self.train.iter().zip(alpha).map(|(t, a)| a * Gp::kernel(&x, t, *length, *aoa_length)).sum();
+            let v = z * y_std + y_mean;
+            out[k] = if k == 0 { v.exp() } else { v };
+        }
+        out
+    }
+}
+
+/// Pooled scores of a model fitted per fold of [`fold_shapes`] over the samples outside the
+/// lockbox (`fit_predict(train, test)` gives the test rows' predictions): the cross-validation
+/// of [`cross_validate`] for a model that is not the network.
+pub fn cross_validate_with(
+    samples: &[Sample],
+    folds: usize,
+    seed: u64,
+    mut fit_predict: impl FnMut(&[&Sample], &[&Sample]) -> Vec<[f64; 3]>,
+) -> Scores {
+    let pool = outside_lockbox(samples);
+    let (mut rows, mut predicted) = (Vec::new(), Vec::new());
+    for test_shapes in fold_shapes(&pool, folds, seed) {
+        let (test, train): (Vec<&Sample>, Vec<&Sample>) = pool.iter().partition(|s| test_shapes.contains(&s.shape_id));
+        predicted.extend(fit_predict(&train, &test));
+        rows.extend(test);
+    }
+    score(&rows, &predicted)
+}
+
 /// A trained ensemble: the two files and what training saw.
 pub struct Trained {
     /// `surrogate.json`.
@@ -412,9 +536,10 @@ pub struct Trained {
     pub seconds: f64,
 }
 
-/// Trains the ensemble on `samples` (rows of a data set whose hash is `dataset_hash`).
+/// Trains the ensemble on every sample outside the lockbox (rows of a data set whose hash is
+/// `dataset_hash`) and scores it on the lockbox ([`lockbox_shapes`]).
 pub fn train(samples: &[Sample], o: &TrainOptions, dataset_hash: &str) -> Result<Trained, SurrogateError> {
-    train_holding_out(samples, o, split_shapes(samples, o.test_fraction, o.seed), dataset_hash)
+    train_holding_out(samples, o, lockbox_shapes(samples), dataset_hash)
 }
 
 /// Trains on every shape but `test_shapes`, and scores on those.
@@ -436,7 +561,7 @@ fn train_holding_out(
     if trainset.len() < o.batch.min(8) || test.is_empty() {
         return bad(format!("{} training and {} held-out rows are too few", trainset.len(), test.len()));
     }
-    let x_rows: Vec<Vec<f64>> = trainset.iter().map(|s| features(s)).collect();
+    let x_rows = input_table(&trainset, o.hull_features)?;
     if o.log_cd && samples.iter().any(|s| s.target[0].is_nan() || s.target[0] <= 0.0) {
         return bad("ln Cd needs every Cd positive".into());
     }
@@ -449,9 +574,9 @@ fn train_holding_out(
     let (y_mean, y_std) = column_stats(&y_rows);
     let x_train = to_tensor(&x_rows, &x_mean, &x_std)?;
     let y_train = to_tensor(&y_rows, &y_mean, &y_std)?;
-    let x_test = to_tensor(&test.iter().map(|s| features(s)).collect::<Vec<_>>(), &x_mean, &x_std)?;
+    let x_test = to_tensor(&input_table(&test, o.hull_features)?, &x_mean, &x_std)?;
     let y_test = to_tensor(&test.iter().map(|s| learned(s)).collect::<Vec<_>>(), &y_mean, &y_std)?;
-    let widths: Vec<usize> = std::iter::once(INPUTS).chain(o.hidden.iter().copied()).chain([OUTPUTS.len()]).collect();
+    let widths: Vec<usize> = std::iter::once(x_mean.len()).chain(o.hidden.iter().copied()).chain([OUTPUTS.len()]).collect();
     let mse = |net: &Net, x: &Tensor, y: &Tensor| -> candle_core::Result<f64> {
         net.forward(x, false)?.sub(y)?.sqr()?.mean_all()?.to_scalar::<f32>().map(f64::from)
     };
@@ -461,7 +586,7 @@ fn train_holding_out(
     for member in 0..o.members {
         let mut rng = ChaCha8Rng::seed_from_u64(o.seed.wrapping_mul(1000).wrapping_add(member as u64));
         let net = Net::new(&widths, &mut rng)?;
-        let mut opt = AdamW::new(net.vars(), ParamsAdamW { lr: o.lr, weight_decay: 0.0, ..ParamsAdamW::default() })?;
+        let mut opt = AdamW::new(net.vars(), ParamsAdamW { lr: o.lr, weight_decay: o.weight_decay, ..ParamsAdamW::default() })?;
         let mut order: Vec<u32> = match o.resample_shapes {
             false => (0..trainset.len() as u32).collect(),
             true => bootstrap_rows(&trainset, o.seed, member),
@@ -503,6 +628,7 @@ fn train_holding_out(
         output_min: (0..OUTPUTS.len()).map(|k| trainset.iter().map(|s| s.target[k]).fold(f64::INFINITY, f64::min)).collect(),
         output_max: (0..OUTPUTS.len()).map(|k| trainset.iter().map(|s| s.target[k]).fold(f64::NEG_INFINITY, f64::max)).collect(),
         output_log: vec![o.log_cd, false, false],
+        input_features: if o.hull_features { FEATURE_NAMES.iter().map(|n| n.to_string()).collect() } else { Vec::new() },
         output_mean: y_mean,
         output_std: y_std,
         training: serde_json::Value::Null,
@@ -526,9 +652,9 @@ fn train_holding_out(
     meta.training = serde_json::json!({
         "optimizer": "Adam", "lr": o.lr, "batch": o.batch, "epochs": o.epochs, "warmup_epochs": o.warmup,
         "schedule": format!("{:?}", o.schedule), "loss": if o.log_cd { "MSE on normalised ln Cd, Cl, Cm" } else { "MSE on normalised Cd, Cl, Cm" }, "seed": o.seed,
-        "test_fraction": o.test_fraction, "dataset_fnv64": dataset_hash,
+        "weight_decay": o.weight_decay, "held_out": "the lockbox (test_shapes)", "dataset_fnv64": dataset_hash,
         "train_rows": trainset.len(), "test_rows": test.len(), "seconds": seconds,
-        "held_out": {"r2_cd": net_scores.r2[0], "r2_cl": net_scores.r2[1], "r2_cm": net_scores.r2[2], "ld_error": net_scores.ld_error},
+        "lockbox": {"r2_cd": net_scores.r2[0], "r2_cl": net_scores.r2[1], "r2_cm": net_scores.r2[2], "ld_error": net_scores.ld_error},
     });
     if o.resample_shapes {
         // Only when on, so models trained before the option existed rebuild byte for byte.
@@ -555,73 +681,68 @@ pub struct CrossValidation {
     pub rows: usize,
     /// Shapes scored.
     pub shapes: usize,
+    /// Every shape some fold trained on (the lockbox is never among them).
+    pub trained_on: BTreeSet<String>,
     /// Scores of the pooled held-out predictions, as in [`Trained::scores`].
     pub scores: Vec<(String, Scores)>,
     /// Wall time of all folds (s).
     pub seconds: f64,
 }
 
-/// Trains once per fold of [`fold_shapes`], each time holding that fold's shapes out, and
-/// scores all held-out predictions together. With ~15 held-out shapes a single split's R^2
-/// swings by tenths as one bluff shape moves in or out; pooled over every shape it does not.
-///
-/// `trained`, a model [`train`] made from the same samples and options, stands in for the fold
-/// that holds out its split (fold 0 at the default 5 folds and 0.2 test fraction): training is
-/// deterministic, so that fold would train the same ensemble again.
-pub fn cross_validate(
-    samples: &[Sample],
-    o: &TrainOptions,
-    folds: usize,
-    trained: Option<&Trained>,
-) -> Result<CrossValidation, SurrogateError> {
+/// Trains once per fold of [`fold_shapes`] over the samples outside the lockbox, each time
+/// holding that fold's shapes out, and scores all held-out predictions together. With ~15
+/// held-out shapes a single split's R^2 swings by tenths as one bluff shape moves in or out;
+/// pooled over every shape it does not. The lockbox takes no part: no recipe is chosen on it.
+pub fn cross_validate(samples: &[Sample], o: &TrainOptions, folds: usize) -> Result<CrossValidation, SurrogateError> {
     if folds < 2 {
         return Err(SurrogateError::Metadata("cross-validation needs at least 2 folds".into()));
     }
     let start = std::time::Instant::now();
-    let splits = fold_shapes(samples, folds, o.seed);
+    let pool = outside_lockbox(samples);
+    let splits = fold_shapes(&pool, folds, o.seed);
     let shapes = splits.iter().map(|f| f.len()).sum();
     let mut rows: Vec<Sample> = Vec::new();
     let mut predictions: Vec<Vec<[f64; 3]>> = Vec::new();
     let mut names: Vec<String> = Vec::new();
+    let mut trained_on = BTreeSet::new();
     for test_shapes in splits {
-        let (held_out, scores) = match trained {
-            Some(t) if t.test_shapes == test_shapes => (t.held_out.clone(), t.scores.clone()),
-            _ => {
-                let t = train_holding_out(samples, o, test_shapes, "")?;
-                (t.held_out, t.scores)
-            }
-        };
-        rows.extend(held_out.0);
-        predictions.resize(held_out.1.len(), Vec::new());
-        for (all, fold) in predictions.iter_mut().zip(held_out.1) {
+        trained_on.extend(pool.iter().filter(|s| !test_shapes.contains(&s.shape_id)).map(|s| s.shape_id.clone()));
+        let t = train_holding_out(&pool, o, test_shapes, "")?;
+        rows.extend(t.held_out.0);
+        predictions.resize(t.held_out.1.len(), Vec::new());
+        for (all, fold) in predictions.iter_mut().zip(t.held_out.1) {
             all.extend(fold);
         }
-        names = scores.into_iter().map(|(n, _)| n).collect();
+        names = t.scores.into_iter().map(|(n, _)| n).collect();
     }
     let refs: Vec<&Sample> = rows.iter().collect();
     Ok(CrossValidation {
         folds,
         rows: rows.len(),
         shapes,
+        trained_on,
         scores: names.into_iter().zip(&predictions).map(|(n, p)| (n, score(&refs, p))).collect(),
         seconds: start.elapsed().as_secs_f64(),
     })
 }
 
-/// `models/surrogate-report.md`; `cv`, if given, adds the cross-validated figures.
+/// `models/surrogate-report.md`; `cv`, if given, adds the cross-validated figures, the ones a
+/// recipe is chosen on; the lockbox's come after them.
 pub fn report(t: &Trained, o: &TrainOptions, dataset_rows: usize, command: &str, cv: Option<&CrossValidation>) -> String {
     let mut s = format!(
-        "# Surrogate report\n\nGenerated by `{command}` from `models/dataset/cfd.csv` ({dataset_rows} rows). Held out: {} \
-         shapes ({} rows), never seen in training; trained on {} rows. Ensemble of {} members{}, hidden {:?}, tanh, batch \
-         norm folded; Adam lr {}, batch {}, {} warm-up epochs, {} epochs, {:?} schedule, seed {}; the network learns {}. \
-         Training time: {:.1} s on this machine.\n\n## Held-out accuracy\n\n",
+        "# Surrogate report\n\nGenerated by `{command}` from `models/dataset/cfd.csv` ({dataset_rows} rows; the \
+         converged ones train). Trained on {} rows, every converged row outside the lockbox; the lockbox ({} shapes, {} \
+         rows, chosen once by a hash of the shape id) is never trained on nor used to choose a recipe. Ensemble of {} \
+         members{}, hidden {:?}, tanh, batch norm folded; Adam lr {}, weight decay {}, batch {}, {} warm-up epochs, {} \
+         epochs, {:?} schedule, seed {}; the network learns {}. Training time: {:.1} s on this machine.\n",
+        t.rows.0,
         t.test_shapes.len(),
         t.rows.1,
-        t.rows.0,
         o.members,
         if o.resample_shapes { " (each on its own bootstrap draw of the non-base shapes)" } else { "" },
         o.hidden,
         o.lr,
+        o.weight_decay,
         o.batch,
         o.warmup,
         o.epochs,
@@ -630,17 +751,18 @@ pub fn report(t: &Trained, o: &TrainOptions, dataset_rows: usize, command: &str,
         if o.log_cd { "ln Cd, Cl and Cm" } else { "Cd, Cl and Cm" },
         t.seconds
     );
-    scores_tables(&mut s, &t.scores, "held-out rows", "L/D error per angle");
     if let Some(cv) = cv {
         let _ = writeln!(
             s,
-            "\n## Cross-validated accuracy\n\n{} folds by shape with the same settings: each non-base shape is held out \
-             once, and the figures pool the {} held-out rows of all {} such shapes ({:.0} s). A single split holds out too \
-             few shapes to measure on; these are the figures to compare.\n",
+            "\n## Cross-validated accuracy\n\n{} folds by shape over the shapes outside the lockbox, with the same \
+             settings: each non-base shape is held out once, and the figures pool the {} held-out rows of all {} such \
+             shapes ({:.0} s). These are the figures recipes are compared on.\n",
             cv.folds, cv.rows, cv.shapes, cv.seconds
         );
         scores_tables(&mut s, &cv.scores, "rows of all folds", "Cross-validated L/D error per angle");
     }
+    let _ = writeln!(s, "\n## Lockbox accuracy (the shipped model)\n");
+    scores_tables(&mut s, &t.scores, "lockbox rows", "Lockbox L/D error per angle");
     let _ = writeln!(s, "\n## Learning curve (member 0, MSE of the normalised outputs it learns)\n\n| epoch | train | held out |\n|---|---|---|");
     let n = t.curve.train.len();
     for e in (0..n).filter(|e| e % 10 == 9 || *e == 0 || *e + 1 == n) {

@@ -136,12 +136,12 @@ fn bad_files_and_inputs_are_refused() {
 }
 
 #[test]
-fn the_split_keeps_each_shape_on_its_side_as_the_data_grows_and_never_holds_out_a_base_shape() {
+fn the_lockbox_keeps_each_shape_on_its_side_as_the_data_grows_and_never_holds_a_base_shape() {
     let sample = |id: String, base| Sample { shape_id: id, params: vec![0.0; PARAMS], aoa_deg: 0.0, target: [0.0; 3], base };
     let small: Vec<Sample> = (0..50).map(|i| sample(format!("m{i}"), false)).chain((0..20).map(|i| sample(format!("base-{i}"), true))).collect();
     let mut big = small.clone();
     big.extend((50..400).map(|i| sample(format!("m{i}"), false)));
-    let (a, b) = (train::split_shapes(&small, 0.2, 1), train::split_shapes(&big, 0.2, 1));
+    let (a, b) = (train::lockbox_shapes(&small), train::lockbox_shapes(&big));
     assert!(!a.is_empty());
     for i in 0..50 {
         let id = format!("m{i}");
@@ -149,30 +149,64 @@ fn the_split_keeps_each_shape_on_its_side_as_the_data_grows_and_never_holds_out_
     }
     assert!(b.iter().all(|id| id.starts_with('m')), "{b:?}");
     let share = b.len() as f64 / 400.0;
-    assert!((0.14..0.26).contains(&share), "{share}");
-    assert_ne!(train::split_shapes(&big, 0.2, 2), b, "the seed picks the split");
+    assert!((train::LOCKBOX_FRACTION - 0.05..train::LOCKBOX_FRACTION + 0.05).contains(&share), "{share}");
+    // The lockbox is no training seed's: the folds move with the seed, the lockbox does not.
+    assert_ne!(train::fold_shapes(&big, 5, 1), train::fold_shapes(&big, 5, 2));
+    assert!(train::outside_lockbox(&big).iter().all(|s| !b.contains(&s.shape_id)));
 }
 
 #[test]
-fn cross_validation_holds_out_every_non_base_shape_exactly_once() {
+fn the_lockbox_is_in_no_training_set_and_cross_validation_holds_out_every_other_shape_once() {
     let mut samples = synthetic();
     for s in samples.iter_mut().filter(|s| s.shape_id.len() == 2) {
         s.base = true; // s0..s9 stand in for base shapes
     }
-    let folds = train::fold_shapes(&samples, 5, 1);
+    let lockbox = train::lockbox_shapes(&samples);
+    assert!(!lockbox.is_empty() && lockbox.iter().all(|id| id.len() > 2), "{lockbox:?}");
+    let pool = train::outside_lockbox(&samples);
+    let folds = train::fold_shapes(&pool, 5, 1);
     assert_eq!(folds.len(), 5);
     let all: Vec<&String> = folds.iter().flatten().collect();
-    assert_eq!(all.len(), 50, "a shape in two folds, or one missing");
-    assert!(all.iter().all(|id| id.len() > 2), "a base shape was held out");
-    assert_eq!(folds[0], train::split_shapes(&samples, 0.2, 1), "fold 0 is the shipped model's split");
-    let o = TrainOptions { epochs: 60, ..options() };
-    let cv = train::cross_validate(&samples, &o, 5, None).unwrap();
-    assert_eq!((cv.shapes, cv.rows), (50, 250));
+    assert_eq!(all.len(), 50 - lockbox.len(), "a shape in two folds, or one missing");
+    assert!(all.iter().all(|id| id.len() > 2 && !lockbox.contains(*id)), "a base or lockbox shape was held out");
+    // Ten shapes fewer train than before the lockbox, so more epochs reach the same bar.
+    let o = TrainOptions { epochs: 150, ..options() };
+    let cv = train::cross_validate(&samples, &o, 5).unwrap();
+    assert_eq!((cv.shapes, cv.rows), (50 - lockbox.len(), 5 * (50 - lockbox.len())));
+    assert!(cv.trained_on.is_disjoint(&lockbox), "a fold trained on the lockbox");
+    assert_eq!(cv.trained_on.len(), 60 - lockbox.len(), "every other shape trains in some fold");
     let network = &cv.scores[0];
     assert_eq!(network.0, "network");
     assert!(network.1.r2[1] > 0.9, "the network did not learn lift: {:?}", network.1);
-    // The shipped split's model stands in for fold 0 and changes no figure.
-    let split = train::train(&samples, &o, "").unwrap();
-    let reused = train::cross_validate(&samples, &o, 5, Some(&split)).unwrap();
-    assert_eq!(reused.scores, cv.scores);
+    // The shipped model trains on everything but the lockbox and is scored on the lockbox.
+    let t = train::train(&samples, &o, "").unwrap();
+    assert_eq!(t.test_shapes, lockbox);
+    assert_eq!(t.rows, (samples.len() - 5 * lockbox.len(), 5 * lockbox.len()));
+    let model = Surrogate::from_bytes(&t.json, &t.safetensors).unwrap();
+    assert_eq!(model.meta.test_shapes, lockbox.iter().cloned().collect::<Vec<_>>());
+}
+
+#[test]
+fn a_model_of_the_hull_features_loads_predicts_and_a_file_without_them_is_refused() {
+    // Hull-shaped designs: the synthetic vectors' small offsets around the rest ellipsoid.
+    let samples = synthetic();
+    let t = train::train(&samples, &TrainOptions { epochs: 30, hull_features: true, ..options() }, "test").unwrap();
+    let model = Surrogate::from_bytes(&t.json, &t.safetensors).unwrap();
+    assert_eq!(model.meta.input_features, glidewright_hull::FEATURE_NAMES);
+    assert_eq!(model.inputs(), glidewright_surrogate::INPUTS + glidewright_hull::FEATURES);
+    // Rows of one design share a deformation; each row's own angle still reaches its features.
+    let p = &samples[0].params;
+    let shared = model.predict(&[(p, 0.0), (p, 10.0), (&samples[5].params, 10.0)]).unwrap();
+    let alone = model.predict(&[(p, 10.0)]).unwrap();
+    assert_eq!(shared[1], alone[0]);
+    assert_ne!(shared[0], shared[1]);
+    // The same weights with the features' names dropped: the inputs no longer add up.
+    let mut meta: serde_json::Value = serde_json::from_str(&t.json).unwrap();
+    meta.as_object_mut().unwrap().remove("input_features");
+    let Err(SurrogateError::Metadata(why)) = Surrogate::from_bytes(&meta.to_string(), &t.safetensors) else { panic!("loaded") };
+    assert!(why.contains("no hull features listed"), "{why}");
+    // Names this build does not compute are refused by name.
+    meta["input_features"] = serde_json::json!(["volume"]);
+    let Err(SurrogateError::Metadata(why)) = Surrogate::from_bytes(&meta.to_string(), &t.safetensors) else { panic!("loaded") };
+    assert!(why.contains("volume"), "{why}");
 }
