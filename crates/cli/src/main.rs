@@ -4,6 +4,7 @@
 //! `glidewright-sim`; CMA-ES comes through `glidewright-design`). Exit code 0 on success, 1 on
 //! any error (printed as one readable chain on stderr), 2 on bad usage (clap).
 
+mod acquire;
 mod cfd;
 mod glider_sim;
 mod link;
@@ -61,6 +62,9 @@ enum Command {
     /// The recipe study: each training choice cross-validated by shape, side by side
     /// (docs/data/recipe.md).
     Recipe(surrogate::RecipeStudyArgs),
+    /// Queue the hulls the surrogate is least sure of (ensemble spread x distance to the data)
+    /// at the front of the data set's manifest.
+    Acquire(acquire::AcquireArgs),
     /// Surrogate predictions: JSON lines {"params": [...], "aoa_deg": x} on stdin, one JSON line
     /// each on stdout.
     Eval {
@@ -112,6 +116,7 @@ fn main() {
         Command::Serve { dir, models, port } => serve::serve(&dir, &models, port),
         Command::Train(args) => surrogate::train(&args).map(|report| print!("{report}")),
         Command::Recipe(args) => surrogate::recipe_study(&args).map(|table| print!("{table}")),
+        Command::Acquire(args) => acquire::run(&args),
         Command::Eval { model } => surrogate::eval(&model),
         Command::Simulate(args) => simulate::run(&args),
         Command::GliderSim(args) => glider_sim::run(&args),

@@ -205,7 +205,7 @@ fn propose(a: &RefineArgs, round: usize) -> Result<usize> {
 
 /// Writes `path` through a temporary file and a rename, so that a stop midway leaves the old
 /// file whole.
-fn write_whole(path: &Path, bytes: &[u8]) -> Result<()> {
+pub(crate) fn write_whole(path: &Path, bytes: &[u8]) -> Result<()> {
     let tmp = path.with_extension("tmp");
     std::fs::write(&tmp, bytes).with_context(|| format!("writing {}", tmp.display()))?;
     std::fs::rename(&tmp, path).with_context(|| format!("writing {}", path.display()))?;

@@ -6,11 +6,13 @@
 //! `glidewright-surrogate`) and its mass properties with the paper's hardware, ready for the
 //! dynamics (`glidewright-dynamics`); and the optimisation of a design over the convex hull
 //! of the base shapes with the internal tube as a constraint (CMA-ES from
-//! `glidewright-optim`, the surrogate as the objective); share links.
+//! `glidewright-optim`, the surrogate as the objective); share links; and where the next CFD
+//! rows teach the surrogate the most (`acquire`).
 //!
 //! **Invariant:** compiles to wasm32; no IO, no threads, no native-only dependencies. Files,
 //! command lines and the DOM stay in the CLI and web crates.
 
+pub mod acquire;
 mod blend;
 mod glider;
 mod optimize;
