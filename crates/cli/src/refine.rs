@@ -94,6 +94,8 @@ fn report(a: &RefineArgs, rounds: &[usize]) -> Result<(String, bool)> {
          (predicted - CFD) / |CFD|; bar: within 10 %. Spread: the ensemble's standard deviation of L/D there; the optimiser scores a design by its L/D with lift and drag each moved `caution` standard deviations of the ensemble against it. Baselines: the data set's base-shape rows at that angle; the fair rivals are the base shapes that hold the tube, as every optimum must (0.8 x 0.11 m).\n",
     );
     let mut latest_done = true;
+    // Verified optima so far: (angle, CFD L/D, predicted L/D, round), for the best per angle.
+    let mut verified: Vec<(f64, f64, f64, usize)> = Vec::new();
     for &round in rounds {
         let designs = round_designs(&a.designs.join(format!("round-{round}")))?;
         let model = designs.first().and_then(|(_, d)| d.extra.get("model")).and_then(|m| m["weights_fnv64"].as_str()).unwrap_or("?");
@@ -107,6 +109,7 @@ fn report(a: &RefineArgs, rounds: &[usize]) -> Result<(String, bool)> {
             "\n## Round {round} (model {model}{caution})\n\n| AoA (deg) | predicted L/D | spread | CFD L/D | error | CFD vs torpedo | CFD vs best base shape | vs best base shape holding the tube |\n|---|---|---|---|---|---|---|---|\n"
         );
         let mut done = true;
+        let mut worse = Vec::new();
         for (_, d) in &designs {
             let aoa = aoa_of(d);
             let predicted = d.extra.get("predicted").and_then(|p| p["ld"].as_f64()).unwrap_or(f64::NAN);
@@ -117,6 +120,12 @@ fn report(a: &RefineArgs, rounds: &[usize]) -> Result<(String, bool)> {
             let cells = match (row, failed) {
                 (Some(r), _) => {
                     let cfd = r.cl / r.cd;
+                    if let Some(best) = best_verified(&verified, aoa).filter(|b| r.converged && b.1 > cfd) {
+                        worse.push(format!("{aoa} deg ({cfd:.2} against {:.2}, round {})", best.1, best.3));
+                    }
+                    if r.converged {
+                        verified.push((aoa, cfd, predicted, round));
+                    }
                     format!(
                         "{cfd:.2}{} | {:+.1} % | {}",
                         if r.converged { "" } else { " (unsettled)" },
@@ -132,9 +141,32 @@ fn report(a: &RefineArgs, rounds: &[usize]) -> Result<(String, bool)> {
             };
             let _ = writeln!(text, "| {aoa} | {predicted:.2} | {spread:.2} | {cells} |");
         }
+        if !worse.is_empty() {
+            let _ = writeln!(text, "\nWorse than the best verified optimum before it at {}: its model is not shipped on this round's strength.", worse.join(", "));
+        }
         latest_done = done;
     }
+    let mut angles: Vec<f64> = verified.iter().map(|v| v.0).collect();
+    angles.sort_by(f64::total_cmp);
+    angles.dedup();
+    if !angles.is_empty() {
+        let _ = write!(
+            text,
+            "\n## The best CFD-verified optimum per angle\n\nThe loop keeps these: a round that comes back lower at an \
+             angle does not replace them.\n\n| AoA (deg) | CFD L/D | predicted L/D | round |\n|---|---|---|---|\n"
+        );
+        for aoa in angles {
+            if let Some((_, cfd, predicted, round)) = best_verified(&verified, aoa) {
+                let _ = writeln!(text, "| {aoa} | {cfd:.2} | {predicted:.2} | {round} |");
+            }
+        }
+    }
     Ok((text, latest_done))
+}
+
+/// The verified optimum with the highest CFD L/D at `aoa`, if any.
+fn best_verified(verified: &[(f64, f64, f64, usize)], aoa: f64) -> Option<(f64, f64, f64, usize)> {
+    verified.iter().filter(|v| (v.0 - aoa).abs() < 1e-9).copied().max_by(|a, b| a.1.total_cmp(&b.1))
 }
 
 /// Proposes round `round`: an optimum per angle under the current model, as design files and
