@@ -170,12 +170,21 @@ pub struct TrainArgs {
     /// retrains a model as it was trained when the set had N rows.
     #[arg(long)]
     pub rows: Option<usize>,
+    /// Retrain only if the data set's converged rows have grown by at least this fraction
+    /// since the model in --out was trained (0.1: by a tenth); otherwise say so and keep it.
+    #[arg(long)]
+    pub if_grown: Option<f64>,
+}
+
+/// Whether a model that saw `had` converged rows is due for retraining on `now` rows.
+fn grown_enough(had: usize, now: usize, fraction: f64) -> bool {
+    had == 0 || now as f64 >= had as f64 * (1.0 + fraction)
 }
 
 impl TrainArgs {
     /// `glidewright train`'s defaults on `data`, into `out`.
     pub fn defaults(data: &Path, out: &Path) -> TrainArgs {
-        TrainArgs { data: data.to_path_buf(), out: out.to_path_buf(), recipe: RecipeArgs::default(), folds: 5, rows: None }
+        TrainArgs { data: data.to_path_buf(), out: out.to_path_buf(), recipe: RecipeArgs::default(), folds: 5, rows: None, if_grown: None }
     }
 }
 
@@ -214,6 +223,22 @@ pub fn samples(data: &Path, rows: Option<usize>) -> Result<(Vec<Sample>, usize, 
 pub fn train(a: &TrainArgs) -> Result<String> {
     let opts = a.recipe.options()?;
     let (samples, rows, hash) = samples(&a.data, a.rows)?;
+    if let Some(fraction) = a.if_grown {
+        if !(fraction.is_finite() && fraction >= 0.0) {
+            bail!("--if-grown must be a fraction >= 0, not {fraction}");
+        }
+        let had = load(&a.out).map(|m| m.meta.dataset_rows).unwrap_or(0);
+        if !grown_enough(had, samples.len(), fraction) {
+            return Ok(format!(
+                "the model in {} saw {had} converged rows; the data set has {} (+{:.1} %), under the +{:.0} % that calls \
+                 for retraining: kept\n",
+                a.out.display(),
+                samples.len(),
+                100.0 * (samples.len() as f64 / had as f64 - 1.0),
+                100.0 * fraction
+            ));
+        }
+    }
     eprintln!("training on the {} settled rows outside the lockbox, of {rows} ...", train::outside_lockbox(&samples).len());
     let t = train::train(&samples, &opts, &hash)?;
     std::fs::create_dir_all(&a.out)?;
@@ -352,4 +377,17 @@ pub fn eval(model: &Path) -> Result<()> {
         out.flush()?;
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_model_is_due_once_the_data_grew_by_the_fraction() {
+        assert!(!grown_enough(1000, 1099, 0.1));
+        assert!(grown_enough(1000, 1100, 0.1));
+        assert!(grown_enough(0, 10, 0.1), "a model from before the count is always due");
+        assert!(RecipeArgs::default().options().unwrap() == TrainOptions { schedule: Schedule::Cosine, log_cd: true, ..TrainOptions::paper() });
+    }
 }

@@ -98,6 +98,10 @@ pub struct Metadata {
     /// in [`glidewright_hull::FeatureSpace`]), or none. Empty in files from before them.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub input_features: Vec<String>,
+    /// Converged data-set rows the model saw, its lockbox's included (0 in files from before
+    /// it): `glidewright train --if-grown` retrains once the data set outgrows this.
+    #[serde(default)]
+    pub dataset_rows: usize,
     /// Training settings, data-set hash, held-out shapes and metrics (free-form, from `train`).
     pub training: serde_json::Value,
     /// Shape ids held out of training (the test split).

@@ -628,6 +628,7 @@ fn train_holding_out(
         output_min: (0..OUTPUTS.len()).map(|k| trainset.iter().map(|s| s.target[k]).fold(f64::INFINITY, f64::min)).collect(),
         output_max: (0..OUTPUTS.len()).map(|k| trainset.iter().map(|s| s.target[k]).fold(f64::NEG_INFINITY, f64::max)).collect(),
         output_log: vec![o.log_cd, false, false],
+        dataset_rows: samples.len(),
         input_features: if o.hull_features { FEATURE_NAMES.iter().map(|n| n.to_string()).collect() } else { Vec::new() },
         output_mean: y_mean,
         output_std: y_std,
