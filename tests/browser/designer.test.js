@@ -446,6 +446,32 @@ test('both wasm builds agree with native to 1e-6, and their speed', async () => 
   assert.equal(result.loaded, 'relaxed');
 });
 
+test('the hull features a model may take come out the same in wasm as natively', async () => {
+  const bin = process.env.GLIDEWRIGHT_BIN || join(root, 'target', 'release', 'glidewright');
+  const shapes = JSON.parse(spawnSync(bin, ['shapes', 'list', '--json'], { encoding: 'utf8' }).stdout);
+  const inputs = shapes.flatMap((s) => [-20, 0, 7.5].map((aoa_deg) => ({ params: s.params, aoa_deg })));
+  const native = spawnSync(bin, ['eval', '--hull-features', '--model', join(root, 'models')], { input: inputs.map((i) => JSON.stringify(i)).join('\n'), encoding: 'utf8' })
+    .stdout.trim().split('\n').map((l) => JSON.parse(l).hull_features);
+  const wasm = await page.evaluate(async (inputs) => {
+    const { wasmUrl } = await import('./simd.js');
+    const glue = await import('./pkg/glidewright_web.js?build=features');
+    await glue.default({ module_or_path: wasmUrl(window.glidewrightWasmBuild || 'relaxed') });
+    return JSON.parse(glue.hull_features_json(JSON.stringify(inputs)));
+  }, inputs);
+  assert.equal(wasm.length, inputs.length);
+  let worst = 0;
+  for (let i = 0; i < inputs.length; i++) {
+    assert.equal(wasm[i].length, native[i].length, `row ${i}`);
+    for (let k = 0; k < native[i].length; k++) {
+      worst = Math.max(worst, Math.abs(wasm[i][k] - native[i][k]) / Math.max(1, Math.abs(native[i][k])));
+    }
+  }
+  // The same f32 deformation and f64 sums on both sides.
+  assert.ok(worst < 1e-9, `hull features differ by ${worst}`);
+  // And every base shape has them all, finite.
+  assert.ok(native.every((f) => f.every(Number.isFinite)));
+});
+
 test('with ?simd=simd128 the page runs the simd128 build', async () => {
   const other = await browser.newPage();
   other.on('pageerror', (e) => consoleErrors.push(String(e)));

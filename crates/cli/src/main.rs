@@ -71,6 +71,10 @@ enum Command {
         /// Folder of surrogate.json and surrogate.safetensors.
         #[arg(long, default_value = "models")]
         model: PathBuf,
+        /// Add each line's hull features (`hull_features`, in the order of the hull crate's
+        /// FEATURE_NAMES), as a model with hull features measures them.
+        #[arg(long)]
+        hull_features: bool,
     },
     /// Maximise L/D over the convex hull of the base shapes on the surrogate (CMA-ES).
     Optimize(optimize::OptimizeArgs),
@@ -117,7 +121,7 @@ fn main() {
         Command::Train(args) => surrogate::train(&args).map(|report| print!("{report}")),
         Command::Recipe(args) => surrogate::recipe_study(&args).map(|table| print!("{table}")),
         Command::Acquire(args) => acquire::run(&args),
-        Command::Eval { model } => surrogate::eval(&model),
+        Command::Eval { model, hull_features } => surrogate::eval(&model, hull_features),
         Command::Simulate(args) => simulate::run(&args),
         Command::GliderSim(args) => glider_sim::run(&args),
         Command::Link(args) => link::run(&args),

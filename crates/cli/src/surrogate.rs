@@ -5,7 +5,7 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{bail, Context, Result};
 use glidewright_cfd::dataset;
-use glidewright_hull::ShapeSpace;
+use glidewright_hull::{FeatureSpace, ShapeSpace};
 use glidewright_surrogate::recipe;
 use glidewright_surrogate::train::{self, Sample, Schedule, TrainOptions};
 use glidewright_surrogate::{fnv64, Surrogate};
@@ -351,9 +351,11 @@ pub fn load(model: &Path) -> Result<Surrogate> {
 }
 
 /// JSON lines in, JSON lines out; a bad line gets an error line and the stream goes on.
-pub fn eval(model: &Path) -> Result<()> {
+pub fn eval(model: &Path, hull_features: bool) -> Result<()> {
     let surrogate = load(model)?;
     let space = ShapeSpace::default();
+    let features = hull_features.then(FeatureSpace::default);
+    let (mut scratch, mut positions) = (Vec::new(), Vec::new());
     let stdout = std::io::stdout();
     let mut out = stdout.lock();
     for line in std::io::stdin().lock().lines() {
@@ -367,7 +369,13 @@ pub fn eval(model: &Path) -> Result<()> {
             let aoa = v["aoa_deg"].as_f64().context("`aoa_deg` must be a number")?;
             let p = surrogate.predict(&[(&params, aoa)])?[0];
             let valid = space.deform(&params).is_ok();
-            Ok(json!({"cd": p.cd, "cl": p.cl, "cm": p.cm, "ld": p.ld, "uncertainty": p.ld_std, "valid": valid}))
+            let mut answer = json!({"cd": p.cd, "cl": p.cl, "cm": p.cm, "ld": p.ld, "uncertainty": p.ld_std, "valid": valid});
+            if let Some(f) = &features {
+                let mut out = Vec::new();
+                f.features_into(&params, &[aoa], &mut scratch, &mut positions, &mut out);
+                answer["hull_features"] = json!(out[0]);
+            }
+            Ok(answer)
         })();
         let text = match answer {
             Ok(v) => v.to_string(),

@@ -38,6 +38,11 @@
 //! is as close to an f64 evaluation as candle's own f32 pass; L/D and its spread, ratios, agree
 //! to what 1e-6 in Cl and Cd makes divided by Cd (tests/fused.rs, the unit tests).
 //!
+//! **Inputs.** The design vector and the angle, and optionally the hull's shape features
+//! ([`Metadata::input_features`]): a model that lists them measures them itself, from the design
+//! vector, in `glidewright_hull::FeatureSpace` (the same code in training, native and wasm), so
+//! every caller still passes (design vector, AoA). Measured in `docs/data/recipe.md`.
+//!
 //! **Invariant:** builds for wasm32 (candle-core without default features, no IO, no threads);
 //! the browser and the CLI load exactly the same two files through [`Surrogate::from_bytes`].
 //! Depends on the hull crate only for the design-vector layout.

@@ -388,12 +388,7 @@ impl Designer {
 
     /// Predictions for JSON `[{"params": [...], "aoa_deg": x}, ...]` (a sweep's optima), as JSON.
     pub fn predict_designs_json(&self, designs: &str) -> Result<String, JsValue> {
-        #[derive(serde::Deserialize)]
-        struct Input {
-            params: Vec<f64>,
-            aoa_deg: f64,
-        }
-        let inputs: Vec<Input> = serde_json::from_str(designs).map_err(js_err)?;
+        let inputs: Vec<DesignAtAngle> = serde_json::from_str(designs).map_err(js_err)?;
         let designs: Vec<(Vec<f64>, f64)> = inputs.into_iter().map(|i| (i.params, i.aoa_deg)).collect();
         serde_json::to_string(&self.app.predict_designs(&designs).map_err(js_err)?).map_err(js_err)
     }
@@ -555,6 +550,28 @@ impl OptimizeJob {
     }
 }
 
+/// One entry of the JSON lists the prediction and feature calls take.
+#[derive(serde::Deserialize)]
+struct DesignAtAngle {
+    params: Vec<f64>,
+    aoa_deg: f64,
+}
+
+/// The hull features (`glidewright_hull::FeatureSpace`) of JSON `[{"params": [...], "aoa_deg":
+/// x}, ...]`, as JSON arrays: what a model with hull features computes in the page, for the
+/// native/wasm agreement test (`glidewright eval --hull-features` is the native side).
+#[wasm_bindgen]
+pub fn hull_features_json(inputs: &str) -> Result<String, JsValue> {
+    let inputs: Vec<DesignAtAngle> = serde_json::from_str(inputs).map_err(js_err)?;
+    let space = glidewright_hull::FeatureSpace::default();
+    let (mut scratch, mut positions, mut out) = (Vec::new(), Vec::new(), Vec::new());
+    for i in &inputs {
+        glidewright_hull::space::check_params(&i.params).map_err(js_err)?;
+        space.features_into(&i.params, &[i.aoa_deg], &mut scratch, &mut positions, &mut out);
+    }
+    serde_json::to_string(&out).map_err(js_err)
+}
+
 /// The surrogate alone, for the inference benchmark and the native/wasm agreement test.
 #[wasm_bindgen]
 pub struct Model {
@@ -571,12 +588,7 @@ impl Model {
 
     /// Predictions for JSON `[{"params": [...], "aoa_deg": x}, ...]`, as JSON.
     pub fn predict_json(&self, inputs: &str) -> Result<String, JsValue> {
-        #[derive(serde::Deserialize)]
-        struct Input {
-            params: Vec<f64>,
-            aoa_deg: f64,
-        }
-        let inputs: Vec<Input> = serde_json::from_str(inputs).map_err(js_err)?;
+        let inputs: Vec<DesignAtAngle> = serde_json::from_str(inputs).map_err(js_err)?;
         let batch: Vec<(&[f64], f64)> = inputs.iter().map(|i| (i.params.as_slice(), i.aoa_deg)).collect();
         serde_json::to_string(&self.surrogate.predict(&batch).map_err(js_err)?).map_err(js_err)
     }
