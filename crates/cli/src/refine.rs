@@ -254,7 +254,7 @@ pub fn run(a: &RefineArgs) -> Result<()> {
             train.recipe.resample = a.resample;
             let report = crate::surrogate::train(&train)?;
             let held_out = report.lines().find(|l| l.starts_with("| network")).unwrap_or_default();
-            eprintln!("retrained: held-out R^2 Cd, Cl, Cm and L/D error {held_out}");
+            eprintln!("retrained: cross-validated R^2 Cd, Cl, Cm and L/D error {held_out}");
         }
         let round = have.last().map_or(1, |r| r + 1);
         let added = propose(a, round)?;

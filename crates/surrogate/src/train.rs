@@ -353,11 +353,15 @@ pub fn score(samples: &[&Sample], predicted: &[[f64; 3]]) -> Scores {
     }
 }
 
-/// k-nearest neighbours in design space among training rows at the same angle (mean of k).
+/// k-nearest neighbours in design space among training rows at the angle nearest the query's
+/// that the training rows have (the same angle, for the campaign's; a neighbouring one for an
+/// angle only a few acquired shapes have), mean of k.
 pub fn knn_predict(train: &[&Sample], query: &Sample, k: usize) -> [f64; 3] {
+    let gap = |s: &&Sample| (s.aoa_deg - query.aoa_deg).abs();
+    let nearest = train.iter().map(gap).fold(f64::INFINITY, f64::min);
     let mut near: Vec<(f64, &Sample)> = train
         .iter()
-        .filter(|s| (s.aoa_deg - query.aoa_deg).abs() < 1e-6)
+        .filter(|s| gap(s) < nearest + 1e-6)
         .map(|s| (s.params.iter().zip(&query.params).map(|(a, b)| (a - b).powi(2)).sum::<f64>(), *s))
         .collect();
     if near.is_empty() {
