@@ -74,7 +74,7 @@ function showPrediction(designer) {
 
 // --- The efficiency curve: L/D against AoA, the optima and the design on show ---------------
 
-let optima = []; // the sweep's optimal designs, each with `now`: its prediction by the loaded model
+let optima = []; // the loop's CFD-verified optima (models/optima.json), each with `now`: its prediction by the loaded model
 let optimaDots = []; // where they were drawn, for clicks
 let curveFocus = -1; // the optimum picked with the keyboard
 
@@ -90,6 +90,9 @@ async function loadOptima(designer) {
     $('curve-status').textContent = `No optimal designs to plot (models/optima.json: ${e.message}).`;
   }
 }
+
+// What OpenFOAM said of an optimum, where the file has it.
+const cfdNote = (o) => (Number.isFinite(o.cfd_ld) ? `, ${o.cfd_ld.toFixed(2)} in OpenFOAM (refine round ${o.round})` : '');
 
 function drawCurve(designer) {
   const c = $('curve');
@@ -543,7 +546,7 @@ async function main() {
     curveFocus = i;
     designer.reframe();
     status.textContent = `optimum for ${o.aoa_deg}° (sweep)`;
-    $('curve-status').textContent = `Loaded the optimum for ${o.aoa_deg}°: L/D ${o.now.ld.toFixed(2)} by this model.`;
+    $('curve-status').textContent = `Loaded the optimum for ${o.aoa_deg}°: L/D ${o.now.ld.toFixed(2)} by this model${cfdNote(o)}.`;
     designChanged();
   };
   curve.addEventListener('click', (e) => {
@@ -558,7 +561,7 @@ async function main() {
     if (e.key === 'ArrowRight' || e.key === 'ArrowLeft') {
       curveFocus = Math.max(0, Math.min(optima.length - 1, curveFocus + (e.key === 'ArrowRight' ? 1 : -1)));
       const o = optima[curveFocus];
-      $('curve-status').textContent = `Optimum for ${o.aoa_deg}°: L/D ${o.now.ld.toFixed(2)}; Enter loads it.`;
+      $('curve-status').textContent = `Optimum for ${o.aoa_deg}°: L/D ${o.now.ld.toFixed(2)}${cfdNote(o)}; Enter loads it.`;
       drawCurve(designer);
     } else if (e.key === 'Enter' && curveFocus >= 0) {
       loadOptimum(curveFocus);

@@ -334,6 +334,9 @@ test('the efficiency curve plots the optima; clicking one loads that design', as
   const worst = Math.max(...loaded.map((v, k) => Math.abs(v - optima[i].params[k])));
   assert.ok(worst < 1e-12, `the loaded design differs from the optimum by ${worst}`);
   assert.match(await page.getByTestId('curve-status').innerText(), /optimum for 9°/);
+  // Every optimum on the curve is one OpenFOAM verified, and the page says what it measured.
+  assert.ok(optima.every((o) => Number.isFinite(o.cfd_ld)), 'an unverified optimum in optima.json');
+  assert.match(await page.getByTestId('curve-status').innerText(), new RegExp(`${optima[i].cfd_ld.toFixed(2)} in OpenFOAM \\(refine round ${optima[i].round}\\)`));
   mkdirSync(shots, { recursive: true });
   await page.getByTestId('efficiency-curve').screenshot({ path: join(shots, 'curve.png') });
   await page.evaluate(() => window.scrollTo(0, 0));

@@ -46,6 +46,14 @@ pub struct RefineArgs {
     /// none or shapes.
     #[arg(long, value_enum, default_value_t = crate::surrogate::Resample::None)]
     resample: crate::surrogate::Resample,
+    /// Write the best CFD-verified optimum per angle here (`models/optima.json`, the page's
+    /// efficiency curve): only optima OpenFOAM confirmed, each with its CFD and predicted L/D.
+    #[arg(long)]
+    optima: Option<PathBuf>,
+    /// Cross-validation folds of the retrained model's report (`glidewright train --folds`;
+    /// 0 skips them).
+    #[arg(long, default_value_t = 5)]
+    folds: usize,
     #[command(flatten)]
     search: SearchArgs,
 }
@@ -82,8 +90,9 @@ fn rounds(designs: &Path) -> Result<Vec<usize>> {
     Ok(n)
 }
 
-/// The report of all rounds, and whether the latest is fully verified (or failed).
-fn report(a: &RefineArgs, rounds: &[usize]) -> Result<(String, bool)> {
+/// The report of all rounds, whether the latest is fully verified (or failed), and the best
+/// verified optimum per angle.
+fn report(a: &RefineArgs, rounds: &[usize]) -> Result<(String, bool, Vec<Verified>)> {
     let rows = read_rows_if_present(&a.data.join("cfd.csv"))?;
     let failures = read_failures(&a.data.join("failures.csv"))?;
     let holders = tube_holders(&rows);
@@ -94,8 +103,8 @@ fn report(a: &RefineArgs, rounds: &[usize]) -> Result<(String, bool)> {
          (predicted - CFD) / |CFD|; bar: within 10 %. Spread: the ensemble's standard deviation of L/D there; the optimiser scores a design by its L/D with lift and drag each moved `caution` standard deviations of the ensemble against it. Baselines: the data set's base-shape rows at that angle; the fair rivals are the base shapes that hold the tube, as every optimum must (0.8 x 0.11 m).\n",
     );
     let mut latest_done = true;
-    // Verified optima so far: (angle, CFD L/D, predicted L/D, round), for the best per angle.
-    let mut verified: Vec<(f64, f64, f64, usize)> = Vec::new();
+    // Verified optima so far, for the best per angle.
+    let mut verified: Vec<Verified> = Vec::new();
     for &round in rounds {
         let designs = round_designs(&a.designs.join(format!("round-{round}")))?;
         let model = designs.first().and_then(|(_, d)| d.extra.get("model")).and_then(|m| m["weights_fnv64"].as_str()).unwrap_or("?");
@@ -120,11 +129,19 @@ fn report(a: &RefineArgs, rounds: &[usize]) -> Result<(String, bool)> {
             let cells = match (row, failed) {
                 (Some(r), _) => {
                     let cfd = r.cl / r.cd;
-                    if let Some(best) = best_verified(&verified, aoa).filter(|b| r.converged && b.1 > cfd) {
-                        worse.push(format!("{aoa} deg ({cfd:.2} against {:.2}, round {})", best.1, best.3));
+                    if let Some(best) = best_verified(&verified, aoa).filter(|b| r.converged && b.cfd_ld > cfd) {
+                        worse.push(format!("{aoa} deg ({cfd:.2} against {:.2}, round {})", best.cfd_ld, best.round));
                     }
                     if r.converged {
-                        verified.push((aoa, cfd, predicted, round));
+                        verified.push(Verified {
+                            aoa_deg: aoa,
+                            params: d.params.clone(),
+                            cfd_ld: cfd,
+                            cfd: [r.cd, r.cl, r.cm],
+                            cells: r.cells,
+                            predicted_ld: predicted,
+                            round,
+                        });
                     }
                     format!(
                         "{cfd:.2}{} | {:+.1} % | {}",
@@ -142,11 +159,11 @@ fn report(a: &RefineArgs, rounds: &[usize]) -> Result<(String, bool)> {
             let _ = writeln!(text, "| {aoa} | {predicted:.2} | {spread:.2} | {cells} |");
         }
         if !worse.is_empty() {
-            let _ = writeln!(text, "\nWorse than the best verified optimum before it at {}: its model is not shipped on this round's strength.", worse.join(", "));
+            let _ = writeln!(text, "\nWorse than the best verified optimum before it at {}; they do not replace the best verified optima (the efficiency curve, `--optima`).", worse.join(", "));
         }
         latest_done = done;
     }
-    let mut angles: Vec<f64> = verified.iter().map(|v| v.0).collect();
+    let mut angles: Vec<f64> = verified.iter().map(|v| v.aoa_deg).collect();
     angles.sort_by(f64::total_cmp);
     angles.dedup();
     if !angles.is_empty() {
@@ -155,18 +172,46 @@ fn report(a: &RefineArgs, rounds: &[usize]) -> Result<(String, bool)> {
             "\n## The best CFD-verified optimum per angle\n\nThe loop keeps these: a round that comes back lower at an \
              angle does not replace them.\n\n| AoA (deg) | CFD L/D | predicted L/D | round |\n|---|---|---|---|\n"
         );
-        for aoa in angles {
-            if let Some((_, cfd, predicted, round)) = best_verified(&verified, aoa) {
-                let _ = writeln!(text, "| {aoa} | {cfd:.2} | {predicted:.2} | {round} |");
+        for &aoa in &angles {
+            if let Some(v) = best_verified(&verified, aoa) {
+                let _ = writeln!(text, "| {aoa} | {:.2} | {:.2} | {} |", v.cfd_ld, v.predicted_ld, v.round);
             }
         }
     }
-    Ok((text, latest_done))
+    let best = angles.iter().filter_map(|&a| best_verified(&verified, a).cloned()).collect();
+    Ok((text, latest_done, best))
+}
+
+/// A round's optimum that OpenFOAM verified (a converged row): what `models/optima.json` holds.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct Verified {
+    /// The angle it was optimised for and simulated at (deg).
+    pub aoa_deg: f64,
+    /// Its design vector.
+    pub params: Vec<f64>,
+    /// L/D in OpenFOAM.
+    pub cfd_ld: f64,
+    /// Cd, Cl, Cm in OpenFOAM.
+    pub cfd: [f64; 3],
+    /// Cells of its mesh.
+    pub cells: usize,
+    /// L/D its round's model predicted.
+    pub predicted_ld: f64,
+    /// The round.
+    pub round: usize,
+}
+
+/// `models/optima.json`: the best verified optimum per angle; the page's efficiency curve.
+#[derive(serde::Serialize)]
+struct OptimaFile<'a> {
+    command: &'a str,
+    about: &'a str,
+    optima: &'a [Verified],
 }
 
 /// The verified optimum with the highest CFD L/D at `aoa`, if any.
-fn best_verified(verified: &[(f64, f64, f64, usize)], aoa: f64) -> Option<(f64, f64, f64, usize)> {
-    verified.iter().filter(|v| (v.0 - aoa).abs() < 1e-9).copied().max_by(|a, b| a.1.total_cmp(&b.1))
+fn best_verified(verified: &[Verified], aoa: f64) -> Option<&Verified> {
+    verified.iter().filter(|v| (v.aoa_deg - aoa).abs() < 1e-9).max_by(|a, b| a.cfd_ld.total_cmp(&b.cfd_ld))
 }
 
 /// Proposes round `round`: an optimum per angle under the current model, as design files and
@@ -246,15 +291,16 @@ pub(crate) fn write_whole(path: &Path, bytes: &[u8]) -> Result<()> {
 
 pub fn run(a: &RefineArgs) -> Result<()> {
     let mut have = rounds(&a.designs)?;
-    let (mut text, latest_done) = report(a, &have)?;
+    let (mut text, latest_done, mut best) = report(a, &have)?;
     if !a.report_only && latest_done {
         if let Some(&last) = have.last() {
             eprintln!("round {last} is verified: retraining on the data set ...");
             let mut train = crate::surrogate::TrainArgs::defaults(&a.data, &a.search.model);
             train.recipe.resample = a.resample;
+            train.folds = a.folds;
             let report = crate::surrogate::train(&train)?;
             let held_out = report.lines().find(|l| l.starts_with("| network")).unwrap_or_default();
-            eprintln!("retrained: cross-validated R^2 Cd, Cl, Cm and L/D error {held_out}");
+            eprintln!("retrained: {} R^2 Cd, Cl, Cm and L/D error {held_out}", if a.folds > 0 { "cross-validated" } else { "lockbox" });
         }
         let round = have.last().map_or(1, |r| r + 1);
         let added = propose(a, round)?;
@@ -264,7 +310,7 @@ pub fn run(a: &RefineArgs) -> Result<()> {
             a.data.join("manifest.json").display()
         );
         have.push(round);
-        text = report(a, &have)?.0;
+        (text, _, best) = report(a, &have)?;
     } else if !latest_done {
         println!("the latest round is not verified yet: the campaign runs its designs first");
     }
@@ -273,6 +319,16 @@ pub fn run(a: &RefineArgs) -> Result<()> {
         std::fs::create_dir_all(dir)?;
     }
     std::fs::write(&a.report, text).with_context(|| format!("writing {}", a.report.display()))?;
+    if let Some(path) = &a.optima {
+        let file = OptimaFile {
+            command: "glidewright refine --optima models/optima.json",
+            about: "the best CFD-verified optimum of the refine loop at each angle (docs/data/refine.md): its design, its \
+                    OpenFOAM coefficients at the data set's mesh level, and the L/D its round's model predicted",
+            optima: &best,
+        };
+        write_whole(path, serde_json::to_string_pretty(&file)?.as_bytes())?;
+        eprintln!("{}: {} verified optima", path.display(), best.len());
+    }
     Ok(())
 }
 

@@ -12,7 +12,8 @@ fn refine(dir: &Path) -> String {
 
 fn refine_at(dir: &Path, aoa: &str) -> std::process::Output {
     Command::new(env!("CARGO_BIN_EXE_glidewright"))
-        .args(["refine", "--aoa", aoa, "--evals", "300", "--restarts", "0"])
+        // No cross-validation of the retrained model: five more trainings that test nothing here.
+        .args(["refine", "--aoa", aoa, "--evals", "300", "--restarts", "0", "--folds", "0"])
         .arg("--data")
         .arg(dir)
         .arg("--designs")
