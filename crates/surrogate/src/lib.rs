@@ -109,7 +109,7 @@ pub struct Metadata {
     pub dataset_rows: usize,
     /// Training settings, data-set hash, held-out shapes and metrics (free-form, from `train`).
     pub training: serde_json::Value,
-    /// Shape ids held out of training (the test split).
+    /// Shape ids held out of training: the lockbox (`train::lockbox_shapes` at training time).
     pub test_shapes: Vec<String>,
     /// FNV-1a 64 of the safetensors file, hex: a corrupted weights file is refused.
     pub weights_fnv64: String,

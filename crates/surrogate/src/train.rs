@@ -1,6 +1,7 @@
 //! Training the ensemble (native only, feature `train`): the paper's recipe by default (Adam,
-//! lr 0.1, batch 128, 10 warm-up epochs, 200 epochs, MSE), a split by shape, two baselines
-//! (k-nearest neighbours in design space, ridge regression) and the report.
+//! lr 0.1, batch 128, 10 warm-up epochs, 200 epochs, MSE), the lockbox and the folds by shape,
+//! three baselines (k-nearest neighbours in design space, ridge regression, a Gaussian process)
+//! and the report.
 //!
 //! Layers, batch norm and the optimiser are candle-nn's; weights are initialised here from a
 //! seeded ChaCha generator (candle's CPU generator cannot be seeded), so training is
@@ -20,7 +21,7 @@ use glidewright_hull::{FeatureSpace, FEATURE_NAMES, LAYOUT_VERSION, PARAMS};
 /// One training example: a CFD row.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Sample {
-    /// The shape it belongs to (the split is by shape).
+    /// The shape it belongs to (lockbox and folds are by shape).
     pub shape_id: String,
     /// Design vector.
     pub params: Vec<f64>,
@@ -168,7 +169,7 @@ pub fn outside_lockbox(samples: &[Sample]) -> Vec<Sample> {
     samples.iter().filter(|s| !lockbox.contains(&s.shape_id)).cloned().collect()
 }
 
-/// A shape's place in [0, 1) for the split: a hash of the seed and its id alone.
+/// A shape's place in [0, 1) for the lockbox and the folds: a hash of the seed and its id alone.
 fn shape_key(id: &str, seed: u64) -> f64 {
     let salted: Vec<u8> = (seed ^ SPLIT_SALT).to_le_bytes().into_iter().chain(id.bytes()).collect();
     // FNV-1a leaves ids that differ in their last bytes close in the high bits; the
