@@ -66,20 +66,28 @@ fn the_free_angle_stays_in_its_range_and_generations_only_improve() {
 #[test]
 fn the_polish_climbs_from_where_the_search_ended_and_keeps_the_tube() {
     let (design, surrogate) = shipped();
+    // A search can end where no step the polish may take (inside the tube) goes up: on round
+    // 27's model, 9 deg with seed 1 stops at 6.0680 and the polish keeps it, while the other
+    // 17 of 18 angle / budget / seed cases tried climbed. So: never down, and up in most.
+    let mut climbed = 0;
     for aoa in [4.0, 9.0] {
-        let options = OptimizeOptions { max_evals: 2000, ..quick() };
-        let mut o = Optimizer::new(&design, &surrogate, Objective::Aoa(aoa), options).unwrap();
-        let mut searched = None;
-        while let Some(g) = o.step().unwrap() {
-            searched = Some(g);
+        for seed in [1, 2] {
+            let options = OptimizeOptions { max_evals: 2000, seed, ..quick() };
+            let mut o = Optimizer::new(&design, &surrogate, Objective::Aoa(aoa), options).unwrap();
+            let mut searched = None;
+            while let Some(g) = o.step().unwrap() {
+                searched = Some(g);
+            }
+            let searched = searched.unwrap();
+            let polished = o.finish().unwrap();
+            assert!(polished.objective >= searched.best_ld, "{aoa} deg: {} after the polish, {} before", polished.objective, searched.best_ld);
+            climbed += usize::from(polished.objective > searched.best_ld);
+            assert!(polished.evals > searched.evals, "no polish ran");
+            let mesh = design.shape_space().deform(&polished.params).unwrap();
+            assert_eq!(tube_violation(mesh.positions.as_flattened(), &Tube::default()), 0.0);
         }
-        let searched = searched.unwrap();
-        let polished = o.finish().unwrap();
-        assert!(polished.objective > searched.best_ld, "{aoa} deg: {} after the polish, {} before", polished.objective, searched.best_ld);
-        assert!(polished.evals > searched.evals, "no polish ran");
-        let mesh = design.shape_space().deform(&polished.params).unwrap();
-        assert_eq!(tube_violation(mesh.positions.as_flattened(), &Tube::default()), 0.0);
     }
+    assert!(climbed >= 3, "the polish climbed in {climbed} of 4 runs");
 }
 
 #[test]
