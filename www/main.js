@@ -538,14 +538,15 @@ async function main() {
   const loadOptimum = (i) => {
     const o = optima[i];
     try {
-      designer.set_weights(o.weights);
+      // A verified optimum is its design vector (the refine round's design file has no weights).
+      designer.set_params(o.params);
       designer.set_aoa(o.aoa_deg);
       showError('');
     } catch (e) { showError(String(e)); return; }
     picker.value = '';
     curveFocus = i;
     designer.reframe();
-    status.textContent = `optimum for ${o.aoa_deg}° (sweep)`;
+    status.textContent = `optimum for ${o.aoa_deg}° (refine round ${o.round})`;
     $('curve-status').textContent = `Loaded the optimum for ${o.aoa_deg}°: L/D ${o.now.ld.toFixed(2)} by this model${cfdNote(o)}.`;
     designChanged();
   };
