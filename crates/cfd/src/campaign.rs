@@ -40,7 +40,7 @@ pub struct CampaignOptions {
 
 /// Design vectors in the manifest are stored to 0.1 micrometre: far below any mesh's
 /// resolution, and the runner simulates exactly the stored values.
-fn stored(p: Vec<f64>) -> Vec<f64> {
+pub fn stored(p: Vec<f64>) -> Vec<f64> {
     p.into_iter().map(|x| (x * 1e7).round() / 1e7).collect()
 }
 

@@ -115,7 +115,7 @@ pub fn run(a: &AcquireArgs) -> Result<()> {
     }
     // Stored as the campaign stores design vectors, so the runner simulates what was scored.
     for c in &mut pool {
-        c.params = c.params.iter().map(|x| (x * 1e7).round() / 1e7).collect();
+        c.params = glidewright_cfd::campaign::stored(std::mem::take(&mut c.params));
     }
     eprintln!("acquire: {} candidates, {} known designs, probing at {probe:?} deg", pool.len(), known.len());
     let picks = acquire(&surrogate, &pool, &known, &probe, a.count, |c| space.deform(&c.params).is_ok())?;
