@@ -8,7 +8,7 @@ use std::path::Path;
 use glidewright_hull::formats::{self, Units};
 use glidewright_hull::TriMesh;
 
-use crate::{Flow, MeshLevel, References};
+use crate::{coeffs, Flow, MeshLevel, References};
 
 /// Everything a case needs besides the hull.
 #[derive(Clone, Debug)]
@@ -27,6 +27,8 @@ pub struct CaseSettings {
     pub relax_turb: f64,
     /// Physics model.
     pub turbulence: Turbulence,
+    /// Freestream turbulence intensity (fraction of the speed) at the domain's boundary.
+    pub inlet_tu: f64,
     /// Mesh half the domain (y >= 0) with a symmetry plane; false meshes all of it (to check
     /// that the symmetry holds the coefficients).
     pub half_domain: bool,
@@ -44,6 +46,7 @@ impl CaseSettings {
             relax_u: 0.9,
             relax_turb: 0.7,
             turbulence,
+            inlet_tu: turbulence.default_inlet_tu(),
             half_domain: true,
         }
     }
@@ -56,11 +59,59 @@ pub enum Turbulence {
     Laminar,
     /// Fully turbulent k-omega SST with wall functions (the recipe measured here).
     KOmegaSst,
+    /// Langtry-Menter gamma-ReTheta transition on k-omega SST: resolves the wall (first cell at
+    /// y+ ~ 1, [`MeshLevel::WALL`]) with no wall functions.
+    KOmegaSstLm,
 }
 
 impl Turbulence {
     /// Every model, in the order of the docs.
-    pub const ALL: [Turbulence; 2] = [Turbulence::KOmegaSst, Turbulence::Laminar];
+    pub const ALL: [Turbulence; 3] = [Turbulence::KOmegaSst, Turbulence::KOmegaSstLm, Turbulence::Laminar];
+
+    /// The freestream turbulence intensity a case gets unless told otherwise. SST keeps the data
+    /// set's 0.5 %. For the transition model it decides where the boundary layer turns
+    /// turbulent, so it is the sea's: 0.1 %, the low end of towing tanks and of the open ocean
+    /// away from the surface (a glider flies below the wave-stirred layer), and the value at
+    /// which the sphere wedge met the experiment at Re 1e4 and 1e5 (docs/cfd.md).
+    pub fn default_inlet_tu(self) -> f64 {
+        match self {
+            Turbulence::KOmegaSstLm => 0.001,
+            Turbulence::KOmegaSst | Turbulence::Laminar => 0.005,
+        }
+    }
+
+    /// The transported fields besides U and p.
+    fn fields(self) -> &'static [&'static str] {
+        match self {
+            Turbulence::Laminar => &[],
+            Turbulence::KOmegaSst => &["k", "omega"],
+            Turbulence::KOmegaSstLm => &["k", "omega", "ReThetat", "gammaInt"],
+        }
+    }
+
+    /// The simpleFoam iterations a case may take at most unless told otherwise: the transition
+    /// model's intermittency settles over thousands of iterations (the wedge needed 1500-2500).
+    pub fn default_iterations(self) -> usize {
+        match self {
+            Turbulence::KOmegaSstLm => 3000,
+            Turbulence::KOmegaSst | Turbulence::Laminar => 300,
+        }
+    }
+
+    /// When a run of this model counts as settled.
+    pub fn settling(self) -> coeffs::Settling {
+        match self {
+            // The intermittency moves the transition line slowly: a longer window, judged a
+            // little more loosely, and never before the freestream has crossed the hull a few
+            // times over.
+            Turbulence::KOmegaSstLm => coeffs::Settling {
+                min_iterations: 600,
+                window: 300,
+                tolerance: 0.003,
+            },
+            Turbulence::KOmegaSst | Turbulence::Laminar => coeffs::Settling::default(),
+        }
+    }
 
     /// The model called `name` (as [`Turbulence::name`] writes it).
     pub fn by_name(name: &str) -> Option<Turbulence> {
@@ -72,7 +123,50 @@ impl Turbulence {
         match self {
             Turbulence::Laminar => "laminar",
             Turbulence::KOmegaSst => "kOmegaSST",
+            Turbulence::KOmegaSstLm => "kOmegaSSTLM",
         }
+    }
+}
+
+/// The prism layers of a wall-resolved level: the first cell at y+ ~ 1, growing by 1.3 to
+/// a fifth of the coarsest surface cell (the thickness snappyHexMesh could grow on the data set's
+/// hulls: thicker stacks were collapsed back to one or two layers).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct WallLayers {
+    /// First cell height (m).
+    pub first: f64,
+    /// Growth from one layer to the next.
+    pub expansion: f64,
+    /// Layers asked of snappyHexMesh.
+    pub count: u32,
+}
+
+impl WallLayers {
+    /// The first cell's y+ the layers aim at.
+    pub const TARGET_Y_PLUS: f64 = 1.0;
+    const EXPANSION: f64 = 1.3;
+
+    /// Layers for the case: the friction velocity from a turbulent flat plate's skin friction
+    /// (0.0576 Re_x^-0.2) at 5 % of the length, higher than anywhere further aft, so the first
+    /// cell stays near y+ 1 over most of the hull whether the layer there is laminar or not.
+    /// The measured y+ comes back with every result.
+    pub fn for_case(s: &CaseSettings) -> WallLayers {
+        let re_x = s.flow.reynolds(0.05 * s.refs.length).max(1.0);
+        let cf = 0.0576 * re_x.powf(-0.2);
+        let u_tau = s.flow.speed * (0.5 * cf).sqrt();
+        let first = Self::TARGET_Y_PLUS * s.flow.nu / u_tau;
+        let surface_cell = s.mesh.background_cell(s.refs.length) / 2f64.powi(s.mesh.surface_min as i32);
+        let growth = (0.2 * surface_cell / first).max(1.0).ln() / Self::EXPANSION.ln();
+        WallLayers {
+            first,
+            expansion: Self::EXPANSION,
+            count: 1 + growth.ceil() as u32,
+        }
+    }
+
+    /// Total thickness of all layers (m).
+    pub fn thickness(&self) -> f64 {
+        self.first * (self.expansion.powi(self.count as i32) - 1.0) / (self.expansion - 1.0)
     }
 }
 
@@ -141,7 +235,7 @@ pub fn write_case(dir: &Path, hull: &TriMesh, s: &CaseSettings, aoa_deg: f64) ->
         ),
         ("system/snappyHexMeshDict", snappy(s, [cx + 0.0123, 0.5123 * l, 2.3123 * l])),
         ("system/controlDict", control_dict(s, aoa_deg)),
-        ("system/fvSchemes", fv_schemes()),
+        ("system/fvSchemes", fv_schemes(s.turbulence)),
         ("system/fvSolution", fv_solution(s)),
         (
             "constant/transportProperties",
@@ -154,9 +248,9 @@ pub fn write_case(dir: &Path, hull: &TriMesh, s: &CaseSettings, aoa_deg: f64) ->
             "constant/turbulenceProperties",
             dict(
                 "turbulenceProperties",
-                match s.turbulence {
-                    Turbulence::Laminar => "simulationType laminar;\n",
-                    Turbulence::KOmegaSst => "simulationType RAS;\nRAS { RASModel kOmegaSST; turbulence on; printCoeffs off; }\n",
+                &match s.turbulence {
+                    Turbulence::Laminar => "simulationType laminar;\n".to_string(),
+                    model => format!("simulationType RAS;\nRAS {{ RASModel {}; turbulence on; printCoeffs off; }}\n", model.name()),
                 },
             ),
         ),
@@ -167,15 +261,44 @@ pub fn write_case(dir: &Path, hull: &TriMesh, s: &CaseSettings, aoa_deg: f64) ->
     write_fields(dir, s, aoa_deg)
 }
 
+/// The Langtry-Menter correlation for the transition-onset momentum-thickness Reynolds
+/// number in a freestream of intensity `tu` (fraction): the freestream value of `ReThetat`.
+pub fn re_theta_onset(tu: f64) -> f64 {
+    let tu_pct = (tu * 100.0).max(0.027);
+    if tu_pct <= 1.3 {
+        1173.51 - 589.428 * tu_pct + 0.2196 / (tu_pct * tu_pct)
+    } else {
+        331.5 * (tu_pct - 0.5658).powf(-0.671)
+    }
+}
+
 /// (Re)writes the initial fields for angle `aoa_deg` (uniform freestream).
 pub fn write_fields(dir: &Path, s: &CaseSettings, aoa_deg: f64) -> std::io::Result<()> {
     let (u_dir, _) = directions(aoa_deg);
     let u = [u_dir[0] * s.flow.speed, u_dir[1] * s.flow.speed, u_dir[2] * s.flow.speed];
-    // Freestream turbulence: intensity 0.5 %, eddy viscosity ratio 1.
-    let k = 1.5 * (0.005 * s.flow.speed).powi(2);
+    // Freestream turbulence: the settings' intensity, eddy viscosity ratio 1.
+    let k = 1.5 * (s.inlet_tu * s.flow.speed).powi(2);
     let omega = k / s.flow.nu;
     let sym = if s.half_domain { "  symmetry { type symmetryPlane; }\n" } else { "" };
-    let files = [
+    let resolved = s.turbulence == Turbulence::KOmegaSstLm;
+    let scalar = |name: &str, dims: &str, value: f64, wall: String| {
+        let far = format!("type inletOutlet; inletValue uniform {value:e}; value uniform {value:e};");
+        field(
+            "volScalarField",
+            name,
+            dims,
+            &format!("uniform {value:e}"),
+            &format!("  farfield {{ {far} }}\n  hull {{ {wall} }}\n{sym}"),
+        )
+    };
+    // Wall functions on the data set's meshes; on a wall-resolved one k vanishes at the wall
+    // and nut follows the low-Reynolds treatment (omegaWallFunction blends to its viscous value).
+    let (k_wall, nut_wall) = if resolved {
+        ("type fixedValue; value uniform 0;".to_string(), "nutLowReWallFunction")
+    } else {
+        (format!("type kqRWallFunction; value uniform {k:e};"), "nutUSpaldingWallFunction")
+    };
+    let mut files = vec![
         (
             "U",
             field(
@@ -199,26 +322,8 @@ pub fn write_fields(dir: &Path, s: &CaseSettings, aoa_deg: f64) -> std::io::Resu
                 &format!("  farfield {{ type freestreamPressure; freestreamValue uniform 0; }}\n  hull {{ type zeroGradient; }}\n{sym}"),
             ),
         ),
-        (
-            "k",
-            field(
-                "volScalarField",
-                "k",
-                "[0 2 -2 0 0 0 0]",
-                &format!("uniform {k:e}"),
-                &format!("  farfield {{ type inletOutlet; inletValue uniform {k:e}; value uniform {k:e}; }}\n  hull {{ type kqRWallFunction; value uniform {k:e}; }}\n{sym}"),
-            ),
-        ),
-        (
-            "omega",
-            field(
-                "volScalarField",
-                "omega",
-                "[0 0 -1 0 0 0 0]",
-                &format!("uniform {omega:e}"),
-                &format!("  farfield {{ type inletOutlet; inletValue uniform {omega:e}; value uniform {omega:e}; }}\n  hull {{ type omegaWallFunction; value uniform {omega:e}; }}\n{sym}"),
-            ),
-        ),
+        ("k", scalar("k", "[0 2 -2 0 0 0 0]", k, k_wall)),
+        ("omega", scalar("omega", "[0 0 -1 0 0 0 0]", omega, format!("type omegaWallFunction; value uniform {omega:e};"))),
         (
             "nut",
             field(
@@ -226,10 +331,15 @@ pub fn write_fields(dir: &Path, s: &CaseSettings, aoa_deg: f64) -> std::io::Resu
                 "nut",
                 "[0 2 -1 0 0 0 0]",
                 "uniform 0",
-                &format!("  farfield {{ type calculated; value uniform 0; }}\n  hull {{ type nutUSpaldingWallFunction; value uniform 0; }}\n{sym}"),
+                &format!("  farfield {{ type calculated; value uniform 0; }}\n  hull {{ type {nut_wall}; value uniform 0; }}\n{sym}"),
             ),
         ),
     ];
+    if resolved {
+        let zero_gradient = || "type zeroGradient;".to_string();
+        files.push(("ReThetat", scalar("ReThetat", "[0 0 0 0 0 0 0]", re_theta_onset(s.inlet_tu), zero_gradient())));
+        files.push(("gammaInt", scalar("gammaInt", "[0 0 0 0 0 0 0]", 1.0, zero_gradient())));
+    }
     for (name, text) in files {
         std::fs::write(dir.join("0").join(name), text)?;
     }
@@ -242,10 +352,38 @@ fn snappy(s: &CaseSettings, location: [f64; 3]) -> String {
     for (d, level) in m.distance_levels(s.refs.length) {
         let _ = write!(regions, "({d} {level}) ");
     }
+    // Layers are grown against the wall by absolute sizes; featureAngle 180 lets them follow
+    // the fins' and wings' edges instead of stopping there. The face-decomposition tet check
+    // is off on layered meshes: it refused 70 % of the seaglider's layers (cells of aspect ratio
+    // 50-100, which a steady finite-volume solve takes well; checkMesh still reports them).
+    // The cell-determinant check likewise refuses the thin layer cells in large surface cells.
+    let (min_tet_quality, min_determinant) = if m.wall_layers { ("-1e30", "1e-6") } else { ("1e-15", "0.001") };
+    let (add_layers, layers) = match m.wall_layers {
+        true => {
+            let w = WallLayers::for_case(s);
+            (
+                "true",
+                format!(
+                    "relativeSizes false; layers {{ hull {{ nSurfaceLayers {}; }} }} expansionRatio {}; firstLayerThickness {:e}; \
+                     minThickness {:e}; nGrow 0; featureAngle 180; nRelaxIter 5; nSmoothSurfaceNormals 1; nSmoothNormals 3; \
+                     nSmoothThickness 10; maxFaceThicknessRatio 0.5; maxThicknessToMedialRatio 0.5; minMedialAxisAngle 90; \
+                     nBufferCellsNoExtrude 0; nLayerIter 50; nRelaxedIter 20;",
+                    w.count, w.expansion, w.first, 0.2 * w.first
+                ),
+            )
+        }
+        false => (
+            "false",
+            "relativeSizes true; layers { } expansionRatio 1.0; finalLayerThickness 0.3; minThickness 0.1; \
+             nGrow 0; featureAngle 60; nRelaxIter 3; nSmoothSurfaceNormals 1; nSmoothNormals 3; nSmoothThickness 10; \
+             maxFaceThicknessRatio 0.5; maxThicknessToMedialRatio 0.3; minMedialAxisAngle 90; nBufferCellsNoExtrude 0; nLayerIter 50;"
+                .to_string(),
+        ),
+    };
     dict(
         "snappyHexMeshDict",
         &format!(
-            "castellatedMesh true;\nsnap true;\naddLayers false;\n\
+            "castellatedMesh true;\nsnap true;\naddLayers {add_layers};\n\
              geometry {{ hull.stl {{ type triSurfaceMesh; name hull; }} }};\n\
              castellatedMeshControls\n{{\n  maxLocalCells 2000000; maxGlobalCells 4000000; minRefinementCells 0;\n  \
              maxLoadUnbalance 0.1; nCellsBetweenLevels 3;\n  features ();\n  \
@@ -254,12 +392,10 @@ fn snappy(s: &CaseSettings, location: [f64; 3]) -> String {
              locationInMesh {};\n  allowFreeStandingZoneFaces true;\n}}\n\
              snapControls {{ nSmoothPatch 3; tolerance 2.0; nSolveIter 30; nRelaxIter 5; nFeatureSnapIter 10; \
              implicitFeatureSnap true; explicitFeatureSnap false; multiRegionFeatureSnap false; }}\n\
-             addLayersControls {{ relativeSizes true; layers {{ }} expansionRatio 1.0; finalLayerThickness 0.3; minThickness 0.1; \
-             nGrow 0; featureAngle 60; nRelaxIter 3; nSmoothSurfaceNormals 1; nSmoothNormals 3; nSmoothThickness 10; \
-             maxFaceThicknessRatio 0.5; maxThicknessToMedialRatio 0.3; minMedialAxisAngle 90; nBufferCellsNoExtrude 0; nLayerIter 50; }}\n\
+             addLayersControls {{ {layers} }}\n\
              meshQualityControls {{ maxNonOrtho 65; maxBoundarySkewness 20; maxInternalSkewness 4; maxConcave 80; \
-             minVol 1e-13; minTetQuality 1e-15; minArea -1; minTwist 0.02; minDeterminant 0.001; minFaceWeight 0.02; \
-             minVolRatio 0.01; minTriangleTwist -1; nSmoothScale 4; errorReduction 0.75; }}\n\
+             minVol 1e-13; minTetQuality {min_tet_quality}; minArea -1; minTwist 0.02; minDeterminant {min_determinant}; minFaceWeight 0.02; \
+             minVolRatio 0.01; minTriangleTwist -1; nSmoothScale 4; errorReduction 0.75; relaxed {{ maxNonOrtho 75; }} }}\n\
              mergeTolerance 1e-6;\n",
             m.surface_min,
             m.surface_max,
@@ -268,19 +404,32 @@ fn snappy(s: &CaseSettings, location: [f64; 3]) -> String {
     )
 }
 
-/// controlDict with the forceCoeffs function object for angle `aoa_deg`.
+/// controlDict with the forceCoeffs and yPlus function objects for angle `aoa_deg`. It is read
+/// again while the solver runs (`runTimeModifiable`, no modification skew): the settling stop
+/// rewrites it with `stopAt writeNow` ([`stop_dict`]), so the settled fields are written.
 pub fn control_dict(s: &CaseSettings, aoa_deg: f64) -> String {
+    control_dict_stopping(s, aoa_deg, "endTime")
+}
+
+/// [`control_dict`] told to write the fields now and stop.
+pub fn stop_dict(s: &CaseSettings, aoa_deg: f64) -> String {
+    control_dict_stopping(s, aoa_deg, "writeNow")
+}
+
+fn control_dict_stopping(s: &CaseSettings, aoa_deg: f64, stop_at: &str) -> String {
     let (drag, lift) = directions(aoa_deg);
     let r = &s.refs;
     dict(
         "controlDict",
         &format!(
-            "application simpleFoam;\nstartFrom latestTime;\nstartTime 0;\nstopAt endTime;\nendTime {};\ndeltaT 1;\n\
+            "application simpleFoam;\nstartFrom latestTime;\nstartTime 0;\nstopAt {stop_at};\nendTime {};\ndeltaT 1;\n\
              writeControl timeStep;\nwriteInterval {};\npurgeWrite 1;\nwriteFormat binary;\nwritePrecision 8;\n\
-             timeFormat general;\ntimePrecision 6;\nrunTimeModifiable false;\n\
+             timeFormat general;\ntimePrecision 6;\nrunTimeModifiable true;\n\
+             OptimisationSwitches {{ fileModificationSkew 0; }}\n\
              functions\n{{\n  forceCoeffs1\n  {{\n    type forceCoeffs; libs (\"libforces.so\"); writeControl timeStep; writeInterval 1;\n    \
              patches (hull); rho rhoInf; rhoInf {}; CofR {}; liftDir {}; dragDir {}; pitchAxis (0 1 0);\n    \
-             magUInf {}; lRef {}; Aref {};\n  }}\n}}\n",
+             magUInf {}; lRef {}; Aref {};\n  }}\n  \
+             yPlus1 {{ type yPlus; libs (\"libfieldFunctionObjects.so\"); executeControl writeTime; writeControl writeTime; }}\n}}\n",
             s.iterations,
             s.iterations,
             s.flow.rho,
@@ -295,18 +444,23 @@ pub fn control_dict(s: &CaseSettings, aoa_deg: f64) -> String {
     )
 }
 
-fn fv_schemes() -> String {
+fn fv_schemes(model: Turbulence) -> String {
+    // First-order turbulence transport for every model: on the layered 3D meshes the wedge's
+    // linearUpwind blew the transition model's intermittency up within ten iterations (upwind
+    // ran the same case cleanly).
+    let turbulence: String = model.fields().iter().map(|f| format!("div(phi,{f}) bounded Gauss upwind; ")).collect();
     dict(
         "fvSchemes",
-        "ddtSchemes { default steadyState; }\n\
-         gradSchemes { default Gauss linear; grad(U) cellLimited Gauss linear 1; }\n\
-         divSchemes { default none; div(phi,U) bounded Gauss linearUpwindV grad(U); \
-         div(phi,k) bounded Gauss upwind; div(phi,omega) bounded Gauss upwind; \
-         div((nuEff*dev2(T(grad(U))))) Gauss linear; }\n\
-         laplacianSchemes { default Gauss linear limited corrected 0.33; }\n\
-         interpolationSchemes { default linear; }\n\
-         snGradSchemes { default limited corrected 0.33; }\n\
-         wallDist { method meshWave; }\n",
+        &format!(
+            "ddtSchemes {{ default steadyState; }}\n\
+             gradSchemes {{ default Gauss linear; grad(U) cellLimited Gauss linear 1; }}\n\
+             divSchemes {{ default none; div(phi,U) bounded Gauss linearUpwindV grad(U); {turbulence}\
+             div((nuEff*dev2(T(grad(U))))) Gauss linear; }}\n\
+             laplacianSchemes {{ default Gauss linear limited corrected 0.33; }}\n\
+             interpolationSchemes {{ default linear; }}\n\
+             snGradSchemes {{ default limited corrected 0.33; }}\n\
+             wallDist {{ method meshWave; }}\n"
+        ),
     )
 }
 
@@ -316,10 +470,50 @@ pub fn fv_solution(s: &CaseSettings) -> String {
         "fvSolution",
         &format!(
             "solvers\n{{\n  p {{ solver GAMG; tolerance 1e-7; relTol 0.1; smoother GaussSeidel; }}\n  \
-             \"(U|k|omega)\" {{ solver smoothSolver; smoother symGaussSeidel; tolerance 1e-8; relTol 0.1; }}\n}}\n\
+             \"(U|k|omega|ReThetat|gammaInt)\" {{ solver smoothSolver; smoother symGaussSeidel; tolerance 1e-8; relTol 0.1; }}\n}}\n\
              SIMPLE {{ nNonOrthogonalCorrectors 0; consistent yes; }}\n\
-             relaxationFactors {{ equations {{ U {}; \"(k|omega)\" {}; }} fields {{ p 1; }} }}\n",
+             relaxationFactors {{ equations {{ U {}; \"(k|omega|ReThetat|gammaInt)\" {}; }} fields {{ p 1; }} }}\n",
             s.relax_u, s.relax_turb
         ),
     )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use glidewright_hull::Ellipsoid;
+
+    #[test]
+    fn wall_layers_start_near_y_plus_one_and_reach_a_fifth_of_the_surface_cell() {
+        let hull = Ellipsoid { resolution: 3, ..Ellipsoid::default() }.mesh();
+        let s = CaseSettings::standard(Flow::default(), MeshLevel::WALL, &hull, 100, Turbulence::KOmegaSstLm);
+        let w = WallLayers::for_case(&s);
+        // 0.25 m/s in seawater on a 1.1 m hull: the friction velocity is about 0.017 m/s.
+        assert!(w.first > 3e-5 && w.first < 1.2e-4, "{w:?}");
+        let surface_cell = s.mesh.background_cell(s.refs.length) / 2f64.powi(s.mesh.surface_min as i32);
+        let last = w.first * w.expansion.powi(w.count as i32 - 1);
+        assert!(last >= 0.2 * surface_cell && last < 0.2 * surface_cell * w.expansion, "last layer {last} for cells {surface_cell}");
+        assert!(w.thickness() < surface_cell, "{} m of layers in {surface_cell} m cells", w.thickness());
+        // A faster flow has a thinner first cell.
+        let fast = CaseSettings { flow: Flow { speed: 2.5, ..Flow::default() }, ..s.clone() };
+        assert!(WallLayers::for_case(&fast).first < 0.2 * w.first);
+    }
+
+    #[test]
+    fn the_transition_model_gets_its_fields_and_the_sea_s_intensity() {
+        let hull = Ellipsoid { resolution: 3, ..Ellipsoid::default() }.mesh();
+        let s = CaseSettings::standard(Flow::default(), MeshLevel::WALL, &hull, 100, Turbulence::KOmegaSstLm);
+        assert_eq!(s.inlet_tu, 0.001);
+        let dir = tempfile::tempdir().unwrap();
+        write_case(dir.path(), &hull, &s, 5.0).unwrap();
+        let read = |f: &str| std::fs::read_to_string(dir.path().join(f)).unwrap();
+        assert!(read("0/ReThetat").contains(&format!("{:e}", re_theta_onset(0.001))));
+        assert!(read("0/nut").contains("nutLowReWallFunction"));
+        assert!(read("system/fvSchemes").contains("div(phi,gammaInt)"));
+        assert!(read("system/snappyHexMeshDict").contains("addLayers true;"));
+        assert!(read("constant/turbulenceProperties").contains("kOmegaSSTLM"));
+        // Langtry-Menter's correlation: 1137 at 0.1 %, falling with the intensity.
+        assert!((re_theta_onset(0.001) - 1136.6).abs() < 0.5);
+        assert!(re_theta_onset(0.03) < 200.0);
+    }
 }

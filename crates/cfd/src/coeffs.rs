@@ -99,6 +99,19 @@ impl Settling {
     }
 }
 
+/// The last row of `patch` in the `yPlus` function object's `yPlus.dat`
+/// (`# Time patch min max average`, tab-separated).
+pub fn parse_y_plus(text: &str, patch: &str) -> Option<crate::YPlus> {
+    text.lines().rev().filter(|l| !l.trim_start().starts_with('#')).find_map(|line| {
+        let v: Vec<&str> = line.split_whitespace().collect();
+        if v.len() < 5 || v[1] != patch {
+            return None;
+        }
+        let n = |i: usize| v[i].parse::<f64>().ok();
+        Some(crate::YPlus { min: n(2)?, max: n(3)?, mean: n(4)? })
+    })
+}
+
 /// The last initial residual of each solved field in a simpleFoam log
 /// (`smoothSolver:  Solving for Ux, Initial residual = 0.01, ...`).
 pub fn final_residuals(log: &str) -> BTreeMap<String, f64> {
@@ -134,6 +147,14 @@ mod tests {
         let r = final_residuals(log);
         assert_eq!(r["Ux"], 0.02);
         assert_eq!(r["p"], 1e-3);
+    }
+
+    #[test]
+    fn reads_the_hulls_last_y_plus_row() {
+        let text = "# y+ ()\n# Time\tpatch\tmin\tmax\taverage\n100\thull\t0.2\t3.5\t1.1\n207\tfin\t0.1\t1\t0.5\n207\thull\t0.3\t2.5\t0.9\n";
+        assert_eq!(parse_y_plus(text, "hull"), Some(crate::YPlus { min: 0.3, max: 2.5, mean: 0.9 }));
+        assert_eq!(parse_y_plus(text, "wing"), None);
+        assert_eq!(parse_y_plus("207\thull\tnan?\t1\t1\n", "hull"), None);
     }
 
     #[test]

@@ -6,8 +6,8 @@
 //! reading their output ([`coeffs`]: averaged coefficients with their spread, residuals,
 //! divergence detection), the resumable many-case runner ([`runner`]: manifest, workers,
 //! CSV rows, Slurm-task merge), the data-set campaign's shape order ([`campaign`]), reading the
-//! data set back and its coverage report ([`dataset`]), and the axisymmetric sphere case of the
-//! validation ([`wedge`]).
+//! data set back and its coverage report ([`dataset`]), the axisymmetric sphere case of the
+//! validation ([`wedge`]), and the transition study's runs in three physics ([`transition`]).
 //!
 //! **Invariant:** native only; it shells out to Debian's OpenFOAM v1912 (`/usr/bin`, with
 //! `WM_PROJECT_DIR=/usr/share/openfoam`) and never to anything else. It depends on the hull
@@ -20,6 +20,7 @@ pub mod dataset;
 pub mod coeffs;
 pub mod run;
 pub mod runner;
+pub mod transition;
 pub mod wedge;
 
 use serde::{Deserialize, Serialize};
@@ -67,6 +68,9 @@ pub struct MeshLevel {
     pub surface_min: u32,
     /// See `surface_min`.
     pub surface_max: u32,
+    /// Prism layers on the hull down to y+ ~ 1 (snappyHexMesh `addLayers`; see
+    /// [`case::WallLayers`]): for the wall-resolved models, which need no wall functions.
+    pub wall_layers: bool,
 }
 
 impl MeshLevel {
@@ -76,6 +80,7 @@ impl MeshLevel {
         cells_per_length: 2.5,
         surface_min: 3,
         surface_max: 4,
+        wall_layers: false,
     };
     /// The data-set candidate (near-wall cells about 7 mm on a 1.1 m hull).
     pub const MEDIUM: MeshLevel = MeshLevel {
@@ -83,6 +88,7 @@ impl MeshLevel {
         cells_per_length: 2.5,
         surface_min: 5,
         surface_max: 6,
+        wall_layers: false,
     };
 
     /// Near-wall cells about 3.4 mm on a 1.1 m hull.
@@ -91,6 +97,7 @@ impl MeshLevel {
         cells_per_length: 2.5,
         surface_min: 6,
         surface_max: 7,
+        wall_layers: false,
     };
     /// `fine` with sharp features (wing edges and tips, where the surface turns by more than
     /// 30 degrees within a cell) at `xfine` resolution.
@@ -99,6 +106,7 @@ impl MeshLevel {
         cells_per_length: 2.5,
         surface_min: 6,
         surface_max: 8,
+        wall_layers: false,
     };
     /// Near-wall cells about 1.7 mm on a 1.1 m hull: the mesh study's reference.
     pub const XFINE: MeshLevel = MeshLevel {
@@ -106,10 +114,33 @@ impl MeshLevel {
         cells_per_length: 2.5,
         surface_min: 7,
         surface_max: 8,
+        wall_layers: false,
+    };
+    /// `fine` with prism layers on the hull, the first cell at y+ ~ 1: for kOmegaSSTLM and the
+    /// laminar runs of the transition study.
+    pub const WALL: MeshLevel = MeshLevel {
+        name: "wall",
+        wall_layers: true,
+        ..MeshLevel::FINE
+    };
+    /// `coarse` with the wall level's layers, its surface one level finer so the layer stack
+    /// (about as thick as a surface cell) fits inside a slender body: for tests only.
+    pub const COARSE_WALL: MeshLevel = MeshLevel {
+        name: "coarse-wall",
+        surface_min: 4,
+        wall_layers: true,
+        ..MeshLevel::COARSE
     };
     /// Every level, coarsest first.
-    pub const ALL: [MeshLevel; 5] =
-        [MeshLevel::COARSE, MeshLevel::MEDIUM, MeshLevel::FINE, MeshLevel::FINE_EDGE, MeshLevel::XFINE];
+    pub const ALL: [MeshLevel; 7] = [
+        MeshLevel::COARSE,
+        MeshLevel::COARSE_WALL,
+        MeshLevel::MEDIUM,
+        MeshLevel::FINE,
+        MeshLevel::FINE_EDGE,
+        MeshLevel::XFINE,
+        MeshLevel::WALL,
+    ];
 
     /// The level called `name`.
     pub fn by_name(name: &str) -> Option<MeshLevel> {
@@ -160,4 +191,18 @@ pub struct AngleResult {
     pub retried: bool,
     /// Final initial residuals per field.
     pub residuals: std::collections::BTreeMap<String, f64>,
+    /// y+ of the first cell on the hull, from the fields written when the solver stopped.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub y_plus: Option<YPlus>,
+}
+
+/// y+ of the wall-adjacent cells over the hull (OpenFOAM's `yPlus` function object).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct YPlus {
+    /// Smallest over the hull's faces.
+    pub min: f64,
+    /// Largest.
+    pub max: f64,
+    /// Area-weighted mean.
+    pub mean: f64,
 }

@@ -8,7 +8,7 @@ use glidewright_hull::TriMesh;
 
 use crate::case::{self, CaseSettings};
 use crate::coeffs;
-use crate::AngleResult;
+use crate::{AngleResult, YPlus};
 
 /// The OpenFOAM these runs use, as written into every result.
 pub const OPENFOAM_VERSION: &str = "v1912 (Debian 1912.200626)";
@@ -121,6 +121,36 @@ pub struct Meshed {
     pub dir: PathBuf,
     /// Cells in the final mesh.
     pub cells: usize,
+    /// The prism layers grown on the hull (wall-resolved levels only).
+    pub layers: Option<LayerCoverage>,
+}
+
+/// How much of the asked prism layer snappyHexMesh could grow on the hull.
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct LayerCoverage {
+    /// Layers asked for.
+    pub asked: u32,
+    /// Mean layers grown over the hull's faces.
+    pub mean_layers: f64,
+    /// Overall thickness grown, per cent of the asked thickness.
+    pub thickness_percent: f64,
+}
+
+/// The hull's row of snappyHexMesh's final layer table
+/// (`patch faces layers overall-thickness[m] [%]`).
+pub fn parse_layer_table(log: &str, asked: u32) -> Option<LayerCoverage> {
+    let at = log.rfind("overall thickness")?;
+    log[at..].lines().find_map(|line| {
+        let v: Vec<&str> = line.split_whitespace().collect();
+        if v.len() != 5 || v[0] != "hull" {
+            return None;
+        }
+        Some(LayerCoverage {
+            asked,
+            mean_layers: v[2].parse().ok()?,
+            thickness_percent: v[4].parse().ok()?,
+        })
+    })
 }
 
 /// Writes the case and meshes it.
@@ -130,9 +160,17 @@ pub fn mesh_case(dir: &Path, hull: &TriMesh, s: &CaseSettings, first_aoa: f64) -
     foam(dir, "snappyHexMesh", &["-overwrite"], "")?;
     // checkMesh fails on quality warnings it can live with; only the cell count matters here.
     let _ = foam(dir, "checkMesh", &["-constant"], "");
+    let layers = match s.mesh.wall_layers {
+        true => {
+            let log = std::fs::read_to_string(dir.join("log.snappyHexMesh")).unwrap_or_default();
+            parse_layer_table(&log, case::WallLayers::for_case(s).count)
+        }
+        false => None,
+    };
     Ok(Meshed {
         dir: dir.to_path_buf(),
         cells: cell_count(dir).unwrap_or(0),
+        layers,
     })
 }
 
@@ -156,7 +194,7 @@ fn solve_once(m: &Meshed, s: &CaseSettings, aoa_deg: f64, suffix: &str) -> Resul
     std::fs::write(m.dir.join("system/controlDict"), case::control_dict(s, aoa_deg))?;
     // Rewritten per solve so a retry's relaxation takes effect.
     std::fs::write(m.dir.join("system/fvSolution"), case::fv_solution(s))?;
-    let settling = coeffs::Settling::default();
+    let settling = s.turbulence.settling();
     let coefficients = m.dir.join("postProcessing/forceCoeffs1/0/coefficient.dat");
     let read_rows = || {
         std::fs::read_to_string(&coefficients)
@@ -164,7 +202,8 @@ fn solve_once(m: &Meshed, s: &CaseSettings, aoa_deg: f64, suffix: &str) -> Resul
             .and_then(|t| coeffs::parse_coefficients(&t).ok())
             .unwrap_or_default()
     };
-    let solved = foam_until(&m.dir, "simpleFoam", suffix, || settling.settled_at(&read_rows()).is_some());
+    let stop = (m.dir.join("system/controlDict"), case::stop_dict(s, aoa_deg));
+    let solved = foam_until(&m.dir, "simpleFoam", suffix, || settling.settled_at(&read_rows()).is_some(), stop);
     let log = std::fs::read_to_string(m.dir.join(format!("log.simpleFoam{suffix}"))).unwrap_or_default();
     if let Err(e) = solved {
         return Err(match crash_reason(&log) {
@@ -177,15 +216,27 @@ fn solve_once(m: &Meshed, s: &CaseSettings, aoa_deg: f64, suffix: &str) -> Resul
     let rows = coeffs::parse_coefficients(&text).map_err(|reason| CfdError::Diverged { aoa_deg, reason })?;
     // The result is fixed by the first settled iteration, however many more ran before the
     // solver was stopped: a rerun gives the same numbers.
-    match settling.settled_at(&rows) {
+    let result = match settling.settled_at(&rows) {
         Some(n) => summarise(&rows[n - settling.window..n], n, true, coeffs::final_residuals(&log), aoa_deg),
         None => summarise(&rows[rows.len() / 2..], rows.len(), false, coeffs::final_residuals(&log), aoa_deg),
-    }
+    }?;
+    Ok(AngleResult { y_plus: read_y_plus(&m.dir), ..result })
 }
 
-/// Runs `tool` like [`foam`], polling `done` twice a second and stopping the tool once it
-/// returns true.
-fn foam_until(dir: &Path, tool: &str, suffix: &str, mut done: impl FnMut() -> bool) -> Result<(), CfdError> {
+/// The hull's y+ from the last write of the `yPlus` function object, if it wrote one.
+fn read_y_plus(dir: &Path) -> Option<YPlus> {
+    let root = dir.join("postProcessing/yPlus1");
+    let mut files: Vec<PathBuf> = std::fs::read_dir(&root).ok()?.flatten().map(|e| e.path().join("yPlus.dat")).filter(|p| p.exists()).collect();
+    files.sort();
+    let text = std::fs::read_to_string(files.last()?).ok()?;
+    coeffs::parse_y_plus(&text, "hull")
+}
+
+/// Runs `tool` like [`foam`], polling `done` twice a second. Once it returns true the tool is
+/// stopped the OpenFOAM way: `stop.1` is written to the file `stop.0` (a controlDict saying
+/// `stopAt writeNow`), so it writes its fields and exits; one that has not exited a minute
+/// later is killed.
+fn foam_until(dir: &Path, tool: &str, suffix: &str, mut done: impl FnMut() -> bool, stop: (PathBuf, String)) -> Result<(), CfdError> {
     let log_path = dir.join(format!("log.{tool}{suffix}"));
     let log = std::fs::File::create(&log_path)?;
     let mut child = foam_command(dir, tool)
@@ -201,6 +252,14 @@ fn foam_until(dir: &Path, tool: &str, suffix: &str, mut done: impl FnMut() -> bo
             return check_exit(tool, status, &log_path);
         }
         if done() {
+            std::fs::write(&stop.0, &stop.1)?;
+            let asked = std::time::Instant::now();
+            while asked.elapsed() < std::time::Duration::from_secs(60) {
+                if let Some(status) = child.try_wait()? {
+                    return check_exit(tool, status, &log_path);
+                }
+                std::thread::sleep(std::time::Duration::from_millis(200));
+            }
             child.kill()?;
             child.wait()?;
             return Ok(());
@@ -263,6 +322,7 @@ pub fn summarise(
         converged,
         retried: false,
         residuals,
+        y_plus: None,
     })
 }
 
@@ -293,7 +353,17 @@ pub fn solve_angle(m: &Meshed, s: &CaseSettings, aoa_deg: f64) -> Result<AngleRe
 
 #[cfg(test)]
 mod tests {
-    use super::crash_reason;
+    use super::{crash_reason, parse_layer_table};
+
+    #[test]
+    fn reads_the_final_layer_table() {
+        let log = "patch faces    layers avg thickness[m]\n                     near-wall overall\n----- -----    ------ --------- -------\n\
+                   hull 9325     12     6.3e-05   0.0047 \n...\npatch faces    layers   overall thickness\n                       [m]       [%]\n\
+                   ----- -----    ------   ---       ---\nhull 9325     9.66     0.00583   94      \n\nLayer mesh : cells:148162\n";
+        let c = parse_layer_table(log, 12).unwrap();
+        assert_eq!((c.asked, c.mean_layers, c.thickness_percent), (12, 9.66, 94.0));
+        assert_eq!(parse_layer_table("no layers here", 12), None);
+    }
 
     #[test]
     fn only_a_trap_after_the_header_is_a_blow_up() {

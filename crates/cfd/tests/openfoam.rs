@@ -18,6 +18,7 @@ fn coarse_ellipsoid_gives_physical_coefficients() {
         relax_u: 0.9,
         relax_turb: 0.7,
         turbulence: Turbulence::KOmegaSst,
+        inlet_tu: Turbulence::KOmegaSst.default_inlet_tu(),
         half_domain: true,
     };
     let dir = tempfile::tempdir().unwrap();
@@ -43,6 +44,7 @@ fn coarse_settings(hull: &glidewright_hull::TriMesh) -> CaseSettings {
         relax_u: 0.9,
         relax_turb: 0.7,
         turbulence: Turbulence::KOmegaSst,
+        inlet_tu: Turbulence::KOmegaSst.default_inlet_tu(),
         half_domain: true,
     }
 }
@@ -112,4 +114,35 @@ fn a_solver_killed_from_outside_is_a_machine_error_not_a_divergence() {
     eprintln!("{err}");
     assert!(err.is_machine(), "{err}");
     assert!(!case.join("log.simpleFoam.0.retry").exists(), "a killed solver was retried as if it had diverged");
+}
+
+#[test]
+fn a_coarse_transition_case_converges_and_its_layers_lower_the_first_cells_y_plus() {
+    let hull = Ellipsoid { resolution: 4, ..Ellipsoid::default() }.mesh();
+    let dir = tempfile::tempdir().unwrap();
+    // Wall functions on the plain coarse mesh: the reference y+.
+    let plain = coarse_settings(&hull);
+    let meshed = run::mesh_case(&dir.path().join("plain"), &hull, &plain, 5.0).unwrap();
+    assert!(meshed.layers.is_none());
+    let sst = run::solve_angle(&meshed, &plain, 5.0).unwrap();
+    let sst_y = sst.y_plus.expect("the yPlus function object wrote y+ when the solver stopped");
+    // The transition model on the same mesh level with prism layers.
+    let lm = CaseSettings::standard(Flow::default(), MeshLevel::COARSE_WALL, &hull, 1200, Turbulence::KOmegaSstLm);
+    let layered = run::mesh_case(&dir.path().join("layered"), &hull, &lm, 5.0).unwrap();
+    let layers = layered.layers.expect("the layer table was read");
+    let r = run::solve_angle(&layered, &lm, 5.0).unwrap();
+    let y = r.y_plus.expect("y+ on the layered case");
+    eprintln!("{} -> {} cells; layers {layers:?}; SST {sst:?}\nSSTLM {r:?}", meshed.cells, layered.cells);
+    assert!(layered.cells > meshed.cells, "no layer cells were added");
+    assert!(layers.mean_layers > 0.0 && layers.asked > 1, "{layers:?}");
+    assert!(r.converged, "the transition model did not settle: {r:?}");
+    assert!(r.residuals.contains_key("gammaInt") && r.residuals.contains_key("ReThetat"), "{:?}", r.residuals);
+    assert!(r.cd > 0.005 && r.cd < 0.5 && r.cl > 0.0, "{r:?}");
+    assert!(y.min > 0.0 && y.min <= y.mean && y.mean <= y.max && y.max.is_finite(), "{y:?}");
+    assert!(y.mean < 0.5 * sst_y.mean, "layers should bring the first cell closer to the wall: y+ {y:?} against {sst_y:?}");
+    // The solver was stopped the OpenFOAM way: its settled fields are on disk.
+    let written = std::fs::read_dir(&layered.dir).unwrap().flatten().any(|e| {
+        e.file_name().to_str().and_then(|n| n.parse::<f64>().ok()).is_some_and(|t| t > 0.0) && e.path().join("gammaInt").exists()
+    });
+    assert!(written, "no time folder with the settled fields");
 }

@@ -28,27 +28,30 @@ pub struct PhysicsArgs {
     /// Kinematic viscosity (m^2/s).
     #[arg(long, default_value_t = Flow::default().nu)]
     pub nu: f64,
-    /// Physics: kOmegaSST (default) or laminar.
+    /// Physics: kOmegaSST (default; wall functions), kOmegaSSTLM (Langtry-Menter transition; wants
+    /// `--level wall`) or laminar.
     #[arg(long, default_value = "kOmegaSST")]
     pub turbulence: String,
-    /// simpleFoam iterations per angle at most (each stops once its coefficients settle).
-    #[arg(long, default_value_t = 300)]
-    pub iterations: usize,
+    /// simpleFoam iterations per angle at most (each stops once its coefficients settle);
+    /// default 300, 3000 for kOmegaSSTLM.
+    #[arg(long)]
+    pub iterations: Option<usize>,
+    /// Freestream turbulence intensity (fraction of the speed); default 0.005 (the data set's),
+    /// 0.001 for kOmegaSSTLM, where it decides the transition (docs/cfd.md says why).
+    #[arg(long)]
+    pub tu: Option<f64>,
 }
 
 impl PhysicsArgs {
     /// Case settings for `hull` at `level` (reference quantities from the hull).
     pub fn settings(&self, hull: &TriMesh, level: MeshLevel) -> Result<CaseSettings> {
-        let turbulence = match self.turbulence.as_str() {
-            "kOmegaSST" => Turbulence::KOmegaSst,
-            "laminar" => Turbulence::Laminar,
-            other => bail!("--turbulence must be kOmegaSST or laminar, not '{other}'"),
-        };
+        let turbulence = self.model()?;
         let positive = |x: f64| x.is_finite() && x > 0.0;
         if !(positive(self.speed) && positive(self.rho) && positive(self.nu)) {
             bail!("--speed, --rho and --nu must be positive");
         }
-        if self.iterations < 20 {
+        let iterations = self.iterations_for(turbulence);
+        if iterations < 20 {
             bail!("--iterations must be at least 20");
         }
         let flow = Flow {
@@ -56,12 +59,35 @@ impl PhysicsArgs {
             nu: self.nu,
             speed: self.speed,
         };
-        Ok(CaseSettings::standard(flow, level, hull, self.iterations, turbulence))
+        let mut settings = CaseSettings::standard(flow, level, hull, iterations, turbulence);
+        if let Some(tu) = self.tu {
+            if !(tu.is_finite() && (0.0..=0.2).contains(&tu)) {
+                bail!("--tu must be a fraction in [0, 0.2], not {tu}");
+            }
+            settings.inlet_tu = tu;
+        }
+        Ok(settings)
+    }
+
+    /// The physics model named by `--turbulence`.
+    pub fn model(&self) -> Result<Turbulence> {
+        Turbulence::by_name(&self.turbulence).with_context(|| {
+            let names: Vec<&str> = Turbulence::ALL.iter().map(|t| t.name()).collect();
+            format!("--turbulence must be one of {}, not '{}'", names.join(", "), self.turbulence)
+        })
+    }
+
+    /// `--iterations`, or the model's default.
+    pub fn iterations_for(&self, model: Turbulence) -> usize {
+        self.iterations.unwrap_or(model.default_iterations())
     }
 }
 
 pub fn parse_level(level: &str) -> Result<MeshLevel> {
-    MeshLevel::by_name(level).with_context(|| format!("--level must be coarse, medium, fine, fine-edge or xfine, not '{level}'"))
+    MeshLevel::by_name(level).with_context(|| {
+        let names: Vec<&str> = MeshLevel::ALL.iter().map(|l| l.name).collect();
+        format!("--level must be one of {}, not '{level}'", names.join(", "))
+    })
 }
 
 pub fn parse_angles(aoa: &str) -> Result<Vec<f64>> {
@@ -92,7 +118,8 @@ pub enum CfdCommand {
         /// Reference area (m^2); default volume^(2/3).
         #[arg(long)]
         ref_area: Option<f64>,
-        /// Mesh level: coarse, medium, fine, fine-edge or xfine.
+        /// Mesh level: coarse, medium, fine, fine-edge, xfine, or wall (fine with prism layers to
+        /// y+ ~ 1, for kOmegaSSTLM and wall-resolved laminar runs).
         #[arg(long, default_value = "medium")]
         level: String,
         /// Mesh the whole domain instead of half of it with a symmetry plane.
@@ -128,6 +155,39 @@ pub enum CfdCommand {
         /// Only print the table of an earlier study's JSON (its --out file).
         #[arg(long)]
         table_from: Option<PathBuf>,
+    },
+    /// The transition study (docs/cfd.md): hulls at several angles in three physics (SST at the
+    /// data-set level, kOmegaSSTLM and laminar at the wall-resolved level); resumable, one JSON
+    /// line per finished angle in OUT, the table written to TABLE after every run.
+    TransitionStudy {
+        /// Hulls, comma-separated: base shape names, `sample:SEED` (a Dirichlet hull sample) or
+        /// `optimum:DEG` (the verified optimum of models/optima.json at that angle).
+        #[arg(long, default_value = "seaglider,slocum_glider,flying_wing,sample:1,optimum:9")]
+        hulls: String,
+        /// Angles of attack in degrees, comma-separated.
+        #[arg(long, allow_hyphen_values = true, default_value = "0,5,10")]
+        aoa: String,
+        /// Physics to run, comma-separated (of sst, sstlm, laminar).
+        #[arg(long, default_value = "sst,sstlm,laminar")]
+        physics: String,
+        /// Record file (JSON lines; appended to, its records are not rerun).
+        #[arg(long, default_value = "docs/data/transition.jsonl")]
+        out: PathBuf,
+        /// The table (markdown), rewritten from all of OUT's records.
+        #[arg(long, default_value = "docs/data/transition.md")]
+        table: PathBuf,
+        /// Case folders.
+        #[arg(long, default_value = "target/transition-cases")]
+        work: PathBuf,
+        /// Hulls whose cases (mesh and settled fields, with a .foam file) are kept in WORK.
+        #[arg(long, default_value = "")]
+        keep: String,
+        /// Parallel jobs (one core each).
+        #[arg(long, default_value_t = default_workers())]
+        workers: usize,
+        /// Only rewrite the table from OUT.
+        #[arg(long)]
+        table_only: bool,
     },
     /// Run a manifest of (shape, angle) jobs: resumable (rerun the same command after a kill),
     /// one OpenFOAM case per worker, rows appended to OUT/cfd.csv and OUT/failures.csv.
@@ -336,6 +396,17 @@ pub fn run(cmd: CfdCommand) -> Result<()> {
             }
             Ok(())
         }
+        CfdCommand::TransitionStudy {
+            hulls,
+            aoa,
+            physics,
+            out,
+            table,
+            work,
+            keep,
+            workers,
+            table_only,
+        } => transition_study(&hulls, &aoa, &physics, &out, &table, &work, &keep, workers, table_only),
         CfdCommand::MeshStudy {
             shapes,
             levels,
@@ -440,7 +511,7 @@ pub fn run(cmd: CfdCommand) -> Result<()> {
                 seed,
                 angles: parse_angles(&aoa)?,
                 mesh_level: level,
-                iterations: physics.iterations,
+                iterations: physics.iterations_for(physics.model()?),
                 turbulence: physics.turbulence.clone(),
                 flow: Flow {
                     rho: physics.rho,
@@ -548,7 +619,8 @@ fn reproduce(shape_id: &str, aoa: f64, data: &Path, as_json: bool) -> Result<()>
         rho: row.rho,
         nu: row.nu,
         turbulence: row.turbulence.clone(),
-        iterations: row.iterations_per_try,
+        iterations: Some(row.iterations_per_try),
+        tu: None,
     };
     let settings = physics.settings(&hull, parse_level(&row.mesh_level)?)?;
     let tmp = tempfile::tempdir()?;
@@ -624,7 +696,8 @@ fn sphere(re: &str, level: &str, turbulence: &str, iterations: usize, wedge_tu: 
                             rho: Flow::default().rho,
                             nu: Flow::default().nu,
                             turbulence: model.to_string(),
-                            iterations,
+                            iterations: Some(iterations),
+                            tu: None,
                         };
                         physics.settings(&hull, level).and_then(|mut s| {
                             s.refs.area = std::f64::consts::PI * d * d / 4.0;
@@ -699,6 +772,72 @@ pub(crate) fn run_hull(hull: &TriMesh, settings: &CaseSettings, angles: &[f64], 
         "mesh_seconds": mesh_seconds, "seconds": start.elapsed().as_secs_f64(),
         "angles": results,
     }))
+}
+
+/// The hull a transition-study name stands for.
+fn study_hull(name: &str, lib: &Library, space: &ShapeSpace) -> Result<TriMesh> {
+    let params = if let Some(seed) = name.strip_prefix("sample:") {
+        let seed: u64 = seed.parse().with_context(|| format!("'{name}': the seed must be a whole number"))?;
+        lib.hull().sample(1, 1.0, seed).remove(0).0
+    } else if let Some(deg) = name.strip_prefix("optimum:") {
+        let deg: f64 = deg.parse().with_context(|| format!("'{name}': the angle must be a number"))?;
+        let optima = crate::refine::read_optima(Path::new("models/optima.json"))?;
+        optima
+            .into_iter()
+            .find(|o| (o.aoa_deg - deg).abs() < 1e-9)
+            .with_context(|| format!("models/optima.json has no verified optimum at {deg} deg"))?
+            .params
+    } else {
+        lib.get(name).with_context(|| format!("no base shape '{name}' (or sample:SEED, optimum:DEG)"))?.params.clone()
+    };
+    space.deform(&params).with_context(|| format!("hull {name}"))
+}
+
+#[allow(clippy::too_many_arguments)]
+fn transition_study(
+    hulls: &str,
+    aoa: &str,
+    physics: &str,
+    out: &Path,
+    table: &Path,
+    work: &Path,
+    keep: &str,
+    workers: usize,
+    table_only: bool,
+) -> Result<()> {
+    use glidewright_cfd::transition::{self, Study, PHYSICS};
+    if !table_only {
+        let (lib, space) = (Library::shipped()?, ShapeSpace::default());
+        let named: Vec<(String, TriMesh)> = hulls
+            .split(',')
+            .map(str::trim)
+            .map(|n| Ok((n.replace(':', "-"), study_hull(n, &lib, &space)?)))
+            .collect::<Result<_>>()?;
+        let physics: Vec<_> = physics
+            .split(',')
+            .map(|p| PHYSICS.into_iter().find(|q| q.name == p.trim()).with_context(|| format!("--physics takes sst, sstlm, laminar, not '{p}'")))
+            .collect::<Result<_>>()?;
+        let keep: Vec<String> = keep.split(',').map(|k| k.trim().replace(':', "-")).filter(|k| !k.is_empty()).collect();
+        std::fs::create_dir_all(work)?;
+        if let Some(dir) = out.parent() {
+            std::fs::create_dir_all(dir)?;
+        }
+        let study = Study {
+            hulls: &named,
+            angles: &parse_angles(aoa)?,
+            physics: &physics,
+            flow: Flow::default(),
+            out,
+            work,
+            keep: &keep,
+            workers,
+        };
+        study.run(&|line| eprintln!("{line}"))?;
+    }
+    let records = transition::read_records(out)?;
+    crate::refine::write_whole(table, transition::table(&records).as_bytes())?;
+    eprintln!("{}: {} records", table.display(), records.len());
+    Ok(())
 }
 
 fn mesh_study(

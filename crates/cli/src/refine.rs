@@ -183,7 +183,7 @@ fn report(a: &RefineArgs, rounds: &[usize]) -> Result<(String, bool, Vec<Verifie
 }
 
 /// A round's optimum that OpenFOAM verified (a converged row): what `models/optima.json` holds.
-#[derive(Clone, Debug, serde::Serialize)]
+#[derive(Clone, Debug, serde::Serialize, serde::Deserialize)]
 pub struct Verified {
     /// The angle it was optimised for and simulated at (deg).
     pub aoa_deg: f64,
@@ -207,6 +207,17 @@ struct OptimaFile<'a> {
     command: &'a str,
     about: &'a str,
     optima: &'a [Verified],
+}
+
+/// The verified optima of a `models/optima.json`.
+pub(crate) fn read_optima(path: &Path) -> Result<Vec<Verified>> {
+    #[derive(serde::Deserialize)]
+    struct File {
+        optima: Vec<Verified>,
+    }
+    let text = std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
+    let file: File = serde_json::from_str(&text).with_context(|| format!("{} is not an optima file", path.display()))?;
+    Ok(file.optima)
 }
 
 /// The verified optimum with the highest CFD L/D at `aoa`, if any.
