@@ -429,7 +429,7 @@ fn control_dict_stopping(s: &CaseSettings, aoa_deg: f64, stop_at: &str) -> Strin
              functions\n{{\n  forceCoeffs1\n  {{\n    type forceCoeffs; libs (\"libforces.so\"); writeControl timeStep; writeInterval 1;\n    \
              patches (hull); rho rhoInf; rhoInf {}; CofR {}; liftDir {}; dragDir {}; pitchAxis (0 1 0);\n    \
              magUInf {}; lRef {}; Aref {};\n  }}\n  \
-             yPlus1 {{ type yPlus; libs (\"libfieldFunctionObjects.so\"); executeControl writeTime; writeControl writeTime; }}\n}}\n",
+             yPlus1 {{ type yPlus; libs (\"libfieldFunctionObjects.so\"); executeControl writeTime; writeControl writeTime; }}\n{}}}\n",
             s.iterations,
             s.iterations,
             s.flow.rho,
@@ -439,9 +439,24 @@ fn control_dict_stopping(s: &CaseSettings, aoa_deg: f64, stop_at: &str) -> Strin
             s.flow.speed,
             r.length,
             // With half the body meshed, half the reference area gives whole-body coefficients.
-            if s.half_domain { 0.5 * r.area } else { r.area }
+            if s.half_domain { 0.5 * r.area } else { r.area },
+            hull_surface(s.turbulence)
         ),
     )
+}
+
+/// For the transition model, the intermittency on the hull's faces (its wall value is the
+/// wall cell's: near 0.02 in a laminar layer, 1 in a turbulent one) and the wall shear stress,
+/// written as text when the solver stops: where the boundary layer turns turbulent.
+fn hull_surface(model: Turbulence) -> &'static str {
+    match model {
+        Turbulence::KOmegaSstLm => {
+            "  wallShearStress1 { type wallShearStress; libs (\"libfieldFunctionObjects.so\"); patches (hull); executeControl writeTime; writeControl writeTime; }\n  \
+             surfaces1 { type surfaces; libs (\"libsampling.so\"); writeControl writeTime; surfaceFormat raw; \
+             fields (gammaInt wallShearStress); interpolationScheme cell; surfaces ( hull { type patch; patches (hull); interpolate false; } ); }\n"
+        }
+        Turbulence::KOmegaSst | Turbulence::Laminar => "",
+    }
 }
 
 fn fv_schemes(model: Turbulence) -> String {

@@ -112,6 +112,46 @@ pub fn parse_y_plus(text: &str, patch: &str) -> Option<crate::YPlus> {
     })
 }
 
+/// Rows `x y z value` of a raw surface file of a scalar field (`#` comments).
+pub fn parse_raw_scalars(text: &str) -> Vec<([f64; 3], f64)> {
+    text.lines()
+        .filter(|l| !l.trim_start().starts_with('#'))
+        .filter_map(|l| {
+            let v: Vec<f64> = l.split_whitespace().map(|x| x.parse().ok()).collect::<Option<_>>()?;
+            (v.len() == 4 && v.iter().all(|x| x.is_finite())).then(|| ([v[0], v[1], v[2]], v[3]))
+        })
+        .collect()
+}
+
+/// Where the transition model's boundary layer turns turbulent, from the intermittency on the
+/// hull's faces (`faces`: centre and wall intermittency; the half hull, y >= 0, nose at -x).
+/// Along the upper and lower meridian (faces within 2 % of the length of the symmetry plane,
+/// above and below the hull's mid-height), the first place, as a fraction of the length from
+/// the nose, where the intermittency passes 0.5 behind the laminar layer's start; `None` on a
+/// meridian laminar to the tail.
+pub fn transition_line(faces: &[([f64; 3], f64)]) -> Option<crate::TransitionLine> {
+    let bound = |i: usize, f: fn(f64, f64) -> f64, start: f64| faces.iter().map(|(c, _)| c[i]).fold(start, f);
+    let (x0, x1) = (bound(0, f64::min, f64::INFINITY), bound(0, f64::max, f64::NEG_INFINITY));
+    let z_mid = 0.5 * (bound(2, f64::min, f64::INFINITY) + bound(2, f64::max, f64::NEG_INFINITY));
+    let length = x1 - x0;
+    if !(length > 0.0) {
+        return None;
+    }
+    let onset = |upper: bool| {
+        let mut line: Vec<&([f64; 3], f64)> = faces.iter().filter(|(c, _)| c[1] < 0.02 * length && (c[2] > z_mid) == upper).collect();
+        line.sort_by(|a, b| a.0[0].total_cmp(&b.0[0]));
+        // The stagnation region's faces keep the freestream's intermittency until a layer
+        // forms: turbulent faces there count only if the layer never turns laminar.
+        let laminar_from = line.iter().position(|(_, g)| *g <= 0.5);
+        match laminar_from {
+            Some(i) => line[i..].iter().find(|(_, g)| *g > 0.5).map(|(c, _)| (c[0] - x0) / length),
+            None => line.first().map(|(c, _)| (c[0] - x0) / length),
+        }
+    };
+    let turbulent = faces.iter().filter(|(_, g)| *g > 0.5).count() as f64 / faces.len() as f64;
+    Some(crate::TransitionLine { upper: onset(true), lower: onset(false), turbulent_faces: turbulent })
+}
+
 /// The last initial residual of each solved field in a simpleFoam log
 /// (`smoothSolver:  Solving for Ux, Initial residual = 0.01, ...`).
 pub fn final_residuals(log: &str) -> BTreeMap<String, f64> {
@@ -155,6 +195,25 @@ mod tests {
         assert_eq!(parse_y_plus(text, "hull"), Some(crate::YPlus { min: 0.3, max: 2.5, mean: 0.9 }));
         assert_eq!(parse_y_plus(text, "wing"), None);
         assert_eq!(parse_y_plus("207\thull\tnan?\t1\t1\n", "hull"), None);
+    }
+
+    #[test]
+    fn the_transition_line_is_where_the_intermittency_first_passes_a_half() {
+        // A 1 m hull from x = 0: the upper side turns turbulent at 0.6 (behind a stagnation
+        // face that keeps the freestream's 1), the lower stays laminar.
+        let mut faces = Vec::new();
+        for i in 0..=10 {
+            let x = i as f64 / 10.0;
+            faces.push(([x, 0.001, 0.1], if x >= 0.6 || i == 0 { 0.98 } else { 0.02 }));
+            faces.push(([x, 0.001, -0.1], 0.03));
+            faces.push(([x, 0.1, 0.0], 1.0)); // off the meridian
+        }
+        let t = transition_line(&faces).unwrap();
+        assert_eq!(t.upper, Some(0.6));
+        assert_eq!(t.lower, None);
+        assert!((t.turbulent_faces - 17.0 / 33.0).abs() < 1e-12);
+        assert_eq!(parse_raw_scalars("# x y z gammaInt\n0.5 0 0.1 0.02\n1 2\n"), vec![([0.5, 0.0, 0.1], 0.02)]);
+        assert_eq!(transition_line(&[]), None);
     }
 
     #[test]

@@ -7,7 +7,7 @@
 //! divergence detection), the resumable many-case runner ([`runner`]: manifest, workers,
 //! CSV rows, Slurm-task merge), the data-set campaign's shape order ([`campaign`]), reading the
 //! data set back and its coverage report ([`dataset`]), the axisymmetric sphere case of the
-//! validation ([`wedge`]), and the transition study's runs in three physics ([`transition`]).
+//! validation ([`wedge`]), the flat plate of the wall-resolved models ([`plate`]), and the transition study's runs in three physics ([`transition`]).
 //!
 //! **Invariant:** native only; it shells out to Debian's OpenFOAM v1912 (`/usr/bin`, with
 //! `WM_PROJECT_DIR=/usr/share/openfoam`) and never to anything else. It depends on the hull
@@ -18,6 +18,7 @@ pub mod campaign;
 pub mod case;
 pub mod dataset;
 pub mod coeffs;
+pub mod plate;
 pub mod run;
 pub mod runner;
 pub mod transition;
@@ -194,6 +195,21 @@ pub struct AngleResult {
     /// y+ of the first cell on the hull, from the fields written when the solver stopped.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub y_plus: Option<YPlus>,
+    /// Where the transition model's boundary layer turns turbulent (kOmegaSSTLM only).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub transition: Option<TransitionLine>,
+}
+
+/// Where the boundary layer turns turbulent on the hull ([`coeffs::transition_line`]).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct TransitionLine {
+    /// Along the upper meridian, as a fraction of the length from the nose; `None`: laminar
+    /// to the tail.
+    pub upper: Option<f64>,
+    /// Along the lower meridian.
+    pub lower: Option<f64>,
+    /// Fraction of the hull's faces under a turbulent layer (intermittency over 0.5).
+    pub turbulent_faces: f64,
 }
 
 /// y+ of the wall-adjacent cells over the hull (OpenFOAM's `yPlus` function object).

@@ -220,16 +220,30 @@ fn solve_once(m: &Meshed, s: &CaseSettings, aoa_deg: f64, suffix: &str) -> Resul
         Some(n) => summarise(&rows[n - settling.window..n], n, true, coeffs::final_residuals(&log), aoa_deg),
         None => summarise(&rows[rows.len() / 2..], rows.len(), false, coeffs::final_residuals(&log), aoa_deg),
     }?;
-    Ok(AngleResult { y_plus: read_y_plus(&m.dir), ..result })
+    Ok(AngleResult { y_plus: read_y_plus(&m.dir), transition: read_transition(&m.dir), ..result })
+}
+
+/// The latest file `name` under a function object's `postProcessing/OBJECT/<time>/` folders.
+fn latest_output(dir: &Path, object: &str, name: &str) -> Option<String> {
+    let root = dir.join("postProcessing").join(object);
+    let mut files: Vec<(f64, PathBuf)> = std::fs::read_dir(&root)
+        .ok()?
+        .flatten()
+        .filter_map(|e| Some((e.file_name().to_str()?.parse::<f64>().ok()?, e.path().join(name))))
+        .filter(|(_, p)| p.exists())
+        .collect();
+    files.sort_by(|a, b| a.0.total_cmp(&b.0));
+    std::fs::read_to_string(&files.last()?.1).ok()
+}
+
+/// The transition line from the intermittency on the hull, where the solve wrote it.
+fn read_transition(dir: &Path) -> Option<crate::TransitionLine> {
+    coeffs::transition_line(&coeffs::parse_raw_scalars(&latest_output(dir, "surfaces1", "gammaInt_hull.raw")?))
 }
 
 /// The hull's y+ from the last write of the `yPlus` function object, if it wrote one.
 fn read_y_plus(dir: &Path) -> Option<YPlus> {
-    let root = dir.join("postProcessing/yPlus1");
-    let mut files: Vec<PathBuf> = std::fs::read_dir(&root).ok()?.flatten().map(|e| e.path().join("yPlus.dat")).filter(|p| p.exists()).collect();
-    files.sort();
-    let text = std::fs::read_to_string(files.last()?).ok()?;
-    coeffs::parse_y_plus(&text, "hull")
+    coeffs::parse_y_plus(&latest_output(dir, "yPlus1", "yPlus.dat")?, "hull")
 }
 
 /// Runs `tool` like [`foam`], polling `done` twice a second. Once it returns true the tool is
@@ -323,6 +337,7 @@ pub fn summarise(
         retried: false,
         residuals,
         y_plus: None,
+        transition: None,
     })
 }
 

@@ -300,8 +300,8 @@ pub fn table(records: &[Record]) -> String {
         },
     };
     let mut t = String::from(
-        "| hull | AoA | SST fine: Cd / Cl / Cm / L/D | SSTLM wall | laminar wall | L/D SSTLM vs SST | L/D laminar vs SST | SSTLM y+ max / mean | SSTLM layers (of asked) | s per angle SST / SSTLM / laminar |\n\
-         |---|---|---|---|---|---|---|---|---|---|\n",
+        "| hull | AoA | SST fine: Cd / Cl / Cm / L/D | SSTLM wall | laminar wall | L/D SSTLM vs SST | L/D laminar vs SST | SSTLM transition x/L upper / lower (turbulent faces) | SSTLM y+ max / mean | SSTLM layers (of asked) | s per angle SST / SSTLM / laminar |\n\
+         |---|---|---|---|---|---|---|---|---|---|---|\n",
     );
     let vs = |x: Option<f64>, base: Option<f64>| match (x, base) {
         (Some(x), Some(b)) => format!("{:+.1} %", 100.0 * (x - b) / b.abs()),
@@ -311,11 +311,16 @@ pub fn table(records: &[Record]) -> String {
         for &aoa in &angles {
             let [sst, lm, lam] = ["sst", "sstlm", "laminar"].map(|p| find(hull, p, aoa));
             let y = lm.and_then(|r| r.result.as_ref()).and_then(|a| a.y_plus).map_or("-".into(), |y| format!("{:.2} / {:.2}", y.max, y.mean));
+            let at = |x: Option<f64>| x.map_or("laminar".to_string(), |x| format!("{x:.2}"));
+            let line = lm
+                .and_then(|r| r.result.as_ref())
+                .and_then(|a| a.transition)
+                .map_or("-".into(), |t| format!("{} / {} ({:.0} %)", at(t.upper), at(t.lower), 100.0 * t.turbulent_faces));
             let layers = lm.and_then(|r| r.layers).map_or("-".into(), |l| format!("{:.1} of {} ({:.0} % thickness)", l.mean_layers, l.asked, l.thickness_percent));
             let cost = [sst, lm, lam].map(|r| r.map_or("-".into(), |r| format!("{:.0}", r.mesh_seconds + r.solve_seconds))).join(" / ");
             let _ = writeln!(
                 t,
-                "| {hull} | {aoa} | {} | {} | {} | {} | {} | {y} | {layers} | {cost} |",
+                "| {hull} | {aoa} | {} | {} | {} | {} | {} | {line} | {y} | {layers} | {cost} |",
                 cell(sst),
                 cell(lm),
                 cell(lam),

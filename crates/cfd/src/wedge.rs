@@ -78,6 +78,21 @@ const HALF_ANGLE: f64 = 2.5;
 const RADIAL: usize = 150;
 const AROUND: usize = 90;
 
+/// The growth g from one cell to the next with which `n` cells, the first `first` long, fill
+/// `length` (g >= 1; blockMesh's simpleGrading of such a block is g^(n-1)).
+pub(crate) fn geometric_growth(first: f64, length: f64, n: usize) -> f64 {
+    let (mut lo, mut hi) = (1.0f64, 2.0f64);
+    for _ in 0..200 {
+        let g = 0.5 * (lo + hi);
+        if first * (g.powi(n as i32) - 1.0) / (g - 1.0) > length {
+            hi = g;
+        } else {
+            lo = g;
+        }
+    }
+    lo
+}
+
 impl SphereWedge {
     fn speed(&self) -> f64 {
         self.re * self.flow.nu / self.diameter
@@ -111,18 +126,7 @@ impl SphereWedge {
             [-ro, 0.0, 0.0],
             [-r, 0.0, 0.0],
         ];
-        // Geometric growth g with the first cell h1 filling ro - r in RADIAL cells.
-        let (h1, length) = (self.first_cell(), ro - r);
-        let (mut lo, mut hi) = (1.0f64, 2.0f64);
-        for _ in 0..200 {
-            let g = 0.5 * (lo + hi);
-            if h1 * (g.powi(RADIAL as i32) - 1.0) / (g - 1.0) > length {
-                hi = g;
-            } else {
-                lo = g;
-            }
-        }
-        let grading = lo.powi(RADIAL as i32 - 1);
+        let grading = geometric_growth(self.first_cell(), ro - r, RADIAL).powi(RADIAL as i32 - 1);
         let p = |q: [f64; 3]| format!("({:.12e} {:.12e} {:.12e})", q[0], q[1], q[2]);
         let q = std::f64::consts::FRAC_PI_4;
         let mut s = String::from("convertToMeters 1;\nvertices (\n");

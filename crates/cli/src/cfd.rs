@@ -336,6 +336,30 @@ pub enum CfdCommand {
         #[arg(long, default_value_t = default_workers())]
         workers: usize,
     },
+    /// Flat-plate validation of the wall-resolved models: skin friction along a 2D plate against
+    /// Blasius' laminar line and the turbulent one, and the transition onset against
+    /// Langtry-Menter's correlation; one case per (model, intensity), run in parallel.
+    Plate {
+        /// Models, comma-separated (kOmegaSSTLM, kOmegaSST, laminar).
+        #[arg(long, default_value = "kOmegaSSTLM,laminar,kOmegaSST")]
+        turbulence: String,
+        /// Inlet turbulence intensities (fractions), comma-separated; each with every model but
+        /// laminar.
+        #[arg(long, default_value = "0.001,0.01")]
+        tu: String,
+        /// Reynolds number at the plate's end.
+        #[arg(long, default_value_t = 1e7)]
+        re: f64,
+        /// simpleFoam iterations.
+        #[arg(long, default_value_t = 4000)]
+        iterations: usize,
+        /// Parallel cases.
+        #[arg(long, default_value_t = default_workers())]
+        workers: usize,
+        /// Write the table (markdown) here; the results as JSON beside it (.json).
+        #[arg(long)]
+        out: Option<PathBuf>,
+    },
     /// Merge the rows of other batch output folders into one (every job once).
     Merge {
         /// Folder to merge into.
@@ -396,6 +420,14 @@ pub fn run(cmd: CfdCommand) -> Result<()> {
             }
             Ok(())
         }
+        CfdCommand::Plate {
+            turbulence,
+            tu,
+            re,
+            iterations,
+            workers,
+            out,
+        } => plate(&turbulence, &tu, re, iterations, workers, out.as_deref()),
         CfdCommand::TransitionStudy {
             hulls,
             aoa,
@@ -772,6 +804,51 @@ pub(crate) fn run_hull(hull: &TriMesh, settings: &CaseSettings, angles: &[f64], 
         "mesh_seconds": mesh_seconds, "seconds": start.elapsed().as_secs_f64(),
         "angles": results,
     }))
+}
+
+fn plate(turbulence: &str, tu: &str, re: f64, iterations: usize, workers: usize, out: Option<&Path>) -> Result<()> {
+    use glidewright_cfd::plate::{self, Plate};
+    if !(re.is_finite() && (1e3..=1e9).contains(&re)) || iterations < 20 {
+        bail!("--re must be in [1e3, 1e9] and --iterations at least 20");
+    }
+    let intensities: Vec<f64> = tu
+        .split(',')
+        .map(|t| t.trim().parse::<f64>().ok().filter(|v| v.is_finite() && *v > 0.0 && *v <= 0.2))
+        .collect::<Option<_>>()
+        .with_context(|| format!("--tu must be fractions in (0, 0.2], comma-separated, not '{tu}'"))?;
+    let mut cases = Vec::new();
+    for name in turbulence.split(',').map(str::trim) {
+        let model = Turbulence::by_name(name).with_context(|| format!("no model '{name}'"))?;
+        let tus: &[f64] = if model == Turbulence::Laminar { &intensities[..1] } else { &intensities };
+        cases.extend(tus.iter().map(|&tu| Plate { model, tu, re_length: re, iterations, flow: Flow::default() }));
+    }
+    let tmp = tempfile::tempdir()?;
+    let queue = std::sync::Mutex::new(cases.into_iter().enumerate().collect::<Vec<_>>());
+    let results = std::sync::Mutex::new(Vec::new());
+    std::thread::scope(|scope| {
+        for _ in 0..workers.max(1) {
+            scope.spawn(|| loop {
+                let Some((i, case)) = queue.lock().unwrap().pop() else { break };
+                match case.run(&tmp.path().join(format!("plate{i}"))) {
+                    Ok(r) => {
+                        eprintln!("{} at Tu {}: onset Re_x {:?}, {:.0} s", r.model, r.tu, r.onset_re_x, r.seconds);
+                        results.lock().unwrap().push((i, r));
+                    }
+                    Err(e) => eprintln!("{} at Tu {}: failed: {e}", case.model.name(), case.tu),
+                }
+            });
+        }
+    });
+    let mut results = results.into_inner().unwrap();
+    results.sort_by_key(|(i, _)| *i);
+    let results: Vec<_> = results.into_iter().map(|(_, r)| r).collect();
+    let table = plate::table(&results);
+    println!("{table}");
+    if let Some(path) = out {
+        crate::refine::write_whole(path, table.as_bytes())?;
+        crate::refine::write_whole(&path.with_extension("json"), serde_json::to_string(&results)?.as_bytes())?;
+    }
+    Ok(())
 }
 
 /// The hull a transition-study name stands for.
