@@ -391,7 +391,7 @@ pub fn run(cmd: CfdCommand) -> Result<()> {
         } => {
             let units = Units::parse(&units).with_context(|| format!("--units must be m or mm, not '{units}'"))?;
             let angles = parse_angles(&aoa)?;
-            let bytes = std::fs::read(&stl).with_context(|| format!("reading {}", stl.display()))?;
+            let bytes = crate::read_input(&stl)?;
             let hull = formats::read_hull_stl(&bytes, units).with_context(|| format!("{} refused", stl.display()))?;
             let mut settings = physics.settings(&hull, parse_level(&level)?)?;
             if let Some(l) = length {

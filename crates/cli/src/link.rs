@@ -108,8 +108,8 @@ pub fn run(args: &LinkArgs) -> Result<()> {
             known(name)?;
         }
         LinkAction::Set { name, value } => check_set(name, *value)?,
-        LinkAction::Monitor { seconds: Some(s) } if !(s.is_finite() && *s >= 0.0) => {
-            bail!("--seconds must be a number of seconds >= 0, got {s}")
+        LinkAction::Monitor { seconds: Some(s) } if !(s.is_finite() && (0.0..=MAX_MONITOR_SECONDS).contains(s)) => {
+            return Err(crate::usage(format!("--seconds must be 0 to {MAX_MONITOR_SECONDS} (a week), got {s}")))
         }
         _ => {}
     }
@@ -342,6 +342,9 @@ fn command(session: &mut Session, name: CommandName, json: bool) -> Result<()> {
         print_line(&format!("{}: accepted", name.name()))
     }
 }
+
+/// The longest a `monitor` may be asked to run: a week.
+const MAX_MONITOR_SECONDS: f64 = 7.0 * 24.0 * 3600.0;
 
 fn monitor(session: &mut Session, seconds: Option<f64>, json: bool) -> Result<()> {
     let until = seconds.map(|s| Instant::now() + Duration::from_secs_f64(s));

@@ -132,6 +132,40 @@ fn main() {
     };
     if let Err(e) = result {
         eprintln!("error: {e:#}");
-        std::process::exit(1);
+        // A value the command refuses is a usage error, like clap's own.
+        std::process::exit(if e.downcast_ref::<Usage>().is_some() { 2 } else { 1 });
     }
+}
+
+/// An option or input value a command refuses before it starts: exit code 2.
+#[derive(Debug)]
+pub struct Usage(pub String);
+
+impl std::fmt::Display for Usage {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(&self.0)
+    }
+}
+
+impl std::error::Error for Usage {}
+
+/// A [`Usage`] error.
+pub fn usage(message: impl Into<String>) -> anyhow::Error {
+    Usage(message.into()).into()
+}
+
+/// The most an input file may hold: larger (or a stream that never ends) is refused, not
+/// buffered.
+pub const MAX_INPUT_BYTES: u64 = 200 << 20;
+
+/// Reads `path` whole, refusing more than [`MAX_INPUT_BYTES`].
+pub fn read_input(path: &std::path::Path) -> anyhow::Result<Vec<u8>> {
+    use std::io::Read as _;
+    let file = std::fs::File::open(path).map_err(|e| anyhow::anyhow!("reading {}: {e}", path.display()))?;
+    let mut bytes = Vec::new();
+    file.take(MAX_INPUT_BYTES + 1).read_to_end(&mut bytes).map_err(|e| anyhow::anyhow!("reading {}: {e}", path.display()))?;
+    if bytes.len() as u64 > MAX_INPUT_BYTES {
+        return Err(usage(format!("{} holds more than {} MB: refused", path.display(), MAX_INPUT_BYTES >> 20)));
+    }
+    Ok(bytes)
 }

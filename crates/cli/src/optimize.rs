@@ -109,6 +109,9 @@ fn parse_range(text: &str, parts: usize, name: &str) -> Result<Vec<f64>> {
     Ok(v)
 }
 
+/// The most angles one sweep runs (one optimisation each).
+const MAX_SWEEP_ANGLES: usize = 1000;
+
 pub(crate) struct Search {
     pub(crate) design: DesignSpace,
     pub(crate) surrogate: Surrogate,
@@ -129,6 +132,7 @@ pub(crate) fn search(a: &SearchArgs) -> Result<Search> {
         tol_ld: a.tol_ld,
         ..OptimizeOptions::default()
     };
+    options.check().map_err(|e| crate::usage(e.to_string()))?;
     Ok(Search { design: DesignSpace::new(ShapeSpace::default(), &library), surrogate, options })
 }
 
@@ -215,7 +219,11 @@ pub fn run_sweep(a: &SweepArgs) -> Result<()> {
     if let Some(dir) = &a.out {
         std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
     }
-    let steps = ((r[1] - r[0]) / r[2] + 1e-9).floor() as usize;
+    let steps = ((r[1] - r[0]) / r[2] + 1e-9).floor();
+    if steps >= MAX_SWEEP_ANGLES as f64 {
+        return Err(crate::usage(format!("--aoa {} asks for {steps:.0} angles; a sweep runs at most {MAX_SWEEP_ANGLES}", a.aoa)));
+    }
+    let steps = steps as usize;
     if !a.search.json {
         println!("| AoA (deg) | cautious L/D (objective) | L/D | Cd | Cl | L/D spread | evals | s |\n|---|---|---|---|---|---|---|---|");
     }

@@ -333,8 +333,9 @@ fn fit_report(lib: &Library, space: &ShapeSpace, opts: FitOptions, seconds: f64)
 }
 
 pub(crate) fn read_design(path: &Path) -> Result<DesignFile> {
-    let text = std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
-    DesignFile::from_json(&text).with_context(|| format!("{} is not a usable design", path.display()))
+    let bytes = crate::read_input(path)?;
+    let text = std::str::from_utf8(&bytes).with_context(|| format!("{} is not UTF-8 text", path.display()))?;
+    DesignFile::from_json(text).with_context(|| format!("{} is not a usable design", path.display()))
 }
 
 pub fn design(file: &Path, stl: Option<&Path>, obj: Option<&Path>, u: &str, as_json: bool) -> Result<()> {

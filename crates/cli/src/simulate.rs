@@ -111,6 +111,11 @@ fn vehicle(a: &SimulateArgs) -> Result<Vehicle> {
     })
 }
 
+/// The smallest and largest RK4 steps (s), and the most steps in one run.
+const MIN_DT: f64 = 1e-4;
+const MAX_DT: f64 = 0.1;
+const MAX_STEPS: f64 = 1e7;
+
 pub fn run(a: &SimulateArgs) -> Result<()> {
     for (name, v) in [("--aoa", a.aoa), ("--duration", a.duration), ("--dt", a.dt), ("--pump-efficiency", a.pump_efficiency)] {
         if !v.is_finite() {
@@ -119,6 +124,22 @@ pub fn run(a: &SimulateArgs) -> Result<()> {
     }
     if a.dt <= 0.0 || a.duration <= 0.0 || a.pump_efficiency <= 0.0 {
         bail!("--dt, --duration and --pump-efficiency must be positive");
+    }
+    // RK4 on the glider's stiffest mode (the pitch oscillation, a period of seconds) is
+    // accurate well below 0.1 s; the step count bounds the time and memory of a run.
+    if !(MIN_DT..=MAX_DT).contains(&a.dt) {
+        return Err(crate::usage(format!("--dt must be {MIN_DT} to {MAX_DT} s, not {}", a.dt)));
+    }
+    if a.duration / a.dt > MAX_STEPS {
+        return Err(crate::usage(format!(
+            "--duration {} at --dt {} is {:.1e} steps; a run takes at most {MAX_STEPS:.0e}",
+            a.duration,
+            a.dt,
+            a.duration / a.dt
+        )));
+    }
+    if !(a.sample_interval.is_finite() && a.sample_interval >= a.dt) {
+        return Err(crate::usage(format!("--sample-interval must be a number of seconds >= --dt, not {}", a.sample_interval)));
     }
     let v = vehicle(a)?;
     let net = a.net_weight.unwrap_or(v.default_net_weight);

@@ -179,3 +179,36 @@ fn infinite_or_out_of_range_numbers_are_refused_before_anything_is_written() {
     assert!(!e.status.success(), "{}", String::from_utf8_lossy(&e.stdout));
     assert!(std::fs::read_dir(dir.path()).unwrap().next().is_none(), "something was written");
 }
+
+#[test]
+fn numbers_that_once_panicked_hung_or_ran_the_machine_out_of_memory_are_usage_errors() {
+    // Each of these panicked (population 0), hung or grew without bound before it was refused.
+    let cases: [&[&str]; 8] = [
+        &["optimize", "--aoa", "9", "--population", "0", "--model", MODEL],
+        &["optimize", "--aoa", "9", "--population", "100000000", "--model", MODEL],
+        &["optimize", "--aoa", "9", "--restarts", "1000000", "--model", MODEL],
+        &["sweep", "--aoa", "0:10:1e-12", "--model", MODEL],
+        &["simulate", "--hydro", "graver", "--aoa", "3", "--duration", "1e12"],
+        &["simulate", "--hydro", "graver", "--aoa", "3", "--dt", "1e-300"],
+        &["simulate", "--hydro", "graver", "--aoa", "3", "--dt", "100"],
+        &["link", "--port", "/nonexistent", "monitor", "--seconds", "1e300"],
+    ];
+    for args in cases {
+        let start = std::time::Instant::now();
+        let o = glidewright(args);
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {err}");
+        assert!(err.contains("must be") || err.contains("at most"), "{args:?}: {err}");
+        assert!(start.elapsed() < std::time::Duration::from_secs(30), "{args:?} took {:?}", start.elapsed());
+    }
+}
+
+#[test]
+fn an_input_that_never_ends_is_refused_not_buffered() {
+    let o = glidewright(&["cfd", "run", "--stl", "/dev/zero"]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(err.contains("more than 200 MB"), "{err}");
+    let o = glidewright(&["design", "/dev/zero"]);
+    assert!(String::from_utf8_lossy(&o.stderr).contains("more than 200 MB"));
+}

@@ -193,6 +193,38 @@ impl Default for OptimizeOptions {
     }
 }
 
+impl OptimizeOptions {
+    /// The largest population a run may have: more costs memory (the covariance and the
+    /// population's meshes) for no gain on 19 logits.
+    pub const MAX_POPULATION: usize = 4096;
+    /// The most restarts: each one gets a base shape's screen and a share of the budget.
+    pub const MAX_RESTARTS: usize = 1000;
+    /// The largest evaluation budget (about an hour of surrogate calls on one core).
+    pub const MAX_EVALS: usize = 10_000_000;
+
+    /// Refuses settings no optimisation can run with, or that the machine cannot hold.
+    pub fn check(&self) -> Result<(), OptimizeError> {
+        let bad = |what: String| Err(OptimizeError::Options(what));
+        match self.population {
+            Some(p) if !(2..=Self::MAX_POPULATION).contains(&p) => return bad(format!("population must be 2 to {}, not {p}", Self::MAX_POPULATION)),
+            _ => {}
+        }
+        if self.restarts > Self::MAX_RESTARTS {
+            return bad(format!("restarts must be at most {}, not {}", Self::MAX_RESTARTS, self.restarts));
+        }
+        if !(1..=Self::MAX_EVALS).contains(&self.max_evals) {
+            return bad(format!("evals must be 1 to {}, not {}", Self::MAX_EVALS, self.max_evals));
+        }
+        if !(self.sigma0.is_finite() && self.sigma0 > 0.0) {
+            return bad(format!("sigma0 must be a positive number, not {}", self.sigma0));
+        }
+        if !(self.tol_ld.is_finite() && self.tol_ld >= 0.0) || !(self.caution.is_finite() && self.caution >= 0.0) {
+            return bad(format!("tol_ld and caution must be numbers >= 0, not {} and {}", self.tol_ld, self.caution));
+        }
+        Ok(())
+    }
+}
+
 /// Why an optimisation could not run or found nothing.
 #[derive(Debug, thiserror::Error)]
 pub enum OptimizeError {
@@ -202,6 +234,9 @@ pub enum OptimizeError {
     /// The optimiser refused its settings.
     #[error("CMA-ES: {0}")]
     Cmaes(String),
+    /// Settings out of range ([`OptimizeOptions::check`]).
+    #[error("optimiser settings: {0}")]
+    Options(String),
     /// The surrogate failed.
     #[error(transparent)]
     Surrogate(#[from] SurrogateError),
@@ -342,6 +377,7 @@ impl<'a> Optimizer<'a> {
     /// A fresh optimisation from the mean shape.
     pub fn new(design: &'a DesignSpace, surrogate: &'a Surrogate, objective: Objective, options: OptimizeOptions) -> Result<Self, OptimizeError> {
         objective.check()?;
+        options.check()?;
         let mut o = Optimizer {
             design,
             surrogate,

@@ -112,6 +112,25 @@ fn objectives_without_a_range_are_refused() {
 }
 
 #[test]
+fn settings_no_run_can_use_or_the_machine_cannot_hold_are_refused() {
+    let (design, surrogate) = shipped();
+    // Each once made the optimiser divide by zero or allocate until the machine ran out.
+    let bad = [
+        OptimizeOptions { population: Some(0), ..quick() },
+        OptimizeOptions { population: Some(100_000_000), ..quick() },
+        OptimizeOptions { restarts: 1_000_000, ..quick() },
+        OptimizeOptions { max_evals: 0, ..quick() },
+        OptimizeOptions { sigma0: f64::NAN, ..quick() },
+        OptimizeOptions { caution: -1.0, ..quick() },
+    ];
+    for options in bad {
+        let err = Optimizer::new(&design, &surrogate, Objective::Aoa(6.0), options.clone()).err();
+        assert!(matches!(err, Some(OptimizeError::Options(_))), "{options:?}: {err:?}");
+    }
+    assert!(Optimizer::new(&design, &surrogate, Objective::Aoa(6.0), OptimizeOptions { population: Some(2), ..quick() }).is_ok());
+}
+
+#[test]
 fn options_saved_before_ipop_and_polish_existed_read_as_they_ran() {
     let old = r#"{"seed":1,"restarts":4,"max_evals":3000,"sigma0":1.0,"population":null,"tol_ld":0.0001,"tube":null,"caution":1.0}"#;
     let o: OptimizeOptions = serde_json::from_str(old).unwrap();
