@@ -90,6 +90,9 @@ pub enum RunnerError {
     /// A CSV could not be read.
     #[error("{0}")]
     Csv(#[from] csv::Error),
+    /// A folder to merge from holds no rows.
+    #[error("{0} holds no cfd.csv or failures.csv to merge")]
+    NothingToMerge(PathBuf),
 }
 
 impl Manifest {
@@ -125,6 +128,11 @@ impl Manifest {
             let angles = s.angles.as_ref().unwrap_or(&self.angles);
             if angles.is_empty() || angles.iter().any(|a| !(a.is_finite() && a.abs() <= 90.0)) {
                 return bad(format!("shape '{}': angles must be degrees in [-90, 90]", s.id));
+            }
+            // A repeated angle would be run twice and written twice.
+            let mut seen = HashSet::new();
+            if let Some(a) = angles.iter().find(|a| !seen.insert(job_key(&s.id, **a).1)) {
+                return bad(format!("shape '{}': angle {a} appears twice", s.id));
             }
         }
         Ok(())
@@ -544,6 +552,10 @@ pub fn run_manifest(
 /// Merges the rows of other runs' output folders (Slurm array tasks) into `into`: every
 /// (shape, angle) once, rows already in `into` kept. Returns (rows, failures) added.
 pub fn merge(into: &Path, from: &[PathBuf]) -> Result<(usize, usize), RunnerError> {
+    // A folder with nothing to merge is a mistyped path, not an empty task.
+    if let Some(dir) = from.iter().find(|d| !d.join("cfd.csv").exists() && !d.join("failures.csv").exists()) {
+        return Err(RunnerError::NothingToMerge(dir.clone()));
+    }
     std::fs::create_dir_all(into)?;
     let mut added = [0usize; 2];
     for (k, (name, header)) in [("cfd.csv", row_header()), ("failures.csv", failure_header())].into_iter().enumerate() {
@@ -639,7 +651,9 @@ mod tests {
             }
         }
         assert_eq!(merge(&into, &[a.clone(), b.clone()]).unwrap(), (3, 0));
-        assert_eq!(merge(&into, &[a, b]).unwrap(), (0, 0), "a second merge adds nothing");
+        assert_eq!(merge(&into, &[a.clone(), b]).unwrap(), (0, 0), "a second merge adds nothing");
+        let missing = dir.path().join("no-such-task");
+        assert!(matches!(merge(&into, &[a, missing]), Err(RunnerError::NothingToMerge(_))), "a missing folder was skipped");
         let (_, keys) = CsvLog::open(&into.join("cfd.csv"), &row_header()).unwrap();
         assert_eq!(keys.len(), 3);
     }
@@ -655,6 +669,8 @@ mod tests {
             (r#"[0,5]"#, r#"[0,95]"#),
             (r#""layout_version":1"#, r#""layout_version":7"#),
             (r#","stl":"a.stl""#, ""),
+            (r#"[0,5]"#, r#"[5,0,5]"#),
+            (r#""stl":"a.stl""#, r#""stl":"a.stl","angles":[2,2.0]"#),
         ] {
             let bad = good.replace(from, to);
             assert!(Manifest::from_json(&bad).is_err(), "accepted {bad}");

@@ -158,6 +158,20 @@ pub fn usage(message: impl Into<String>) -> anyhow::Error {
 /// buffered.
 pub const MAX_INPUT_BYTES: u64 = 200 << 20;
 
+/// Refuses an output path no file can be written to (a folder, or in a folder that does not
+/// exist) before any work is done for it.
+pub fn check_out_file(path: &std::path::Path) -> anyhow::Result<()> {
+    if path.is_dir() {
+        return Err(usage(format!("{} is a folder; give a file name", path.display())));
+    }
+    match path.parent() {
+        Some(dir) if !dir.as_os_str().is_empty() && !dir.is_dir() => {
+            Err(usage(format!("{}: the folder {} does not exist", path.display(), dir.display())))
+        }
+        _ => Ok(()),
+    }
+}
+
 /// Reads `path` whole, refusing more than [`MAX_INPUT_BYTES`].
 pub fn read_input(path: &std::path::Path) -> anyhow::Result<Vec<u8>> {
     use std::io::Read as _;

@@ -183,6 +183,9 @@ pub fn run_optimize(a: &OptimizeArgs) -> Result<()> {
         }
         _ => bail!("give one of --aoa X, --free-aoa MIN:MAX or --band MIN:MAX"),
     };
+    for path in a.out.iter().chain(&a.stl) {
+        crate::check_out_file(path)?;
+    }
     let s = search(&a.search)?;
     let t0 = Instant::now();
     let o = optimize(&s.design, &s.surrogate, objective, s.options.clone())?;
@@ -215,6 +218,9 @@ pub fn run_optimize(a: &OptimizeArgs) -> Result<()> {
 
 pub fn run_sweep(a: &SweepArgs) -> Result<()> {
     let r = parse_range(&a.aoa, 3, "--aoa")?;
+    if let Some(path) = &a.optima {
+        crate::check_out_file(path)?;
+    }
     let s = search(&a.search)?;
     if let Some(dir) = &a.out {
         std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;

@@ -18,7 +18,7 @@ pub struct SimulateArgs {
     #[arg(long, required_unless_present = "hydro")]
     design: Option<PathBuf>,
     /// `graver`: Graver and Leonard's Slocum glider and coefficients instead of a design.
-    #[arg(long)]
+    #[arg(long, conflicts_with = "design")]
     hydro: Option<String>,
     /// Target angle of attack (deg); the trim solves the shifter for it.
     #[arg(long, allow_hyphen_values = true)]

@@ -358,13 +358,16 @@ pub fn eval(model: &Path, hull_features: bool) -> Result<()> {
     let (mut scratch, mut positions) = (Vec::new(), Vec::new());
     let stdout = std::io::stdout();
     let mut out = stdout.lock();
-    for line in std::io::stdin().lock().lines() {
-        let line = line?;
-        if line.trim().is_empty() {
+    // Lines as bytes: a line that is not UTF-8 gets its error line like any other bad line,
+    // and the stream goes on.
+    for line in std::io::stdin().lock().split(b'\n') {
+        let bytes = line?;
+        if bytes.iter().all(u8::is_ascii_whitespace) {
             continue;
         }
         let answer = (|| -> Result<serde_json::Value> {
-            let v: serde_json::Value = serde_json::from_str(&line).context("not JSON")?;
+            let line = std::str::from_utf8(&bytes).context("not UTF-8 text")?;
+            let v: serde_json::Value = serde_json::from_str(line).context("not JSON")?;
             let params: Vec<f64> = serde_json::from_value(v["params"].clone()).context("`params` must be an array of numbers")?;
             let aoa = v["aoa_deg"].as_f64().context("`aoa_deg` must be a number")?;
             let p = surrogate.predict(&[(&params, aoa)])?[0];

@@ -212,3 +212,45 @@ fn an_input_that_never_ends_is_refused_not_buffered() {
     let o = glidewright(&["design", "/dev/zero"]);
     assert!(String::from_utf8_lossy(&o.stderr).contains("more than 200 MB"));
 }
+
+#[test]
+fn work_is_not_done_for_an_output_that_cannot_be_written_and_a_design_is_never_ignored() {
+    let dir = tempfile::tempdir().unwrap();
+    // A folder as the design file: refused before the optimisation, not after it.
+    let o = glidewright(&["optimize", "--aoa", "9", "--out", dir.path().to_str().unwrap(), "--model", MODEL]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(err.contains("is a folder"), "{err}");
+    let o = glidewright(&["sweep", "--aoa", "0:4:2", "--optima", "/no/such/folder/optima.json", "--model", MODEL]);
+    assert!(String::from_utf8_lossy(&o.stderr).contains("does not exist"));
+    // --hydro graver flies Graver's Slocum: a design beside it would be silently ignored.
+    let design = dir.path().join("d.json");
+    stdout(&glidewright(&["shapes", "morph", "--t", "0", "--out", design.to_str().unwrap(), "seaglider", "seaglider"]));
+    let o = glidewright(&["simulate", "--hydro", "graver", "--design", design.to_str().unwrap(), "--aoa", "3"]);
+    assert!(!o.status.success() && String::from_utf8_lossy(&o.stderr).contains("cannot be used with"), "{}", String::from_utf8_lossy(&o.stderr));
+}
+
+#[test]
+fn eval_answers_every_line_a_bad_one_with_an_error_line() {
+    use std::io::Write as _;
+    let params = serde_json::to_string(&vec![0.0; glidewright_hull::PARAMS]).unwrap();
+    let good = format!("{{\"params\":{params},\"aoa_deg\":5}}\n");
+    let mut input = good.clone().into_bytes();
+    input.extend_from_slice(b"\xff\xfe not text\n");
+    input.extend_from_slice(b"{\"params\": 3}\n");
+    input.extend_from_slice(good.as_bytes());
+    let mut child = Command::new(env!("CARGO_BIN_EXE_glidewright"))
+        .args(["eval", "--model", MODEL])
+        .stdin(std::process::Stdio::piped())
+        .stdout(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    child.stdin.take().unwrap().write_all(&input).unwrap();
+    let out = child.wait_with_output().unwrap();
+    assert!(out.status.success());
+    let lines: Vec<serde_json::Value> = String::from_utf8(out.stdout).unwrap().lines().map(|l| serde_json::from_str(l).unwrap()).collect();
+    assert_eq!(lines.len(), 4, "{lines:?}");
+    assert!(lines[0]["ld"].is_number() && lines[3]["ld"].is_number(), "{lines:?}");
+    assert!(lines[1]["error"].as_str().unwrap().contains("UTF-8"), "{lines:?}");
+    assert!(lines[2]["error"].is_string(), "{lines:?}");
+}
