@@ -440,23 +440,30 @@ fn control_dict_stopping(s: &CaseSettings, aoa_deg: f64, stop_at: &str) -> Strin
             r.length,
             // With half the body meshed, half the reference area gives whole-body coefficients.
             if s.half_domain { 0.5 * r.area } else { r.area },
-            hull_surface(s.turbulence)
+            hull_surface(s)
         ),
     )
 }
 
-/// For the transition model, the intermittency on the hull's faces (its wall value is the
-/// wall cell's: near 0.02 in a laminar layer, 1 in a turbulent one) and the wall shear stress,
-/// written as text when the solver stops: where the boundary layer turns turbulent.
-fn hull_surface(model: Turbulence) -> &'static str {
-    match model {
-        Turbulence::KOmegaSstLm => {
-            "  wallShearStress1 { type wallShearStress; libs (\"libfieldFunctionObjects.so\"); patches (hull); executeControl writeTime; writeControl writeTime; }\n  \
-             surfaces1 { type surfaces; libs (\"libsampling.so\"); writeControl writeTime; surfaceFormat raw; \
-             fields (gammaInt wallShearStress); interpolationScheme cell; surfaces ( hull { type patch; patches (hull); interpolate false; } ); }\n"
-        }
-        Turbulence::KOmegaSst | Turbulence::Laminar => "",
+/// On a wall-resolved level, fields on the hull's faces written as text when the solver stops:
+/// y+ per face (how much of the hull the layers bring to y+ <= 1), and for the transition model
+/// the intermittency (its wall value is the wall cell's: near 0.02 in a laminar layer, 1 in a
+/// turbulent one) and the wall shear stress: where the boundary layer turns turbulent.
+fn hull_surface(s: &CaseSettings) -> String {
+    if !s.mesh.wall_layers {
+        return String::new();
     }
+    let (shear, fields) = match s.turbulence {
+        Turbulence::KOmegaSstLm => (
+            "  wallShearStress1 { type wallShearStress; libs (\"libfieldFunctionObjects.so\"); patches (hull); executeControl writeTime; writeControl writeTime; }\n",
+            "yPlus gammaInt wallShearStress",
+        ),
+        Turbulence::KOmegaSst | Turbulence::Laminar => ("", "yPlus"),
+    };
+    format!(
+        "{shear}  surfaces1 {{ type surfaces; libs (\"libsampling.so\"); writeControl writeTime; surfaceFormat raw; \
+         fields ({fields}); interpolationScheme cell; surfaces ( hull {{ type patch; patches (hull); interpolate false; }} ); }}\n"
+    )
 }
 
 fn fv_schemes(model: Turbulence) -> String {

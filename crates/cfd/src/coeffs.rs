@@ -108,7 +108,7 @@ pub fn parse_y_plus(text: &str, patch: &str) -> Option<crate::YPlus> {
             return None;
         }
         let n = |i: usize| v[i].parse::<f64>().ok();
-        Some(crate::YPlus { min: n(2)?, max: n(3)?, mean: n(4)? })
+        Some(crate::YPlus { min: n(2)?, max: n(3)?, mean: n(4)?, under_one: None })
     })
 }
 
@@ -192,7 +192,7 @@ mod tests {
     #[test]
     fn reads_the_hulls_last_y_plus_row() {
         let text = "# y+ ()\n# Time\tpatch\tmin\tmax\taverage\n100\thull\t0.2\t3.5\t1.1\n207\tfin\t0.1\t1\t0.5\n207\thull\t0.3\t2.5\t0.9\n";
-        assert_eq!(parse_y_plus(text, "hull"), Some(crate::YPlus { min: 0.3, max: 2.5, mean: 0.9 }));
+        assert_eq!(parse_y_plus(text, "hull"), Some(crate::YPlus { min: 0.3, max: 2.5, mean: 0.9, under_one: None }));
         assert_eq!(parse_y_plus(text, "wing"), None);
         assert_eq!(parse_y_plus("207\thull\tnan?\t1\t1\n", "hull"), None);
     }

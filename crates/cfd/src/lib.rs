@@ -219,6 +219,9 @@ pub struct YPlus {
     pub min: f64,
     /// Largest.
     pub max: f64,
-    /// Area-weighted mean.
+    /// Mean over the faces.
     pub mean: f64,
+    /// Fraction of the hull's faces at y+ <= 1 (wall-resolved levels, which write y+ per face).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub under_one: Option<f64>,
 }

@@ -243,7 +243,10 @@ fn read_transition(dir: &Path) -> Option<crate::TransitionLine> {
 
 /// The hull's y+ from the last write of the `yPlus` function object, if it wrote one.
 fn read_y_plus(dir: &Path) -> Option<YPlus> {
-    coeffs::parse_y_plus(&latest_output(dir, "yPlus1", "yPlus.dat")?, "hull")
+    let y = coeffs::parse_y_plus(&latest_output(dir, "yPlus1", "yPlus.dat")?, "hull")?;
+    let faces = latest_output(dir, "surfaces1", "yPlus_hull.raw").map(|t| coeffs::parse_raw_scalars(&t)).unwrap_or_default();
+    let under_one = (!faces.is_empty()).then(|| faces.iter().filter(|(_, v)| *v <= 1.0).count() as f64 / faces.len() as f64);
+    Some(YPlus { under_one, ..y })
 }
 
 /// Runs `tool` like [`foam`], polling `done` twice a second. Once it returns true the tool is

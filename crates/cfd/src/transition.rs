@@ -300,7 +300,7 @@ pub fn table(records: &[Record]) -> String {
         },
     };
     let mut t = String::from(
-        "| hull | AoA | SST fine: Cd / Cl / Cm / L/D | SSTLM wall | laminar wall | L/D SSTLM vs SST | L/D laminar vs SST | SSTLM transition x/L upper / lower (turbulent faces) | SSTLM y+ max / mean | SSTLM layers (of asked) | s per angle SST / SSTLM / laminar |\n\
+        "| hull | AoA | SST fine: Cd / Cl / Cm / L/D | SSTLM wall | laminar wall | L/D SSTLM vs SST | L/D laminar vs SST | SSTLM transition x/L upper / lower (turbulent faces) | SSTLM y+ max / mean (faces at y+ <= 1) | SSTLM layers (of asked) | s per angle SST / SSTLM / laminar |\n\
          |---|---|---|---|---|---|---|---|---|---|---|\n",
     );
     let vs = |x: Option<f64>, base: Option<f64>| match (x, base) {
@@ -310,7 +310,10 @@ pub fn table(records: &[Record]) -> String {
     for hull in &hulls {
         for &aoa in &angles {
             let [sst, lm, lam] = ["sst", "sstlm", "laminar"].map(|p| find(hull, p, aoa));
-            let y = lm.and_then(|r| r.result.as_ref()).and_then(|a| a.y_plus).map_or("-".into(), |y| format!("{:.2} / {:.2}", y.max, y.mean));
+            let y = lm.and_then(|r| r.result.as_ref()).and_then(|a| a.y_plus).map_or("-".into(), |y| {
+                let under = y.under_one.map_or(String::new(), |f| format!(" ({:.0} %)", 100.0 * f));
+                format!("{:.1} / {:.2}{under}", y.max, y.mean)
+            });
             let at = |x: Option<f64>| x.map_or("laminar".to_string(), |x| format!("{x:.2}"));
             let line = lm
                 .and_then(|r| r.result.as_ref())

@@ -139,6 +139,8 @@ fn a_coarse_transition_case_converges_and_its_layers_lower_the_first_cells_y_plu
     assert!(r.residuals.contains_key("gammaInt") && r.residuals.contains_key("ReThetat"), "{:?}", r.residuals);
     assert!(r.cd > 0.005 && r.cd < 0.5 && r.cl > 0.0, "{r:?}");
     assert!(y.min > 0.0 && y.min <= y.mean && y.mean <= y.max && y.max.is_finite(), "{y:?}");
+    assert!(y.under_one.is_some_and(|f| (0.0..=1.0).contains(&f)), "no y+ per face on the wall level: {y:?}");
+    assert!(sst_y.under_one.is_none(), "the data set's levels write no per-face y+");
     assert!(y.mean < 0.5 * sst_y.mean, "layers should bring the first cell closer to the wall: y+ {y:?} against {sst_y:?}");
     // The solver was stopped the OpenFOAM way: its settled fields are on disk.
     let written = std::fs::read_dir(&layered.dir).unwrap().flatten().any(|e| {
