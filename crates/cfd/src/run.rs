@@ -156,6 +156,8 @@ pub fn parse_layer_table(log: &str, asked: u32) -> Option<LayerCoverage> {
 /// Writes the case and meshes it.
 pub fn mesh_case(dir: &Path, hull: &TriMesh, s: &CaseSettings, first_aoa: f64) -> Result<Meshed, CfdError> {
     case::write_case(dir, hull, s, first_aoa)?;
+    // The empty file ParaView's OpenFOAM reader opens a case by.
+    std::fs::write(dir.join("case.foam"), "")?;
     foam(dir, "blockMesh", &[], "")?;
     foam(dir, "snappyHexMesh", &["-overwrite"], "")?;
     // checkMesh fails on quality warnings it can live with; only the cell count matters here.

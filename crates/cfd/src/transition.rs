@@ -211,8 +211,8 @@ fn progress_line(r: &Record) -> String {
     }
 }
 
-/// Copies a case folder (mesh, settings, the written fields, logs) and adds the `.foam` file
-/// ParaView opens it by.
+/// Copies a case folder (mesh, settings, the written fields, logs, the `.foam` file ParaView
+/// opens it by).
 fn copy_case(from: &Path, to: &Path) -> std::io::Result<()> {
     fn copy_dir(from: &Path, to: &Path) -> std::io::Result<()> {
         std::fs::create_dir_all(to)?;
@@ -230,8 +230,7 @@ fn copy_case(from: &Path, to: &Path) -> std::io::Result<()> {
     if to.exists() {
         std::fs::remove_dir_all(to)?;
     }
-    copy_dir(from, to)?;
-    std::fs::write(to.join("case.foam"), "")
+    copy_dir(from, to)
 }
 
 /// Spearman's rank correlation of two equally long series (average ranks for ties); `None`
