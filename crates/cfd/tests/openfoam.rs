@@ -142,6 +142,7 @@ fn a_coarse_transition_case_converges_and_its_layers_lower_the_first_cells_y_plu
     assert!(y.under_one.is_some_and(|f| (0.0..=1.0).contains(&f)), "no y+ per face on the wall level: {y:?}");
     assert!(sst_y.under_one.is_none(), "the data set's levels write no per-face y+");
     assert!(y.mean < 0.5 * sst_y.mean, "layers should bring the first cell closer to the wall: y+ {y:?} against {sst_y:?}");
+    assert!(layered.dir.join("case.foam").exists(), "no case.foam for ParaView");
     // The solver was stopped the OpenFOAM way: its settled fields are on disk.
     let written = std::fs::read_dir(&layered.dir).unwrap().flatten().any(|e| {
         e.file_name().to_str().and_then(|n| n.parse::<f64>().ok()).is_some_and(|t| t > 0.0) && e.path().join("gammaInt").exists()

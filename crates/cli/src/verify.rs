@@ -102,18 +102,45 @@ pub fn run(a: &VerifyArgs) -> Result<()> {
     let mut table = String::from(
         "| design | AoA (deg) | predicted L/D | CFD L/D | error | cells | CFD vs torpedo | CFD vs best base shape | vs best base shape holding the tube |\n|---|---|---|---|---|---|---|---|---|\n",
     );
-    for path in &a.designs {
-        let design = crate::shapes::read_design(path)?;
-        let aoa = design.extra.get("aoa_deg").and_then(Value::as_f64).with_context(|| format!("{} has no aoa_deg: use a file from optimize --out", path.display()))?;
-        let predicted = design.extra.get("predicted").and_then(|p| p["ld"].as_f64()).with_context(|| format!("{} has no predicted L/D", path.display()))?;
-        let hull = space.deform(&design.params).with_context(|| format!("{} does not make a valid hull", path.display()))?;
-        let settings = a.physics.settings(&hull, level)?;
+    // Every design is read and checked before the first case starts: a bad file found after
+    // hours of CFD would throw them away.
+    let jobs = a
+        .designs
+        .iter()
+        .map(|path| -> Result<_> {
+            let design = crate::shapes::read_design(path)?;
+            let aoa = design.extra.get("aoa_deg").and_then(Value::as_f64).with_context(|| format!("{} has no aoa_deg: use a file from optimize --out", path.display()))?;
+            let predicted = design.extra.get("predicted").and_then(|p| p["ld"].as_f64()).with_context(|| format!("{} has no predicted L/D", path.display()))?;
+            let hull = space.deform(&design.params).with_context(|| format!("{} does not make a valid hull", path.display()))?;
+            let settings = a.physics.settings(&hull, level)?;
+            Ok((path, aoa, predicted, hull, settings))
+        })
+        .collect::<Result<Vec<_>>>()?;
+    if let Some(out) = &a.out {
+        crate::check_out_file(out)?;
+    }
+    let write_table = |table: &str| -> Result<()> {
+        if let Some(out) = &a.out {
+            let text = format!("# Optimal designs verified with OpenFOAM\n\nWritten by `glidewright verify` ({} level; error = (predicted - CFD) / |CFD|; baselines from the data set's base-shape rows at the same angle).\n\n{table}", level.name);
+            std::fs::write(out, text).with_context(|| format!("writing {}", out.display()))?;
+        }
+        Ok(())
+    };
+    let mut failed = Vec::new();
+    for (path, aoa, predicted, hull, settings) in &jobs {
+        let (aoa, predicted) = (*aoa, *predicted);
+        let name = path.file_name().map_or(String::new(), |n| n.to_string_lossy().into_owned());
         let tmp = tempfile::tempdir()?;
         eprintln!("verifying {} at {aoa} deg ({} level) ...", path.display(), level.name);
-        let result = run_hull(&hull, &settings, &[aoa], &tmp.path().join("case"))?;
+        let result = run_hull(hull, settings, &[aoa], &tmp.path().join("case"))?;
         let r = &result["angles"][0];
         let (Some(cd), Some(cl)) = (r["cd"].as_f64(), r["cl"].as_f64()) else {
-            bail!("CFD failed on {}: {}", path.display(), r["failed"]);
+            // The finished rows stay; the failure is a row of its own and the exit says so.
+            eprintln!("CFD failed on {}: {}", path.display(), r["failed"]);
+            let _ = writeln!(table, "| {name} | {aoa} | {predicted:.2} | failed | - | {} | - | - | - |", result["cells"]);
+            failed.push(path.display().to_string());
+            write_table(&table)?;
+            continue;
         };
         let cfd = cl / cd;
         let error = (predicted - cfd) / cfd.abs();
@@ -130,20 +157,20 @@ pub fn run(a: &VerifyArgs) -> Result<()> {
         }
         let _ = writeln!(
             table,
-            "| {} | {aoa} | {predicted:.2} | {cfd:.2}{} | {:+.1} % | {} | {} |",
-            path.file_name().map_or(String::new(), |n| n.to_string_lossy().into_owned()),
+            "| {name} | {aoa} | {predicted:.2} | {cfd:.2}{} | {:+.1} % | {} | {} |",
             if r["converged"] == true { "" } else { " (unsettled)" },
             100.0 * error,
             result["cells"],
             base.cells(cfd),
         );
+        // Written after every design, so a later failure or a kill loses none of them.
+        write_table(&table)?;
     }
     if !a.json {
         print!("{table}");
     }
-    if let Some(out) = &a.out {
-        let text = format!("# Optimal designs verified with OpenFOAM\n\nWritten by `glidewright verify` ({} level; error = (predicted - CFD) / |CFD|; baselines from the data set's base-shape rows at the same angle).\n\n{table}", level.name);
-        std::fs::write(out, text).with_context(|| format!("writing {}", out.display()))?;
+    if !failed.is_empty() {
+        bail!("CFD failed on {}", failed.join(", "));
     }
     Ok(())
 }

@@ -254,3 +254,18 @@ fn eval_answers_every_line_a_bad_one_with_an_error_line() {
     assert!(lines[1]["error"].as_str().unwrap().contains("UTF-8"), "{lines:?}");
     assert!(lines[2]["error"].is_string(), "{lines:?}");
 }
+
+#[test]
+fn verify_checks_every_design_before_the_first_cfd_case() {
+    let dir = tempfile::tempdir().unwrap();
+    let good = dir.path().join("good.json");
+    let o = glidewright(&["optimize", "--aoa", "9", "--evals", "300", "--restarts", "1", "--out", good.to_str().unwrap(), "--model", MODEL]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let bad = dir.path().join("bad.json");
+    std::fs::write(&bad, "{\"layout_version\": 1}").unwrap();
+    let o = glidewright(&["verify", good.to_str().unwrap(), bad.to_str().unwrap(), "--level", "coarse"]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success());
+    assert!(err.contains("bad.json"), "{err}");
+    assert!(!err.contains("verifying"), "a CFD case started before the bad file was found: {err}");
+}
