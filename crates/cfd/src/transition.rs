@@ -27,13 +27,17 @@ pub struct Physics {
     pub turbulence: Turbulence,
     /// The mesh level.
     pub level: MeshLevel,
+    /// The freestream turbulence intensity (fraction).
+    pub inlet_tu: f64,
 }
 
-/// The three physics, the data set's first.
-pub const PHYSICS: [Physics; 3] = [
-    Physics { name: "sst", turbulence: Turbulence::KOmegaSst, level: MeshLevel::FINE },
-    Physics { name: "sstlm", turbulence: Turbulence::KOmegaSstLm, level: MeshLevel::WALL },
-    Physics { name: "laminar", turbulence: Turbulence::Laminar, level: MeshLevel::WALL },
+/// The physics: the data set's first, then the transition model at the sea's quiet 0.1 % and
+/// at 1 % (the upper end of the estimate in docs/cfd.md), then laminar.
+pub const PHYSICS: [Physics; 4] = [
+    Physics { name: "sst", turbulence: Turbulence::KOmegaSst, level: MeshLevel::FINE, inlet_tu: 0.005 },
+    Physics { name: "sstlm", turbulence: Turbulence::KOmegaSstLm, level: MeshLevel::WALL, inlet_tu: 0.001 },
+    Physics { name: "sstlm-tu1", turbulence: Turbulence::KOmegaSstLm, level: MeshLevel::WALL, inlet_tu: 0.01 },
+    Physics { name: "laminar", turbulence: Turbulence::Laminar, level: MeshLevel::WALL, inlet_tu: 0.005 },
 ];
 
 /// One (hull, physics, angle) of the study: what its file holds, one per line.
@@ -149,7 +153,10 @@ impl Study<'_> {
         write: &dyn Fn(&Record) -> std::io::Result<()>,
         progress: &(dyn Fn(&str) + Sync),
     ) -> Result<(), CfdError> {
-        let s = CaseSettings::standard(self.flow, physics.level, hull, physics.turbulence.default_iterations(), physics.turbulence);
+        let s = CaseSettings {
+            inlet_tu: physics.inlet_tu,
+            ..CaseSettings::standard(self.flow, physics.level, hull, physics.turbulence.default_iterations(), physics.turbulence)
+        };
         let dir = self.work.join(format!("{name}-{}", physics.name));
         if dir.exists() {
             std::fs::remove_dir_all(&dir)?;
@@ -299,8 +306,8 @@ pub fn table(records: &[Record]) -> String {
         },
     };
     let mut t = String::from(
-        "| hull | AoA | SST fine: Cd / Cl / Cm / L/D | SSTLM wall | laminar wall | L/D SSTLM vs SST | L/D laminar vs SST | SSTLM transition x/L upper / lower (turbulent faces) | SSTLM y+ max / mean (faces at y+ <= 1) | SSTLM layers (of asked) | s per angle SST / SSTLM / laminar |\n\
-         |---|---|---|---|---|---|---|---|---|---|---|\n",
+        "| hull | AoA | SST fine: Cd / Cl / Cm / L/D | SSTLM wall | laminar wall | L/D SSTLM vs SST | L/D SSTLM at Tu 1 % vs SST | L/D laminar vs SST | SSTLM transition x/L upper / lower (turbulent faces) | SSTLM y+ max / mean (faces at y+ <= 1) | SSTLM layers (of asked) | s per angle SST / SSTLM / laminar |\n\
+         |---|---|---|---|---|---|---|---|---|---|---|---|\n",
     );
     let vs = |x: Option<f64>, base: Option<f64>| match (x, base) {
         (Some(x), Some(b)) => format!("{:+.1} %", 100.0 * (x - b) / b.abs()),
@@ -308,7 +315,7 @@ pub fn table(records: &[Record]) -> String {
     };
     for hull in &hulls {
         for &aoa in &angles {
-            let [sst, lm, lam] = ["sst", "sstlm", "laminar"].map(|p| find(hull, p, aoa));
+            let [sst, lm, lm1, lam] = ["sst", "sstlm", "sstlm-tu1", "laminar"].map(|p| find(hull, p, aoa));
             let y = lm.and_then(|r| r.result.as_ref()).and_then(|a| a.y_plus).map_or("-".into(), |y| {
                 let under = y.under_one.map_or(String::new(), |f| format!(" ({:.0} %)", 100.0 * f));
                 format!("{:.1} / {:.2}{under}", y.max, y.mean)
@@ -322,11 +329,12 @@ pub fn table(records: &[Record]) -> String {
             let cost = [sst, lm, lam].map(|r| r.map_or("-".into(), |r| format!("{:.0}", r.mesh_seconds + r.solve_seconds))).join(" / ");
             let _ = writeln!(
                 t,
-                "| {hull} | {aoa} | {} | {} | {} | {} | {} | {line} | {y} | {layers} | {cost} |",
+                "| {hull} | {aoa} | {} | {} | {} | {} | {} | {} | {line} | {y} | {layers} | {cost} |",
                 cell(sst),
                 cell(lm),
                 cell(lam),
                 vs(ld(lm), ld(sst)),
+                vs(ld(lm1), ld(sst)),
                 vs(ld(lam), ld(sst))
             );
         }

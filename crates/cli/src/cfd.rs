@@ -167,8 +167,9 @@ pub enum CfdCommand {
         /// Angles of attack in degrees, comma-separated.
         #[arg(long, allow_hyphen_values = true, default_value = "0,5,10")]
         aoa: String,
-        /// Physics to run, comma-separated (of sst, sstlm, laminar).
-        #[arg(long, default_value = "sst,sstlm,laminar")]
+        /// Physics to run, comma-separated (of sst, sstlm, sstlm-tu1: the transition model at 1 %
+        /// freestream turbulence, laminar).
+        #[arg(long, default_value = "sst,sstlm,laminar,sstlm-tu1")]
         physics: String,
         /// Record file (JSON lines; appended to, its records are not rerun).
         #[arg(long, default_value = "docs/data/transition.jsonl")]
@@ -892,7 +893,7 @@ fn transition_study(
             .collect::<Result<_>>()?;
         let physics: Vec<_> = physics
             .split(',')
-            .map(|p| PHYSICS.into_iter().find(|q| q.name == p.trim()).with_context(|| format!("--physics takes sst, sstlm, laminar, not '{p}'")))
+            .map(|p| PHYSICS.into_iter().find(|q| q.name == p.trim()).with_context(|| format!("--physics takes sst, sstlm, sstlm-tu1, laminar, not '{p}'")))
             .collect::<Result<_>>()?;
         let keep: Vec<String> = keep.split(',').map(|k| k.trim().replace(':', "-")).filter(|k| !k.is_empty()).collect();
         std::fs::create_dir_all(work)?;
