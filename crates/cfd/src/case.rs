@@ -246,13 +246,7 @@ pub fn write_case(dir: &Path, hull: &TriMesh, s: &CaseSettings, aoa_deg: f64) ->
         ),
         (
             "constant/turbulenceProperties",
-            dict(
-                "turbulenceProperties",
-                &match s.turbulence {
-                    Turbulence::Laminar => "simulationType laminar;\n".to_string(),
-                    model => format!("simulationType RAS;\nRAS {{ RASModel {}; turbulence on; printCoeffs off; }}\n", model.name()),
-                },
-            ),
+            turbulence_properties(s.turbulence, freestream_turbulence(s.inlet_tu, s.flow)),
         ),
     ];
     for (name, text) in files {
@@ -272,13 +266,36 @@ pub fn re_theta_onset(tu: f64) -> f64 {
     }
 }
 
+/// The freestream's k and omega for intensity `tu` at eddy-viscosity ratio 1.
+pub fn freestream_turbulence(tu: f64, flow: Flow) -> (f64, f64) {
+    let k = 1.5 * (tu * flow.speed).powi(2);
+    (k, k / flow.nu)
+}
+
+/// `constant/turbulenceProperties`. The transition model's freestream turbulence is held at its
+/// inlet value by Spalart and Rumsey's sustaining terms (`decayControl`): without them a 1 %
+/// inlet decays to about 0.26 % by the time it reaches a hull 3 lengths downstream at 0.25 m/s,
+/// and the intensity asked for is not the one the boundary layer meets. The data set's SST keeps
+/// its decaying freestream, as its rows were computed.
+pub fn turbulence_properties(model: Turbulence, (k, omega): (f64, f64)) -> String {
+    dict(
+        "turbulenceProperties",
+        &match model {
+            Turbulence::Laminar => "simulationType laminar;\n".to_string(),
+            Turbulence::KOmegaSst => "simulationType RAS;\nRAS { RASModel kOmegaSST; turbulence on; printCoeffs off; }\n".to_string(),
+            Turbulence::KOmegaSstLm => format!(
+                "simulationType RAS;\nRAS {{ RASModel kOmegaSSTLM; turbulence on; printCoeffs off; \
+                 kOmegaSSTLMCoeffs {{ decayControl yes; kInf {k:e}; omegaInf {omega:e}; }} }}\n"
+            ),
+        },
+    )
+}
+
 /// (Re)writes the initial fields for angle `aoa_deg` (uniform freestream).
 pub fn write_fields(dir: &Path, s: &CaseSettings, aoa_deg: f64) -> std::io::Result<()> {
     let (u_dir, _) = directions(aoa_deg);
     let u = [u_dir[0] * s.flow.speed, u_dir[1] * s.flow.speed, u_dir[2] * s.flow.speed];
-    // Freestream turbulence: the settings' intensity, eddy viscosity ratio 1.
-    let k = 1.5 * (s.inlet_tu * s.flow.speed).powi(2);
-    let omega = k / s.flow.nu;
+    let (k, omega) = freestream_turbulence(s.inlet_tu, s.flow);
     let sym = if s.half_domain { "  symmetry { type symmetryPlane; }\n" } else { "" };
     let resolved = s.turbulence == Turbulence::KOmegaSstLm;
     let scalar = |name: &str, dims: &str, value: f64, wall: String| {
@@ -534,6 +551,7 @@ mod tests {
         assert!(read("system/fvSchemes").contains("div(phi,gammaInt)"));
         assert!(read("system/snappyHexMeshDict").contains("addLayers true;"));
         assert!(read("constant/turbulenceProperties").contains("kOmegaSSTLM"));
+        assert!(read("constant/turbulenceProperties").contains("decayControl yes"), "the freestream intensity must be sustained");
         // Langtry-Menter's correlation: 1137 at 0.1 %, falling with the intensity.
         assert!((re_theta_onset(0.001) - 1136.6).abs() < 0.5);
         assert!(re_theta_onset(0.03) < 200.0);

@@ -11,7 +11,7 @@ use std::path::Path;
 
 use serde::{Deserialize, Serialize};
 
-use crate::case::{re_theta_onset, Turbulence};
+use crate::case::{freestream_turbulence, re_theta_onset, turbulence_properties, Turbulence};
 use crate::run::{self, CfdError};
 use crate::wedge::geometric_growth;
 use crate::{coeffs, Flow};
@@ -108,12 +108,13 @@ impl Plate {
         s
     }
 
-    /// Freestream values: the hull cases' specification (eddy viscosity ratio 1).
+    /// Freestream values: the hull cases' specification (eddy viscosity ratio 1; the transition
+/// model's sustained, [`turbulence_properties`]).
     fn freestream(&self, field: &str) -> f64 {
-        let k = 1.5 * (self.tu * self.speed()).powi(2);
+        let (k, omega) = freestream_turbulence(self.tu, Flow { speed: self.speed(), ..self.flow });
         match field {
             "k" => k,
-            "omega" => k / self.flow.nu,
+            "omega" => omega,
             "ReThetat" => re_theta_onset(self.tu),
             "gammaInt" => 1.0,
             _ => 0.0,
@@ -155,10 +156,8 @@ impl Plate {
             Turbulence::KOmegaSstLm => &["k", "omega", "ReThetat", "gammaInt"],
         };
         let div: String = fields.iter().map(|f| format!("div(phi,{f}) bounded Gauss upwind; ")).collect();
-        let turbulence = match self.model {
-            Turbulence::Laminar => "simulationType laminar;\n".to_string(),
-            m => format!("simulationType RAS;\nRAS {{ RASModel {}; turbulence on; printCoeffs off; }}\n", m.name()),
-        };
+        let flow = Flow { speed: u, ..self.flow };
+        let turbulence = turbulence_properties(self.model, freestream_turbulence(self.tu, flow));
         let n = self.iterations;
         let files = [
             ("system/blockMeshDict", header("blockMeshDict") + &self.block_mesh_dict()),
@@ -199,7 +198,7 @@ impl Plate {
                 "constant/transportProperties",
                 header("transportProperties") + &format!("transportModel Newtonian;\nnu {:e};\n", self.flow.nu),
             ),
-            ("constant/turbulenceProperties", header("turbulenceProperties") + &turbulence),
+            ("constant/turbulenceProperties", turbulence),
             (
                 "0/U",
                 format!(
