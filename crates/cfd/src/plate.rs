@@ -72,6 +72,12 @@ pub fn turbulent(re_x: f64) -> f64 {
     0.0576 * re_x.powf(-0.2)
 }
 
+/// White's turbulent skin friction, 0.455 / ln^2(0.06 Re_x): closer to experiment than the
+/// 1/5-power law above Re_x 1e6.
+pub fn turbulent_white(re_x: f64) -> f64 {
+    0.455 / (0.06 * re_x).ln().powi(2)
+}
+
 impl Plate {
     fn speed(&self) -> f64 {
         self.re_length * self.flow.nu / LENGTH
@@ -284,6 +290,10 @@ pub fn table(results: &[PlateResult]) -> String {
     for re in stations {
         let _ = write!(t, "{:.5} | ", turbulent(re));
     }
+    t += "- | - | - | - | - |\n| turbulent (White: 0.455 / ln^2(0.06 Re_x)) | - | ";
+    for re in stations {
+        let _ = write!(t, "{:.5} | ", turbulent_white(re));
+    }
     t += "- | - | - | - | - |\n";
     for r in results {
         let _ = write!(t, "| {} | {} % | ", r.model, r.tu * 100.0);
@@ -315,6 +325,7 @@ mod tests {
     fn the_reference_lines_and_the_raw_reader() {
         assert!((blasius(1e6) - 6.64e-4).abs() < 1e-9);
         assert!((turbulent(1e5) - 0.0576 / 10f64).abs() < 1e-12);
+        assert!((turbulent_white(1e7) - 0.00257).abs() < 1e-5);
         let raw = "# Time 1\n# x y z wallShearStress_x wallShearStress_y wallShearStress_z\n0.5 0 0.05 -1e-3 2e-6 0\nbad line\n";
         assert_eq!(parse_raw_vectors(raw), vec![(0.5, [-1e-3, 2e-6, 0.0])]);
     }
