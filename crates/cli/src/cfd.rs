@@ -360,6 +360,9 @@ pub enum CfdCommand {
         /// Write the table (markdown) here; the results as JSON beside it (.json).
         #[arg(long)]
         out: Option<PathBuf>,
+        /// Only print the table of an earlier run's JSON (its --out's .json).
+        #[arg(long)]
+        table_from: Option<PathBuf>,
     },
     /// Merge the rows of other batch output folders into one (every job once).
     Merge {
@@ -428,7 +431,16 @@ pub fn run(cmd: CfdCommand) -> Result<()> {
             iterations,
             workers,
             out,
-        } => plate(&turbulence, &tu, re, iterations, workers, out.as_deref()),
+            table_from,
+        } => match table_from {
+            Some(path) => {
+                let results: Vec<glidewright_cfd::plate::PlateResult> = serde_json::from_str(&std::fs::read_to_string(&path)?)
+                    .with_context(|| format!("{} is not a plate run's JSON", path.display()))?;
+                print!("{}", glidewright_cfd::plate::table(&results));
+                Ok(())
+            }
+            None => plate(&turbulence, &tu, re, iterations, workers, out.as_deref()),
+        },
         CfdCommand::TransitionStudy {
             hulls,
             aoa,
