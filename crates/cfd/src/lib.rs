@@ -26,6 +26,27 @@ pub mod wedge;
 
 use serde::{Deserialize, Serialize};
 
+/// Runs `job` on every item on `workers` threads (each runs one single-core OpenFOAM case at a
+/// time), taking the last items first so a list sorted by cost starts its longest cases early.
+/// The results come back in the items' order.
+pub fn run_parallel<T: Send, R: Send>(items: Vec<T>, workers: usize, job: impl Fn(T) -> R + Sync) -> Vec<R> {
+    let n = items.len();
+    let queue = std::sync::Mutex::new(items.into_iter().enumerate().collect::<Vec<_>>());
+    let results = std::sync::Mutex::new(Vec::with_capacity(n));
+    std::thread::scope(|scope| {
+        for _ in 0..workers.max(1) {
+            scope.spawn(|| loop {
+                let Some((i, item)) = queue.lock().unwrap().pop() else { break };
+                let r = job(item);
+                results.lock().unwrap().push((i, r));
+            });
+        }
+    });
+    let mut results = results.into_inner().unwrap();
+    results.sort_by_key(|(i, _)| *i);
+    results.into_iter().map(|(_, r)| r).collect()
+}
+
 /// The fluid and the speed. Defaults: seawater at 0.25 m/s.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default)]
@@ -224,4 +245,21 @@ pub struct YPlus {
     /// Fraction of the hull's faces at y+ <= 1 (wall-resolved levels, which write y+ per face).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub under_one: Option<f64>,
+}
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn run_parallel_runs_every_item_once_and_keeps_their_order() {
+        let calls = std::sync::atomic::AtomicUsize::new(0);
+        for workers in [0, 1, 3, 20] {
+            calls.store(0, std::sync::atomic::Ordering::SeqCst);
+            let out = super::run_parallel((0..10).collect(), workers, |i: usize| {
+                calls.fetch_add(1, std::sync::atomic::Ordering::SeqCst);
+                i * i
+            });
+            assert_eq!(out, (0..10).map(|i| i * i).collect::<Vec<_>>(), "{workers} workers");
+            assert_eq!(calls.load(std::sync::atomic::Ordering::SeqCst), 10);
+        }
+    }
 }

@@ -719,43 +719,36 @@ fn sphere(re: &str, level: &str, turbulence: &str, iterations: usize, wedge_tu: 
     let tmp = tempfile::tempdir()?;
     let jobs: Vec<(usize, &str, f64)> =
         models.iter().flat_map(|&m| res.iter().map(move |&r| (m, r))).enumerate().map(|(i, (m, r))| (i, m, r)).collect();
-    let queue = std::sync::Mutex::new(jobs);
-    let results = std::sync::Mutex::new(Vec::new());
-    std::thread::scope(|scope| {
-        for _ in 0..workers.max(1) {
-            scope.spawn(|| loop {
-                let Some((i, model, re)) = queue.lock().unwrap().pop() else { break };
-                let dir = tmp.path().join(format!("case{i}"));
-                let r = match wedge_tu {
-                    Some(tu) => {
-                        let model = WedgeModel::by_name(model).expect("checked");
-                        let case = SphereWedge { diameter: d, re, model, tu, iterations, flow: Flow::default() };
-                        let start = std::time::Instant::now();
-                        case.run(&dir)
-                            .map(|(r, cells)| json!({"cells": cells, "seconds": start.elapsed().as_secs_f64(), "angles": [r]}))
-                            .map_err(anyhow::Error::from)
-                    }
-                    None => {
-                        let physics = PhysicsArgs {
-                            speed: re * Flow::default().nu / d,
-                            rho: Flow::default().rho,
-                            nu: Flow::default().nu,
-                            turbulence: model.to_string(),
-                            iterations: Some(iterations),
-                            tu: None,
-                        };
-                        physics.settings(&hull, level).and_then(|mut s| {
-                            s.refs.area = std::f64::consts::PI * d * d / 4.0;
-                            s.refs.length = d;
-                            run_hull(&hull, &s, &[0.0], &dir)
-                        })
-                    }
+    let results = glidewright_cfd::run_parallel(jobs, workers, |(i, model, re)| {
+        let dir = tmp.path().join(format!("case{i}"));
+        let r = match wedge_tu {
+            Some(tu) => {
+                let model = WedgeModel::by_name(model).expect("checked");
+                let case = SphereWedge { diameter: d, re, model, tu, iterations, flow: Flow::default() };
+                let start = std::time::Instant::now();
+                case.run(&dir)
+                    .map(|(r, cells)| json!({"cells": cells, "seconds": start.elapsed().as_secs_f64(), "angles": [r]}))
+                    .map_err(anyhow::Error::from)
+            }
+            None => {
+                let physics = PhysicsArgs {
+                    speed: re * Flow::default().nu / d,
+                    rho: Flow::default().rho,
+                    nu: Flow::default().nu,
+                    turbulence: model.to_string(),
+                    iterations: Some(iterations),
+                    tu: None,
                 };
-                results.lock().unwrap().push((model, re, r));
-            });
-        }
+                physics.settings(&hull, level).and_then(|mut s| {
+                    s.refs.area = std::f64::consts::PI * d * d / 4.0;
+                    s.refs.length = d;
+                    run_hull(&hull, &s, &[0.0], &dir)
+                })
+            }
+        };
+        (model, re, r)
     });
-    let mut results = results.into_inner().unwrap();
+    let mut results = results;
     results.sort_by(|a, b| a.0.cmp(b.0).then(a.1.total_cmp(&b.1)));
     let mesh = match wedge_tu {
         Some(tu) => format!("wedge, Tu {} %", tu * 100.0),
@@ -836,25 +829,20 @@ fn plate(turbulence: &str, tu: &str, re: f64, iterations: usize, workers: usize,
         cases.extend(tus.iter().map(|&tu| Plate { model, tu, re_length: re, iterations, flow: Flow::default() }));
     }
     let tmp = tempfile::tempdir()?;
-    let queue = std::sync::Mutex::new(cases.into_iter().enumerate().collect::<Vec<_>>());
-    let results = std::sync::Mutex::new(Vec::new());
-    std::thread::scope(|scope| {
-        for _ in 0..workers.max(1) {
-            scope.spawn(|| loop {
-                let Some((i, case)) = queue.lock().unwrap().pop() else { break };
-                match case.run(&tmp.path().join(format!("plate{i}"))) {
-                    Ok(r) => {
-                        eprintln!("{} at Tu {}: onset Re_x {:?}, {:.0} s", r.model, r.tu, r.onset_re_x, r.seconds);
-                        results.lock().unwrap().push((i, r));
-                    }
-                    Err(e) => eprintln!("{} at Tu {}: failed: {e}", case.model.name(), case.tu),
-                }
-            });
+    let cases: Vec<_> = cases.into_iter().enumerate().collect();
+    let results: Vec<_> = glidewright_cfd::run_parallel(cases, workers, |(i, case)| match case.run(&tmp.path().join(format!("plate{i}"))) {
+        Ok(r) => {
+            eprintln!("{} at Tu {}: onset Re_x {:?}, {:.0} s", r.model, r.tu, r.onset_re_x, r.seconds);
+            Some(r)
         }
-    });
-    let mut results = results.into_inner().unwrap();
-    results.sort_by_key(|(i, _)| *i);
-    let results: Vec<_> = results.into_iter().map(|(_, r)| r).collect();
+        Err(e) => {
+            eprintln!("{} at Tu {}: failed: {e}", case.model.name(), case.tu);
+            None
+        }
+    })
+    .into_iter()
+    .flatten()
+    .collect();
     let table = plate::table(&results);
     println!("{table}");
     if let Some(path) = out {
@@ -953,24 +941,17 @@ fn mesh_study(
     // Workers pop from the back: finest first, so the longest cases start early.
     jobs.sort_by_key(|(_, _, l)| l.surface_max);
     let tmp = tempfile::tempdir()?;
-    let queue = std::sync::Mutex::new(jobs.into_iter().enumerate().collect::<Vec<_>>());
-    let results = std::sync::Mutex::new(Vec::new());
-    std::thread::scope(|scope| {
-        for _ in 0..workers.max(1) {
-            scope.spawn(|| loop {
-                let Some((i, (name, hull, level))) = queue.lock().unwrap().pop() else { break };
-                let r = physics
-                    .settings(&hull, level)
-                    .and_then(|s| run_hull(&hull, &s, &angles, &tmp.path().join(format!("case{i}"))));
-                match &r {
-                    Ok(v) => eprintln!("{name} {}: {} cells, {:.0} s", level.name, v["cells"], v["seconds"].as_f64().unwrap_or(0.0)),
-                    Err(e) => eprintln!("{name} {}: failed: {e:#}", level.name),
-                }
-                results.lock().unwrap().push((name, level, r));
-            });
+    let jobs: Vec<_> = jobs.into_iter().enumerate().collect();
+    let results = glidewright_cfd::run_parallel(jobs, workers, |(i, (name, hull, level))| {
+        let r = physics
+            .settings(&hull, level)
+            .and_then(|s| run_hull(&hull, &s, &angles, &tmp.path().join(format!("case{i}"))));
+        match &r {
+            Ok(v) => eprintln!("{name} {}: {} cells, {:.0} s", level.name, v["cells"], v["seconds"].as_f64().unwrap_or(0.0)),
+            Err(e) => eprintln!("{name} {}: failed: {e:#}", level.name),
         }
+        (name, level, r)
     });
-    let results = results.into_inner().unwrap();
     let all: Vec<serde_json::Value> = results
         .iter()
         .filter_map(|(name, _, r)| r.as_ref().ok().map(|v| json!({"shape": name, "result": v})))
