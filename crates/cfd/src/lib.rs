@@ -145,6 +145,13 @@ impl MeshLevel {
         wall_layers: true,
         ..MeshLevel::FINE
     };
+    /// `xfine` with the wall level's layers: the wall level's mesh study
+    /// (`cfd mesh-study --levels wall,wall-fine --turbulence kOmegaSSTLM`).
+    pub const WALL_FINE: MeshLevel = MeshLevel {
+        name: "wall-fine",
+        wall_layers: true,
+        ..MeshLevel::XFINE
+    };
     /// `coarse` with the wall level's layers, its surface one level finer so the layer stack
     /// (about as thick as a surface cell) fits inside a slender body: for tests only.
     pub const COARSE_WALL: MeshLevel = MeshLevel {
@@ -154,7 +161,7 @@ impl MeshLevel {
         ..MeshLevel::COARSE
     };
     /// Every level, coarsest first.
-    pub const ALL: [MeshLevel; 7] = [
+    pub const ALL: [MeshLevel; 8] = [
         MeshLevel::COARSE,
         MeshLevel::COARSE_WALL,
         MeshLevel::MEDIUM,
@@ -162,6 +169,7 @@ impl MeshLevel {
         MeshLevel::FINE_EDGE,
         MeshLevel::XFINE,
         MeshLevel::WALL,
+        MeshLevel::WALL_FINE,
     ];
 
     /// The level called `name`.
