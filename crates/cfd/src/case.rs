@@ -70,9 +70,9 @@ impl Turbulence {
 
     /// The freestream turbulence intensity a case gets unless told otherwise. SST keeps the data
     /// set's 0.5 %. For the transition model it decides where the boundary layer turns
-    /// turbulent, so it is the sea's: 0.1 %, the low end of towing tanks and of the open ocean
-    /// away from the surface (a glider flies below the wave-stirred layer), and the value at
-    /// which the sphere wedge met the experiment at Re 1e4 and 1e5 (docs/cfd.md).
+    /// turbulent: 0.1 %, the quiet end of what the ocean's interior gives at a hull's scale
+    /// (0.2-0.9 % by a Kolmogorov estimate; the transition study brackets it with 1 %), and the
+    /// value at which the sphere wedge met the experiment at Re 1e4 and 1e5 (docs/cfd.md).
     pub fn default_inlet_tu(self) -> f64 {
         match self {
             Turbulence::KOmegaSstLm => 0.001,

@@ -163,13 +163,7 @@ impl SphereWedge {
         let k = 1.5 * (self.tu * u).powi(2);
         // Eddy-viscosity ratio 1 in the freestream.
         let omega = k / self.flow.nu;
-        // Langtry-Menter correlation for the transition onset Reynolds number (Tu in %).
-        let tu_pct = (self.tu * 100.0).max(0.027);
-        let re_theta = if tu_pct <= 1.3 {
-            1173.51 - 589.428 * tu_pct + 0.2196 / (tu_pct * tu_pct)
-        } else {
-            331.5 * (tu_pct - 0.5658).powf(-0.671)
-        };
+        let re_theta = crate::case::re_theta_onset(self.tu);
         vec![("k", k), ("kt", k), ("kl", 0.0), ("omega", omega), ("nut", 0.0), ("ReThetat", re_theta), ("gammaInt", 1.0)]
     }
 
