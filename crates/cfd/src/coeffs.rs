@@ -134,7 +134,8 @@ pub fn transition_line(faces: &[([f64; 3], f64)]) -> Option<crate::TransitionLin
     let (x0, x1) = (bound(0, f64::min, f64::INFINITY), bound(0, f64::max, f64::NEG_INFINITY));
     let z_mid = 0.5 * (bound(2, f64::min, f64::INFINITY) + bound(2, f64::max, f64::NEG_INFINITY));
     let length = x1 - x0;
-    if !(length > 0.0) {
+    // Also refuses a NaN length.
+    if length.partial_cmp(&0.0) != Some(std::cmp::Ordering::Greater) {
         return None;
     }
     let onset = |upper: bool| {

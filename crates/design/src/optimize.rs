@@ -218,7 +218,7 @@ impl OptimizeOptions {
         if !(self.sigma0.is_finite() && self.sigma0 > 0.0) {
             return bad(format!("sigma0 must be a positive number, not {}", self.sigma0));
         }
-        if !(self.tol_ld.is_finite() && self.tol_ld >= 0.0) || !(self.caution.is_finite() && self.caution >= 0.0) {
+        if !(self.tol_ld.is_finite() && self.tol_ld >= 0.0 && self.caution.is_finite() && self.caution >= 0.0) {
             return bad(format!("tol_ld and caution must be numbers >= 0, not {} and {}", self.tol_ld, self.caution));
         }
         Ok(())
