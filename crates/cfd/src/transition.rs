@@ -116,7 +116,12 @@ impl Study<'_> {
             .map(|(h, p)| (h, p, self.angles.iter().copied().filter(|&a| !has(&h.0, p.name, a)).collect::<Vec<_>>()))
             .filter(|(_, _, angles)| !angles.is_empty())
             .collect();
-        let file = Mutex::new(std::fs::OpenOptions::new().create(true).append(true).open(self.out)?);
+        let mut f = std::fs::OpenOptions::new().create(true).append(true).open(self.out)?;
+        // A run killed mid-line left a torn record: end it, so the next one starts a line of its own.
+        if std::fs::read(self.out)?.last().is_some_and(|&b| b != b'\n') {
+            f.write_all(b"\n")?;
+        }
+        let file = Mutex::new(f);
         let next = AtomicUsize::new(0);
         let failure: Mutex<Option<CfdError>> = Mutex::new(None);
         std::thread::scope(|scope| {
@@ -128,8 +133,9 @@ impl Study<'_> {
                     }
                     let ((name, hull), physics, angles) = &jobs[i];
                     let write = |r: &Record| -> std::io::Result<()> {
+                        let line = serde_json::to_string(r).expect("records serialise") + "\n";
                         let mut f = file.lock().unwrap();
-                        writeln!(f, "{}", serde_json::to_string(r).expect("records serialise"))?;
+                        f.write_all(line.as_bytes())?;
                         f.flush()
                     };
                     if let Err(e) = self.job(name, hull, *physics, angles, &write, progress) {
@@ -162,11 +168,23 @@ impl Study<'_> {
             std::fs::remove_dir_all(&dir)?;
         }
         let start = std::time::Instant::now();
-        let meshed = run::mesh_case(&dir, hull, &s, angles[0])?;
+        let meshed = match run::mesh_case(&dir, hull, &s, angles[0]) {
+            Ok(m) => Some(m),
+            Err(e) if e.is_machine() => return Err(e),
+            // A hull this physics cannot mesh is a result too: every angle records why.
+            Err(e) => {
+                progress(&format!("{name} {}: meshing failed: {e}", physics.name));
+                None
+            }
+        };
         let mut mesh_seconds = start.elapsed().as_secs_f64();
         for &aoa in angles {
             let start = std::time::Instant::now();
-            let (result, failed) = match run::solve_angle(&meshed, &s, aoa) {
+            let solved = match &meshed {
+                Some(m) => run::solve_angle(m, &s, aoa),
+                None => Err(CfdError::Diverged { aoa_deg: aoa, reason: "the mesh failed".into() }),
+            };
+            let (result, failed) = match solved {
                 Ok(r) => (Some(r), None),
                 Err(e) if e.is_machine() => return Err(e),
                 Err(e) => (None, Some(e.to_string())),
@@ -178,8 +196,8 @@ impl Study<'_> {
                 mesh_level: s.mesh.name.to_string(),
                 inlet_tu: s.inlet_tu,
                 re: s.flow.reynolds(s.refs.length),
-                cells: meshed.cells,
-                layers: meshed.layers,
+                cells: meshed.as_ref().map_or(0, |m| m.cells),
+                layers: meshed.as_ref().and_then(|m| m.layers),
                 aoa_deg: aoa,
                 result,
                 failed,
@@ -386,6 +404,12 @@ mod tests {
         std::fs::write(&path, format!("{line}\n{}", &line[..line.len() / 2])).unwrap();
         let back = read_records(&path).unwrap();
         assert_eq!(back.len(), 1);
+        // A study run on this file ends the torn line before its first record (no hull, so
+        // nothing to run: only the repair).
+        let study = Study { hulls: &[], angles: &[5.0], physics: &PHYSICS, flow: Flow::default(), out: &path, work: dir.path(), keep: &[], workers: 1 };
+        study.run(&|_| {}).unwrap();
+        std::fs::OpenOptions::new().append(true).open(&path).unwrap().write_all(format!("{line}\n").as_bytes()).unwrap();
+        assert_eq!(read_records(&path).unwrap().len(), 2, "a record after a torn line was lost");
         assert_eq!(back[0].hull, "seaglider");
         assert!(table(&back).contains("| seaglider | 5 | failed |"));
     }
