@@ -66,7 +66,8 @@ enum Command {
     /// at the front of the data set's manifest.
     Acquire(acquire::AcquireArgs),
     /// Surrogate predictions: JSON lines {"params": [...], "aoa_deg": x} on stdin, one JSON line
-    /// each on stdout.
+    /// each on stdout (cd, cl, cm, ld, uncertainty; `valid`: the hull's geometry; `in_range`: a
+    /// valid hull at an angle the data set covers). A bad line gets an error line.
     Eval {
         /// Folder of surrogate.json and surrogate.safetensors.
         #[arg(long, default_value = "models")]

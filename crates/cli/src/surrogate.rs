@@ -372,7 +372,12 @@ pub fn eval(model: &Path, hull_features: bool) -> Result<()> {
             let aoa = v["aoa_deg"].as_f64().context("`aoa_deg` must be a number")?;
             let p = surrogate.predict(&[(&params, aoa)])?[0];
             let valid = space.deform(&params).is_ok();
-            let mut answer = json!({"cd": p.cd, "cl": p.cl, "cm": p.cm, "ld": p.ld, "uncertainty": p.ld_std, "valid": valid});
+            // `valid` is the hull's geometry; `in_range` says whether the model covers the
+            // question at all (a valid hull at an angle the data set has).
+            let (lo, hi) = glidewright_surrogate::AOA_RANGE_DEG;
+            let in_range = valid && (lo..=hi).contains(&aoa);
+            let mut answer = json!({"cd": p.cd, "cl": p.cl, "cm": p.cm, "ld": p.ld, "uncertainty": p.ld_std, "valid": valid,
+                                    "in_range": in_range, "aoa_range_deg": [lo, hi]});
             if let Some(f) = &features {
                 let mut out = Vec::new();
                 f.features_into(&params, &[aoa], &mut scratch, &mut positions, &mut out);

@@ -239,6 +239,7 @@ fn eval_answers_every_line_a_bad_one_with_an_error_line() {
     input.extend_from_slice(b"\xff\xfe not text\n");
     input.extend_from_slice(b"{\"params\": 3}\n");
     input.extend_from_slice(good.as_bytes());
+    input.extend_from_slice(format!("{{\"params\":{params},\"aoa_deg\":1e308}}\n").as_bytes());
     let mut child = Command::new(env!("CARGO_BIN_EXE_glidewright"))
         .args(["eval", "--model", MODEL])
         .stdin(std::process::Stdio::piped())
@@ -249,8 +250,11 @@ fn eval_answers_every_line_a_bad_one_with_an_error_line() {
     let out = child.wait_with_output().unwrap();
     assert!(out.status.success());
     let lines: Vec<serde_json::Value> = String::from_utf8(out.stdout).unwrap().lines().map(|l| serde_json::from_str(l).unwrap()).collect();
-    assert_eq!(lines.len(), 4, "{lines:?}");
+    assert_eq!(lines.len(), 5, "{lines:?}");
     assert!(lines[0]["ld"].is_number() && lines[3]["ld"].is_number(), "{lines:?}");
+    assert_eq!(lines[0]["in_range"], true, "{lines:?}");
+    // A valid hull at an angle no data covers: answered, but not in the model's range.
+    assert_eq!((lines[4]["valid"].clone(), lines[4]["in_range"].clone()), (serde_json::json!(true), serde_json::json!(false)), "{lines:?}");
     assert!(lines[1]["error"].as_str().unwrap().contains("UTF-8"), "{lines:?}");
     assert!(lines[2]["error"].is_string(), "{lines:?}");
 }

@@ -65,6 +65,10 @@ pub const OUTPUTS: [&str; 3] = ["cd", "cl", "cm"];
 /// Format tag of `surrogate.json`.
 pub const FORMAT: &str = "glidewright-surrogate/1";
 
+/// The angles of attack (deg) the data set covers and a model learns from (`cfd manifest`'s
+/// -30 to 30): outside them a prediction is an extrapolation, whatever the hull.
+pub const AOA_RANGE_DEG: (f64, f64) = (-30.0, 30.0);
+
 /// `surrogate.json`: everything needed to use the weights, and where they came from.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Metadata {

@@ -11,7 +11,7 @@ use serde::Serialize;
 const RHO: f64 = 1025.0;
 
 /// The AoA range the model was trained on (deg): the data set's.
-pub const AOA_RANGE: (f64, f64) = (-30.0, 30.0);
+pub const AOA_RANGE: (f64, f64) = glidewright_surrogate::AOA_RANGE_DEG;
 
 /// What the page shows: a library of base shapes, the current design and AoA, and the model.
 pub struct App {
