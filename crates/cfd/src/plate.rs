@@ -31,8 +31,9 @@ pub struct Plate {
     pub flow: Flow,
 }
 
-/// The plate's length (m): long and slow, so the freestream turbulence decays over it about as
-/// little as around a hull at 0.25 m/s.
+/// The plate's length (m). At Re_L 1e7 the flow is 1.05 m/s, at which an unsustained freestream
+/// intensity decays several-fold before the leading edge (docs/cfd.md); the transition model's
+/// is sustained ([`turbulence_properties`]).
 const LENGTH: f64 = 10.0;
 /// Cells along the plate, ahead of it, and across the layer.
 const ALONG: usize = 300;
