@@ -81,7 +81,7 @@ impl Turbulence {
     }
 
     /// The transported fields besides U and p.
-    fn fields(self) -> &'static [&'static str] {
+    pub(crate) fn fields(self) -> &'static [&'static str] {
         match self {
             Turbulence::Laminar => &[],
             Turbulence::KOmegaSst => &["k", "omega"],
@@ -172,7 +172,8 @@ impl WallLayers {
 
 const HEADER: &str = "FoamFile { version 2.0; format ascii; class dictionary; object ";
 
-fn dict(object: &str, body: &str) -> String {
+/// An OpenFOAM dictionary file: the header, then `body`.
+pub(crate) fn dict(object: &str, body: &str) -> String {
     format!("{HEADER}{object}; }}\n{body}")
 }
 
@@ -237,13 +238,7 @@ pub fn write_case(dir: &Path, hull: &TriMesh, s: &CaseSettings, aoa_deg: f64) ->
         ("system/controlDict", control_dict(s, aoa_deg)),
         ("system/fvSchemes", fv_schemes(s.turbulence)),
         ("system/fvSolution", fv_solution(s)),
-        (
-            "constant/transportProperties",
-            dict(
-                "transportProperties",
-                &format!("transportModel Newtonian;\nnu {:e};\n", s.flow.nu),
-            ),
-        ),
+        ("constant/transportProperties", transport_properties(s.flow.nu)),
         (
             "constant/turbulenceProperties",
             turbulence_properties(s.turbulence, freestream_turbulence(s.inlet_tu, s.flow)),
@@ -264,6 +259,18 @@ pub fn re_theta_onset(tu: f64) -> f64 {
     } else {
         331.5 * (tu_pct - 0.5658).powf(-0.671)
     }
+}
+
+/// `constant/transportProperties`: a Newtonian fluid of kinematic viscosity `nu`.
+pub(crate) fn transport_properties(nu: f64) -> String {
+    dict("transportProperties", &format!("transportModel Newtonian;\nnu {nu:e};\n"))
+}
+
+/// The `divSchemes` entries of the model's turbulence fields: first-order upwind for every
+/// model, 3D or 2D. On the layered 3D meshes the wedge's linearUpwind blew the transition
+/// model's intermittency up within ten iterations (upwind ran the same case cleanly).
+pub(crate) fn upwind_turbulence_div(model: Turbulence) -> String {
+    model.fields().iter().map(|f| format!("div(phi,{f}) bounded Gauss upwind; ")).collect()
 }
 
 /// The freestream's k and omega for intensity `tu` at eddy-viscosity ratio 1.
@@ -484,10 +491,7 @@ fn hull_surface(s: &CaseSettings) -> String {
 }
 
 fn fv_schemes(model: Turbulence) -> String {
-    // First-order turbulence transport for every model: on the layered 3D meshes the wedge's
-    // linearUpwind blew the transition model's intermittency up within ten iterations (upwind
-    // ran the same case cleanly).
-    let turbulence: String = model.fields().iter().map(|f| format!("div(phi,{f}) bounded Gauss upwind; ")).collect();
+    let turbulence = upwind_turbulence_div(model);
     dict(
         "fvSchemes",
         &format!(

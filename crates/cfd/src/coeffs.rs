@@ -112,14 +112,20 @@ pub fn parse_y_plus(text: &str, patch: &str) -> Option<crate::YPlus> {
     })
 }
 
-/// Rows `x y z value` of a raw surface file of a scalar field (`#` comments).
-pub fn parse_raw_scalars(text: &str) -> Vec<([f64; 3], f64)> {
+/// The numeric rows of a raw surface file (the `surfaces` function object's `raw` format:
+/// `#` comments, then `x y z` and the field's components per face); a row that does not parse
+/// whole is skipped.
+pub fn raw_rows(text: &str) -> impl Iterator<Item = Vec<f64>> + '_ {
     text.lines()
         .filter(|l| !l.trim_start().starts_with('#'))
-        .filter_map(|l| {
-            let v: Vec<f64> = l.split_whitespace().map(|x| x.parse().ok()).collect::<Option<_>>()?;
-            (v.len() == 4 && v.iter().all(|x| x.is_finite())).then(|| ([v[0], v[1], v[2]], v[3]))
-        })
+        .filter_map(|l| l.split_whitespace().map(|x| x.parse().ok()).collect::<Option<Vec<f64>>>())
+}
+
+/// Rows `x y z value` of a raw surface file of a scalar field.
+pub fn parse_raw_scalars(text: &str) -> Vec<([f64; 3], f64)> {
+    raw_rows(text)
+        .filter(|v| v.len() == 4 && v.iter().all(|x| x.is_finite()))
+        .map(|v| ([v[0], v[1], v[2]], v[3]))
         .collect()
 }
 

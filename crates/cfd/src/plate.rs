@@ -11,9 +11,9 @@ use std::path::Path;
 
 use serde::{Deserialize, Serialize};
 
-use crate::case::{freestream_turbulence, re_theta_onset, turbulence_properties, Turbulence};
+use crate::case::{dict, freestream_turbulence, re_theta_onset, transport_properties, turbulence_properties, upwind_turbulence_div, Turbulence};
 use crate::run::{self, CfdError};
-use crate::wedge::geometric_growth;
+use crate::wedge::{geometric_growth, resolved_fv_schemes};
 use crate::{coeffs, Flow};
 
 /// One plate case.
@@ -155,23 +155,18 @@ impl Plate {
         for sub in ["system", "constant", "0"] {
             std::fs::create_dir_all(dir.join(sub))?;
         }
-        let header = |object: &str| format!("FoamFile {{ version 2.0; format ascii; class dictionary; object {object}; }}\n");
         let u = self.speed();
-        let fields: &[&str] = match self.model {
-            Turbulence::Laminar => &[],
-            Turbulence::KOmegaSst => &["k", "omega"],
-            Turbulence::KOmegaSstLm => &["k", "omega", "ReThetat", "gammaInt"],
-        };
-        let div: String = fields.iter().map(|f| format!("div(phi,{f}) bounded Gauss upwind; ")).collect();
+        let fields = self.model.fields();
         let flow = Flow { speed: u, ..self.flow };
         let turbulence = turbulence_properties(self.model, freestream_turbulence(self.tu, flow));
         let n = self.iterations;
         let files = [
-            ("system/blockMeshDict", header("blockMeshDict") + &self.block_mesh_dict()),
+            ("system/blockMeshDict", dict("blockMeshDict", &self.block_mesh_dict())),
             (
                 "system/controlDict",
-                header("controlDict")
-                    + &format!(
+                dict(
+                    "controlDict",
+                    &format!(
                         "application simpleFoam;\nstartFrom latestTime;\nstartTime 0;\nstopAt endTime;\nendTime {n};\ndeltaT 1;\n\
                          writeControl timeStep;\nwriteInterval {n};\npurgeWrite 1;\nwriteFormat ascii;\nwritePrecision 10;\n\
                          timeFormat general;\ntimePrecision 6;\nrunTimeModifiable false;\n\
@@ -181,30 +176,20 @@ impl Plate {
                          surfaces1 {{ type surfaces; libs (\"libsampling.so\"); writeControl writeTime; surfaceFormat raw; \
                          fields (wallShearStress); interpolationScheme cell; surfaces ( plate {{ type patch; patches (plate); interpolate false; }} ); }}\n}}\n"
                     ),
+                ),
             ),
-            (
-                "system/fvSchemes",
-                header("fvSchemes")
-                    + &format!(
-                        "ddtSchemes {{ default steadyState; }}\ngradSchemes {{ default Gauss linear; }}\n\
-                         divSchemes {{ default none; div(phi,U) bounded Gauss linearUpwindV grad(U); {div}\
-                         div((nuEff*dev2(T(grad(U))))) Gauss linear; }}\n\
-                         laplacianSchemes {{ default Gauss linear corrected; }}\ninterpolationSchemes {{ default linear; }}\n\
-                         snGradSchemes {{ default corrected; }}\nwallDist {{ method meshWave; }}\n"
-                    ),
-            ),
+            ("system/fvSchemes", resolved_fv_schemes(&upwind_turbulence_div(self.model))),
             (
                 "system/fvSolution",
-                header("fvSolution")
-                    + "solvers\n{\n  p { solver GAMG; tolerance 1e-8; relTol 0.05; smoother GaussSeidel; }\n  \
+                dict(
+                    "fvSolution",
+                    "solvers\n{\n  p { solver GAMG; tolerance 1e-8; relTol 0.05; smoother GaussSeidel; }\n  \
                        \"(U|k|omega|ReThetat|gammaInt)\" { solver smoothSolver; smoother symGaussSeidel; tolerance 1e-10; relTol 0.1; }\n}\n\
                        SIMPLE { nNonOrthogonalCorrectors 0; consistent yes; }\n\
                        relaxationFactors { equations { U 0.9; \"(k|omega|ReThetat|gammaInt)\" 0.7; } fields { p 1; } }\n",
+                ),
             ),
-            (
-                "constant/transportProperties",
-                header("transportProperties") + &format!("transportModel Newtonian;\nnu {:e};\n", self.flow.nu),
-            ),
+            ("constant/transportProperties", transport_properties(self.flow.nu)),
             ("constant/turbulenceProperties", turbulence),
             (
                 "0/U",
@@ -262,15 +247,9 @@ impl Plate {
     }
 }
 
-/// Rows `x y z vx vy vz` of a raw surface file (`#` comments), as (x, vector).
+/// Rows `x y z vx vy vz` of a raw surface file of a vector field, as (x, vector).
 fn parse_raw_vectors(text: &str) -> Vec<(f64, [f64; 3])> {
-    text.lines()
-        .filter(|l| !l.trim_start().starts_with('#'))
-        .filter_map(|l| {
-            let v: Vec<f64> = l.split_whitespace().map(|x| x.parse().ok()).collect::<Option<_>>()?;
-            (v.len() == 6).then(|| (v[0], [v[3], v[4], v[5]]))
-        })
-        .collect()
+    coeffs::raw_rows(text).filter(|v| v.len() == 6).map(|v| (v[0], [v[3], v[4], v[5]])).collect()
 }
 
 /// The validation's markdown: Cf at a few Re_x for every case, against both lines, and where

@@ -93,19 +93,28 @@ pub struct Study<'a> {
 
 /// Reads a study file's records. A torn last line (a killed run) is skipped.
 pub fn read_records(path: &Path) -> std::io::Result<Vec<Record>> {
-    let text = match std::fs::read_to_string(path) {
-        Ok(t) => t,
-        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(Vec::new()),
-        Err(e) => return Err(e),
-    };
-    Ok(text.lines().filter_map(|l| serde_json::from_str(l).ok()).collect())
+    Ok(records_of(&read_text(path)?))
+}
+
+/// The study file's text; an absent file is an empty one.
+fn read_text(path: &Path) -> std::io::Result<String> {
+    match std::fs::read_to_string(path) {
+        Ok(t) => Ok(t),
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok(String::new()),
+        Err(e) => Err(e),
+    }
+}
+
+fn records_of(text: &str) -> Vec<Record> {
+    text.lines().filter_map(|l| serde_json::from_str(l).ok()).collect()
 }
 
 impl Study<'_> {
     /// Runs every job that has records missing; `progress` gets a line per finished angle.
     /// Stops at the first machine error (OpenFOAM missing, disk), leaving the job to rerun.
     pub fn run(&self, progress: &(dyn Fn(&str) + Sync)) -> Result<(), CfdError> {
-        let done = read_records(self.out)?;
+        let text = read_text(self.out)?;
+        let done = records_of(&text);
         let has = |hull: &str, physics: &str, aoa: f64| {
             done.iter().any(|r| r.hull == hull && r.physics == physics && (r.aoa_deg - aoa).abs() < 1e-9)
         };
@@ -118,7 +127,7 @@ impl Study<'_> {
             .collect();
         let mut f = std::fs::OpenOptions::new().create(true).append(true).open(self.out)?;
         // A run killed mid-line left a torn record: end it, so the next one starts a line of its own.
-        if std::fs::read(self.out)?.last().is_some_and(|&b| b != b'\n') {
+        if !text.is_empty() && !text.ends_with('\n') {
             f.write_all(b"\n")?;
         }
         let file = Mutex::new(f);

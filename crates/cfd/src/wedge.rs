@@ -9,7 +9,7 @@
 use std::fmt::Write as _;
 use std::path::Path;
 
-use crate::case::directions;
+use crate::case::{dict, directions, transport_properties};
 use crate::run::{self, CfdError};
 use crate::{coeffs, AngleResult, Flow};
 
@@ -77,6 +77,22 @@ const HALF_ANGLE: f64 = 2.5;
 /// Radial cells (graded from the first cell to the outer radius) and cells around each quarter.
 const RADIAL: usize = 150;
 const AROUND: usize = 90;
+
+/// `fvSchemes` of the 2D wall-resolved validation cases (the sphere wedge, the flat plate):
+/// orthogonal blockMesh grids, so no gradient limiting or non-orthogonal limiting, and `div`
+/// the turbulence fields' entries.
+pub(crate) fn resolved_fv_schemes(div: &str) -> String {
+    dict(
+        "fvSchemes",
+        &format!(
+            "ddtSchemes {{ default steadyState; }}\ngradSchemes {{ default Gauss linear; }}\n\
+             divSchemes {{ default none; div(phi,U) bounded Gauss linearUpwindV grad(U); {div}\
+             div((nuEff*dev2(T(grad(U))))) Gauss linear; }}\n\
+             laplacianSchemes {{ default Gauss linear corrected; }}\ninterpolationSchemes {{ default linear; }}\n\
+             snGradSchemes {{ default corrected; }}\nwallDist {{ method meshWave; }}\n"
+        ),
+    )
+}
 
 /// The growth g from one cell to the next with which `n` cells, the first `first` long, fill
 /// `length` (g >= 1; blockMesh's simpleGrading of such a block is g^(n-1)).
@@ -199,7 +215,7 @@ impl SphereWedge {
         for sub in ["system", "constant", "0"] {
             std::fs::create_dir_all(dir.join(sub))?;
         }
-        let header = |object: &str| format!("FoamFile {{ version 2.0; format ascii; class dictionary; object {object}; }}\n");
+        let header = |object: &str| dict(object, "");
         let u = self.speed();
         let (drag, lift) = directions(0.0);
         let turb_fields = self.model.fields().iter().filter(|f| **f != "nut").copied().collect::<Vec<_>>();
@@ -236,17 +252,7 @@ impl SphereWedge {
                         area = self.reference_area(),
                     ),
             ),
-            (
-                "system/fvSchemes",
-                header("fvSchemes")
-                    + &format!(
-                        "ddtSchemes {{ default steadyState; }}\ngradSchemes {{ default Gauss linear; }}\n\
-                         divSchemes {{ default none; div(phi,U) bounded Gauss linearUpwindV grad(U); {div}\
-                         div((nuEff*dev2(T(grad(U))))) Gauss linear; }}\n\
-                         laplacianSchemes {{ default Gauss linear corrected; }}\ninterpolationSchemes {{ default linear; }}\n\
-                         snGradSchemes {{ default corrected; }}\nwallDist {{ method meshWave; }}\n"
-                    ),
-            ),
+            ("system/fvSchemes", resolved_fv_schemes(&div)),
             (
                 "system/fvSolution",
                 header("fvSolution")
@@ -257,10 +263,7 @@ impl SphereWedge {
                          relaxationFactors {{ equations {{ \".*\" 0.7; }} fields {{ p 1; }} }}\n"
                     ),
             ),
-            (
-                "constant/transportProperties",
-                header("transportProperties") + &format!("transportModel Newtonian;\nnu {:e};\n", self.flow.nu),
-            ),
+            ("constant/transportProperties", transport_properties(self.flow.nu)),
             ("constant/turbulenceProperties", header("turbulenceProperties") + &turbulence),
             (
                 "0/U",
