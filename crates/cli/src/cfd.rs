@@ -71,16 +71,21 @@ impl PhysicsArgs {
 
     /// The physics model named by `--turbulence`.
     pub fn model(&self) -> Result<Turbulence> {
-        Turbulence::by_name(&self.turbulence).with_context(|| {
-            let names: Vec<&str> = Turbulence::ALL.iter().map(|t| t.name()).collect();
-            format!("--turbulence must be one of {}, not '{}'", names.join(", "), self.turbulence)
-        })
+        parse_model(&self.turbulence)
     }
 
     /// `--iterations`, or the model's default.
     pub fn iterations_for(&self, model: Turbulence) -> usize {
         self.iterations.unwrap_or(model.default_iterations())
     }
+}
+
+/// The physics model called `name` (`--turbulence`).
+pub fn parse_model(name: &str) -> Result<Turbulence> {
+    Turbulence::by_name(name).with_context(|| {
+        let names: Vec<&str> = Turbulence::ALL.iter().map(|t| t.name()).collect();
+        format!("--turbulence must be one of {}, not '{name}'", names.join(", "))
+    })
 }
 
 pub fn parse_level(level: &str) -> Result<MeshLevel> {
@@ -705,7 +710,9 @@ fn sphere(re: &str, level: &str, turbulence: &str, iterations: usize, wedge_tu: 
             Some(_) if WedgeModel::by_name(m).is_none() => {
                 bail!("--turbulence on the wedge must be laminar, kOmegaSST, kOmegaSSTLM or kkLOmega, not '{m}'")
             }
-            None if Turbulence::by_name(m).is_none() => bail!("--turbulence must be kOmegaSST or laminar, not '{m}'"),
+            None => {
+                parse_model(m)?;
+            }
             _ => {}
         }
     }
@@ -824,7 +831,7 @@ fn plate(turbulence: &str, tu: &str, re: f64, iterations: usize, workers: usize,
         .with_context(|| format!("--tu must be fractions in (0, 0.2], comma-separated, not '{tu}'"))?;
     let mut cases = Vec::new();
     for name in turbulence.split(',').map(str::trim) {
-        let model = Turbulence::by_name(name).with_context(|| format!("no model '{name}'"))?;
+        let model = parse_model(name)?;
         let tus: &[f64] = if model == Turbulence::Laminar { &intensities[..1] } else { &intensities };
         cases.extend(tus.iter().map(|&tu| Plate { model, tu, re_length: re, iterations, flow: Flow::default() }));
     }
