@@ -1,6 +1,6 @@
 // Page glue only: events in, frames and plots out. State, geometry, the surrogate and the
 // glide dynamics live in the wasm module; this file draws what it returns.
-import init, { Designer } from './pkg/glidewright_web.js';
+import init, { Designer, aoa_min as aoaMin, aoa_max as aoaMax } from './pkg/glidewright_web.js';
 import { canvas2d, plotPanel } from './plot.js';
 import { wasmBuild, wasmUrl } from './simd.js';
 
@@ -99,16 +99,17 @@ function drawCurve(designer) {
   const { ctx, w, h } = canvas2d(c);
   optimaDots = [];
   if (!designer.has_model()) return;
-  const mine = designer.stl_on_show() ? [] : JSON.parse(designer.curve_json(-30, 30, 1));
+  const [lo, hi] = [aoaMin(), aoaMax()];
+  const mine = designer.stl_on_show() ? [] : JSON.parse(designer.curve_json(lo, hi, 1));
   const values = [...mine.map((p) => p.ld), ...optima.map((o) => o.now.ld)].filter(Number.isFinite);
   // Extrapolating members can send L/D far off: the axis stops at +-60 and dots beyond sit on its edge.
   const ymax = Math.min(60, Math.max(5, ...values.map(Math.abs)) * 1.1);
   const pad = { l: 44, r: 12, t: 12, b: 28 };
-  const px = (a) => pad.l + (a + 30) / 60 * (w - pad.l - pad.r);
+  const px = (a) => pad.l + (a - lo) / (hi - lo) * (w - pad.l - pad.r);
   const py = (ld) => pad.t + (1 - (Math.max(-ymax, Math.min(ymax, ld)) + ymax) / (2 * ymax)) * (h - pad.t - pad.b);
   ctx.strokeStyle = '#35506a'; ctx.lineWidth = 1; ctx.fillStyle = '#c9d6e2'; ctx.font = '12px system-ui, sans-serif';
   ctx.strokeRect(pad.l, pad.t, w - pad.l - pad.r, h - pad.t - pad.b);
-  for (const a of [-30, -15, 0, 15, 30]) { ctx.fillText(`${a}°`, px(a) - 10, h - 10); }
+  for (const a of [lo, lo / 2, 0, hi / 2, hi]) { ctx.fillText(`${a}°`, px(a) - 10, h - 10); }
   for (const v of [-ymax, 0, ymax]) { ctx.fillText(v.toFixed(0), 4, py(v) + 4); }
   ctx.beginPath(); ctx.moveTo(pad.l, py(0)); ctx.lineTo(w - pad.r, py(0)); ctx.stroke();
   ctx.fillText('L/D', 4, pad.t + 10);
@@ -288,6 +289,8 @@ async function loadModel(designer) {
 async function main() {
   await init({ module_or_path: wasmUrl() });
   window.glidewrightWasmBuild = wasmBuild();
+  // The angles the model covers, from the one place that knows them.
+  for (const input of [aoaInput, aoaRange]) { input.min = aoaMin(); input.max = aoaMax(); }
   const fit = () => {
     const dpr = window.devicePixelRatio || 1;
     canvas.width = Math.max(1, Math.round(canvas.clientWidth * dpr));

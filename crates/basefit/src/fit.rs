@@ -30,12 +30,7 @@ pub struct FitOptions {
 
 impl Default for FitOptions {
     fn default() -> Self {
-        FitOptions {
-            rounds: 40,
-            smooth_start: 1e-2,
-            smooth_end: 1e-5,
-            damping: 1e-4,
-        }
+        FitOptions { rounds: 40, smooth_start: 1e-2, smooth_end: 1e-5, damping: 1e-4 }
     }
 }
 
@@ -53,10 +48,7 @@ pub struct Fit {
 }
 
 fn parry(mesh: &TriMesh) -> ParryMesh {
-    ParryMesh::new(
-        mesh.positions.iter().map(|p| Point::new(p[0], p[1], p[2])).collect(),
-        mesh.triangles.clone(),
-    )
+    ParryMesh::new(mesh.positions.iter().map(|p| Point::new(p[0], p[1], p[2])).collect(), mesh.triangles.clone())
 }
 
 /// A mesh prepared for distance queries: its BVH and per-vertex area weights.
@@ -71,12 +63,7 @@ impl Surface {
     fn new(mesh: TriMesh) -> Surface {
         let weights = mesh.vertex_areas();
         let total = weights.iter().sum();
-        Surface {
-            bvh: parry(&mesh),
-            mesh,
-            weights,
-            total,
-        }
+        Surface { bvh: parry(&mesh), mesh, weights, total }
     }
 
     /// Area-weighted mean and largest distance from this surface's vertices to `to`.
@@ -139,11 +126,7 @@ fn axis_models(space: &ShapeSpace) -> Vec<AxisModel> {
                     }
                 }
             }
-            AxisModel {
-                ids,
-                basis,
-                handle_map,
-            }
+            AxisModel { ids, basis, handle_map }
         })
         .collect()
 }
@@ -181,12 +164,8 @@ pub fn bounding_box_start(space: &ShapeSpace, target: &TriMesh) -> Vec<f64> {
             (s, c)
         })
         .collect();
-    let targets: Vec<_> = space
-        .cage
-        .rest
-        .iter()
-        .map(|p| [0, 1, 2].map(|k| (map[k].0 * p[k] as f64 + map[k].1) as f32))
-        .collect();
+    let targets: Vec<_> =
+        space.cage.rest.iter().map(|p| [0, 1, 2].map(|k| (map[k].0 * p[k] as f64 + map[k].1) as f32)).collect();
     space.cage.params_for_handles(&targets)
 }
 
@@ -268,10 +247,7 @@ pub fn fit(space: &ShapeSpace, target: &TriMesh, opts: FitOptions) -> Fit {
                 ata[(i, i)] += opts.damping;
             }
             atb += opts.damping * &prev;
-            let sol = ata
-                .cholesky()
-                .map(|c| c.solve(&atb))
-                .unwrap_or(prev);
+            let sol = ata.cholesky().map(|c| c.solve(&atb)).unwrap_or(prev);
             for (i, &p) in model.ids.iter().enumerate() {
                 params[p] = sol[i];
             }
@@ -289,10 +265,5 @@ pub fn fit(space: &ShapeSpace, target: &TriMesh, opts: FitOptions) -> Fit {
         let (mean, hausdorff) = hull_surface.distance(&target_surface);
         (mean, hausdorff, params)
     });
-    Fit {
-        params,
-        mean,
-        hausdorff,
-        history,
-    }
+    Fit { params, mean, hausdorff, history }
 }

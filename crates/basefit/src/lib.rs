@@ -2,7 +2,7 @@
 //! in the cage's shape space.
 //!
 //! Owns [`targets`] (20 marine animals and vehicles as lofted cross-sections, each with the
-//! source of its proportions) and [`fit`] (alternating closest-point correspondences and
+//! source of its proportions) and [`mod@fit`] (alternating closest-point correspondences and
 //! regularised least squares, plus the symmetric mean / Hausdorff surface distances). The lab
 //! binary runs it (`glidewright shapes fit`) and ships the result in `models/`.
 //!

@@ -99,12 +99,7 @@ pub fn myring(s: f64, a: f64, c: f64, n: f64, theta: f64, d: f64) -> f64 {
 
 /// A round body section of radius `r` (m).
 fn round(r: f64) -> Section {
-    Section {
-        half_width: r,
-        half_height: r,
-        exponent: 2.0,
-        ..Default::default()
-    }
+    Section { half_width: r, half_height: r, exponent: 2.0, ..Default::default() }
 }
 
 /// A fin that exists between stations `s0` and `s1`, peaking in reach at `s_peak`.
@@ -112,16 +107,8 @@ fn fin(s: f64, s0: f64, s_peak: f64, s1: f64, angle: f64, reach: f64, width: f64
     if s <= s0 || s >= s1 {
         return None;
     }
-    let k = if s < s_peak {
-        ease(s, &[(s0, 0.0), (s_peak, 1.0)])
-    } else {
-        ease(s, &[(s_peak, 1.0), (s1, 0.0)])
-    };
-    Some(Fin {
-        angle,
-        reach: reach * k,
-        width,
-    })
+    let k = if s < s_peak { ease(s, &[(s0, 0.0), (s_peak, 1.0)]) } else { ease(s, &[(s_peak, 1.0), (s1, 0.0)]) };
+    Some(Fin { angle, reach: reach * k, width })
 }
 
 /// Shorthand: a section with fins.
@@ -422,12 +409,7 @@ impl Target {
             }
         }
         let (nose, tail) = ((self.section)(0.0), (self.section)(1.0));
-        TriMesh::from_rings(
-            [x_of(0.0), 0.0, nose.z_centre as f32],
-            rings,
-            m,
-            [x_of(1.0), 0.0, tail.z_centre as f32],
-        )
+        TriMesh::from_rings([x_of(0.0), 0.0, nose.z_centre as f32], rings, m, [x_of(1.0), 0.0, tail.z_centre as f32])
     }
 }
 

@@ -142,13 +142,7 @@ impl Pool {
 }
 
 fn job(id: String, source: &str, params: Vec<f64>) -> ShapeJob {
-    ShapeJob {
-        id,
-        source: source.to_string(),
-        params: Some(params),
-        stl: None,
-        angles: None,
-    }
+    ShapeJob { id, source: source.to_string(), params: Some(params), stl: None, angles: None }
 }
 
 #[cfg(test)]

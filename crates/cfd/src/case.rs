@@ -34,10 +34,41 @@ pub struct CaseSettings {
     pub half_domain: bool,
 }
 
+/// What a command asks of every case it runs, the hull and the mesh level aside: the fluid, the
+/// model, the iteration cap and, if not the model's default, the inlet turbulence.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct CaseRequest {
+    /// Fluid and speed.
+    pub flow: Flow,
+    /// Physics model.
+    pub turbulence: Turbulence,
+    /// simpleFoam iterations per angle at most.
+    pub iterations: usize,
+    /// Freestream turbulence intensity (fraction); `None`: the model's default.
+    pub inlet_tu: Option<f64>,
+}
+
+impl CaseRequest {
+    /// The standard settings for `hull` at `level`, with this request's physics.
+    pub fn settings(&self, hull: &TriMesh, level: MeshLevel) -> CaseSettings {
+        let mut s = CaseSettings::standard(self.flow, level, hull, self.iterations, self.turbulence);
+        if let Some(tu) = self.inlet_tu {
+            s.inlet_tu = tu;
+        }
+        s
+    }
+}
+
 impl CaseSettings {
     /// The pipeline's standard settings for `hull` (references from the hull, the recipe's
     /// relaxation 0.9 / 0.7, half domain): what the data set and `cfd run` use.
-    pub fn standard(flow: Flow, mesh: MeshLevel, hull: &TriMesh, iterations: usize, turbulence: Turbulence) -> CaseSettings {
+    pub fn standard(
+        flow: Flow,
+        mesh: MeshLevel,
+        hull: &TriMesh,
+        iterations: usize,
+        turbulence: Turbulence,
+    ) -> CaseSettings {
         CaseSettings {
             flow,
             mesh,
@@ -104,11 +135,7 @@ impl Turbulence {
             // The intermittency moves the transition line slowly: a longer window, judged a
             // little more loosely, and never before the freestream has crossed the hull a few
             // times over.
-            Turbulence::KOmegaSstLm => coeffs::Settling {
-                min_iterations: 600,
-                window: 300,
-                tolerance: 0.003,
-            },
+            Turbulence::KOmegaSstLm => coeffs::Settling { min_iterations: 600, window: 300, tolerance: 0.003 },
             Turbulence::KOmegaSst | Turbulence::Laminar => coeffs::Settling::default(),
         }
     }
@@ -157,11 +184,7 @@ impl WallLayers {
         let first = Self::TARGET_Y_PLUS * s.flow.nu / u_tau;
         let surface_cell = s.mesh.background_cell(s.refs.length) / 2f64.powi(s.mesh.surface_min as i32);
         let growth = (0.2 * surface_cell / first).max(1.0).ln() / Self::EXPANSION.ln();
-        WallLayers {
-            first,
-            expansion: Self::EXPANSION,
-            count: 1 + growth.ceil() as u32,
-        }
+        WallLayers { first, expansion: Self::EXPANSION, count: 1 + growth.ceil() as u32 }
     }
 
     /// Total thickness of all layers (m).
@@ -200,10 +223,7 @@ pub fn write_case(dir: &Path, hull: &TriMesh, s: &CaseSettings, aoa_deg: f64) ->
     for sub in ["system", "constant/triSurface", "0"] {
         std::fs::create_dir_all(dir.join(sub))?;
     }
-    std::fs::write(
-        dir.join("constant/triSurface/hull.stl"),
-        formats::write_stl_ascii(hull, "hull", Units::Metres),
-    )?;
+    std::fs::write(dir.join("constant/triSurface/hull.stl"), formats::write_stl_ascii(hull, "hull", Units::Metres))?;
     let (lo, hi) = hull.bounds().expect("hull has vertices");
     let l = s.refs.length;
     // Background box: 3 L ahead, 6 L behind, 3 L above, below and to the side.
@@ -211,7 +231,10 @@ pub fn write_case(dir: &Path, hull: &TriMesh, s: &CaseSettings, aoa_deg: f64) ->
     let (x0, x1) = (cx - 3.0 * l, cx + 6.0 * l);
     let (y0, y1) = (if s.half_domain { 0.0 } else { -3.0 * l }, 3.0 * l);
     let (far_faces, sym_patch) = if s.half_domain {
-        ("(0 4 7 3) (1 2 6 5) (3 7 6 2) (0 3 2 1) (4 5 6 7)", "\n  symmetry { type symmetryPlane; faces ( (0 1 5 4) ); }")
+        (
+            "(0 4 7 3) (1 2 6 5) (3 7 6 2) (0 3 2 1) (4 5 6 7)",
+            "\n  symmetry { type symmetryPlane; faces ( (0 1 5 4) ); }",
+        )
     } else {
         ("(0 4 7 3) (1 2 6 5) (3 7 6 2) (0 3 2 1) (4 5 6 7) (0 1 5 4)", "")
     };
@@ -289,7 +312,9 @@ pub fn turbulence_properties(model: Turbulence, (k, omega): (f64, f64)) -> Strin
         "turbulenceProperties",
         &match model {
             Turbulence::Laminar => "simulationType laminar;\n".to_string(),
-            Turbulence::KOmegaSst => "simulationType RAS;\nRAS { RASModel kOmegaSST; turbulence on; printCoeffs off; }\n".to_string(),
+            Turbulence::KOmegaSst => {
+                "simulationType RAS;\nRAS { RASModel kOmegaSST; turbulence on; printCoeffs off; }\n".to_string()
+            }
             Turbulence::KOmegaSstLm => format!(
                 "simulationType RAS;\nRAS {{ RASModel kOmegaSSTLM; turbulence on; printCoeffs off; \
                  kOmegaSSTLMCoeffs {{ decayControl yes; kInf {k:e}; omegaInf {omega:e}; }} }}\n"
@@ -535,7 +560,10 @@ mod tests {
         assert!(w.first > 3e-5 && w.first < 1.2e-4, "{w:?}");
         let surface_cell = s.mesh.background_cell(s.refs.length) / 2f64.powi(s.mesh.surface_min as i32);
         let last = w.first * w.expansion.powi(w.count as i32 - 1);
-        assert!(last >= 0.2 * surface_cell && last < 0.2 * surface_cell * w.expansion, "last layer {last} for cells {surface_cell}");
+        assert!(
+            last >= 0.2 * surface_cell && last < 0.2 * surface_cell * w.expansion,
+            "last layer {last} for cells {surface_cell}"
+        );
         assert!(w.thickness() < surface_cell, "{} m of layers in {surface_cell} m cells", w.thickness());
         // A faster flow has a thinner first cell.
         let fast = CaseSettings { flow: Flow { speed: 2.5, ..Flow::default() }, ..s.clone() };
@@ -555,7 +583,10 @@ mod tests {
         assert!(read("system/fvSchemes").contains("div(phi,gammaInt)"));
         assert!(read("system/snappyHexMeshDict").contains("addLayers true;"));
         assert!(read("constant/turbulenceProperties").contains("kOmegaSSTLM"));
-        assert!(read("constant/turbulenceProperties").contains("decayControl yes"), "the freestream intensity must be sustained");
+        assert!(
+            read("constant/turbulenceProperties").contains("decayControl yes"),
+            "the freestream intensity must be sustained"
+        );
         // Langtry-Menter's correlation: 1137 at 0.1 %, falling with the intensity.
         assert!((re_theta_onset(0.001) - 1136.6).abs() < 0.5);
         assert!(re_theta_onset(0.03) < 200.0);

@@ -34,19 +34,11 @@ pub fn parse_coefficients(text: &str) -> Result<Vec<Row>, String> {
             continue;
         }
         let (cd, cl, cm) = columns.ok_or("coefficient.dat has no header with Time, Cd, Cl, CmPitch")?;
-        let v: Vec<f64> = trimmed
-            .split_whitespace()
-            .map(|x| x.parse::<f64>().unwrap_or(f64::NAN))
-            .collect();
+        let v: Vec<f64> = trimmed.split_whitespace().map(|x| x.parse::<f64>().unwrap_or(f64::NAN)).collect();
         if v.len() <= cd.max(cl).max(cm) {
             return Err(format!("short line in coefficient.dat: '{trimmed}'"));
         }
-        rows.push(Row {
-            time: v[0],
-            cd: v[cd],
-            cl: v[cl],
-            cm: v[cm],
-        });
+        rows.push(Row { time: v[0], cd: v[cd], cl: v[cl], cm: v[cm] });
     }
     Ok(rows)
 }
@@ -74,11 +66,7 @@ pub struct Settling {
 
 impl Default for Settling {
     fn default() -> Self {
-        Settling {
-            min_iterations: 80,
-            window: 60,
-            tolerance: 0.002,
-        }
+        Settling { min_iterations: 80, window: 60, tolerance: 0.002 }
     }
 }
 
@@ -145,7 +133,8 @@ pub fn transition_line(faces: &[([f64; 3], f64)]) -> Option<crate::TransitionLin
         return None;
     }
     let onset = |upper: bool| {
-        let mut line: Vec<&([f64; 3], f64)> = faces.iter().filter(|(c, _)| c[1] < 0.02 * length && (c[2] > z_mid) == upper).collect();
+        let mut line: Vec<&([f64; 3], f64)> =
+            faces.iter().filter(|(c, _)| c[1] < 0.02 * length && (c[2] > z_mid) == upper).collect();
         line.sort_by(|a, b| a.0[0].total_cmp(&b.0[0]));
         // The stagnation region's faces keep the freestream's intermittency until a layer
         // forms: turbulent faces there count only if the layer never turns laminar.
@@ -237,7 +226,8 @@ mod tests {
         assert!(n >= s.min_iterations && n < 200, "settled at {n}");
         assert!(s.settled_at(&rows[..n - 1]).is_none());
         // A steady drift never settles.
-        let drifting: Vec<Row> = (0..400).map(|n| Row { time: n as f64, cd: 0.1 + 1e-4 * n as f64, cl: 0.3, cm: 0.0 }).collect();
+        let drifting: Vec<Row> =
+            (0..400).map(|n| Row { time: n as f64, cd: 0.1 + 1e-4 * n as f64, cl: 0.3, cm: 0.0 }).collect();
         assert_eq!(s.settled_at(&drifting), None);
         let mut blown = rows.clone();
         blown[150].cd = f64::NAN;

@@ -1,13 +1,16 @@
 //! OpenFOAM ground truth: turns a closed hull mesh into drag, lift and pitching-moment
-//! coefficients at a set of angles of attack.
+//! coefficients at a set of angles of attack, and the lab's studies built on it.
 //!
 //! Owns the case writer ([`case`]: blockMesh + snappyHexMesh + simpleFoam k-omega SST with
-//! forceCoeffs, half domain with a symmetry plane), running the OpenFOAM tools ([`run`]) and
-//! reading their output ([`coeffs`]: averaged coefficients with their spread, residuals,
-//! divergence detection), the resumable many-case runner ([`runner`]: manifest, workers,
-//! CSV rows, Slurm-task merge), the data-set campaign's shape order ([`campaign`]), reading the
-//! data set back and its coverage report ([`dataset`]), the axisymmetric sphere case of the
-//! validation ([`wedge`]), the flat plate of the wall-resolved models ([`plate`]), and the transition study's runs in three physics ([`transition`]).
+//! forceCoeffs, half domain with a symmetry plane), running the OpenFOAM tools ([`run`]: one
+//! hull at several angles is a typed [`HullRun`]) and reading their output ([`coeffs`]:
+//! averaged coefficients with their spread, residuals, divergence detection), the resumable
+//! many-case runner ([`runner`]: manifest, workers, CSV rows, Slurm-task merge), the data-set
+//! campaign's shape order ([`campaign`]), reading the data set back and its coverage report
+//! ([`dataset`]), and the validation studies: the sphere ([`sphere`], with the axisymmetric
+//! wedge of [`wedge`]), the mesh study ([`mesh_study`]), the flat plate of the wall-resolved
+//! models ([`plate`]) and the transition study's runs in three physics ([`transition`]). Each
+//! study returns typed records and renders its own table; the binary only parses and prints.
 //!
 //! **Invariant:** native only; it shells out to Debian's OpenFOAM v1912 (`/usr/bin`, with
 //! `WM_PROJECT_DIR=/usr/share/openfoam`) and never to anything else. It depends on the hull
@@ -16,13 +19,17 @@
 
 pub mod campaign;
 pub mod case;
-pub mod dataset;
 pub mod coeffs;
+pub mod dataset;
+pub mod mesh_study;
 pub mod plate;
 pub mod run;
 pub mod runner;
+pub mod sphere;
 pub mod transition;
 pub mod wedge;
+
+pub use run::{run_hull, AngleOutcome, HullRun};
 
 use serde::{Deserialize, Serialize};
 
@@ -61,11 +68,7 @@ pub struct Flow {
 
 impl Default for Flow {
     fn default() -> Self {
-        Flow {
-            rho: 1025.0,
-            nu: 1.05e-6,
-            speed: 0.25,
-        }
+        Flow { rho: 1025.0, nu: 1.05e-6, speed: 0.25 }
     }
 }
 
@@ -97,69 +100,32 @@ pub struct MeshLevel {
 
 impl MeshLevel {
     /// A few thousand cells: for tests only.
-    pub const COARSE: MeshLevel = MeshLevel {
-        name: "coarse",
-        cells_per_length: 2.5,
-        surface_min: 3,
-        surface_max: 4,
-        wall_layers: false,
-    };
+    pub const COARSE: MeshLevel =
+        MeshLevel { name: "coarse", cells_per_length: 2.5, surface_min: 3, surface_max: 4, wall_layers: false };
     /// The data-set candidate (near-wall cells about 7 mm on a 1.1 m hull).
-    pub const MEDIUM: MeshLevel = MeshLevel {
-        name: "medium",
-        cells_per_length: 2.5,
-        surface_min: 5,
-        surface_max: 6,
-        wall_layers: false,
-    };
+    pub const MEDIUM: MeshLevel =
+        MeshLevel { name: "medium", cells_per_length: 2.5, surface_min: 5, surface_max: 6, wall_layers: false };
 
     /// Near-wall cells about 3.4 mm on a 1.1 m hull.
-    pub const FINE: MeshLevel = MeshLevel {
-        name: "fine",
-        cells_per_length: 2.5,
-        surface_min: 6,
-        surface_max: 7,
-        wall_layers: false,
-    };
+    pub const FINE: MeshLevel =
+        MeshLevel { name: "fine", cells_per_length: 2.5, surface_min: 6, surface_max: 7, wall_layers: false };
     /// `fine` with sharp features (wing edges and tips, where the surface turns by more than
     /// 30 degrees within a cell) at `xfine` resolution.
-    pub const FINE_EDGE: MeshLevel = MeshLevel {
-        name: "fine-edge",
-        cells_per_length: 2.5,
-        surface_min: 6,
-        surface_max: 8,
-        wall_layers: false,
-    };
+    pub const FINE_EDGE: MeshLevel =
+        MeshLevel { name: "fine-edge", cells_per_length: 2.5, surface_min: 6, surface_max: 8, wall_layers: false };
     /// Near-wall cells about 1.7 mm on a 1.1 m hull: the mesh study's reference.
-    pub const XFINE: MeshLevel = MeshLevel {
-        name: "xfine",
-        cells_per_length: 2.5,
-        surface_min: 7,
-        surface_max: 8,
-        wall_layers: false,
-    };
+    pub const XFINE: MeshLevel =
+        MeshLevel { name: "xfine", cells_per_length: 2.5, surface_min: 7, surface_max: 8, wall_layers: false };
     /// `fine` with prism layers on the hull, the first cell at y+ ~ 1: for kOmegaSSTLM and the
     /// laminar runs of the transition study.
-    pub const WALL: MeshLevel = MeshLevel {
-        name: "wall",
-        wall_layers: true,
-        ..MeshLevel::FINE
-    };
+    pub const WALL: MeshLevel = MeshLevel { name: "wall", wall_layers: true, ..MeshLevel::FINE };
     /// `xfine` with the wall level's layers: the wall level's mesh study
     /// (`cfd mesh-study --levels wall,wall-fine --turbulence kOmegaSSTLM`).
-    pub const WALL_FINE: MeshLevel = MeshLevel {
-        name: "wall-fine",
-        wall_layers: true,
-        ..MeshLevel::XFINE
-    };
+    pub const WALL_FINE: MeshLevel = MeshLevel { name: "wall-fine", wall_layers: true, ..MeshLevel::XFINE };
     /// `coarse` with the wall level's layers, its surface one level finer so the layer stack
     /// (about as thick as a surface cell) fits inside a slender body: for tests only.
-    pub const COARSE_WALL: MeshLevel = MeshLevel {
-        name: "coarse-wall",
-        surface_min: 4,
-        wall_layers: true,
-        ..MeshLevel::COARSE
-    };
+    pub const COARSE_WALL: MeshLevel =
+        MeshLevel { name: "coarse-wall", surface_min: 4, wall_layers: true, ..MeshLevel::COARSE };
     /// Every level, coarsest first.
     pub const ALL: [MeshLevel; 8] = [
         MeshLevel::COARSE,
@@ -188,10 +154,7 @@ impl MeshLevel {
     /// refinement silently when the body falls inside a few coarse cells).
     pub fn distance_levels(&self, l: f64) -> Vec<(f64, u32)> {
         let h = self.background_cell(l);
-        (1..=self.surface_min)
-            .rev()
-            .map(|j| (h / 2f64.powi(j as i32 - 1), j))
-            .collect()
+        (1..=self.surface_min).rev().map(|j| (h / 2f64.powi(j as i32 - 1), j)).collect()
     }
 }
 

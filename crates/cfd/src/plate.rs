@@ -11,7 +11,10 @@ use std::path::Path;
 
 use serde::{Deserialize, Serialize};
 
-use crate::case::{dict, freestream_turbulence, re_theta_onset, transport_properties, turbulence_properties, upwind_turbulence_div, Turbulence};
+use crate::case::{
+    dict, freestream_turbulence, re_theta_onset, transport_properties, turbulence_properties, upwind_turbulence_div,
+    Turbulence,
+};
 use crate::run::{self, CfdError};
 use crate::wedge::{geometric_growth, resolved_fv_schemes};
 use crate::{coeffs, Flow};
@@ -116,7 +119,7 @@ impl Plate {
     }
 
     /// Freestream values: the hull cases' specification (eddy viscosity ratio 1; the transition
-/// model's sustained, [`turbulence_properties`]).
+    /// model's sustained, [`turbulence_properties`]).
     fn freestream(&self, field: &str) -> f64 {
         let (k, omega) = freestream_turbulence(self.tu, Flow { speed: self.speed(), ..self.flow });
         match field {
@@ -137,11 +140,31 @@ impl Plate {
             _ => "[0 0 0 0 0 0 0]",
         };
         let (inlet, outlet, wall) = match name {
-            "p" => ("type zeroGradient;".to_string(), "type fixedValue; value uniform 0;".to_string(), "type zeroGradient;".to_string()),
-            "nut" => ("type calculated; value uniform 0;".into(), "type calculated; value uniform 0;".into(), "type nutLowReWallFunction; value uniform 0;".into()),
-            "k" => (format!("type fixedValue; value uniform {v:e};"), "type zeroGradient;".into(), "type fixedValue; value uniform 0;".into()),
-            "omega" => (format!("type fixedValue; value uniform {v:e};"), "type zeroGradient;".into(), format!("type omegaWallFunction; value uniform {v:e};")),
-            _ => (format!("type fixedValue; value uniform {v:e};"), "type zeroGradient;".into(), "type zeroGradient;".into()),
+            "p" => (
+                "type zeroGradient;".to_string(),
+                "type fixedValue; value uniform 0;".to_string(),
+                "type zeroGradient;".to_string(),
+            ),
+            "nut" => (
+                "type calculated; value uniform 0;".into(),
+                "type calculated; value uniform 0;".into(),
+                "type nutLowReWallFunction; value uniform 0;".into(),
+            ),
+            "k" => (
+                format!("type fixedValue; value uniform {v:e};"),
+                "type zeroGradient;".into(),
+                "type fixedValue; value uniform 0;".into(),
+            ),
+            "omega" => (
+                format!("type fixedValue; value uniform {v:e};"),
+                "type zeroGradient;".into(),
+                format!("type omegaWallFunction; value uniform {v:e};"),
+            ),
+            _ => (
+                format!("type fixedValue; value uniform {v:e};"),
+                "type zeroGradient;".into(),
+                "type zeroGradient;".into(),
+            ),
         };
         format!(
             "FoamFile {{ version 2.0; format ascii; class volScalarField; object {name}; }}\ndimensions {dims};\n\
@@ -221,7 +244,8 @@ impl Plate {
         }
         let diverged = |reason: String| CfdError::Diverged { aoa_deg: 0.0, reason };
         let raw = dir.join(format!("postProcessing/surfaces1/{}/wallShearStress_plate.raw", self.iterations));
-        let text = std::fs::read_to_string(&raw).map_err(|e| diverged(format!("no wall shear stress at {}: {e}", raw.display())))?;
+        let text = std::fs::read_to_string(&raw)
+            .map_err(|e| diverged(format!("no wall shear stress at {}: {e}", raw.display())))?;
         let (u, nu) = (self.speed(), self.flow.nu);
         let mut cf: Vec<(f64, f64)> = parse_raw_vectors(&text)
             .into_iter()

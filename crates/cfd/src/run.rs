@@ -5,10 +5,11 @@ use std::path::{Path, PathBuf};
 use std::process::Command;
 
 use glidewright_hull::TriMesh;
+use serde::{Deserialize, Serialize};
 
 use crate::case::{self, CaseSettings};
 use crate::coeffs;
-use crate::{AngleResult, YPlus};
+use crate::{AngleResult, Flow, References, YPlus};
 
 /// The OpenFOAM these runs use, as written into every result.
 pub const OPENFOAM_VERSION: &str = "v1912 (Debian 1912.200626)";
@@ -101,18 +102,14 @@ pub fn foam(dir: &Path, tool: &str, args: &[&str], suffix: &str) -> Result<(), C
         .stdout(log.try_clone()?)
         .stderr(log)
         .status()
-        .map_err(|source| CfdError::Spawn {
-            tool: tool.to_string(),
-            source,
-        })?;
+        .map_err(|source| CfdError::Spawn { tool: tool.to_string(), source })?;
     check_exit(tool, status, &log_path)
 }
 
 /// Cell count from checkMesh's log.
 fn cell_count(dir: &Path) -> Option<usize> {
     let text = std::fs::read_to_string(dir.join("log.checkMesh")).ok()?;
-    text.lines()
-        .find_map(|l| l.trim().strip_prefix("cells:").map(|v| v.trim().parse().ok()))?
+    text.lines().find_map(|l| l.trim().strip_prefix("cells:").map(|v| v.trim().parse().ok()))?
 }
 
 /// The meshed case and what it cost.
@@ -145,11 +142,7 @@ pub fn parse_layer_table(log: &str, asked: u32) -> Option<LayerCoverage> {
         if v.len() != 5 || v[0] != "hull" {
             return None;
         }
-        Some(LayerCoverage {
-            asked,
-            mean_layers: v[2].parse().ok()?,
-            thickness_percent: v[4].parse().ok()?,
-        })
+        Some(LayerCoverage { asked, mean_layers: v[2].parse().ok()?, thickness_percent: v[4].parse().ok()? })
     })
 }
 
@@ -169,11 +162,7 @@ pub fn mesh_case(dir: &Path, hull: &TriMesh, s: &CaseSettings, first_aoa: f64) -
         }
         false => None,
     };
-    Ok(Meshed {
-        dir: dir.to_path_buf(),
-        cells: cell_count(dir).unwrap_or(0),
-        layers,
-    })
+    Ok(Meshed { dir: dir.to_path_buf(), cells: cell_count(dir).unwrap_or(0), layers })
 }
 
 fn clear_solution(dir: &Path) -> std::io::Result<()> {
@@ -246,8 +235,10 @@ fn read_transition(dir: &Path) -> Option<crate::TransitionLine> {
 /// The hull's y+ from the last write of the `yPlus` function object, if it wrote one.
 fn read_y_plus(dir: &Path) -> Option<YPlus> {
     let y = coeffs::parse_y_plus(&latest_output(dir, "yPlus1", "yPlus.dat")?, "hull")?;
-    let faces = latest_output(dir, "surfaces1", "yPlus_hull.raw").map(|t| coeffs::parse_raw_scalars(&t)).unwrap_or_default();
-    let under_one = (!faces.is_empty()).then(|| faces.iter().filter(|(_, v)| *v <= 1.0).count() as f64 / faces.len() as f64);
+    let faces =
+        latest_output(dir, "surfaces1", "yPlus_hull.raw").map(|t| coeffs::parse_raw_scalars(&t)).unwrap_or_default();
+    let under_one =
+        (!faces.is_empty()).then(|| faces.iter().filter(|(_, v)| *v <= 1.0).count() as f64 / faces.len() as f64);
     Some(YPlus { under_one, ..y })
 }
 
@@ -255,17 +246,20 @@ fn read_y_plus(dir: &Path) -> Option<YPlus> {
 /// stopped the OpenFOAM way: `stop.1` is written to the file `stop.0` (a controlDict saying
 /// `stopAt writeNow`), so it writes its fields and exits; one that has not exited a minute
 /// later is killed.
-fn foam_until(dir: &Path, tool: &str, suffix: &str, mut done: impl FnMut() -> bool, stop: (PathBuf, String)) -> Result<(), CfdError> {
+fn foam_until(
+    dir: &Path,
+    tool: &str,
+    suffix: &str,
+    mut done: impl FnMut() -> bool,
+    stop: (PathBuf, String),
+) -> Result<(), CfdError> {
     let log_path = dir.join(format!("log.{tool}{suffix}"));
     let log = std::fs::File::create(&log_path)?;
     let mut child = foam_command(dir, tool)
         .stdout(log.try_clone()?)
         .stderr(log)
         .spawn()
-        .map_err(|source| CfdError::Spawn {
-            tool: tool.to_string(),
-            source,
-        })?;
+        .map_err(|source| CfdError::Spawn { tool: tool.to_string(), source })?;
     loop {
         if let Some(status) = child.try_wait()? {
             return check_exit(tool, status, &log_path);
@@ -346,6 +340,108 @@ pub fn summarise(
     })
 }
 
+/// One hull meshed once and solved at every angle, with the settings that made it: what
+/// `cfd run` prints, the mesh study keeps and `verify` holds against the surrogate.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct HullRun {
+    /// Fluid and speed.
+    pub flow: Flow,
+    /// Reynolds number on the reference length.
+    pub re: f64,
+    /// Reference area, length and moment centre of the coefficients.
+    pub references: References,
+    /// Mesh level's name.
+    pub mesh_level: String,
+    /// Cells in the mesh.
+    pub cells: usize,
+    /// The prism layers grown on the hull (wall-resolved levels only).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub layers: Option<LayerCoverage>,
+    /// simpleFoam iterations per angle at most.
+    pub iterations: usize,
+    /// Physics model's OpenFOAM name.
+    pub turbulence: String,
+    /// Freestream turbulence intensity (fraction; absent in records from before it was kept).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub inlet_tu: Option<f64>,
+    /// The OpenFOAM that ran.
+    pub openfoam_version: String,
+    /// Half the domain with a symmetry plane (absent in records from before the option).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub half_domain: Option<bool>,
+    /// Wall time of writing and meshing the case (s).
+    pub mesh_seconds: f64,
+    /// Wall time of the whole run (s).
+    pub seconds: f64,
+    /// Every angle, in the order asked.
+    pub angles: Vec<AngleOutcome>,
+}
+
+/// One angle of a [`HullRun`]: its coefficients, or why the solver gave none.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(untagged)]
+pub enum AngleOutcome {
+    /// The solver's coefficients (settled or not: see [`AngleResult::converged`]).
+    Solved(AngleResult),
+    /// No coefficients: the case diverged twice or a tool failed.
+    Failed {
+        /// Angle of attack (deg).
+        aoa_deg: f64,
+        /// Why.
+        failed: String,
+    },
+}
+
+impl AngleOutcome {
+    /// The coefficients, if the solver gave any.
+    pub fn solved(&self) -> Option<&AngleResult> {
+        match self {
+            AngleOutcome::Solved(r) => Some(r),
+            AngleOutcome::Failed { .. } => None,
+        }
+    }
+
+    /// Angle of attack (deg).
+    pub fn aoa_deg(&self) -> f64 {
+        match self {
+            AngleOutcome::Solved(r) => r.aoa_deg,
+            AngleOutcome::Failed { aoa_deg, .. } => *aoa_deg,
+        }
+    }
+}
+
+/// Meshes `hull` once in `dir` and solves every angle. A failed mesh is an error; a failed angle
+/// is an [`AngleOutcome::Failed`] and the others still run.
+pub fn run_hull(hull: &TriMesh, settings: &CaseSettings, angles: &[f64], dir: &Path) -> Result<HullRun, CfdError> {
+    let start = std::time::Instant::now();
+    let first = angles.first().copied().unwrap_or(0.0);
+    let meshed = mesh_case(dir, hull, settings, first)?;
+    let mesh_seconds = start.elapsed().as_secs_f64();
+    let angles = angles
+        .iter()
+        .map(|&aoa_deg| match solve_angle(&meshed, settings, aoa_deg) {
+            Ok(r) => AngleOutcome::Solved(r),
+            Err(e) => AngleOutcome::Failed { aoa_deg, failed: e.to_string() },
+        })
+        .collect();
+    Ok(HullRun {
+        flow: settings.flow,
+        re: settings.flow.reynolds(settings.refs.length),
+        references: settings.refs,
+        mesh_level: settings.mesh.name.to_string(),
+        cells: meshed.cells,
+        layers: meshed.layers,
+        iterations: settings.iterations,
+        turbulence: settings.turbulence.name().to_string(),
+        inlet_tu: Some(settings.inlet_tu),
+        openfoam_version: OPENFOAM_VERSION.to_string(),
+        half_domain: Some(settings.half_domain),
+        mesh_seconds,
+        seconds: start.elapsed().as_secs_f64(),
+        angles,
+    })
+}
+
 /// Solves one angle; on divergence, once more with stronger under-relaxation.
 pub fn solve_angle(m: &Meshed, s: &CaseSettings, aoa_deg: f64) -> Result<AngleResult, CfdError> {
     let tag = format!(".{aoa_deg}");
@@ -353,12 +449,7 @@ pub fn solve_angle(m: &Meshed, s: &CaseSettings, aoa_deg: f64) -> Result<AngleRe
         Ok(r) if r.converged => Ok(r),
         Err(e) if e.is_machine() => Err(e),
         first => {
-            let robust = CaseSettings {
-                relax_u: 0.5,
-                relax_turb: 0.4,
-                iterations: s.iterations * 2,
-                ..s.clone()
-            };
+            let robust = CaseSettings { relax_u: 0.5, relax_turb: 0.4, iterations: s.iterations * 2, ..s.clone() };
             match solve_once(m, &robust, aoa_deg, &format!("{tag}.retry")) {
                 Ok(r) => Ok(AngleResult { retried: true, ..r }),
                 Err(e) if e.is_machine() => Err(e),

@@ -107,10 +107,7 @@ impl Manifest {
     pub fn check(&self) -> Result<(), RunnerError> {
         let bad = |s: String| Err(RunnerError::Manifest(s));
         if self.layout_version != LAYOUT_VERSION {
-            return bad(format!(
-                "layout version {} (this build reads {LAYOUT_VERSION})",
-                self.layout_version
-            ));
+            return bad(format!("layout version {} (this build reads {LAYOUT_VERSION})", self.layout_version));
         }
         self.settings_for_mesh()?;
         let mut ids = HashSet::new();
@@ -159,9 +156,7 @@ impl Manifest {
 
     /// Every (shape, angle) job, in order.
     pub fn jobs(&self) -> impl Iterator<Item = (&ShapeJob, f64)> {
-        self.shapes
-            .iter()
-            .flat_map(move |s| s.angles.as_ref().unwrap_or(&self.angles).iter().map(move |&a| (s, a)))
+        self.shapes.iter().flat_map(move |s| s.angles.as_ref().unwrap_or(&self.angles).iter().map(move |&a| (s, a)))
     }
 }
 
@@ -173,23 +168,48 @@ pub fn job_key(shape_id: &str, aoa_deg: f64) -> (String, String) {
 /// Columns of `cfd.csv`: what the data set and the surrogate read.
 pub fn row_header() -> Vec<String> {
     let fixed = [
-        "shape_id", "source", "layout_version", "aoa_deg", "cd", "cl", "cm", "cd_std", "cl_std", "cm_std",
-        "converged", "retried", "iterations", "iterations_per_try", "cells", "mesh_level", "turbulence", "re", "speed", "rho", "nu",
-        "ref_area", "ref_length", "cofr_x", "cofr_y", "cofr_z", "res_ux", "res_uy", "res_uz", "res_p", "res_k",
-        "res_omega", "mesh_seconds", "solve_seconds", "openfoam_version",
+        "shape_id",
+        "source",
+        "layout_version",
+        "aoa_deg",
+        "cd",
+        "cl",
+        "cm",
+        "cd_std",
+        "cl_std",
+        "cm_std",
+        "converged",
+        "retried",
+        "iterations",
+        "iterations_per_try",
+        "cells",
+        "mesh_level",
+        "turbulence",
+        "re",
+        "speed",
+        "rho",
+        "nu",
+        "ref_area",
+        "ref_length",
+        "cofr_x",
+        "cofr_y",
+        "cofr_z",
+        "res_ux",
+        "res_uy",
+        "res_uz",
+        "res_p",
+        "res_k",
+        "res_omega",
+        "mesh_seconds",
+        "solve_seconds",
+        "openfoam_version",
     ];
-    fixed
-        .iter()
-        .map(|s| s.to_string())
-        .chain((0..PARAMS).map(|i| format!("p{i}")))
-        .collect()
+    fixed.iter().map(|s| s.to_string()).chain((0..PARAMS).map(|i| format!("p{i}"))).collect()
 }
 
 /// Columns of `failures.csv`.
 pub fn failure_header() -> Vec<String> {
-    ["shape_id", "source", "aoa_deg", "stage", "reason", "mesh_level", "openfoam_version"]
-        .map(String::from)
-        .to_vec()
+    ["shape_id", "source", "aoa_deg", "stage", "reason", "mesh_level", "openfoam_version"].map(String::from).to_vec()
 }
 
 /// An append-only CSV whose rows are whole lines.
@@ -227,10 +247,7 @@ impl CsvLog {
         }
         let fresh = !path.exists() || std::fs::metadata(path)?.len() == 0;
         let file = std::fs::OpenOptions::new().create(true).append(true).open(path)?;
-        let log = CsvLog {
-            path: path.to_path_buf(),
-            file: Mutex::new(file),
-        };
+        let log = CsvLog { path: path.to_path_buf(), file: Mutex::new(file) };
         if fresh {
             log.append(header)?;
         }
@@ -338,7 +355,14 @@ pub fn shape_hull(space: &ShapeSpace, job: &ShapeJob) -> Result<TriMesh, String>
     formats::read_hull_stl(&bytes, Units::Metres).map_err(|e| format!("STL refused: {e}"))
 }
 
-fn row_fields(job: &ShapeJob, s: &CaseSettings, cells: usize, r: &AngleResult, mesh_s: f64, solve_s: f64) -> Vec<String> {
+fn row_fields(
+    job: &ShapeJob,
+    s: &CaseSettings,
+    cells: usize,
+    r: &AngleResult,
+    mesh_s: f64,
+    solve_s: f64,
+) -> Vec<String> {
     let res = |f: &str| r.residuals.get(f).map(|v| format!("{v:e}")).unwrap_or_default();
     let mut v: Vec<String> = vec![
         job.id.clone(),
@@ -433,10 +457,7 @@ pub fn run_manifest(
     }
     let total: usize = queue.iter().map(|(_, a)| a.len()).sum();
     let budget = opts.max_jobs.unwrap_or(usize::MAX);
-    progress(&format!(
-        "{total} jobs pending ({skipped} done before), {} workers",
-        opts.workers.max(1)
-    ));
+    progress(&format!("{total} jobs pending ({skipped} done before), {} workers", opts.workers.max(1)));
     let queue = Mutex::new(queue);
     let finished = AtomicUsize::new(0);
     let (n_rows, n_failures) = (AtomicUsize::new(0), AtomicUsize::new(0));
@@ -449,11 +470,7 @@ pub fn run_manifest(
         let elapsed = start.elapsed().as_secs_f64();
         let per_hour = n as f64 / elapsed * 3600.0;
         let eta = (total.min(budget).saturating_sub(n)) as f64 / n as f64 * elapsed;
-        progress(&format!(
-            "[{n}/{total}] {} {aoa} deg: {what} | {per_hour:.0}/h, ETA {:.0} min",
-            job.id,
-            eta / 60.0
-        ));
+        progress(&format!("[{n}/{total}] {} {aoa} deg: {what} | {per_hour:.0}/h, ETA {:.0} min", job.id, eta / 60.0));
     };
     let fail = |job: &ShapeJob, aoa: f64, stage: &str, reason: &str| -> Result<(), RunnerError> {
         failures.append(&[
@@ -517,7 +534,8 @@ pub fn run_manifest(
                 Err(e) => fail(job, a, "solve", &e.to_string())?,
             }
         }
-        let summary = serde_json::json!({"shape_id": job.id, "cells": meshed.cells, "mesh_seconds": mesh_s, "angles": summary});
+        let summary =
+            serde_json::json!({"shape_id": job.id, "cells": meshed.cells, "mesh_seconds": mesh_s, "angles": summary});
         std::fs::write(dir.join("summary.json"), serde_json::to_string_pretty(&summary).unwrap_or_default())?;
         clean_case(&dir)?;
         Ok(())
@@ -540,13 +558,7 @@ pub fn run_manifest(
         return Err(e);
     }
     let (r, f) = (n_rows.into_inner(), n_failures.into_inner());
-    Ok(RunSummary {
-        skipped,
-        rows: r,
-        failures: f,
-        pending: total - r - f,
-        seconds: start.elapsed().as_secs_f64(),
-    })
+    Ok(RunSummary { skipped, rows: r, failures: f, pending: total - r - f, seconds: start.elapsed().as_secs_f64() })
 }
 
 /// Merges the rows of other runs' output folders (Slurm array tasks) into `into`: every
@@ -653,7 +665,10 @@ mod tests {
         assert_eq!(merge(&into, &[a.clone(), b.clone()]).unwrap(), (3, 0));
         assert_eq!(merge(&into, &[a.clone(), b]).unwrap(), (0, 0), "a second merge adds nothing");
         let missing = dir.path().join("no-such-task");
-        assert!(matches!(merge(&into, &[a, missing]), Err(RunnerError::NothingToMerge(_))), "a missing folder was skipped");
+        assert!(
+            matches!(merge(&into, &[a, missing]), Err(RunnerError::NothingToMerge(_))),
+            "a missing folder was skipped"
+        );
         let (_, keys) = CsvLog::open(&into.join("cfd.csv"), &row_header()).unwrap();
         assert_eq!(keys.len(), 3);
     }

@@ -14,7 +14,7 @@ use std::sync::Mutex;
 use glidewright_hull::TriMesh;
 use serde::{Deserialize, Serialize};
 
-use crate::case::{CaseSettings, Turbulence};
+use crate::case::{CaseRequest, Turbulence};
 use crate::run::{self, CfdError, LayerCoverage};
 use crate::{AngleResult, Flow, MeshLevel};
 
@@ -168,10 +168,13 @@ impl Study<'_> {
         write: &dyn Fn(&Record) -> std::io::Result<()>,
         progress: &(dyn Fn(&str) + Sync),
     ) -> Result<(), CfdError> {
-        let s = CaseSettings {
-            inlet_tu: physics.inlet_tu,
-            ..CaseSettings::standard(self.flow, physics.level, hull, physics.turbulence.default_iterations(), physics.turbulence)
+        let request = CaseRequest {
+            flow: self.flow,
+            turbulence: physics.turbulence,
+            iterations: physics.turbulence.default_iterations(),
+            inlet_tu: Some(physics.inlet_tu),
         };
+        let s = request.settings(hull, physics.level);
         let dir = self.work.join(format!("{name}-{}", physics.name));
         if dir.exists() {
             std::fs::remove_dir_all(&dir)?;
@@ -348,12 +351,15 @@ pub fn table(records: &[Record]) -> String {
                 format!("{:.1} / {:.2}{under}", y.max, y.mean)
             });
             let at = |x: Option<f64>| x.map_or("laminar".to_string(), |x| format!("{x:.2}"));
-            let line = lm
-                .and_then(|r| r.result.as_ref())
-                .and_then(|a| a.transition)
-                .map_or("-".into(), |t| format!("{} / {} ({:.0} %)", at(t.upper), at(t.lower), 100.0 * t.turbulent_faces));
-            let layers = lm.and_then(|r| r.layers).map_or("-".into(), |l| format!("{:.1} of {} ({:.0} % thickness)", l.mean_layers, l.asked, l.thickness_percent));
-            let cost = [sst, lm, lam].map(|r| r.map_or("-".into(), |r| format!("{:.0}", r.mesh_seconds + r.solve_seconds))).join(" / ");
+            let line = lm.and_then(|r| r.result.as_ref()).and_then(|a| a.transition).map_or("-".into(), |t| {
+                format!("{} / {} ({:.0} %)", at(t.upper), at(t.lower), 100.0 * t.turbulent_faces)
+            });
+            let layers = lm.and_then(|r| r.layers).map_or("-".into(), |l| {
+                format!("{:.1} of {} ({:.0} % thickness)", l.mean_layers, l.asked, l.thickness_percent)
+            });
+            let cost = [sst, lm, lam]
+                .map(|r| r.map_or("-".into(), |r| format!("{:.0}", r.mesh_seconds + r.solve_seconds)))
+                .join(" / ");
             let _ = writeln!(
                 t,
                 "| {hull} | {aoa} | {} | {} | {} | {} | {} | {} | {line} | {y} | {layers} | {cost} |",
@@ -368,7 +374,8 @@ pub fn table(records: &[Record]) -> String {
     }
     let _ = writeln!(t, "\nRank correlation (Spearman) of L/D across the hulls, SSTLM against SST:");
     for &aoa in &angles {
-        let pairs: Vec<(f64, f64)> = hulls.iter().filter_map(|h| Some((ld(find(h, "sst", aoa))?, ld(find(h, "sstlm", aoa))?))).collect();
+        let pairs: Vec<(f64, f64)> =
+            hulls.iter().filter_map(|h| Some((ld(find(h, "sst", aoa))?, ld(find(h, "sstlm", aoa))?))).collect();
         let (a, b): (Vec<f64>, Vec<f64>) = pairs.iter().copied().unzip();
         let rho = rank_correlation(&a, &b).map_or("- (under 3 hulls in both)".into(), |r| format!("{r:.2}"));
         let _ = writeln!(t, "- {aoa} deg: {rho} over {} hulls", pairs.len());
@@ -415,9 +422,23 @@ mod tests {
         assert_eq!(back.len(), 1);
         // A study run on this file ends the torn line before its first record (no hull, so
         // nothing to run: only the repair).
-        let study = Study { hulls: &[], angles: &[5.0], physics: &PHYSICS, flow: Flow::default(), out: &path, work: dir.path(), keep: &[], workers: 1 };
+        let study = Study {
+            hulls: &[],
+            angles: &[5.0],
+            physics: &PHYSICS,
+            flow: Flow::default(),
+            out: &path,
+            work: dir.path(),
+            keep: &[],
+            workers: 1,
+        };
         study.run(&|_| {}).unwrap();
-        std::fs::OpenOptions::new().append(true).open(&path).unwrap().write_all(format!("{line}\n").as_bytes()).unwrap();
+        std::fs::OpenOptions::new()
+            .append(true)
+            .open(&path)
+            .unwrap()
+            .write_all(format!("{line}\n").as_bytes())
+            .unwrap();
         assert_eq!(read_records(&path).unwrap().len(), 2, "a record after a torn line was lost");
         assert_eq!(back[0].hull, "seaglider");
         assert!(table(&back).contains("| seaglider | 5 | failed |"));

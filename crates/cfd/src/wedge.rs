@@ -28,7 +28,8 @@ pub enum WedgeModel {
 
 impl WedgeModel {
     /// Every model.
-    pub const ALL: [WedgeModel; 4] = [WedgeModel::Laminar, WedgeModel::KOmegaSst, WedgeModel::KOmegaSstLm, WedgeModel::KkLOmega];
+    pub const ALL: [WedgeModel; 4] =
+        [WedgeModel::Laminar, WedgeModel::KOmegaSst, WedgeModel::KOmegaSstLm, WedgeModel::KkLOmega];
 
     /// OpenFOAM's name.
     pub fn name(self) -> &'static str {
@@ -180,7 +181,15 @@ impl SphereWedge {
         // Eddy-viscosity ratio 1 in the freestream.
         let omega = k / self.flow.nu;
         let re_theta = crate::case::re_theta_onset(self.tu);
-        vec![("k", k), ("kt", k), ("kl", 0.0), ("omega", omega), ("nut", 0.0), ("ReThetat", re_theta), ("gammaInt", 1.0)]
+        vec![
+            ("k", k),
+            ("kt", k),
+            ("kl", 0.0),
+            ("omega", omega),
+            ("nut", 0.0),
+            ("ReThetat", re_theta),
+            ("gammaInt", 1.0),
+        ]
     }
 
     fn field_file(&self, name: &str) -> String {
@@ -219,10 +228,8 @@ impl SphereWedge {
         let u = self.speed();
         let (drag, lift) = directions(0.0);
         let turb_fields = self.model.fields().iter().filter(|f| **f != "nut").copied().collect::<Vec<_>>();
-        let div: String = turb_fields
-            .iter()
-            .map(|f| format!("div(phi,{f}) bounded Gauss linearUpwind grad({f}); "))
-            .collect();
+        let div: String =
+            turb_fields.iter().map(|f| format!("div(phi,{f}) bounded Gauss linearUpwind grad({f}); ")).collect();
         let solved = if turb_fields.is_empty() { String::new() } else { format!("|{}", turb_fields.join("|")) };
         let turbulence = match self.model {
             WedgeModel::Laminar => "simulationType laminar;\n".to_string(),
@@ -298,10 +305,7 @@ impl SphereWedge {
         let solved = run::foam(dir, "simpleFoam", &[], "");
         let log = std::fs::read_to_string(dir.join("log.simpleFoam")).unwrap_or_default();
         if let Err(e) = solved {
-            return Err(CfdError::Diverged {
-                aoa_deg: 0.0,
-                reason: format!("simpleFoam stopped: {e}"),
-            });
+            return Err(CfdError::Diverged { aoa_deg: 0.0, reason: format!("simpleFoam stopped: {e}") });
         }
         let text = std::fs::read_to_string(dir.join("postProcessing/forceCoeffs1/0/coefficient.dat"))?;
         let rows = coeffs::parse_coefficients(&text).map_err(|reason| CfdError::Diverged { aoa_deg: 0.0, reason })?;

@@ -53,11 +53,7 @@ fn coarse_settings(hull: &glidewright_hull::TriMesh) -> CaseSettings {
 fn a_blow_up_is_retried_with_robust_settings() {
     let hull = Ellipsoid { resolution: 4, ..Ellipsoid::default() }.mesh();
     // Over-relaxed momentum (1.6) blows SIMPLE up; the retry's 0.5 / 0.4 must recover it.
-    let settings = CaseSettings {
-        relax_u: 1.6,
-        relax_turb: 1.6,
-        ..coarse_settings(&hull)
-    };
+    let settings = CaseSettings { relax_u: 1.6, relax_turb: 1.6, ..coarse_settings(&hull) };
     let dir = tempfile::tempdir().unwrap();
     let meshed = run::mesh_case(&dir.path().join("case"), &hull, &settings, 0.0).unwrap();
     let r = run::solve_angle(&meshed, &settings, 0.0).unwrap();
@@ -98,9 +94,15 @@ fn a_solver_killed_from_outside_is_a_machine_error_not_a_divergence() {
                     let p = entry.path();
                     let comm = std::fs::read_to_string(p.join("comm")).unwrap_or_default();
                     // At once: a coarse case could settle (and exit cleanly) within a second.
-                    if comm.trim() == "simpleFoam" && std::fs::read_link(p.join("cwd")).ok().as_deref() == Some(case.as_path()) {
+                    if comm.trim() == "simpleFoam"
+                        && std::fs::read_link(p.join("cwd")).ok().as_deref() == Some(case.as_path())
+                    {
                         let pid = entry.file_name().to_string_lossy().to_string();
-                        assert!(std::process::Command::new("kill").args(["-s", "KILL", &pid]).status().unwrap().success());
+                        assert!(std::process::Command::new("kill")
+                            .args(["-s", "KILL", &pid])
+                            .status()
+                            .unwrap()
+                            .success());
                         return;
                     }
                 }
@@ -141,11 +143,15 @@ fn a_coarse_transition_case_converges_and_its_layers_lower_the_first_cells_y_plu
     assert!(y.min > 0.0 && y.min <= y.mean && y.mean <= y.max && y.max.is_finite(), "{y:?}");
     assert!(y.under_one.is_some_and(|f| (0.0..=1.0).contains(&f)), "no y+ per face on the wall level: {y:?}");
     assert!(sst_y.under_one.is_none(), "the data set's levels write no per-face y+");
-    assert!(y.mean < 0.5 * sst_y.mean, "layers should bring the first cell closer to the wall: y+ {y:?} against {sst_y:?}");
+    assert!(
+        y.mean < 0.5 * sst_y.mean,
+        "layers should bring the first cell closer to the wall: y+ {y:?} against {sst_y:?}"
+    );
     assert!(layered.dir.join("case.foam").exists(), "no case.foam for ParaView");
     // The solver was stopped the OpenFOAM way: its settled fields are on disk.
     let written = std::fs::read_dir(&layered.dir).unwrap().flatten().any(|e| {
-        e.file_name().to_str().and_then(|n| n.parse::<f64>().ok()).is_some_and(|t| t > 0.0) && e.path().join("gammaInt").exists()
+        e.file_name().to_str().and_then(|n| n.parse::<f64>().ok()).is_some_and(|t| t > 0.0)
+            && e.path().join("gammaInt").exists()
     });
     assert!(written, "no time folder with the settled fields");
 }

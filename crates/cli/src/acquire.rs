@@ -54,8 +54,9 @@ fn angles(list: &str, what: &str) -> Result<Vec<f64>> {
         .map(|s| s.trim().parse::<f64>())
         .collect::<Result<_, _>>()
         .with_context(|| format!("{what} must be comma-separated degrees, not '{list}'"))?;
-    if let Some(bad) = a.iter().find(|a| !(-30.0..=30.0).contains(*a)) {
-        bail!("{what}: {bad} deg is outside the model's -30..30");
+    let (lo, hi) = glidewright_surrogate::AOA_RANGE_DEG;
+    if let Some(bad) = a.iter().find(|a| !(lo..=hi).contains(*a)) {
+        bail!("{what}: {bad} deg is outside the model's {lo}..{hi}");
     }
     Ok(a)
 }
@@ -71,7 +72,9 @@ pub fn run(a: &AcquireArgs) -> Result<()> {
     let hull = library.hull();
     let space = ShapeSpace::default();
     let manifest_path = a.data.join("manifest.json");
-    let mut manifest = Manifest::from_json(&std::fs::read_to_string(&manifest_path).with_context(|| format!("reading {}", manifest_path.display()))?)?;
+    let mut manifest = Manifest::from_json(
+        &std::fs::read_to_string(&manifest_path).with_context(|| format!("reading {}", manifest_path.display()))?,
+    )?;
     let rows = read_rows_if_present(&a.data.join("cfd.csv"))?;
 
     // Known: every shape with a row, and every acquired job still waiting (an earlier batch).
@@ -83,7 +86,13 @@ pub fn run(a: &AcquireArgs) -> Result<()> {
             known.push(r.params.clone());
         }
     }
-    known.extend(manifest.shapes.iter().filter(|j| j.source == SOURCE && !done.contains(j.id.as_str())).filter_map(|j| j.params.clone()));
+    known.extend(
+        manifest
+            .shapes
+            .iter()
+            .filter(|j| j.source == SOURCE && !done.contains(j.id.as_str()))
+            .filter_map(|j| j.params.clone()),
+    );
 
     // The pool: every morph not yet simulated (under the campaign's ids), fresh samples, paths.
     let mut pool: Vec<Candidate> = hull
@@ -104,11 +113,20 @@ pub fn run(a: &AcquireArgs) -> Result<()> {
     let design = DesignSpace::new(ShapeSpace::default(), &library);
     let tag = &surrogate.meta.weights_fnv64[..8.min(surrogate.meta.weights_fnv64.len())];
     for &aoa in &path_angles {
-        let mut o = Optimizer::new(&design, &surrogate, Objective::Aoa(aoa), OptimizeOptions { seed: a.seed, ..OptimizeOptions::default() })?;
+        let mut o = Optimizer::new(
+            &design,
+            &surrogate,
+            Objective::Aoa(aoa),
+            OptimizeOptions { seed: a.seed, ..OptimizeOptions::default() },
+        )?;
         let mut last: Option<Vec<f64>> = None;
         while let Some(g) = o.step()? {
             if last.as_ref() != Some(&g.best_params) {
-                pool.push(Candidate { id: format!("acquired-p{tag}-a{aoa}-g{}", pool.len()), source: SOURCE.into(), params: g.best_params.clone() });
+                pool.push(Candidate {
+                    id: format!("acquired-p{tag}-a{aoa}-g{}", pool.len()),
+                    source: SOURCE.into(),
+                    params: g.best_params.clone(),
+                });
                 last = Some(g.best_params);
             }
         }
@@ -139,7 +157,13 @@ pub fn run(a: &AcquireArgs) -> Result<()> {
             }
             front.push(ShapeJob { angles: Some(list), ..job });
         } else {
-            front.push(ShapeJob { id: p.candidate.id.clone(), source: p.candidate.source.clone(), params: Some(p.candidate.params.clone()), stl: None, angles: Some(list) });
+            front.push(ShapeJob {
+                id: p.candidate.id.clone(),
+                source: p.candidate.source.clone(),
+                params: Some(p.candidate.params.clone()),
+                stl: None,
+                angles: Some(list),
+            });
         }
     }
     let designs = manifest.shapes.iter().take_while(|j| j.source == "design").count();
@@ -148,6 +172,10 @@ pub fn run(a: &AcquireArgs) -> Result<()> {
     manifest.shapes.extend(rest);
     manifest.check()?;
     crate::refine::write_whole(&manifest_path, serde_json::to_string_pretty(&manifest)?.as_bytes())?;
-    eprintln!("acquire: {} hulls queued at the front of {} (restart the campaign to run them: it does so itself)", picks.len(), manifest_path.display());
+    eprintln!(
+        "acquire: {} hulls queued at the front of {} (restart the campaign to run them: it does so itself)",
+        picks.len(),
+        manifest_path.display()
+    );
     Ok(())
 }

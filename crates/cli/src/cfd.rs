@@ -1,20 +1,26 @@
 //! `glidewright cfd ...`: OpenFOAM runs.
 
-use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
 use anyhow::{bail, Context, Result};
 use clap::{Args, Subcommand};
-use glidewright_cfd::case::{CaseSettings, Turbulence};
 use glidewright_cfd::campaign::{self, CampaignOptions, DATASET_LEVEL};
+use glidewright_cfd::case::{CaseRequest, CaseSettings, Turbulence};
 use glidewright_cfd::runner::{self, Manifest, RunOptions};
-use glidewright_cfd::dataset;
-use glidewright_cfd::wedge::{SphereWedge, WedgeModel};
-use glidewright_hull::{ConvexHull, Library, ShapeSpace};
-use glidewright_cfd::{run, Flow, MeshLevel};
+use glidewright_cfd::wedge::WedgeModel;
+use glidewright_cfd::{dataset, mesh_study, run_hull, Flow, HullRun, MeshLevel};
 use glidewright_hull::formats::{self, Units};
 use glidewright_hull::TriMesh;
+use glidewright_hull::{ConvexHull, Library, ShapeSpace};
 use serde_json::json;
+
+/// What `cfd run --json` prints: the run and the STL it was made from.
+#[derive(serde::Serialize)]
+struct StlRun {
+    stl: String,
+    #[serde(flatten)]
+    run: HullRun,
+}
 
 /// Fluid, mesh and solver settings shared by every CFD command.
 #[derive(Args, Clone)]
@@ -43,8 +49,8 @@ pub struct PhysicsArgs {
 }
 
 impl PhysicsArgs {
-    /// Case settings for `hull` at `level` (reference quantities from the hull).
-    pub fn settings(&self, hull: &TriMesh, level: MeshLevel) -> Result<CaseSettings> {
+    /// The validated request every case of a command is made from.
+    pub fn request(&self) -> Result<CaseRequest> {
         let turbulence = self.model()?;
         let positive = |x: f64| x.is_finite() && x > 0.0;
         if !(positive(self.speed) && positive(self.rho) && positive(self.nu)) {
@@ -54,19 +60,18 @@ impl PhysicsArgs {
         if iterations < 20 {
             bail!("--iterations must be at least 20");
         }
-        let flow = Flow {
-            rho: self.rho,
-            nu: self.nu,
-            speed: self.speed,
-        };
-        let mut settings = CaseSettings::standard(flow, level, hull, iterations, turbulence);
         if let Some(tu) = self.tu {
             if !(tu.is_finite() && (0.0..=0.2).contains(&tu)) {
                 bail!("--tu must be a fraction in [0, 0.2], not {tu}");
             }
-            settings.inlet_tu = tu;
         }
-        Ok(settings)
+        let flow = Flow { rho: self.rho, nu: self.nu, speed: self.speed };
+        Ok(CaseRequest { flow, turbulence, iterations, inlet_tu: self.tu })
+    }
+
+    /// Case settings for `hull` at `level` (reference quantities from the hull).
+    pub fn settings(&self, hull: &TriMesh, level: MeshLevel) -> Result<CaseSettings> {
+        Ok(self.request()?.settings(hull, level))
     }
 
     /// The physics model named by `--turbulence`.
@@ -386,18 +391,7 @@ pub fn default_workers() -> usize {
 
 pub fn run(cmd: CfdCommand) -> Result<()> {
     match cmd {
-        CfdCommand::Run {
-            stl,
-            units,
-            aoa,
-            physics,
-            length,
-            ref_area,
-            level,
-            full_domain,
-            case_dir,
-            json: as_json,
-        } => {
+        CfdCommand::Run { stl, units, aoa, physics, length, ref_area, level, full_domain, case_dir, json: as_json } => {
             let units = Units::parse(&units).with_context(|| format!("--units must be m or mm, not '{units}'"))?;
             let angles = parse_angles(&aoa)?;
             let bytes = crate::read_input(&stl)?;
@@ -418,71 +412,41 @@ pub fn run(cmd: CfdCommand) -> Result<()> {
                     tmp.path().join("case")
                 }
             };
-            let mut out = run_hull(&hull, &settings, &angles, &dir)?;
-            out["stl"] = json!(stl.display().to_string());
+            let run = run_hull(&hull, &settings, &angles, &dir)?;
             if as_json {
+                let out = StlRun { stl: stl.display().to_string(), run };
                 println!("{}", serde_json::to_string_pretty(&out)?);
             } else {
-                for r in out["angles"].as_array().unwrap() {
-                    println!("{r}");
+                for a in &run.angles {
+                    println!("{}", serde_json::to_string(a)?);
                 }
             }
             Ok(())
         }
-        CfdCommand::Plate {
-            turbulence,
-            tu,
-            re,
-            iterations,
-            workers,
-            out,
-            table_from,
-        } => match table_from {
+        CfdCommand::Plate { turbulence, tu, re, iterations, workers, out, table_from } => match table_from {
             Some(path) => {
-                let results: Vec<glidewright_cfd::plate::PlateResult> = serde_json::from_str(&std::fs::read_to_string(&path)?)
-                    .with_context(|| format!("{} is not a plate run's JSON", path.display()))?;
+                let results: Vec<glidewright_cfd::plate::PlateResult> =
+                    serde_json::from_str(&std::fs::read_to_string(&path)?)
+                        .with_context(|| format!("{} is not a plate run's JSON", path.display()))?;
                 print!("{}", glidewright_cfd::plate::table(&results));
                 Ok(())
             }
             None => plate(&turbulence, &tu, re, iterations, workers, out.as_deref()),
         },
-        CfdCommand::TransitionStudy {
-            hulls,
-            aoa,
-            physics,
-            out,
-            table,
-            work,
-            keep,
-            workers,
-            table_only,
-        } => transition_study(&hulls, &aoa, &physics, &out, &table, &work, &keep, workers, table_only),
-        CfdCommand::MeshStudy {
-            shapes,
-            levels,
-            aoa,
-            physics,
-            workers,
-            out,
-            table_from,
-        } => match table_from {
+        CfdCommand::TransitionStudy { hulls, aoa, physics, out, table, work, keep, workers, table_only } => {
+            transition_study(&hulls, &aoa, &physics, &out, &table, &work, &keep, workers, table_only)
+        }
+        CfdCommand::MeshStudy { shapes, levels, aoa, physics, workers, out, table_from } => match table_from {
             Some(path) => {
-                let records: Vec<serde_json::Value> = serde_json::from_str(&std::fs::read_to_string(&path)?)
+                let records: Vec<mesh_study::Record> = serde_json::from_str(&std::fs::read_to_string(&path)?)
                     .with_context(|| format!("{} is not a mesh-study JSON", path.display()))?;
                 let levels: Vec<MeshLevel> = levels.split(',').map(|l| parse_level(l.trim())).collect::<Result<_>>()?;
-                print!("{}", study_table(&records, &levels));
+                print!("{}", mesh_study::table(&records, &levels));
                 Ok(())
             }
             None => mesh_study(&shapes, &levels, &aoa, &physics, workers, out.as_deref()),
         },
-        CfdCommand::Batch {
-            manifest,
-            out,
-            work,
-            workers,
-            slice,
-            max_jobs,
-        } => {
+        CfdCommand::Batch { manifest, out, work, workers, slice, max_jobs } => {
             let text = std::fs::read_to_string(&manifest).with_context(|| format!("reading {}", manifest.display()))?;
             let m = Manifest::from_json(&text).with_context(|| format!("{} refused", manifest.display()))?;
             let opts = RunOptions {
@@ -496,17 +460,7 @@ pub fn run(cmd: CfdCommand) -> Result<()> {
             println!("{}", serde_json::to_string(&summary)?);
             Ok(())
         }
-        CfdCommand::Slurm {
-            manifest,
-            out,
-            tasks,
-            cpus_per_task,
-            partition,
-            time,
-            binary,
-            no_submit,
-            wait,
-        } => {
+        CfdCommand::Slurm { manifest, out, tasks, cpus_per_task, partition, time, binary, no_submit, wait } => {
             let text = std::fs::read_to_string(&manifest).with_context(|| format!("reading {}", manifest.display()))?;
             Manifest::from_json(&text).with_context(|| format!("{} refused", manifest.display()))?;
             let array = crate::slurm::ArrayJob {
@@ -540,16 +494,7 @@ pub fn run(cmd: CfdCommand) -> Result<()> {
             println!("{}", json!({"job": job, "rows_added": rows, "failures_added": failures}));
             Ok(())
         }
-        CfdCommand::Manifest {
-            extra,
-            pool,
-            alpha,
-            seed,
-            aoa,
-            level,
-            physics,
-            out,
-        } => {
+        CfdCommand::Manifest { extra, pool, alpha, seed, aoa, level, physics, out } => {
             parse_level(&level)?;
             if !ConvexHull::ALPHA_RANGE.contains(&alpha) {
                 bail!("--alpha must be in {:?}, not {alpha}", ConvexHull::ALPHA_RANGE);
@@ -563,11 +508,7 @@ pub fn run(cmd: CfdCommand) -> Result<()> {
                 mesh_level: level,
                 iterations: physics.iterations_for(physics.model()?),
                 turbulence: physics.turbulence.clone(),
-                flow: Flow {
-                    rho: physics.rho,
-                    nu: physics.nu,
-                    speed: physics.speed,
-                },
+                flow: Flow { rho: physics.rho, nu: physics.nu, speed: physics.speed },
             };
             let m = campaign::dataset_manifest(&Library::shipped()?, &ShapeSpace::default(), &opts);
             m.check()?;
@@ -590,19 +531,8 @@ pub fn run(cmd: CfdCommand) -> Result<()> {
             eprintln!("{}: {} rows, {} failures", data.join("README.md").display(), rows.len(), failures.len());
             Ok(())
         }
-        CfdCommand::Reproduce {
-            shape_id,
-            aoa,
-            data,
-            json: as_json,
-        } => reproduce(&shape_id, aoa, &data, as_json),
-        CfdCommand::Bench {
-            shapes,
-            from,
-            manifest,
-            workers,
-            level,
-        } => {
+        CfdCommand::Reproduce { shape_id, aoa, data, json: as_json } => reproduce(&shape_id, aoa, &data, as_json),
+        CfdCommand::Bench { shapes, from, manifest, workers, level } => {
             let text = std::fs::read_to_string(&manifest).with_context(|| format!("reading {}", manifest.display()))?;
             let mut m = Manifest::from_json(&text)?;
             m.shapes = m
@@ -636,15 +566,9 @@ pub fn run(cmd: CfdCommand) -> Result<()> {
             );
             Ok(())
         }
-        CfdCommand::Sphere {
-            re,
-            level,
-            turbulence,
-            iterations,
-            wedge,
-            tu,
-            workers,
-        } => sphere(&re, &level, &turbulence, iterations, wedge.then_some(tu), workers),
+        CfdCommand::Sphere { re, level, turbulence, iterations, wedge, tu, workers } => {
+            sphere(&re, &level, &turbulence, iterations, wedge.then_some(tu), workers)
+        }
         CfdCommand::Merge { into, from } => {
             let (rows, failures) = runner::merge(&into, &from)?;
             println!("{}", json!({"rows_added": rows, "failures_added": failures}));
@@ -660,130 +584,61 @@ fn reproduce(shape_id: &str, aoa: f64, data: &Path, as_json: bool) -> Result<()>
         .iter()
         .find(|r| r.shape_id == shape_id && (r.aoa_deg - aoa).abs() < 1e-6)
         .with_context(|| format!("no row {shape_id} at {aoa} deg in {}", data.join("cfd.csv").display()))?;
-    if row.params.len() != glidewright_hull::PARAMS {
-        bail!("row {shape_id} has no design vector (an STL shape): reproduce it with cfd run");
-    }
-    let hull = ShapeSpace::default().deform(&row.params).context("the stored design vector")?;
-    let physics = PhysicsArgs {
-        speed: row.speed,
-        rho: row.rho,
-        nu: row.nu,
-        turbulence: row.turbulence.clone(),
-        iterations: Some(row.iterations_per_try),
-        tu: None,
-    };
-    let settings = physics.settings(&hull, parse_level(&row.mesh_level)?)?;
     let tmp = tempfile::tempdir()?;
-    let new = run_hull(&hull, &settings, &[aoa], &tmp.path().join("case"))?;
-    let a = &new["angles"][0];
-    let rel = |key: &str, stored: f64| (a[key].as_f64().unwrap_or(f64::NAN) - stored) / stored.abs().max(1e-12);
-    let out = json!({
-        "shape_id": shape_id, "aoa_deg": aoa, "cells": new["cells"], "stored_cells": row.cells,
-        "new": {"cd": a["cd"], "cl": a["cl"], "cm": a["cm"], "cd_std": a["cd_std"], "cl_std": a["cl_std"], "converged": a["converged"],
-                "retried": a["retried"], "iterations": a["iterations"]},
-        "stored": {"cd": row.cd, "cl": row.cl, "cm": row.cm, "cd_std": row.cd_std, "cl_std": row.cl_std, "converged": row.converged,
-                   "retried": row.retried, "iterations": row.iterations},
-        "relative_difference": {"cd": rel("cd", row.cd), "cl": rel("cl", row.cl), "cm": rel("cm", row.cm)},
-        "seconds": new["seconds"],
-    });
+    let out = dataset::reproduce(row, &tmp.path().join("case"))?;
     if as_json {
         println!("{}", serde_json::to_string_pretty(&out)?);
     } else {
-        for key in ["cd", "cl", "cm"] {
-            println!("{key}: new {} stored {} ({:+.3} %)", out["new"][key], out["stored"][key], 100.0 * out["relative_difference"][key].as_f64().unwrap_or(f64::NAN));
+        let (new, stored, rel) = (&out.new, &out.stored, &out.relative_difference);
+        for (key, new, stored, rel) in
+            [("cd", new.cd, stored.cd, rel.cd), ("cl", new.cl, stored.cl, rel.cl), ("cm", new.cm, stored.cm, rel.cm)]
+        {
+            // Numbers as the JSON writes them, so the two outputs agree digit for digit.
+            println!("{key}: new {} stored {} ({:+.3} %)", json!(new), json!(stored), 100.0 * rel);
         }
     }
     Ok(())
 }
 
-/// The standard drag curve of a smooth sphere at the points the validation uses (the issue's
-/// experimental values; Re 100 from the standard curve).
-const SPHERE_EXPERIMENT: [(f64, f64); 5] = [(100.0, 1.09), (8.4e3, 0.40), (1.56e4, 0.44), (1e5, 0.46), (2.3e5, 0.41)];
-
 /// `turbulence`: comma-separated models, each run at every Reynolds number (one pool of jobs).
 /// `wedge_tu`: run the axisymmetric wedge with this freestream turbulence intensity.
-fn sphere(re: &str, level: &str, turbulence: &str, iterations: usize, wedge_tu: Option<f64>, workers: usize) -> Result<()> {
+fn sphere(
+    re: &str,
+    level: &str,
+    turbulence: &str,
+    iterations: usize,
+    wedge_tu: Option<f64>,
+    workers: usize,
+) -> Result<()> {
+    use glidewright_cfd::sphere::{self, Setup};
     let level = parse_level(level)?;
-    let models: Vec<&str> = turbulence.split(',').map(str::trim).collect();
-    for m in &models {
-        match wedge_tu {
-            Some(_) if WedgeModel::by_name(m).is_none() => {
-                bail!("--turbulence on the wedge must be laminar, kOmegaSST, kOmegaSSTLM or kkLOmega, not '{m}'")
-            }
-            None => {
-                parse_model(m)?;
-            }
-            _ => {}
-        }
-    }
+    let setups: Vec<Setup> = turbulence
+        .split(',')
+        .map(str::trim)
+        .map(|m| match wedge_tu {
+            Some(tu) => WedgeModel::by_name(m).map(|w| Setup::Wedge(w, tu)).with_context(|| {
+                format!("--turbulence on the wedge must be laminar, kOmegaSST, kOmegaSSTLM or kkLOmega, not '{m}'")
+            }),
+            None => Ok(Setup::Pipeline(parse_model(m)?, level)),
+        })
+        .collect::<Result<_>>()?;
     let res: Vec<f64> = re
         .split(',')
         .map(|r| r.trim().parse::<f64>().ok().filter(|v| v.is_finite() && *v > 0.0))
         .collect::<Option<_>>()
         .with_context(|| format!("--re must be positive numbers, comma-separated, not '{re}'"))?;
-    let d = 0.1;
-    let hull = glidewright_hull::Ellipsoid { length: d, width: d, height: d, resolution: 8 }.mesh();
     let tmp = tempfile::tempdir()?;
-    let jobs: Vec<(usize, &str, f64)> =
-        models.iter().flat_map(|&m| res.iter().map(move |&r| (m, r))).enumerate().map(|(i, (m, r))| (i, m, r)).collect();
-    let results = glidewright_cfd::run_parallel(jobs, workers, |(i, model, re)| {
-        let dir = tmp.path().join(format!("case{i}"));
-        let r = match wedge_tu {
-            Some(tu) => {
-                let model = WedgeModel::by_name(model).expect("checked");
-                let case = SphereWedge { diameter: d, re, model, tu, iterations, flow: Flow::default() };
-                let start = std::time::Instant::now();
-                case.run(&dir)
-                    .map(|(r, cells)| json!({"cells": cells, "seconds": start.elapsed().as_secs_f64(), "angles": [r]}))
-                    .map_err(anyhow::Error::from)
-            }
-            None => {
-                let physics = PhysicsArgs {
-                    speed: re * Flow::default().nu / d,
-                    rho: Flow::default().rho,
-                    nu: Flow::default().nu,
-                    turbulence: model.to_string(),
-                    iterations: Some(iterations),
-                    tu: None,
-                };
-                physics.settings(&hull, level).and_then(|mut s| {
-                    s.refs.area = std::f64::consts::PI * d * d / 4.0;
-                    s.refs.length = d;
-                    run_hull(&hull, &s, &[0.0], &dir)
-                })
-            }
-        };
-        (model, re, r)
+    let jobs: Vec<(usize, Setup, f64)> = setups
+        .iter()
+        .flat_map(|&m| res.iter().map(move |&r| (m, r)))
+        .enumerate()
+        .map(|(i, (m, r))| (i, m, r))
+        .collect();
+    let mut results = glidewright_cfd::run_parallel(jobs, workers, |(i, setup, re)| {
+        sphere::run_case(setup, re, iterations, &tmp.path().join(format!("case{i}")))
     });
-    let mut results = results;
-    results.sort_by(|a, b| a.0.cmp(b.0).then(a.1.total_cmp(&b.1)));
-    let mesh = match wedge_tu {
-        Some(tu) => format!("wedge, Tu {} %", tu * 100.0),
-        None => level.name.to_string(),
-    };
-    println!("| Re | physics | mesh | cells | iterations | Cd | experiment | error | converged | wall time |\n|---|---|---|---|---|---|---|---|---|---|");
-    for (model, re, r) in results {
-        let expt = SPHERE_EXPERIMENT.iter().find(|(x, _)| (x / re - 1.0).abs() < 0.01).map(|e| e.1);
-        match r {
-            Ok(v) => {
-                let a = &v["angles"][0];
-                let cd = a["cd"].as_f64().unwrap_or(f64::NAN);
-                let (e, err) = match expt {
-                    Some(e) => (format!("{e}"), format!("{:+.0} %", 100.0 * (cd - e) / e)),
-                    None => ("-".into(), "-".into()),
-                };
-                println!(
-                    "| {re} | {model} | {mesh} | {} | {}{} | {cd:.3} | {e} | {err} | {} | {:.0} s |",
-                    v["cells"],
-                    a["iterations"],
-                    if a["retried"] == true { " (retried)" } else { "" },
-                    a["converged"],
-                    v["seconds"].as_f64().unwrap_or(0.0)
-                );
-            }
-            Err(e) => println!("| {re} | {model} | {mesh} | failed: {e:#} | | | | | | |"),
-        }
-    }
+    results.sort_by(|a, b| a.model.cmp(&b.model).then(a.re.total_cmp(&b.re)));
+    print!("{}", sphere::table(&results));
     Ok(())
 }
 
@@ -794,29 +649,6 @@ fn parse_slice(s: &str) -> Result<(usize, usize)> {
         Some((i, n)) if i < n => Ok((i, n)),
         _ => bail!("--slice must be i/n with 0 <= i < n, not '{s}'"),
     }
-}
-
-/// Meshes `hull` once and solves every angle: the JSON `cfd run` prints.
-pub(crate) fn run_hull(hull: &TriMesh, settings: &CaseSettings, angles: &[f64], dir: &Path) -> Result<serde_json::Value> {
-    let start = std::time::Instant::now();
-    let meshed = run::mesh_case(dir, hull, settings, angles[0])?;
-    let mesh_seconds = start.elapsed().as_secs_f64();
-    let mut results = Vec::new();
-    for &a in angles {
-        match run::solve_angle(&meshed, settings, a) {
-            Ok(r) => results.push(json!(r)),
-            Err(e) => results.push(json!({"aoa_deg": a, "converged": false, "failed": e.to_string()})),
-        }
-    }
-    let flow = settings.flow;
-    Ok(json!({
-        "flow": flow, "re": flow.reynolds(settings.refs.length), "references": settings.refs,
-        "mesh_level": settings.mesh.name, "cells": meshed.cells, "iterations": settings.iterations,
-        "turbulence": settings.turbulence.name(), "openfoam_version": run::OPENFOAM_VERSION,
-        "half_domain": settings.half_domain,
-        "mesh_seconds": mesh_seconds, "seconds": start.elapsed().as_secs_f64(),
-        "angles": results,
-    }))
 }
 
 fn plate(turbulence: &str, tu: &str, re: f64, iterations: usize, workers: usize, out: Option<&Path>) -> Result<()> {
@@ -837,14 +669,16 @@ fn plate(turbulence: &str, tu: &str, re: f64, iterations: usize, workers: usize,
     }
     let tmp = tempfile::tempdir()?;
     let cases: Vec<_> = cases.into_iter().enumerate().collect();
-    let results: Vec<_> = glidewright_cfd::run_parallel(cases, workers, |(i, case)| match case.run(&tmp.path().join(format!("plate{i}"))) {
-        Ok(r) => {
-            eprintln!("{} at Tu {}: onset Re_x {:?}, {:.0} s", r.model, r.tu, r.onset_re_x, r.seconds);
-            Some(r)
-        }
-        Err(e) => {
-            eprintln!("{} at Tu {}: failed: {e}", case.model.name(), case.tu);
-            None
+    let results: Vec<_> = glidewright_cfd::run_parallel(cases, workers, |(i, case)| {
+        match case.run(&tmp.path().join(format!("plate{i}"))) {
+            Ok(r) => {
+                eprintln!("{} at Tu {}: onset Re_x {:?}, {:.0} s", r.model, r.tu, r.onset_re_x, r.seconds);
+                Some(r)
+            }
+            Err(e) => {
+                eprintln!("{} at Tu {}: failed: {e}", case.model.name(), case.tu);
+                None
+            }
         }
     })
     .into_iter()
@@ -900,7 +734,12 @@ fn transition_study(
             .collect::<Result<_>>()?;
         let physics: Vec<_> = physics
             .split(',')
-            .map(|p| PHYSICS.into_iter().find(|q| q.name == p.trim()).with_context(|| format!("--physics takes sst, sstlm, sstlm-tu1, laminar, not '{p}'")))
+            .map(|p| {
+                PHYSICS
+                    .into_iter()
+                    .find(|q| q.name == p.trim())
+                    .with_context(|| format!("--physics takes sst, sstlm, sstlm-tu1, laminar, not '{p}'"))
+            })
             .collect::<Result<_>>()?;
         let keep: Vec<String> = keep.split(',').map(|k| k.trim().replace(':', "-")).filter(|k| !k.is_empty()).collect();
         std::fs::create_dir_all(work)?;
@@ -937,97 +776,21 @@ fn mesh_study(
     let space = glidewright_hull::ShapeSpace::default();
     let angles = parse_angles(aoa)?;
     let levels: Vec<MeshLevel> = levels.split(',').map(|l| parse_level(l.trim())).collect::<Result<_>>()?;
-    let mut jobs = Vec::new();
-    for name in shapes.split(',').map(str::trim) {
-        let shape = lib.get(name).with_context(|| format!("no base shape '{name}'"))?;
-        let hull = space.deform(&shape.params).with_context(|| format!("base shape {name}"))?;
-        for &level in &levels {
-            jobs.push((name.to_string(), hull.clone(), level));
-        }
-    }
-    // Workers pop from the back: finest first, so the longest cases start early.
-    jobs.sort_by_key(|(_, _, l)| l.surface_max);
+    let request = physics.request()?;
+    let hulls: Vec<(String, TriMesh)> = shapes
+        .split(',')
+        .map(str::trim)
+        .map(|name| {
+            let shape = lib.get(name).with_context(|| format!("no base shape '{name}'"))?;
+            let hull = space.deform(&shape.params).with_context(|| format!("base shape {name}"))?;
+            Ok((name.to_string(), hull))
+        })
+        .collect::<Result<_>>()?;
     let tmp = tempfile::tempdir()?;
-    let jobs: Vec<_> = jobs.into_iter().enumerate().collect();
-    let results = glidewright_cfd::run_parallel(jobs, workers, |(i, (name, hull, level))| {
-        let r = physics
-            .settings(&hull, level)
-            .and_then(|s| run_hull(&hull, &s, &angles, &tmp.path().join(format!("case{i}"))));
-        match &r {
-            Ok(v) => eprintln!("{name} {}: {} cells, {:.0} s", level.name, v["cells"], v["seconds"].as_f64().unwrap_or(0.0)),
-            Err(e) => eprintln!("{name} {}: failed: {e:#}", level.name),
-        }
-        (name, level, r)
-    });
-    let all: Vec<serde_json::Value> = results
-        .iter()
-        .filter_map(|(name, _, r)| r.as_ref().ok().map(|v| json!({"shape": name, "result": v})))
-        .collect();
+    let records = mesh_study::run(&hulls, &levels, &angles, &request, workers, tmp.path(), &|line| eprintln!("{line}"));
     if let Some(path) = out {
-        std::fs::write(path, serde_json::to_string_pretty(&all)?)?;
+        std::fs::write(path, serde_json::to_string_pretty(&records)?)?;
     }
-    print!("{}", study_table(&all, &levels));
+    print!("{}", mesh_study::table(&records, &levels));
     Ok(())
-}
-
-/// The mesh-study table from its JSON records. Deviations are from the finest level of each
-/// shape; a lift deviation is relative to |Cl| + |Cd| (the scale that matters for L/D), so a
-/// lift near zero is not divided by zero.
-fn study_table(records: &[serde_json::Value], levels: &[MeshLevel]) -> String {
-    let get = |v: &serde_json::Value, key: &str| v[key].as_f64().unwrap_or(f64::NAN);
-    let mut shapes: Vec<&str> = Vec::new();
-    for r in records {
-        if let Some(name) = r["shape"].as_str() {
-            if !shapes.contains(&name) {
-                shapes.push(name);
-            }
-        }
-    }
-    let mut table = String::from(
-        "| shape | level | cells | AoA | Cd | Cl | Cm | L/D | Cd vs finest | Cl vs finest | L/D vs finest | s per angle |\n\
-         |---|---|---|---|---|---|---|---|---|---|---|---|\n",
-    );
-    for name in shapes {
-        let of = |level: &MeshLevel| {
-            records
-                .iter()
-                .find(|r| r["shape"] == name && r["result"]["mesh_level"] == level.name)
-                .map(|r| &r["result"])
-        };
-        let finest = levels.last().and_then(of);
-        for level in levels {
-            let Some(v) = of(level) else {
-                let _ = writeln!(table, "| {name} | {} | failed | | | | | | | | | |", level.name);
-                continue;
-            };
-            let n_angles = v["angles"].as_array().map_or(1, |a| a.len().max(1));
-            let is_finest = finest.is_some_and(|f| std::ptr::eq(f, v));
-            for (k, a) in v["angles"].as_array().into_iter().flatten().enumerate() {
-                let reference = finest.map(|f| &f["angles"][k]);
-                let (cd, cl) = (get(a, "cd"), get(a, "cl"));
-                let dev = |x: f64, x_ref: f64, scale: f64| {
-                    if is_finest {
-                        "-".to_string()
-                    } else {
-                        format!("{:+.1} %", 100.0 * (x - x_ref) / scale)
-                    }
-                };
-                let (cd_ref, cl_ref) = reference.map_or((f64::NAN, f64::NAN), |r| (get(r, "cd"), get(r, "cl")));
-                let _ = writeln!(
-                    table,
-                    "| {name} | {} | {} | {} | {cd:.4} | {cl:.4} | {:.4} | {:.2} | {} | {} | {} | {:.0} |",
-                    level.name,
-                    v["cells"],
-                    get(a, "aoa_deg"),
-                    get(a, "cm"),
-                    cl / cd,
-                    dev(cd, cd_ref, cd_ref.abs()),
-                    dev(cl, cl_ref, cl_ref.abs() + cd_ref.abs()),
-                    dev(cl / cd, cl_ref / cd_ref, (cl_ref / cd_ref).abs().max(1.0)),
-                    get(v, "seconds") / n_angles as f64,
-                );
-            }
-        }
-    }
-    table
 }

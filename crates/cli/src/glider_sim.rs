@@ -15,7 +15,7 @@ use glidewright_design::glider_for_design;
 use glidewright_dynamics::Hardware;
 use glidewright_hull::ShapeSpace;
 use glidewright_protocol::PUMP_REACH_ML;
-use glidewright_sim::{SimGlider, SimLink, KG_PER_ML, SEA_WATER_RHO};
+use glidewright_sim::{SimGlider, SimLink, KG_PER_ML};
 use serialport::{SerialPort, TTYPort};
 use tungstenite::{Message as WsMessage, WebSocket};
 
@@ -54,8 +54,14 @@ fn sim_glider(args: &GliderSimArgs) -> Result<SimGlider> {
     let surrogate = crate::surrogate::load(&args.model)?;
     // The protocol's engine reach, so that every pump_ml the table allows is one the model can hold.
     let hardware = Hardware { ballast: f64::from(PUMP_REACH_ML) * KG_PER_ML, ..Hardware::default() };
-    let fly = glider_for_design(&ShapeSpace::default(), &surrogate, &design.params, SEA_WATER_RHO, &hardware)
-        .with_context(|| format!("{} cannot fly", path.display()))?;
+    let fly = glider_for_design(
+        &ShapeSpace::default(),
+        &surrogate,
+        &design.params,
+        glidewright_dynamics::SEAWATER_DENSITY,
+        &hardware,
+    )
+    .with_context(|| format!("{} cannot fly", path.display()))?;
     Ok(SimGlider::new(fly.glider, Box::new(fly.table)))
 }
 
@@ -98,13 +104,7 @@ impl Server {
         let glider = sim_glider(args)?;
         let pty = if args.no_pty { None } else { Some(Pty::open()?) };
         let ws = args.ws.map(WsServer::bind).transpose()?;
-        Ok(Server {
-            link: SimLink::new(glider),
-            pty,
-            ws,
-            speedup: args.speedup,
-            started: Instant::now(),
-        })
+        Ok(Server { link: SimLink::new(glider), pty, ws, speedup: args.speedup, started: Instant::now() })
     }
 
     /// Where the pty's slave end is (what a host opens as its serial port).
@@ -204,8 +204,8 @@ struct WsServer {
 
 impl WsServer {
     fn bind(port: u16) -> Result<WsServer> {
-        let listener = TcpListener::bind(("127.0.0.1", port))
-            .with_context(|| format!("listening on 127.0.0.1:{port}"))?;
+        let listener =
+            TcpListener::bind(("127.0.0.1", port)).with_context(|| format!("listening on 127.0.0.1:{port}"))?;
         listener.set_nonblocking(true)?;
         let url = format!("ws://{}", listener.local_addr()?);
         Ok(WsServer { listener, client: None, url })

@@ -6,10 +6,11 @@ use std::io::{self, ErrorKind, Read, Write};
 use std::time::{Duration, Instant};
 
 use anyhow::{anyhow, bail, Context, Result};
-use clap::{Args, Subcommand, ValueEnum};
+use clap::builder::TypedValueParser as _;
+use clap::{Args, Subcommand};
 use glidewright_protocol::{
-    param, param_index, CommandKind, CommandResult, Host, HostConfig, HostEvent, ParamResult, ParamSpec,
-    Telemetry, PARAMS,
+    param, param_index, CommandKind, CommandResult, Host, HostConfig, HostEvent, ParamResult, ParamSpec, Telemetry,
+    PARAMS,
 };
 use serde_json::json;
 use serialport::{ClearBuffer, SerialPort};
@@ -57,7 +58,8 @@ pub enum LinkAction {
     /// Run a command on the glider.
     Command {
         /// What to run.
-        name: CommandName,
+        #[arg(value_parser = command_parser())]
+        name: CommandKind,
     },
     /// Print telemetry as it arrives.
     Monitor {
@@ -67,37 +69,11 @@ pub enum LinkAction {
     },
 }
 
-/// The glider's commands, as typed.
-#[derive(ValueEnum, Debug, Clone, Copy)]
-pub enum CommandName {
-    /// Run the dive plan the parameters describe.
-    StartDive,
-    /// Stop whatever runs and float up.
-    Abort,
-    /// Drive the mass shifter to its home switch.
-    Home,
-    /// Take the present pressure as depth 0 (at the surface).
-    ZeroDepth,
-}
-
-impl CommandName {
-    fn kind(self) -> CommandKind {
-        match self {
-            CommandName::StartDive => CommandKind::StartDive,
-            CommandName::Abort => CommandKind::Abort,
-            CommandName::Home => CommandKind::HomeShifter,
-            CommandName::ZeroDepth => CommandKind::ZeroDepth,
-        }
-    }
-
-    fn name(self) -> &'static str {
-        match self {
-            CommandName::StartDive => "start-dive",
-            CommandName::Abort => "abort",
-            CommandName::Home => "home",
-            CommandName::ZeroDepth => "zero-depth",
-        }
-    }
+/// The glider's commands by their protocol names (`start-dive`, `abort`, `home-shifter`,
+/// `zero-depth`), refused with the list when misspelt.
+fn command_parser() -> impl clap::builder::TypedValueParser<Value = CommandKind> {
+    clap::builder::PossibleValuesParser::new(CommandKind::NAMES.iter().copied())
+        .map(|name| name.parse::<CommandKind>().expect("a possible value is a command's name"))
 }
 
 /// Runs one `glidewright link` action.
@@ -148,10 +124,8 @@ struct Session {
 
 impl Session {
     fn open(path: &str, baud: u32) -> Result<Session> {
-        let port = serialport::new(path, baud)
-            .timeout(READ_TIMEOUT)
-            .open()
-            .with_context(|| format!("opening {path}"))?;
+        let port =
+            serialport::new(path, baud).timeout(READ_TIMEOUT).open().with_context(|| format!("opening {path}"))?;
         // What waited in the buffer belongs to an earlier session (a simulator's telemetry, say).
         port.clear(ClearBuffer::Input).with_context(|| format!("clearing {path}"))?;
         let mut session =
@@ -191,11 +165,7 @@ impl Session {
 
     /// Exchanges until `outcome` decides on an event; its `Err` is the reason for failing, told
     /// with what the line looked like.
-    fn wait<T>(
-        &mut self,
-        what: &str,
-        mut outcome: impl FnMut(HostEvent) -> Option<Result<T, String>>,
-    ) -> Result<T> {
+    fn wait<T>(&mut self, what: &str, mut outcome: impl FnMut(HostEvent) -> Option<Result<T, String>>) -> Result<T> {
         let deadline = Instant::now() + EXCHANGE_DEADLINE;
         while Instant::now() < deadline {
             self.exchange()?;
@@ -241,7 +211,8 @@ fn get_all(session: &mut Session, json: bool) -> Result<()> {
         HostEvent::TableMismatch { index, name, count } => Some(Err(table_mismatch(index, &name, count))),
         _ => None,
     })?;
-    let rows: Vec<(&ParamSpec, f32)> = session.host.values().map(|(spec, value)| (spec, value.unwrap_or(f32::NAN))).collect();
+    let rows: Vec<(&ParamSpec, f32)> =
+        session.host.values().map(|(spec, value)| (spec, value.unwrap_or(f32::NAN))).collect();
     if json {
         let params: Vec<_> = rows
             .iter()
@@ -256,10 +227,7 @@ fn get_all(session: &mut Session, json: bool) -> Result<()> {
     }
     for (spec, value) in rows {
         let access = if spec.read_only { "  read-only" } else { "" };
-        print_line(&format!(
-            "{:<17} {:>10} {:<7} {} .. {}{access}",
-            spec.name, value, spec.unit, spec.min, spec.max
-        ))?;
+        print_line(&format!("{:<17} {:>10} {:<7} {} .. {}{access}", spec.name, value, spec.unit, spec.min, spec.max))?;
     }
     Ok(())
 }
@@ -306,11 +274,21 @@ fn set(session: &mut Session, name: &str, value: f32, json: bool) -> Result<()> 
         }
         _ => None,
     })?;
+    // The ack carries the value the glider holds now: a device that changed it (clamped it,
+    // or lost it) has not done what was asked, and saying "acknowledged" would hide that.
+    let holds_asked = held.to_bits() == value.to_bits();
     if json {
-        print_line(&json!({ "name": name, "value": held, "unit": spec.unit, "acknowledged": true }).to_string())
-    } else {
-        print_line(&format!("{name} = {held} {} (acknowledged)", spec.unit))
+        print_line(
+            &json!({ "name": name, "value": held, "asked": value, "unit": spec.unit, "acknowledged": true, "holds_asked": holds_asked })
+                .to_string(),
+        )?;
+    } else if holds_asked {
+        print_line(&format!("{name} = {held} {} (acknowledged)", spec.unit))?;
     }
+    if !holds_asked {
+        bail!("the glider acknowledged {name} = {value} {} but holds {held} {}", spec.unit, spec.unit);
+    }
+    Ok(())
 }
 
 fn refusal(result: ParamResult) -> &'static str {
@@ -322,8 +300,8 @@ fn refusal(result: ParamResult) -> &'static str {
     }
 }
 
-fn command(session: &mut Session, name: CommandName, json: bool) -> Result<()> {
-    let id = session.host.command(name.kind())?;
+fn command(session: &mut Session, name: CommandKind, json: bool) -> Result<()> {
+    let id = session.host.command(name)?;
     let result = session.wait(name.name(), |event| match event {
         HostEvent::CommandAcknowledged { request_id, result, .. } if request_id == id => Some(Ok(result)),
         HostEvent::CommandTimedOut { request_id, .. } if request_id == id => {
@@ -333,7 +311,9 @@ fn command(session: &mut Session, name: CommandName, json: bool) -> Result<()> {
     })?;
     match result {
         CommandResult::Accepted => {}
-        CommandResult::Rejected => bail!("the glider rejected {}: not in its present state (a dive running?)", name.name()),
+        CommandResult::Rejected => {
+            bail!("the glider rejected {}: not in its present state (a dive running?)", name.name())
+        }
         CommandResult::Unsupported => bail!("the glider has no hardware for {}", name.name()),
     }
     if json {
@@ -369,7 +349,7 @@ fn telemetry_line(t: &Telemetry) -> String {
         "{:>9.2} s  {:<10} depth {:>6.2} m  pitch {:>6.1} deg  roll {:>5.1} deg  heading {:>5.1} deg  \
          shifter {:>5.1} mm  pump {:>6.1} ml  battery {:.2} V",
         f64::from(t.time_ms) / 1000.0,
-        format!("{:?}", t.state).to_lowercase(),
+        t.state.name(),
         t.depth_m,
         t.pitch_deg,
         t.roll_deg,
@@ -411,7 +391,14 @@ mod tests {
     #[test]
     fn a_session_talks_to_the_simulator() {
         use crate::glider_sim::{GliderSimArgs, Server};
-        let mut server = Server::open(&GliderSimArgs { ws: None, no_pty: false, speedup: 1.0, design: None, model: "models".into() }).unwrap();
+        let mut server = Server::open(&GliderSimArgs {
+            ws: None,
+            no_pty: false,
+            speedup: 1.0,
+            design: None,
+            model: "models".into(),
+        })
+        .unwrap();
         let path = server.pty_path().unwrap().to_string();
         let stop = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
         let running = stop.clone();

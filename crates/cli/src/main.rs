@@ -8,9 +8,9 @@ mod acquire;
 mod cfd;
 mod glider_sim;
 mod link;
-mod serve;
 mod optimize;
 mod refine;
+mod serve;
 mod shapes;
 mod simulate;
 mod slurm;
@@ -107,17 +107,19 @@ enum Command {
 }
 
 fn main() {
+    // Output piped into a reader that stops early (`| head`) ends the program quietly, as it
+    // does any Unix tool, instead of panicking in `println!` on the broken pipe.
+    // SAFETY: restoring the default disposition of one signal before any thread is started.
+    unsafe {
+        libc::signal(libc::SIGPIPE, libc::SIG_DFL);
+    }
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Shapes { command } => shapes::run(command),
         Command::Cfd { command } => cfd::run(command),
-        Command::Design {
-            file,
-            stl,
-            obj,
-            units,
-            json,
-        } => shapes::design(&file, stl.as_deref(), obj.as_deref(), &units, json),
+        Command::Design { file, stl, obj, units, json } => {
+            shapes::design(&file, stl.as_deref(), obj.as_deref(), &units, json)
+        }
         Command::Serve { dir, models, port } => serve::serve(&dir, &models, port),
         Command::Train(args) => surrogate::train(&args).map(|report| print!("{report}")),
         Command::Recipe(args) => surrogate::recipe_study(&args).map(|table| print!("{table}")),
@@ -178,7 +180,9 @@ pub fn read_input(path: &std::path::Path) -> anyhow::Result<Vec<u8>> {
     use std::io::Read as _;
     let file = std::fs::File::open(path).map_err(|e| anyhow::anyhow!("reading {}: {e}", path.display()))?;
     let mut bytes = Vec::new();
-    file.take(MAX_INPUT_BYTES + 1).read_to_end(&mut bytes).map_err(|e| anyhow::anyhow!("reading {}: {e}", path.display()))?;
+    file.take(MAX_INPUT_BYTES + 1)
+        .read_to_end(&mut bytes)
+        .map_err(|e| anyhow::anyhow!("reading {}: {e}", path.display()))?;
     if bytes.len() as u64 > MAX_INPUT_BYTES {
         return Err(usage(format!("{} holds more than {} MB: refused", path.display(), MAX_INPUT_BYTES >> 20)));
     }

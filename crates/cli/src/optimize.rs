@@ -5,8 +5,11 @@ use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use anyhow::{bail, Context, Result};
-use glidewright_design::{optimize, DesignSpace, Objective, OptimizeOptions, Optimum, Tube};
-use glidewright_hull::{formats, DesignFile, Library, ShapeSpace};
+use glidewright_design::{
+    optimize, DesignRecord, DesignSpace, ModelStamp, Objective, OptimizeOptions, OptimizerStamp, Optimum, Predicted,
+    Tube,
+};
+use glidewright_hull::{formats, Library, ShapeSpace};
 use glidewright_surrogate::Surrogate;
 use serde_json::{json, Value};
 
@@ -90,7 +93,8 @@ fn parse_tube(text: &str) -> Result<Option<Tube>> {
     if text == "none" {
         return Ok(None);
     }
-    let parsed = text.split_once('x').and_then(|(l, d)| Some((l.trim().parse::<f64>().ok()?, d.trim().parse::<f64>().ok()?)));
+    let parsed =
+        text.split_once('x').and_then(|(l, d)| Some((l.trim().parse::<f64>().ok()?, d.trim().parse::<f64>().ok()?)));
     match parsed {
         Some((length, diameter)) if length > 0.0 && diameter > 0.0 && length.is_finite() && diameter.is_finite() => {
             Ok(Some(Tube { length, diameter, ..Tube::default() }))
@@ -101,7 +105,8 @@ fn parse_tube(text: &str) -> Result<Option<Tube>> {
 
 /// `MIN:MAX` or `MIN:MAX:STEP` as numbers.
 fn parse_range(text: &str, parts: usize, name: &str) -> Result<Vec<f64>> {
-    let v: Vec<f64> = text.split(':').map(|s| s.trim().parse::<f64>()).collect::<Result<_, _>>().ok().unwrap_or_default();
+    let v: Vec<f64> =
+        text.split(':').map(|s| s.trim().parse::<f64>()).collect::<Result<_, _>>().ok().unwrap_or_default();
     if v.len() != parts || v.iter().any(|x| !x.is_finite()) || v[0] > v[1] || (parts == 3 && v[2] <= 0.0) {
         let form = if parts == 3 { "MIN:MAX:STEP" } else { "MIN:MAX" };
         bail!("{name} must be {form} in degrees with MIN <= MAX, not '{text}'");
@@ -138,22 +143,19 @@ pub(crate) fn search(a: &SearchArgs) -> Result<Search> {
 
 /// The design file of an optimum: the design vector with the AoA, the prediction, and where
 /// it came from.
-pub(crate) fn design_file(o: &Optimum, objective: &Objective, s: &Search) -> DesignFile {
-    let mut d = DesignFile::new(o.params.clone());
+pub(crate) fn design_file(o: &Optimum, objective: &Objective, s: &Search) -> DesignRecord {
+    let mut d = DesignRecord::new(o.params.clone());
     d.name = Some(format!("optimum at {:.1} deg", o.aoa_deg));
-    let p = o.prediction;
-    d.extra.insert("aoa_deg".into(), json!(o.aoa_deg));
-    d.extra.insert(
-        "predicted".into(),
-        json!({"cd": p.cd, "cl": p.cl, "cm": p.cm, "ld": p.ld, "ld_std": p.ld_std, "confident": o.confident}),
-    );
+    d.aoa_deg = Some(o.aoa_deg);
+    d.predicted = Some(Predicted::from(&o.prediction));
     let training = &s.surrogate.meta.training;
-    let mut model = json!({"weights_fnv64": s.surrogate.meta.weights_fnv64, "dataset_fnv64": training.get("dataset_fnv64")});
-    if let Some(resample) = training.get("members_resample") {
-        model["members_resample"] = resample.clone();
-    }
-    d.extra.insert("model".into(), model);
-    d.extra.insert("optimizer".into(), json!({"objective": objective, "options": s.options, "evals": o.evals}));
+    let text = |key: &str| training.get(key).and_then(Value::as_str).map(str::to_string);
+    d.model = Some(ModelStamp {
+        weights_fnv64: s.surrogate.meta.weights_fnv64.clone(),
+        dataset_fnv64: text("dataset_fnv64"),
+        members_resample: text("members_resample"),
+    });
+    d.optimizer = Some(OptimizerStamp { objective: *objective, options: s.options.clone(), evals: o.evals });
     d
 }
 
@@ -166,7 +168,7 @@ fn result_json(o: &Optimum, seconds: f64) -> Value {
     })
 }
 
-fn write_design(path: &Path, d: &DesignFile) -> Result<()> {
+fn write_design(path: &Path, d: &DesignRecord) -> Result<()> {
     std::fs::write(path, d.to_json()).with_context(|| format!("writing {}", path.display()))
 }
 
@@ -196,7 +198,8 @@ pub fn run_optimize(a: &OptimizeArgs) -> Result<()> {
     }
     if let Some(path) = &a.stl {
         let mesh = s.design.shape_space().deform(&o.params)?;
-        std::fs::write(path, formats::write_stl_binary(&mesh, formats::Units::Millimetres)).with_context(|| format!("writing {}", path.display()))?;
+        std::fs::write(path, formats::write_stl_binary(&mesh, formats::Units::Millimetres))
+            .with_context(|| format!("writing {}", path.display()))?;
     }
     if a.search.json {
         println!("{}", result_json(&o, seconds));
@@ -227,7 +230,10 @@ pub fn run_sweep(a: &SweepArgs) -> Result<()> {
     }
     let steps = ((r[1] - r[0]) / r[2] + 1e-9).floor();
     if steps >= MAX_SWEEP_ANGLES as f64 {
-        return Err(crate::usage(format!("--aoa {} asks for {steps:.0} angles; a sweep runs at most {MAX_SWEEP_ANGLES}", a.aoa)));
+        return Err(crate::usage(format!(
+            "--aoa {} asks for {steps:.0} angles; a sweep runs at most {MAX_SWEEP_ANGLES}",
+            a.aoa
+        )));
     }
     let steps = steps as usize;
     if !a.search.json {
@@ -247,7 +253,10 @@ pub fn run_sweep(a: &SweepArgs) -> Result<()> {
             println!("{}", result_json(&o, seconds));
         } else {
             let p = o.prediction;
-            println!("| {aoa:.1} | {:.3} | {:.3} | {:.4} | {:.4} | {:.3} | {} | {seconds:.2} |", o.objective, p.ld, p.cd, p.cl, p.ld_std, o.evals);
+            println!(
+                "| {aoa:.1} | {:.3} | {:.3} | {:.4} | {:.4} | {:.3} | {} | {seconds:.2} |",
+                o.objective, p.ld, p.cd, p.cl, p.ld_std, o.evals
+            );
         }
         if a.optima.is_some() {
             optima.push(result_json(&o, seconds));
@@ -260,7 +269,8 @@ pub fn run_sweep(a: &SweepArgs) -> Result<()> {
             "model": {"weights_fnv64": m.weights_fnv64, "dataset_fnv64": m.training.get("dataset_fnv64")},
             "optima": optima,
         });
-        std::fs::write(path, serde_json::to_string_pretty(&doc)?).with_context(|| format!("writing {}", path.display()))?;
+        std::fs::write(path, serde_json::to_string_pretty(&doc)?)
+            .with_context(|| format!("writing {}", path.display()))?;
     }
     Ok(())
 }

@@ -17,9 +17,7 @@ use std::path::{Path, PathBuf};
 use anyhow::{Context, Result};
 use glidewright_cfd::dataset::{read_failures, read_rows_if_present};
 use glidewright_cfd::runner::{Manifest, ShapeJob};
-use glidewright_design::{optimize, Objective};
-use glidewright_hull::DesignFile;
-use serde_json::Value;
+use glidewright_design::{optimize, DesignRecord, Objective};
 
 use crate::optimize::{design_file, search, SearchArgs};
 use crate::verify::{best_base_ld, tube_holders, Baselines};
@@ -59,19 +57,20 @@ pub struct RefineArgs {
 }
 
 /// A round's design files, in angle order.
-fn round_designs(dir: &Path) -> Result<Vec<(PathBuf, DesignFile)>> {
+fn round_designs(dir: &Path) -> Result<Vec<(PathBuf, DesignRecord)>> {
     let mut files: Vec<PathBuf> = std::fs::read_dir(dir)?
         .filter_map(|e| e.ok().map(|e| e.path()))
         .filter(|p| p.extension().is_some_and(|x| x == "json"))
         .collect();
     files.sort();
-    let mut designs: Vec<(PathBuf, DesignFile)> = files.into_iter().map(|p| Ok((p.clone(), crate::shapes::read_design(&p)?))).collect::<Result<_>>()?;
+    let mut designs: Vec<(PathBuf, DesignRecord)> =
+        files.into_iter().map(|p| Ok((p.clone(), crate::shapes::read_design(&p)?))).collect::<Result<_>>()?;
     designs.sort_by(|a, b| aoa_of(&a.1).total_cmp(&aoa_of(&b.1)));
     Ok(designs)
 }
 
-fn aoa_of(d: &DesignFile) -> f64 {
-    d.extra.get("aoa_deg").and_then(Value::as_f64).unwrap_or(f64::NAN)
+fn aoa_of(d: &DesignRecord) -> f64 {
+    d.aoa_deg.unwrap_or(f64::NAN)
 }
 
 /// The manifest job id of round `round`'s design at `aoa`.
@@ -83,7 +82,9 @@ fn job_id(round: usize, aoa: f64) -> String {
 /// The existing rounds, numbered from 1.
 fn rounds(designs: &Path) -> Result<Vec<usize>> {
     let mut n: Vec<usize> = match std::fs::read_dir(designs) {
-        Ok(entries) => entries.filter_map(|e| e.ok()?.file_name().to_str()?.strip_prefix("round-")?.parse().ok()).collect(),
+        Ok(entries) => {
+            entries.filter_map(|e| e.ok()?.file_name().to_str()?.strip_prefix("round-")?.parse().ok()).collect()
+        }
         Err(_) => Vec::new(),
     };
     n.sort_unstable();
@@ -107,10 +108,12 @@ fn report(a: &RefineArgs, rounds: &[usize]) -> Result<(String, bool, Vec<Verifie
     let mut verified: Vec<Verified> = Vec::new();
     for &round in rounds {
         let designs = round_designs(&a.designs.join(format!("round-{round}")))?;
-        let model = designs.first().and_then(|(_, d)| d.extra.get("model")).and_then(|m| m["weights_fnv64"].as_str()).unwrap_or("?");
-        let caution = designs.first().and_then(|(_, d)| d.extra.get("optimizer")).and_then(|o| o["options"]["caution"].as_f64());
+        let first = designs.first().map(|(_, d)| d);
+        let stamp = first.and_then(|d| d.model.as_ref());
+        let model = stamp.map_or("?", |m| m.weights_fnv64.as_str());
+        let caution = first.and_then(|d| d.optimizer.as_ref()).map(|o| o.options.caution);
         let mut caution = caution.map_or(String::new(), |c| format!(", caution {c}"));
-        if designs.first().and_then(|(_, d)| d.extra.get("model")).is_some_and(|m| m.get("members_resample").is_some()) {
+        if stamp.is_some_and(|m| m.members_resample.is_some()) {
             caution += ", members on bootstrap draws of the shapes";
         }
         let _ = write!(
@@ -121,8 +124,7 @@ fn report(a: &RefineArgs, rounds: &[usize]) -> Result<(String, bool, Vec<Verifie
         let mut worse = Vec::new();
         for (_, d) in &designs {
             let aoa = aoa_of(d);
-            let predicted = d.extra.get("predicted").and_then(|p| p["ld"].as_f64()).unwrap_or(f64::NAN);
-            let spread = d.extra.get("predicted").and_then(|p| p["ld_std"].as_f64()).unwrap_or(f64::NAN);
+            let (predicted, spread) = d.predicted.map_or((f64::NAN, f64::NAN), |p| (p.ld, p.ld_std));
             let id = job_id(round, aoa);
             let row = rows.iter().find(|r| r.shape_id == id && (r.aoa_deg - aoa).abs() < 1e-6);
             let failed = failures.iter().find(|f| f.0 == id && (f.1 - aoa).abs() < 1e-6);
@@ -216,7 +218,8 @@ pub(crate) fn read_optima(path: &Path) -> Result<Vec<Verified>> {
         optima: Vec<Verified>,
     }
     let text = std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
-    let file: File = serde_json::from_str(&text).with_context(|| format!("{} is not an optima file", path.display()))?;
+    let file: File =
+        serde_json::from_str(&text).with_context(|| format!("{} is not an optima file", path.display()))?;
     Ok(file.optima)
 }
 
@@ -230,10 +233,17 @@ fn best_verified(verified: &[Verified], aoa: f64) -> Option<&Verified> {
 /// and the new manifest checks out; then the manifest, then the round's folder, each whole (a
 /// stop between the two leaves no round folder, so the next call proposes the round again).
 fn propose(a: &RefineArgs, round: usize) -> Result<usize> {
-    let angles: Vec<f64> = a.aoa.split(',').map(|s| s.trim().parse::<f64>()).collect::<Result<_, _>>().with_context(|| format!("--aoa must be comma-separated degrees, not '{}'", a.aoa))?;
+    let angles: Vec<f64> = a
+        .aoa
+        .split(',')
+        .map(|s| s.trim().parse::<f64>())
+        .collect::<Result<_, _>>()
+        .with_context(|| format!("--aoa must be comma-separated degrees, not '{}'", a.aoa))?;
     let s = search(&a.search)?;
     let manifest_path = a.data.join("manifest.json");
-    let mut manifest = Manifest::from_json(&std::fs::read_to_string(&manifest_path).with_context(|| format!("reading {}", manifest_path.display()))?)?;
+    let mut manifest = Manifest::from_json(
+        &std::fs::read_to_string(&manifest_path).with_context(|| format!("reading {}", manifest_path.display()))?,
+    )?;
     let mut jobs = Vec::new();
     let mut files = Vec::new();
     for &aoa in &angles {
@@ -241,7 +251,13 @@ fn propose(a: &RefineArgs, round: usize) -> Result<usize> {
         let o = optimize(&s.design, &s.surrogate, objective, s.options.clone())?;
         files.push((format!("aoa_{aoa:+06.2}.json"), design_file(&o, &objective, &s).to_json()));
         eprintln!("round {round}: optimum at {aoa} deg, predicted L/D {:.3}", o.prediction.ld);
-        jobs.push(ShapeJob { id: job_id(round, aoa), source: "design".into(), params: Some(o.params.clone()), stl: None, angles: Some(vec![aoa]) });
+        jobs.push(ShapeJob {
+            id: job_id(round, aoa),
+            source: "design".into(),
+            params: Some(o.params.clone()),
+            stl: None,
+            angles: Some(vec![aoa]),
+        });
     }
     let added = jobs.len();
     manifest.shapes.retain(|j| !jobs.iter().any(|n| n.id == j.id));
@@ -251,7 +267,12 @@ fn propose(a: &RefineArgs, round: usize) -> Result<usize> {
     let rows = read_rows_if_present(&a.data.join("cfd.csv"))?;
     let mut baselines = vec!["base-myring_torpedo".to_string()];
     for &aoa in &angles {
-        if let Some(nearest) = rows.iter().filter(|r| r.source == "base").map(|r| r.aoa_deg).min_by(|x, y| (x - aoa).abs().total_cmp(&(y - aoa).abs())) {
+        if let Some(nearest) = rows
+            .iter()
+            .filter(|r| r.source == "base")
+            .map(|r| r.aoa_deg)
+            .min_by(|x, y| (x - aoa).abs().total_cmp(&(y - aoa).abs()))
+        {
             if let Some((_, name)) = best_base_ld(&rows, nearest, |_| true) {
                 baselines.push(format!("base-{name}"));
             }
@@ -311,7 +332,10 @@ pub fn run(a: &RefineArgs) -> Result<()> {
             train.folds = a.folds;
             let report = crate::surrogate::train(&train)?;
             let held_out = report.lines().find(|l| l.starts_with("| network")).unwrap_or_default();
-            eprintln!("retrained: {} R^2 Cd, Cl, Cm and L/D error {held_out}", if a.folds > 0 { "cross-validated" } else { "lockbox" });
+            eprintln!(
+                "retrained: {} R^2 Cd, Cl, Cm and L/D error {held_out}",
+                if a.folds > 0 { "cross-validated" } else { "lockbox" }
+            );
         }
         let round = have.last().map_or(1, |r| r + 1);
         let added = propose(a, round)?;
@@ -333,7 +357,8 @@ pub fn run(a: &RefineArgs) -> Result<()> {
     if let Some(path) = &a.optima {
         let file = OptimaFile {
             command: "glidewright refine --optima models/optima.json",
-            about: "the best CFD-verified optimum of the refine loop at each angle (docs/data/refine.md): its design, its \
+            about:
+                "the best CFD-verified optimum of the refine loop at each angle (docs/data/refine.md): its design, its \
                     OpenFOAM coefficients at the data set's mesh level, and the L/D its round's model predicted",
             optima: &best,
         };

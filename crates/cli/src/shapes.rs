@@ -6,8 +6,9 @@ use std::path::{Path, PathBuf};
 use anyhow::{bail, Context, Result};
 use clap::Subcommand;
 use glidewright_basefit::{fit_library, FitOptions};
+use glidewright_design::DesignRecord;
 use glidewright_hull::formats::{self, Units};
-use glidewright_hull::{validity, ConvexHull, DesignFile, Library, ShapeSpace, TriMesh};
+use glidewright_hull::{validity, ConvexHull, Library, ShapeSpace, TriMesh};
 use serde_json::json;
 
 #[derive(Subcommand)]
@@ -162,13 +163,7 @@ pub fn run(cmd: ShapesCommand) -> Result<()> {
                 }
             }
         }
-        ShapesCommand::Export {
-            name,
-            all,
-            out,
-            units: u,
-            format,
-        } => {
+        ShapesCommand::Export { name, all, out, units: u, format } => {
             let lib = library()?;
             let space = ShapeSpace::default();
             let u = units(&u)?;
@@ -182,25 +177,13 @@ pub fn run(cmd: ShapesCommand) -> Result<()> {
                 _ => bail!("give a shape NAME or --all"),
             };
             for s in chosen {
-                let mesh = space
-                    .deform(&s.params)
-                    .with_context(|| format!("base shape {}", s.name))?;
-                let path = if all {
-                    out.join(format!("{}.{ext}", s.name))
-                } else {
-                    out.clone()
-                };
+                let mesh = space.deform(&s.params).with_context(|| format!("base shape {}", s.name))?;
+                let path = if all { out.join(format!("{}.{ext}", s.name)) } else { out.clone() };
                 write(&path, &mesh_bytes(&mesh, &s.name, &format, u)?)?;
                 println!("{}", path.display());
             }
         }
-        ShapesCommand::Sample {
-            n,
-            seed,
-            alpha,
-            out,
-            units: u,
-        } => {
+        ShapesCommand::Sample { n, seed, alpha, out, units: u } => {
             if !ConvexHull::ALPHA_RANGE.contains(&alpha) {
                 bail!("--alpha must be in {:?}, not {alpha}", ConvexHull::ALPHA_RANGE);
             }
@@ -210,10 +193,10 @@ pub fn run(cmd: ShapesCommand) -> Result<()> {
             for (i, (params, weights)) in lib.hull().sample(n, alpha, seed).into_iter().enumerate() {
                 let id = format!("sample-{seed}-{i:04}");
                 let mesh = space.deform(&params).with_context(|| format!("hull sample {id}"))?;
-                let mut design = DesignFile::new(params);
+                let mut design = DesignRecord::new(params);
                 design.name = Some(id.clone());
-                design.extra.insert("source".into(), "sample".into());
-                design.extra.insert("hull_weights".into(), json!(weights));
+                design.source = Some("sample".into());
+                design.hull_weights = Some(weights);
                 write(&out.join(format!("{id}.json")), design.to_json().as_bytes())?;
                 write(&out.join(format!("{id}.stl")), &formats::write_stl_binary(&mesh, u))?;
             }
@@ -228,9 +211,9 @@ pub fn run(cmd: ShapesCommand) -> Result<()> {
             let (pa, pb) = (&get(&a)?.params, &get(&b)?.params);
             let params: Vec<f64> = pa.iter().zip(pb).map(|(x, y)| (1.0 - t) * x + t * y).collect();
             ShapeSpace::default().deform(&params).context("the morph's hull")?;
-            let mut design = DesignFile::new(params);
+            let mut design = DesignRecord::new(params);
             design.name = Some(format!("{a}-{b}-{t}"));
-            design.extra.insert("source".into(), "morph".into());
+            design.source = Some("morph".into());
             write(&out, design.to_json().as_bytes())?;
         }
         ShapesCommand::Project { file, out } => {
@@ -238,17 +221,11 @@ pub fn run(cmd: ShapesCommand) -> Result<()> {
             let p = library()?.hull().project(&design.params);
             let mut projected = design.clone();
             projected.params = p.point;
-            projected.extra.insert("hull_weights".into(), json!(p.weights));
+            projected.hull_weights = Some(p.weights);
             write(&out, projected.to_json().as_bytes())?;
             println!("distance to the hull: {:.6} (design-space metres)", p.distance);
         }
-        ShapesCommand::Ellipsoid {
-            length,
-            width,
-            height,
-            resolution,
-            out,
-        } => {
+        ShapesCommand::Ellipsoid { length, width, height, resolution, out } => {
             let positive = |x: f64| x.is_finite() && x > 0.0;
             if !(positive(length) && positive(width) && positive(height) && (1..=40).contains(&resolution)) {
                 bail!("extents must be positive and --resolution in 1..=40");
@@ -256,18 +233,10 @@ pub fn run(cmd: ShapesCommand) -> Result<()> {
             let mesh = glidewright_hull::Ellipsoid { length, width, height, resolution }.mesh();
             write(&out, &formats::write_stl_binary(&mesh, Units::Metres))?;
         }
-        ShapesCommand::Fit {
-            out,
-            report,
-            threads,
-            rounds,
-        } => {
+        ShapesCommand::Fit { out, report, threads, rounds } => {
             let space = ShapeSpace::default();
             let start = std::time::Instant::now();
-            let opts = FitOptions {
-                rounds,
-                ..Default::default()
-            };
+            let opts = FitOptions { rounds, ..Default::default() };
             let lib = fit_library(&space, opts, threads, |line| eprintln!("{line}"));
             let seconds = start.elapsed().as_secs_f64();
             write(&out, serde_json::to_string_pretty(&lib)?.as_bytes())?;
@@ -332,10 +301,10 @@ fn fit_report(lib: &Library, space: &ShapeSpace, opts: FitOptions, seconds: f64)
     r
 }
 
-pub(crate) fn read_design(path: &Path) -> Result<DesignFile> {
+pub(crate) fn read_design(path: &Path) -> Result<DesignRecord> {
     let bytes = crate::read_input(path)?;
     let text = std::str::from_utf8(&bytes).with_context(|| format!("{} is not UTF-8 text", path.display()))?;
-    DesignFile::from_json(text).with_context(|| format!("{} is not a usable design", path.display()))
+    DesignRecord::from_json(text).with_context(|| format!("{} is not a usable design", path.display()))
 }
 
 pub fn design(file: &Path, stl: Option<&Path>, obj: Option<&Path>, u: &str, as_json: bool) -> Result<()> {

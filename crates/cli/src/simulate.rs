@@ -7,6 +7,7 @@ use anyhow::{bail, Context, Result};
 use glidewright_design::glider_for_design;
 use glidewright_dynamics::{
     dive, glide_from_rest, DivePlan, Glider, Graver, Hardware, Hydrodynamics, SimOptions, Steady, Trim,
+    SEAWATER_DENSITY,
 };
 use glidewright_hull::ShapeSpace;
 use serde_json::{json, Value};
@@ -52,9 +53,6 @@ pub struct SimulateArgs {
     json: bool,
 }
 
-/// Sea water, as in the CFD data set.
-const RHO: f64 = 1025.0;
-
 /// The glider, its hydrodynamics, the net weight by default, and where the coefficients
 /// came from.
 struct Vehicle {
@@ -82,7 +80,7 @@ fn vehicle(a: &SimulateArgs) -> Result<Vehicle> {
             // Graver's loads are dimensional; as coefficients on 1 m^2 they compare in ratio.
             coefficients: Box::new(move |aoa| {
                 let l = graver.per_speed_squared(aoa.to_radians());
-                (l.drag / (0.5 * RHO), l.lift / (0.5 * RHO))
+                (l.drag / (0.5 * SEAWATER_DENSITY), l.lift / (0.5 * SEAWATER_DENSITY))
             }),
             source: json!({"hydro": "graver", "glider": "Slocum (Leonard & Graver 2001)", "reference_area_m2": 1.0}),
         });
@@ -90,8 +88,9 @@ fn vehicle(a: &SimulateArgs) -> Result<Vehicle> {
     let path = a.design.as_deref().expect("clap requires --design without --hydro");
     let design = crate::shapes::read_design(path)?;
     let surrogate = crate::surrogate::load(&a.model)?;
-    let fly = glider_for_design(&ShapeSpace::default(), &surrogate, &design.params, RHO, &Hardware::default())
-        .with_context(|| format!("{} cannot fly", path.display()))?;
+    let fly =
+        glider_for_design(&ShapeSpace::default(), &surrogate, &design.params, SEAWATER_DENSITY, &Hardware::default())
+            .with_context(|| format!("{} cannot fly", path.display()))?;
     let table = fly.table.clone();
     let table2 = fly.table.clone();
     Ok(Vehicle {
@@ -117,7 +116,9 @@ const MAX_DT: f64 = 0.1;
 const MAX_STEPS: f64 = 1e7;
 
 pub fn run(a: &SimulateArgs) -> Result<()> {
-    for (name, v) in [("--aoa", a.aoa), ("--duration", a.duration), ("--dt", a.dt), ("--pump-efficiency", a.pump_efficiency)] {
+    for (name, v) in
+        [("--aoa", a.aoa), ("--duration", a.duration), ("--dt", a.dt), ("--pump-efficiency", a.pump_efficiency)]
+    {
         if !v.is_finite() {
             bail!("{name} must be a finite number");
         }
@@ -139,7 +140,10 @@ pub fn run(a: &SimulateArgs) -> Result<()> {
         )));
     }
     if !(a.sample_interval.is_finite() && a.sample_interval >= a.dt) {
-        return Err(crate::usage(format!("--sample-interval must be a number of seconds >= --dt, not {}", a.sample_interval)));
+        return Err(crate::usage(format!(
+            "--sample-interval must be a number of seconds >= --dt, not {}",
+            a.sample_interval
+        )));
     }
     let v = vehicle(a)?;
     let net = a.net_weight.unwrap_or(v.default_net_weight);
@@ -157,7 +161,13 @@ pub fn run(a: &SimulateArgs) -> Result<()> {
         } else {
             println!(
                 "{} of {} cycles to {depth} m: {:.1} m in {:.0} s, pump {:.1} J, {:.0} J/km (appendix: {:.0} J/km)",
-                r.cycles_done, a.cycles, r.distance_m, r.duration_s, r.pump_energy_j, r.energy_per_km_j, r.appendix_energy_per_km_j
+                r.cycles_done,
+                a.cycles,
+                r.distance_m,
+                r.duration_s,
+                r.pump_energy_j,
+                r.energy_per_km_j,
+                r.appendix_energy_per_km_j
             );
         }
         return Ok(());

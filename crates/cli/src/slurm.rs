@@ -82,7 +82,8 @@ pub fn submit(script: &Path) -> Result<String> {
 pub fn wait_for(job: &str) -> Result<()> {
     let mut failures = 0;
     loop {
-        let out = Command::new("squeue").args(["-h", "-j", job, "-o", "%i %T"]).output().context("cannot run squeue")?;
+        let out =
+            Command::new("squeue").args(["-h", "-j", job, "-o", "%i %T"]).output().context("cannot run squeue")?;
         let stderr = String::from_utf8_lossy(&out.stderr);
         if out.status.success() {
             failures = 0;

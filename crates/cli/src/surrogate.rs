@@ -184,7 +184,14 @@ fn grown_enough(had: usize, now: usize, fraction: f64) -> bool {
 impl TrainArgs {
     /// `glidewright train`'s defaults on `data`, into `out`.
     pub fn defaults(data: &Path, out: &Path) -> TrainArgs {
-        TrainArgs { data: data.to_path_buf(), out: out.to_path_buf(), recipe: RecipeArgs::default(), folds: 5, rows: None, if_grown: None }
+        TrainArgs {
+            data: data.to_path_buf(),
+            out: out.to_path_buf(),
+            recipe: RecipeArgs::default(),
+            folds: 5,
+            rows: None,
+            if_grown: None,
+        }
     }
 }
 
@@ -239,7 +246,10 @@ pub fn train(a: &TrainArgs) -> Result<String> {
             ));
         }
     }
-    eprintln!("training on the {} settled rows outside the lockbox, of {rows} ...", train::outside_lockbox(&samples).len());
+    eprintln!(
+        "training on the {} settled rows outside the lockbox, of {rows} ...",
+        train::outside_lockbox(&samples).len()
+    );
     let t = train::train(&samples, &opts, &hash)?;
     std::fs::create_dir_all(&a.out)?;
     std::fs::write(a.out.join("surrogate.safetensors"), &t.safetensors)?;
@@ -324,7 +334,8 @@ pub fn recipe_study(a: &RecipeStudyArgs) -> Result<String> {
         outcomes.push(outcome);
     }
     let pool = train::outside_lockbox(&samples);
-    let shapes: std::collections::BTreeSet<&str> = pool.iter().filter(|s| !s.base).map(|s| s.shape_id.as_str()).collect();
+    let shapes: std::collections::BTreeSet<&str> =
+        pool.iter().filter(|s| !s.base).map(|s| s.shape_id.as_str()).collect();
     let about = format!(
         "Data: the first {rows} rows of `models/dataset/cfd.csv` (hash {hash}), {} converged; outside the lockbox {} rows, \
          {} non-base shapes held out in turn.",
@@ -344,10 +355,12 @@ pub fn recipe_study(a: &RecipeStudyArgs) -> Result<String> {
 /// Loads `surrogate.json` and `surrogate.safetensors` from the folder `model`.
 pub fn load(model: &Path) -> Result<Surrogate> {
     let json_path = model.join("surrogate.json");
-    let json = std::fs::read_to_string(&json_path).with_context(|| format!("reading {} (train one with `glidewright train`)", json_path.display()))?;
+    let json = std::fs::read_to_string(&json_path)
+        .with_context(|| format!("reading {} (train one with `glidewright train`)", json_path.display()))?;
     let weights_path = model.join("surrogate.safetensors");
     let weights = std::fs::read(&weights_path).with_context(|| format!("reading {}", weights_path.display()))?;
-    Surrogate::from_bytes(&json, &weights).with_context(|| format!("the surrogate model in {} is unusable", model.display()))
+    Surrogate::from_bytes(&json, &weights)
+        .with_context(|| format!("the surrogate model in {} is unusable", model.display()))
 }
 
 /// JSON lines in, JSON lines out; a bad line gets an error line and the stream goes on.
@@ -368,7 +381,8 @@ pub fn eval(model: &Path, hull_features: bool) -> Result<()> {
         let answer = (|| -> Result<serde_json::Value> {
             let line = std::str::from_utf8(&bytes).context("not UTF-8 text")?;
             let v: serde_json::Value = serde_json::from_str(line).context("not JSON")?;
-            let params: Vec<f64> = serde_json::from_value(v["params"].clone()).context("`params` must be an array of numbers")?;
+            let params: Vec<f64> =
+                serde_json::from_value(v["params"].clone()).context("`params` must be an array of numbers")?;
             let aoa = v["aoa_deg"].as_f64().context("`aoa_deg` must be a number")?;
             let p = surrogate.predict(&[(&params, aoa)])?[0];
             let valid = space.deform(&params).is_ok();
@@ -404,6 +418,9 @@ mod tests {
         assert!(!grown_enough(1000, 1099, 0.1));
         assert!(grown_enough(1000, 1100, 0.1));
         assert!(grown_enough(0, 10, 0.1), "a model from before the count is always due");
-        assert!(RecipeArgs::default().options().unwrap() == TrainOptions { schedule: Schedule::Cosine, log_cd: true, ..TrainOptions::paper() });
+        assert!(
+            RecipeArgs::default().options().unwrap()
+                == TrainOptions { schedule: Schedule::Cosine, log_cd: true, ..TrainOptions::paper() }
+        );
     }
 }

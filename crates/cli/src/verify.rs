@@ -8,11 +8,11 @@ use std::path::PathBuf;
 use anyhow::{bail, Context, Result};
 use glidewright_cfd::campaign::DATASET_LEVEL;
 use glidewright_cfd::dataset::{self, DataRow};
+use glidewright_cfd::AngleOutcome;
 use glidewright_design::{tube_violation, Tube};
 use glidewright_hull::ShapeSpace;
-use serde_json::{json, Value};
 
-use crate::cfd::{parse_level, run_hull, PhysicsArgs};
+use crate::cfd::{parse_level, PhysicsArgs};
 
 /// Options of `glidewright verify`.
 #[derive(clap::Args)]
@@ -36,6 +36,32 @@ pub struct VerifyArgs {
     physics: PhysicsArgs,
 }
 
+/// One verified design: a line of `verify --json`.
+#[derive(serde::Serialize)]
+struct VerifiedDesign {
+    /// The design file.
+    design: String,
+    aoa_deg: f64,
+    /// The surrogate's L/D, as the file records it.
+    predicted_ld: f64,
+    /// OpenFOAM's.
+    cfd_ld: f64,
+    /// (predicted - CFD) / |CFD|.
+    error: f64,
+    cd: f64,
+    cl: f64,
+    converged: bool,
+    cells: usize,
+    /// CFD L/D over the torpedo's, the best base shape's and the best tube-holding base shape's.
+    vs_torpedo: Option<f64>,
+    vs_best_base: Option<f64>,
+    best_base: Option<String>,
+    vs_best_tube_base: Option<f64>,
+    best_tube_base: Option<String>,
+    /// Wall time of the run (s).
+    seconds: f64,
+}
+
 /// The best L/D by CFD among the converged base-shape rows at `aoa` that `keep` accepts, with
 /// the shape's name (a rising glide's best below zero AoA is its most negative).
 pub(crate) fn best_base_ld(rows: &[DataRow], aoa: f64, keep: impl Fn(&DataRow) -> bool) -> Option<(f64, String)> {
@@ -53,7 +79,9 @@ pub(crate) fn tube_holders(rows: &[DataRow]) -> BTreeSet<String> {
     let mut seen = BTreeSet::new();
     let mut holders = BTreeSet::new();
     for r in rows.iter().filter(|r| r.source == "base") {
-        if seen.insert(r.shape_id.as_str()) && tube_violation(space.deform_unchecked(&r.params).positions.as_flattened(), &Tube::default()) == 0.0 {
+        if seen.insert(r.shape_id.as_str())
+            && tube_violation(space.deform_unchecked(&r.params).positions.as_flattened(), &Tube::default()) == 0.0
+        {
             holders.insert(r.shape_id.clone());
         }
     }
@@ -80,7 +108,12 @@ impl Baselines {
 
     /// The table cells `torpedo | best | best holding the tube` for an optimum of CFD L/D `cfd`.
     pub(crate) fn cells(&self, cfd: f64) -> String {
-        format!("{} | {} | {}", ratio_to(cfd, &self.torpedo, false), ratio_to(cfd, &self.best, true), ratio_to(cfd, &self.best_holding_tube, true))
+        format!(
+            "{} | {} | {}",
+            ratio_to(cfd, &self.torpedo, false),
+            ratio_to(cfd, &self.best, true),
+            ratio_to(cfd, &self.best_holding_tube, true)
+        )
     }
 }
 
@@ -109,9 +142,14 @@ pub fn run(a: &VerifyArgs) -> Result<()> {
         .iter()
         .map(|path| -> Result<_> {
             let design = crate::shapes::read_design(path)?;
-            let aoa = design.extra.get("aoa_deg").and_then(Value::as_f64).with_context(|| format!("{} has no aoa_deg: use a file from optimize --out", path.display()))?;
-            let predicted = design.extra.get("predicted").and_then(|p| p["ld"].as_f64()).with_context(|| format!("{} has no predicted L/D", path.display()))?;
-            let hull = space.deform(&design.params).with_context(|| format!("{} does not make a valid hull", path.display()))?;
+            let aoa = design
+                .aoa_deg
+                .with_context(|| format!("{} has no aoa_deg: use a file from optimize --out", path.display()))?;
+            let predicted =
+                design.predicted.map(|p| p.ld).with_context(|| format!("{} has no predicted L/D", path.display()))?;
+            let hull = space
+                .deform(&design.params)
+                .with_context(|| format!("{} does not make a valid hull", path.display()))?;
             let settings = a.physics.settings(&hull, level)?;
             Ok((path, aoa, predicted, hull, settings))
         })
@@ -132,35 +170,55 @@ pub fn run(a: &VerifyArgs) -> Result<()> {
         let name = path.file_name().map_or(String::new(), |n| n.to_string_lossy().into_owned());
         let tmp = tempfile::tempdir()?;
         eprintln!("verifying {} at {aoa} deg ({} level) ...", path.display(), level.name);
-        let result = run_hull(hull, settings, &[aoa], &tmp.path().join("case"))?;
-        let r = &result["angles"][0];
-        let (Some(cd), Some(cl)) = (r["cd"].as_f64(), r["cl"].as_f64()) else {
-            // The finished rows stay; the failure is a row of its own and the exit says so.
-            eprintln!("CFD failed on {}: {}", path.display(), r["failed"]);
-            let _ = writeln!(table, "| {name} | {aoa} | {predicted:.2} | failed | - | {} | - | - | - |", result["cells"]);
-            failed.push(path.display().to_string());
-            write_table(&table)?;
-            continue;
+        let result = glidewright_cfd::run_hull(hull, settings, &[aoa], &tmp.path().join("case"))?;
+        let r = match result.angles.first() {
+            Some(AngleOutcome::Solved(r)) => r,
+            other => {
+                // The finished rows stay; the failure is a row of its own and the exit says so.
+                let why = match other {
+                    Some(AngleOutcome::Failed { failed, .. }) => failed.as_str(),
+                    _ => "no angle ran",
+                };
+                eprintln!("CFD failed on {}: {why}", path.display());
+                let _ =
+                    writeln!(table, "| {name} | {aoa} | {predicted:.2} | failed | - | {} | - | - | - |", result.cells);
+                failed.push(path.display().to_string());
+                write_table(&table)?;
+                continue;
+            }
         };
+        let (cd, cl) = (r.cd, r.cl);
         let cfd = cl / cd;
         let error = (predicted - cfd) / cfd.abs();
         let base = Baselines::at(&rows, &holders, aoa);
-        let line = json!({
-            "design": path.display().to_string(), "aoa_deg": aoa, "predicted_ld": predicted, "cfd_ld": cfd,
-            "error": error, "cd": cd, "cl": cl, "converged": r["converged"], "cells": result["cells"],
-            "vs_torpedo": base.torpedo.as_ref().map(|(t, _)| cfd / t), "vs_best_base": base.best.as_ref().map(|(b, _)| cfd / b),
-            "best_base": base.best.as_ref().map(|(_, n)| n.clone()), "vs_best_tube_base": base.best_holding_tube.as_ref().map(|(b, _)| cfd / b),
-            "best_tube_base": base.best_holding_tube.as_ref().map(|(_, n)| n.clone()), "seconds": result["seconds"],
-        });
+        let ratio = |b: &Option<(f64, String)>| b.as_ref().map(|(b, _)| cfd / b);
+        let named = |b: &Option<(f64, String)>| b.as_ref().map(|(_, n)| n.clone());
+        let line = VerifiedDesign {
+            design: path.display().to_string(),
+            aoa_deg: aoa,
+            predicted_ld: predicted,
+            cfd_ld: cfd,
+            error,
+            cd,
+            cl,
+            converged: r.converged,
+            cells: result.cells,
+            vs_torpedo: ratio(&base.torpedo),
+            vs_best_base: ratio(&base.best),
+            best_base: named(&base.best),
+            vs_best_tube_base: ratio(&base.best_holding_tube),
+            best_tube_base: named(&base.best_holding_tube),
+            seconds: result.seconds,
+        };
         if a.json {
-            println!("{line}");
+            println!("{}", serde_json::to_string(&line)?);
         }
         let _ = writeln!(
             table,
             "| {name} | {aoa} | {predicted:.2} | {cfd:.2}{} | {:+.1} % | {} | {} |",
-            if r["converged"] == true { "" } else { " (unsettled)" },
+            if r.converged { "" } else { " (unsettled)" },
             100.0 * error,
-            result["cells"],
+            result.cells,
             base.cells(cfd),
         );
         // Written after every design, so a later failure or a kill loses none of them.

@@ -11,7 +11,11 @@ fn write_manifest(dir: &Path) -> std::path::PathBuf {
     let rest = vec![0.0; glidewright_hull::PARAMS];
     // Every 13th entry moved: a slightly different hull, still valid.
     let bumped: Vec<f64> = (0..glidewright_hull::PARAMS).map(|i| if i % 13 == 0 { 0.01 } else { 0.0 }).collect();
-    std::fs::write(dir.join("broken.stl"), "solid x\nfacet normal 0 0 1\nouter loop\nvertex 0 0 0\nendloop\nendfacet\nendsolid\n").unwrap();
+    std::fs::write(
+        dir.join("broken.stl"),
+        "solid x\nfacet normal 0 0 1\nouter loop\nvertex 0 0 0\nendloop\nendfacet\nendsolid\n",
+    )
+    .unwrap();
     let manifest = serde_json::json!({
         "layout_version": glidewright_hull::LAYOUT_VERSION,
         "mesh_level": "coarse",
@@ -77,7 +81,15 @@ fn a_killed_batch_resumes_with_nothing_lost_or_duplicated() {
     assert!(done.values().chain(failed.values()).all(|&n| n == 1), "duplicates: {done:?} {failed:?}");
     let mut all: Vec<_> = done.keys().chain(failed.keys()).cloned().collect();
     all.sort();
-    let expect = [("broken", "0"), ("broken", "6"), ("bumped", "0"), ("bumped", "6"), ("rest", "0"), ("rest", "6"), ("rest-again", "3")];
+    let expect = [
+        ("broken", "0"),
+        ("broken", "6"),
+        ("bumped", "0"),
+        ("bumped", "6"),
+        ("rest", "0"),
+        ("rest", "6"),
+        ("rest-again", "3"),
+    ];
     assert_eq!(all, expect.map(|(a, b)| (a.to_string(), b.to_string())).to_vec());
     assert_eq!(failed.len(), 2, "only the broken STL fails: {failed:?}");
     let reasons = std::fs::read_to_string(out.join("failures.csv")).unwrap();
@@ -85,7 +97,8 @@ fn a_killed_batch_resumes_with_nothing_lost_or_duplicated() {
 
     // Case folders keep only logs and the summary.
     let case = out.join("work/cases/rest");
-    let kept: Vec<String> = std::fs::read_dir(&case).unwrap().map(|e| e.unwrap().file_name().into_string().unwrap()).collect();
+    let kept: Vec<String> =
+        std::fs::read_dir(&case).unwrap().map(|e| e.unwrap().file_name().into_string().unwrap()).collect();
     assert!(kept.iter().all(|n| n.starts_with("log.") || n == "summary.json"), "{kept:?}");
     assert!(kept.iter().any(|n| n == "summary.json"));
 
@@ -96,10 +109,10 @@ fn a_killed_batch_resumes_with_nothing_lost_or_duplicated() {
         .output()
         .unwrap();
     assert!(rerun.status.success(), "{}", String::from_utf8_lossy(&rerun.stderr));
-    let r: serde_json::Value = serde_json::from_slice(&rerun.stdout).unwrap();
-    for key in ["cd", "cl"] {
-        let (new, stored) = (r["new"][key].as_f64().unwrap(), r["stored"][key].as_f64().unwrap());
-        let spread = r["stored"][&format!("{key}_std")].as_f64().unwrap();
+    let r: glidewright_cfd::dataset::Reproduction = serde_json::from_slice(&rerun.stdout).unwrap();
+    for (key, new, stored, spread) in
+        [("cd", r.new.cd, r.stored.cd, r.stored.cd_std), ("cl", r.new.cl, r.stored.cl, r.stored.cl_std)]
+    {
         assert!((new - stored).abs() <= 3.0 * spread + 1e-9, "{key}: {new} vs stored {stored} +- {spread}");
     }
 

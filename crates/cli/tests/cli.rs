@@ -3,10 +3,7 @@
 use std::process::Command;
 
 fn glidewright(args: &[&str]) -> std::process::Output {
-    Command::new(env!("CARGO_BIN_EXE_glidewright"))
-        .args(args)
-        .output()
-        .expect("runs")
+    Command::new(env!("CARGO_BIN_EXE_glidewright")).args(args).output().expect("runs")
 }
 
 fn stdout(o: &std::process::Output) -> String {
@@ -45,7 +42,8 @@ fn export_sample_and_design_write_valid_meshes() {
     let v: serde_json::Value = serde_json::from_str(&json).unwrap();
     assert!(v["measures"]["volume"].as_f64().unwrap() > 0.0);
     assert!(v["hull_distance"].as_f64().unwrap() < 1e-6, "a hull sample lies in the hull");
-    glidewright_hull::formats::read_hull_stl(&std::fs::read(out).unwrap(), glidewright_hull::formats::Units::Metres).unwrap();
+    glidewright_hull::formats::read_hull_stl(&std::fs::read(out).unwrap(), glidewright_hull::formats::Units::Metres)
+        .unwrap();
 
     stdout(&glidewright(&["shapes", "export", "--all", "--out", d.join("all").to_str().unwrap()]));
     assert_eq!(std::fs::read_dir(d.join("all")).unwrap().count(), 20);
@@ -94,8 +92,20 @@ fn optimize_writes_a_design_file_that_simulate_flies() {
     let dir = tempfile::tempdir().unwrap();
     let (design, stl) = (dir.path().join("best.json"), dir.path().join("best.stl"));
     let out = stdout(&glidewright(&[
-        "optimize", "--aoa", "9", "--seed", "1", "--evals", "600", "--json", "--model", MODEL,
-        "--out", design.to_str().unwrap(), "--stl", stl.to_str().unwrap(),
+        "optimize",
+        "--aoa",
+        "9",
+        "--seed",
+        "1",
+        "--evals",
+        "600",
+        "--json",
+        "--model",
+        MODEL,
+        "--out",
+        design.to_str().unwrap(),
+        "--stl",
+        stl.to_str().unwrap(),
     ]));
     let v: serde_json::Value = serde_json::from_str(&out).unwrap();
     for key in ["aoa_deg", "ld", "cd", "cl", "evals", "seconds", "params"] {
@@ -108,10 +118,21 @@ fn optimize_writes_a_design_file_that_simulate_flies() {
     assert!(std::fs::metadata(&stl).unwrap().len() > 84);
 
     let sim = stdout(&glidewright(&[
-        "simulate", "--design", design.to_str().unwrap(), "--aoa", "9", "--duration", "60", "--json", "--model", MODEL,
+        "simulate",
+        "--design",
+        design.to_str().unwrap(),
+        "--aoa",
+        "9",
+        "--duration",
+        "60",
+        "--json",
+        "--model",
+        MODEL,
     ]));
     let s: serde_json::Value = serde_json::from_str(&sim).unwrap();
-    for key in ["glide_angle_deg", "speed", "vx", "vz", "shifter_mm", "ballast_kg", "energy_per_km_j", "aoa_deg", "cd", "cl"] {
+    for key in
+        ["glide_angle_deg", "speed", "vx", "vz", "shifter_mm", "ballast_kg", "energy_per_km_j", "aoa_deg", "cd", "cl"]
+    {
         assert!(s["steady"][key].is_number() || s["steady"][key].is_boolean(), "steady.{key} missing");
     }
     assert_eq!(s["samples"].as_array().unwrap().len(), 61);
@@ -154,10 +175,12 @@ fn design_reports_whether_the_tube_fits() {
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("turtle.json");
     stdout(&glidewright(&["shapes", "morph", "--t", "0", "--out", path.to_str().unwrap(), "sea_turtle", "sea_turtle"]));
-    let v: serde_json::Value = serde_json::from_str(&stdout(&glidewright(&["design", path.to_str().unwrap(), "--json"]))).unwrap();
+    let v: serde_json::Value =
+        serde_json::from_str(&stdout(&glidewright(&["design", path.to_str().unwrap(), "--json"]))).unwrap();
     assert_eq!(v["tube_depth_m"], 0.0, "the sea turtle holds the tube");
     stdout(&glidewright(&["shapes", "morph", "--t", "0", "--out", path.to_str().unwrap(), "shark", "shark"]));
-    let v: serde_json::Value = serde_json::from_str(&stdout(&glidewright(&["design", path.to_str().unwrap(), "--json"]))).unwrap();
+    let v: serde_json::Value =
+        serde_json::from_str(&stdout(&glidewright(&["design", path.to_str().unwrap(), "--json"]))).unwrap();
     assert!(v["tube_depth_m"].as_f64().unwrap() > 0.0, "the shark is too slender for it");
 }
 
@@ -227,7 +250,11 @@ fn work_is_not_done_for_an_output_that_cannot_be_written_and_a_design_is_never_i
     let design = dir.path().join("d.json");
     stdout(&glidewright(&["shapes", "morph", "--t", "0", "--out", design.to_str().unwrap(), "seaglider", "seaglider"]));
     let o = glidewright(&["simulate", "--hydro", "graver", "--design", design.to_str().unwrap(), "--aoa", "3"]);
-    assert!(!o.status.success() && String::from_utf8_lossy(&o.stderr).contains("cannot be used with"), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(
+        !o.status.success() && String::from_utf8_lossy(&o.stderr).contains("cannot be used with"),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
 }
 
 #[test]
@@ -249,12 +276,17 @@ fn eval_answers_every_line_a_bad_one_with_an_error_line() {
     child.stdin.take().unwrap().write_all(&input).unwrap();
     let out = child.wait_with_output().unwrap();
     assert!(out.status.success());
-    let lines: Vec<serde_json::Value> = String::from_utf8(out.stdout).unwrap().lines().map(|l| serde_json::from_str(l).unwrap()).collect();
+    let lines: Vec<serde_json::Value> =
+        String::from_utf8(out.stdout).unwrap().lines().map(|l| serde_json::from_str(l).unwrap()).collect();
     assert_eq!(lines.len(), 5, "{lines:?}");
     assert!(lines[0]["ld"].is_number() && lines[3]["ld"].is_number(), "{lines:?}");
     assert_eq!(lines[0]["in_range"], true, "{lines:?}");
     // A valid hull at an angle no data covers: answered, but not in the model's range.
-    assert_eq!((lines[4]["valid"].clone(), lines[4]["in_range"].clone()), (serde_json::json!(true), serde_json::json!(false)), "{lines:?}");
+    assert_eq!(
+        (lines[4]["valid"].clone(), lines[4]["in_range"].clone()),
+        (serde_json::json!(true), serde_json::json!(false)),
+        "{lines:?}"
+    );
     assert!(lines[1]["error"].as_str().unwrap().contains("UTF-8"), "{lines:?}");
     assert!(lines[2]["error"].is_string(), "{lines:?}");
 }
@@ -263,7 +295,19 @@ fn eval_answers_every_line_a_bad_one_with_an_error_line() {
 fn verify_checks_every_design_before_the_first_cfd_case() {
     let dir = tempfile::tempdir().unwrap();
     let good = dir.path().join("good.json");
-    let o = glidewright(&["optimize", "--aoa", "9", "--evals", "300", "--restarts", "1", "--out", good.to_str().unwrap(), "--model", MODEL]);
+    let o = glidewright(&[
+        "optimize",
+        "--aoa",
+        "9",
+        "--evals",
+        "300",
+        "--restarts",
+        "1",
+        "--out",
+        good.to_str().unwrap(),
+        "--model",
+        MODEL,
+    ]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let bad = dir.path().join("bad.json");
     std::fs::write(&bad, "{\"layout_version\": 1}").unwrap();
@@ -272,4 +316,27 @@ fn verify_checks_every_design_before_the_first_cfd_case() {
     assert!(!o.status.success());
     assert!(err.contains("bad.json"), "{err}");
     assert!(!err.contains("verifying"), "a CFD case started before the bad file was found: {err}");
+}
+
+#[test]
+fn the_cfd_runs_and_the_dynamics_fly_in_the_same_water() {
+    // Coefficients from the CFD's fluid are made forces with the dynamics' density.
+    assert_eq!(glidewright_cfd::Flow::default().rho, glidewright_dynamics::SEAWATER_DENSITY);
+}
+
+#[test]
+fn output_into_a_closed_pipe_ends_quietly() {
+    // `glidewright simulate --json | head -c 100`: the reader goes away after a few bytes.
+    let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_glidewright"))
+        .args(["simulate", "--hydro", "graver", "--aoa", "3", "--json"])
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut first = [0u8; 100];
+    std::io::Read::read_exact(child.stdout.as_mut().unwrap(), &mut first).unwrap();
+    drop(child.stdout.take());
+    let out = child.wait_with_output().unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(!err.contains("panicked"), "{err}");
 }

@@ -136,7 +136,7 @@ fn the_simulator_flies_a_design_file() {
     let file = dir.path().join("seaglider.json");
     let library = glidewright_hull::Library::shipped().unwrap();
     let shape = library.shapes.iter().find(|s| s.name == "seaglider").unwrap();
-    std::fs::write(&file, glidewright_hull::DesignFile::new(shape.params.clone()).to_json()).unwrap();
+    std::fs::write(&file, glidewright_design::DesignRecord::new(shape.params.clone()).to_json()).unwrap();
     let sim = Simulator::start_with(20.0, &["--design", file.to_str().unwrap(), "--model", MODEL]);
     let set = sim.link(&["set", "dive_depth_m", "5"]);
     assert!(set.status.success(), "{}", stderr(&set));
@@ -150,9 +150,14 @@ fn the_simulator_flies_a_design_file() {
 
     // A file that is no design is refused before anything is served.
     std::fs::write(&file, "{not json").unwrap();
-    let bad = Command::new(BIN).args(["glider-sim", "--design", file.to_str().unwrap(), "--model", MODEL]).output().unwrap();
+    let bad =
+        Command::new(BIN).args(["glider-sim", "--design", file.to_str().unwrap(), "--model", MODEL]).output().unwrap();
     assert!(!bad.status.success());
-    assert!(String::from_utf8_lossy(&bad.stderr).contains("not a usable design"), "{}", String::from_utf8_lossy(&bad.stderr));
+    assert!(
+        String::from_utf8_lossy(&bad.stderr).contains("not a usable design"),
+        "{}",
+        String::from_utf8_lossy(&bad.stderr)
+    );
 }
 
 #[test]

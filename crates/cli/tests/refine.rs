@@ -27,7 +27,8 @@ fn refine_at(dir: &Path, aoa: &str) -> std::process::Output {
 }
 
 fn front_ids(dir: &Path) -> Vec<String> {
-    let m: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(dir.join("manifest.json")).unwrap()).unwrap();
+    let m: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("manifest.json")).unwrap()).unwrap();
     m["shapes"].as_array().unwrap().iter().take(3).map(|s| s["id"].as_str().unwrap().to_string()).collect()
 }
 
@@ -40,7 +41,8 @@ fn copy_data_set(dir: &Path) {
         std::fs::copy(format!("{root}{f}"), dir.join("models").join(f)).unwrap();
     }
     // The data set without the real loop's rounds, so this one starts from round 1.
-    let mut manifest: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(format!("{root}dataset/manifest.json")).unwrap()).unwrap();
+    let mut manifest: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(format!("{root}dataset/manifest.json")).unwrap()).unwrap();
     manifest["shapes"].as_array_mut().unwrap().retain(|j| j["source"] != "design");
     std::fs::write(dir.join("manifest.json"), manifest.to_string()).unwrap();
     let csv = std::fs::read_to_string(format!("{root}dataset/cfd.csv")).unwrap();
@@ -58,7 +60,9 @@ fn a_round_that_cannot_be_finished_writes_nothing() {
     let out = refine_at(dir, "0,95");
     assert!(!out.status.success());
     assert_eq!(std::fs::read(dir.join("manifest.json")).unwrap(), manifest, "the manifest changed");
-    let left: Vec<_> = std::fs::read_dir(dir.join("designs")).map(|d| d.flatten().map(|e| e.file_name()).collect()).unwrap_or_default();
+    let left: Vec<_> = std::fs::read_dir(dir.join("designs"))
+        .map(|d| d.flatten().map(|e| e.file_name()).collect())
+        .unwrap_or_default();
     assert!(left.is_empty(), "a half round was left: {left:?}");
     // The loop goes on as if the call had not been made.
     assert!(refine(dir).contains("round 1: 2 designs added"));
@@ -75,7 +79,8 @@ fn a_round_is_proposed_verified_reported_and_followed_by_the_next() {
     assert!(first.contains("| 9 |") && first.contains("pending"), "{first}");
     // The base shapes that hold the tube (the fair rivals) follow at the round's angles, ahead
     // of the rest of the campaign.
-    let m: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(dir.join("manifest.json")).unwrap()).unwrap();
+    let m: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("manifest.json")).unwrap()).unwrap();
     let jobs = m["shapes"].as_array().unwrap();
     let at = |id: &str| jobs.iter().position(|j| j["id"] == id).unwrap();
     let first_other = jobs.iter().position(|j| j["source"] != "design" && j["source"] != "base").unwrap();

@@ -15,13 +15,14 @@ impl LocalCluster {
     fn start(dir: &Path) -> LocalCluster {
         let node = String::from_utf8(Command::new("hostname").arg("-s").output().unwrap().stdout).unwrap();
         let node = node.trim();
-        let layout = String::from_utf8(Command::new("slurmd").arg("-C").output().expect("slurmd missing: run scripts/setup").stdout).unwrap();
+        let layout = String::from_utf8(
+            Command::new("slurmd").arg("-C").output().expect("slurmd missing: run scripts/setup").stdout,
+        )
+        .unwrap();
         // "NodeName=vm CPUs=2 Boards=1 ... RealMemory=24105": keep what slurm.conf takes.
         let keep = ["CPUs", "SocketsPerBoard", "CoresPerSocket", "ThreadsPerCore", "RealMemory"];
-        let hw: Vec<&str> = layout
-            .split_whitespace()
-            .filter(|kv| keep.iter().any(|k| kv.starts_with(&format!("{k}="))))
-            .collect();
+        let hw: Vec<&str> =
+            layout.split_whitespace().filter(|kv| keep.iter().any(|k| kv.starts_with(&format!("{k}=")))).collect();
         let port = 20000 + std::process::id() % 20000;
         let d = dir.display();
         let conf = dir.join("slurm.conf");
@@ -54,17 +55,18 @@ impl LocalCluster {
                 .spawn()
                 .unwrap_or_else(|e| panic!("cannot start {name}: {e} (scripts/setup installs slurm-wlm)"))
         };
-        let cluster = LocalCluster {
-            daemons: vec![daemon("slurmctld"), daemon("slurmd")],
-            conf,
-        };
+        let cluster = LocalCluster { daemons: vec![daemon("slurmctld"), daemon("slurmd")], conf };
         let start = Instant::now();
         loop {
-            let state = Command::new("sinfo").args(["-h", "-N", "-o", "%t"]).env("SLURM_CONF", &cluster.conf).output().unwrap();
+            let state =
+                Command::new("sinfo").args(["-h", "-N", "-o", "%t"]).env("SLURM_CONF", &cluster.conf).output().unwrap();
             if String::from_utf8_lossy(&state.stdout).trim() == "idle" {
                 break;
             }
-            assert!(start.elapsed() < Duration::from_secs(30), "the node never came up: see {d}/ctld.log and {d}/d.log");
+            assert!(
+                start.elapsed() < Duration::from_secs(30),
+                "the node never came up: see {d}/ctld.log and {d}/d.log"
+            );
             std::thread::sleep(Duration::from_millis(200));
         }
         cluster
@@ -94,7 +96,8 @@ fn a_job_array_of_real_cases_merges_into_one_set_of_rows() {
     let dir = tempfile::tempdir().unwrap();
     let cluster = LocalCluster::start(dir.path());
 
-    let bumped = |k: usize| -> Vec<f64> { (0..glidewright_hull::PARAMS).map(|i| if i % k == 0 { 0.01 } else { 0.0 }).collect() };
+    let bumped =
+        |k: usize| -> Vec<f64> { (0..glidewright_hull::PARAMS).map(|i| if i % k == 0 { 0.01 } else { 0.0 }).collect() };
     let manifest = serde_json::json!({
         "layout_version": glidewright_hull::LAYOUT_VERSION, "mesh_level": "coarse", "iterations": 30,
         "angles": [0.0, 8.0],

@@ -20,7 +20,11 @@ fn main() {
     let surrogate = Surrogate::from_bytes(&json, &weights).expect("the shipped model loads");
     let design = DesignSpace::new(ShapeSpace::default(), &Library::shipped().unwrap());
     let default = OptimizeOptions::default();
-    let long = OptimizeOptions { max_evals: 10 * default.max_evals, restarts: 10 * default.restarts.max(1), ..default.clone() };
+    let long = OptimizeOptions {
+        max_evals: 10 * default.max_evals,
+        restarts: 10 * default.restarts.max(1),
+        ..default.clone()
+    };
 
     for aoa in angles {
         let objective = Objective::Aoa(aoa);
@@ -37,7 +41,8 @@ fn main() {
         let mut best = f64::NEG_INFINITY;
         let t0 = Instant::now();
         for seed in 1..=10 {
-            let r = optimize(&design, &surrogate, objective, OptimizeOptions { seed: 100 + seed, ..long.clone() }).unwrap();
+            let r =
+                optimize(&design, &surrogate, objective, OptimizeOptions { seed: 100 + seed, ..long.clone() }).unwrap();
             best = best.max(r.objective);
         }
         let long_seconds = t0.elapsed().as_secs_f64();

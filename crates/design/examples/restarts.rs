@@ -15,14 +15,25 @@ fn main() {
     let design = DesignSpace::new(ShapeSpace::default(), &Library::shipped().expect("the shipped library"));
     let race = OptimizeOptions::default();
     let variants = [
-        ("IPOP, 4 restarts, sigma0 1, no polish", OptimizeOptions { ipop: true, restarts: 4, sigma0: 1.0, polish: false, ..race.clone() }),
+        (
+            "IPOP, 4 restarts, sigma0 1, no polish",
+            OptimizeOptions { ipop: true, restarts: 4, sigma0: 1.0, polish: false, ..race.clone() },
+        ),
         ("race of 10 runs, no polish", OptimizeOptions { polish: false, ..race.clone() }),
         ("race of 10 runs, polish (default)", race),
     ];
     for aoa in [0.0, 4.0, 6.0, 9.0] {
         let runs: Vec<Vec<f64>> = variants
             .iter()
-            .map(|(_, o)| (1..=10).map(|seed| optimize(&design, &surrogate, Objective::Aoa(aoa), OptimizeOptions { seed, ..o.clone() }).unwrap().objective).collect())
+            .map(|(_, o)| {
+                (1..=10)
+                    .map(|seed| {
+                        optimize(&design, &surrogate, Objective::Aoa(aoa), OptimizeOptions { seed, ..o.clone() })
+                            .unwrap()
+                            .objective
+                    })
+                    .collect()
+            })
             .collect();
         let best = runs.iter().flatten().copied().fold(f64::MIN, f64::max);
         println!("{aoa} deg (best objective {best:.4}):");

@@ -84,7 +84,9 @@ impl BlendKernel {
         for axis in 0..3 {
             for chunk in 0..padded / width {
                 for base in bases {
-                    packed.extend((chunk * width..(chunk + 1) * width).map(|i| base[if i < vertices { i } else { 0 }][axis]));
+                    packed.extend(
+                        (chunk * width..(chunk + 1) * width).map(|i| base[if i < vertices { i } else { 0 }][axis]),
+                    );
                 }
             }
         }
@@ -156,7 +158,16 @@ impl Isa {
     /// lost that `x` does not alias `y` and `z`, and a run-time overlap check sent every
     /// call down the scalar loop.
     #[allow(clippy::too_many_arguments)]
-    fn depth(self, x: &mut [f32], y: &[f32], z: &[f32], extremes: &[[Vec<usize>; 2]; 3], vertices: usize, half: f32, radius: f32) -> f64 {
+    fn depth(
+        self,
+        x: &mut [f32],
+        y: &[f32],
+        z: &[f32],
+        extremes: &[[Vec<usize>; 2]; 3],
+        vertices: usize,
+        half: f32,
+        radius: f32,
+    ) -> f64 {
         match self {
             Isa::Baseline => depth_baseline(x, y, z, extremes, vertices, half, radius),
             // SAFETY: as for `blend`.
@@ -168,7 +179,16 @@ impl Isa {
     /// Blends one group into `out` (`[candidate][axis][padded]`) and pushes the depths of
     /// its first `used` candidates.
     #[allow(clippy::too_many_arguments)]
-    fn blend_and_check(self, k: &BlendKernel, w: &[f32], out: &mut [f32], half: f32, radius: f32, depths: &mut Vec<f64>, used: usize) {
+    fn blend_and_check(
+        self,
+        k: &BlendKernel,
+        w: &[f32],
+        out: &mut [f32],
+        half: f32,
+        radius: f32,
+        depths: &mut Vec<f64>,
+        used: usize,
+    ) {
         self.blend(k, w, out);
         for xyz in out.chunks_exact_mut(3 * k.padded).take(used) {
             let (x, yz) = xyz.split_at_mut(k.padded);
@@ -192,7 +212,15 @@ unsafe fn blend_avx2_fma(k: &BlendKernel, w: &[f32], out: &mut [f32]) {
 
 #[inline(never)]
 #[allow(clippy::too_many_arguments)]
-fn depth_baseline(x: &mut [f32], y: &[f32], z: &[f32], extremes: &[[Vec<usize>; 2]; 3], vertices: usize, half: f32, radius: f32) -> f64 {
+fn depth_baseline(
+    x: &mut [f32],
+    y: &[f32],
+    z: &[f32],
+    extremes: &[[Vec<usize>; 2]; 3],
+    vertices: usize,
+    half: f32,
+    radius: f32,
+) -> f64 {
     depth::<4>(x, y, z, extremes, vertices, half, radius)
 }
 
@@ -200,7 +228,15 @@ fn depth_baseline(x: &mut [f32], y: &[f32], z: &[f32], extremes: &[[Vec<usize>; 
 #[target_feature(enable = "avx2,fma")]
 #[inline(never)]
 #[allow(clippy::too_many_arguments)]
-unsafe fn depth_avx2_fma(x: &mut [f32], y: &[f32], z: &[f32], extremes: &[[Vec<usize>; 2]; 3], vertices: usize, half: f32, radius: f32) -> f64 {
+unsafe fn depth_avx2_fma(
+    x: &mut [f32],
+    y: &[f32],
+    z: &[f32],
+    extremes: &[[Vec<usize>; 2]; 3],
+    vertices: usize,
+    half: f32,
+    radius: f32,
+) -> f64 {
     depth::<8>(x, y, z, extremes, vertices, half, radius)
 }
 
@@ -248,7 +284,15 @@ fn lowest<const W: usize, const NEGATE: bool>(axis: &[f32], indices: &[usize]) -
 /// multiple of `W` by repeats of vertex 0; the first `vertices` count), the bounding box from
 /// the `extremes` alone. Overwrites `x`.
 #[inline(always)]
-fn depth<const W: usize>(x: &mut [f32], y: &[f32], z: &[f32], extremes: &[[Vec<usize>; 2]; 3], vertices: usize, half: f32, radius: f32) -> f64 {
+fn depth<const W: usize>(
+    x: &mut [f32],
+    y: &[f32],
+    z: &[f32],
+    extremes: &[[Vec<usize>; 2]; 3],
+    vertices: usize,
+    half: f32,
+    radius: f32,
+) -> f64 {
     let mut centre = [0.0f32; 3];
     for ((c, axis), [low, high]) in centre.iter_mut().zip([x, y, z]).zip(extremes) {
         *c = 0.5 * (lowest::<W, false>(axis, low) - lowest::<W, true>(axis, high));
@@ -261,7 +305,11 @@ fn depth<const W: usize>(x: &mut [f32], y: &[f32], z: &[f32], extremes: &[[Vec<u
         let r2 = dy * dy + dz * dz;
         let radial = radius - r2.sqrt();
         let d = if axial < radial { axial } else { radial };
-        if (axial > 0.0) & (r2 < r2_max) { d } else { 0.0 }
+        if (axial > 0.0) & (r2 < r2_max) {
+            d
+        } else {
+            0.0
+        }
     };
     // Each vertex's depth in place of its x, as a plain elementwise loop: LLVM's loop
     // vectoriser takes it whole (its SLP pass, given the same body over W-lane arrays, split
@@ -331,11 +379,16 @@ mod tests {
             .iter()
             .map(|w| {
                 // The blended mesh, vertex by vertex, as the optimiser once built it.
-                let xyz: Vec<f32> = (0..10 * 3).map(|j| w.iter().zip(&bases).map(|(&wk, b)| wk as f32 * b[j / 3][j % 3]).sum()).collect();
+                let xyz: Vec<f32> = (0..10 * 3)
+                    .map(|j| w.iter().zip(&bases).map(|(&wk, b)| wk as f32 * b[j / 3][j % 3]).sum())
+                    .collect();
                 tube_violation(&xyz, &tube)
             })
             .collect();
-        assert!(expected.contains(&0.0) && expected.iter().any(|&d| d > 0.0), "the test needs both kinds: {expected:?}");
+        assert!(
+            expected.contains(&0.0) && expected.iter().any(|&d| d > 0.0),
+            "the test needs both kinds: {expected:?}"
+        );
         for isa in isas() {
             let got = BlendKernel::with_isa(&bases, isa).tube_violations(&refs, &tube, &mut Vec::new());
             assert_eq!(got.len(), expected.len());

@@ -56,10 +56,8 @@ pub fn glider_for_design(
     let batch: Vec<(&[f64], f64)> = aoa_deg.iter().map(|&a| (params, a)).collect();
     let predictions = surrogate.predict(&batch)?;
     // Hull axes have the nose at -x and z up; the dynamics' body axes have x forward.
-    let moment_centre = [
-        -(refs.moment_centre[0] - centre_of_buoyancy[0]),
-        refs.moment_centre[2] - centre_of_buoyancy[2],
-    ];
+    let moment_centre =
+        [-(refs.moment_centre[0] - centre_of_buoyancy[0]), refs.moment_centre[2] - centre_of_buoyancy[2]];
     let table = CoefficientTable {
         cd: predictions.iter().map(|p| p.cd).collect(),
         cl: predictions.iter().map(|p| p.cl).collect(),

@@ -131,7 +131,9 @@ impl Objective {
     fn check(&self) -> Result<(), OptimizeError> {
         let ok = match *self {
             Objective::Aoa(a) => a.is_finite(),
-            Objective::FreeAoa { min, max } | Objective::Band { min, max } => min.is_finite() && max.is_finite() && min < max,
+            Objective::FreeAoa { min, max } | Objective::Band { min, max } => {
+                min.is_finite() && max.is_finite() && min < max
+            }
         };
         if ok {
             Ok(())
@@ -189,7 +191,18 @@ fn saved_before_the_field() -> bool {
 
 impl Default for OptimizeOptions {
     fn default() -> Self {
-        OptimizeOptions { seed: 1, restarts: 9, max_evals: 10000, sigma0: 0.3, population: None, tol_ld: 1e-4, tube: Some(Tube::default()), caution: 1.0, ipop: false, polish: true }
+        OptimizeOptions {
+            seed: 1,
+            restarts: 9,
+            max_evals: 10000,
+            sigma0: 0.3,
+            population: None,
+            tol_ld: 1e-4,
+            tube: Some(Tube::default()),
+            caution: 1.0,
+            ipop: false,
+            polish: true,
+        }
     }
 }
 
@@ -206,7 +219,9 @@ impl OptimizeOptions {
     pub fn check(&self) -> Result<(), OptimizeError> {
         let bad = |what: String| Err(OptimizeError::Options(what));
         match self.population {
-            Some(p) if !(2..=Self::MAX_POPULATION).contains(&p) => return bad(format!("population must be 2 to {}, not {p}", Self::MAX_POPULATION)),
+            Some(p) if !(2..=Self::MAX_POPULATION).contains(&p) => {
+                return bad(format!("population must be 2 to {}, not {p}", Self::MAX_POPULATION))
+            }
             _ => {}
         }
         if self.restarts > Self::MAX_RESTARTS {
@@ -288,7 +303,7 @@ pub struct Optimum {
     pub objective: f64,
     /// The prediction at `aoa_deg`.
     pub prediction: Prediction,
-    /// Whether the ensemble agrees there (L/D spread under 10 % of |L/D|).
+    /// Whether the ensemble agrees there ([`Prediction::ensemble_agrees`]).
     pub confident: bool,
     /// Surrogate evaluations.
     pub evals: usize,
@@ -375,7 +390,12 @@ const SCREEN_LOGIT: f64 = 2.0;
 
 impl<'a> Optimizer<'a> {
     /// A fresh optimisation from the mean shape.
-    pub fn new(design: &'a DesignSpace, surrogate: &'a Surrogate, objective: Objective, options: OptimizeOptions) -> Result<Self, OptimizeError> {
+    pub fn new(
+        design: &'a DesignSpace,
+        surrogate: &'a Surrogate,
+        objective: Objective,
+        options: OptimizeOptions,
+    ) -> Result<Self, OptimizeError> {
         objective.check()?;
         options.check()?;
         let mut o = Optimizer {
@@ -504,7 +524,13 @@ impl<'a> Optimizer<'a> {
         z
     }
 
-    fn run_start(objective: &Objective, options: &OptimizeOptions, run: usize, x0: &[f64], budget: usize) -> Result<Cmaes, OptimizeError> {
+    fn run_start(
+        objective: &Objective,
+        options: &OptimizeOptions,
+        run: usize,
+        x0: &[f64],
+        budget: usize,
+    ) -> Result<Cmaes, OptimizeError> {
         let n = x0.len();
         let mut bounds = None;
         if let Objective::FreeAoa { min, max } = *objective {
@@ -536,7 +562,11 @@ impl<'a> Optimizer<'a> {
         let n = self.design.dim();
         let blends: Vec<Blend> = population
             .iter()
-            .map(|x| Blend { weights: self.design.weights(&x[..n]), z: Some(x[..n].to_vec()), free_aoa: x.get(n).map(|a| a * AOA_SCALE) })
+            .map(|x| Blend {
+                weights: self.design.weights(&x[..n]),
+                z: Some(x[..n].to_vec()),
+                free_aoa: x.get(n).map(|a| a * AOA_SCALE),
+            })
             .collect();
         self.evaluate_blends(blends)
     }
@@ -547,7 +577,12 @@ impl<'a> Optimizer<'a> {
         let penalties: Vec<f64> = match &self.options.tube {
             Some(tube) => {
                 let weights: Vec<&[f64]> = blends.iter().map(|b| b.weights.as_slice()).collect();
-                self.design.kernel.tube_violations(&weights, tube, &mut self.scratch).into_iter().map(|d| TUBE_PENALTY * d).collect()
+                self.design
+                    .kernel
+                    .tube_violations(&weights, tube, &mut self.scratch)
+                    .into_iter()
+                    .map(|d| TUBE_PENALTY * d)
+                    .collect()
             }
             None => vec![0.0; blends.len()],
         };
@@ -581,7 +616,8 @@ impl<'a> Optimizer<'a> {
     /// angles, as [`Surrogate::cautious_ld_toward`] extends it below zero lift. Below zero AoA
     /// a glider flies with negative lift (rising): its efficiency is -L/D.
     fn objectives(&mut self, params: &[Vec<f64>], angles: &[Vec<f64>]) -> Result<Vec<f64>, OptimizeError> {
-        let batch: Vec<(&[f64], f64)> = params.iter().zip(angles).flat_map(|(p, a)| a.iter().map(move |&aoa| (p.as_slice(), aoa))).collect();
+        let batch: Vec<(&[f64], f64)> =
+            params.iter().zip(angles).flat_map(|(p, a)| a.iter().map(move |&aoa| (p.as_slice(), aoa))).collect();
         let predictions = self.surrogate.predict(&batch)?;
         self.evals += batch.len();
         let mut offset = 0;
@@ -591,7 +627,9 @@ impl<'a> Optimizer<'a> {
                 let sum: f64 = predictions[offset..offset + a.len()]
                     .iter()
                     .zip(a)
-                    .map(|(p, aoa)| self.surrogate.cautious_ld_toward(p, self.options.caution, if *aoa < 0.0 { -1.0 } else { 1.0 }))
+                    .map(|(p, aoa)| {
+                        self.surrogate.cautious_ld_toward(p, self.options.caution, if *aoa < 0.0 { -1.0 } else { 1.0 })
+                    })
                     .sum();
                 offset += a.len();
                 sum / a.len() as f64
@@ -669,9 +707,8 @@ impl<'a> Optimizer<'a> {
                 stop: s.left.clone().unwrap_or_else(|| s.es.stop().unwrap_or(Stop::MaxEvals).to_string()),
             })
             .collect();
-        let best = self
-            .best
-            .ok_or_else(|| OptimizeError::Infeasible("every candidate reached into the tube".into()))?;
+        let best =
+            self.best.ok_or_else(|| OptimizeError::Infeasible("every candidate reached into the tube".into()))?;
         let weights = best.weights;
         let params = self.design.params(&weights);
         self.design
@@ -680,7 +717,7 @@ impl<'a> Optimizer<'a> {
             .map_err(|e| OptimizeError::Infeasible(format!("the best design is not a valid hull: {e}")))?;
         let prediction = self.surrogate.predict(&[(&params, best.aoa)])?[0];
         Ok(Optimum {
-            confident: prediction.ld_std <= 0.1 * prediction.ld.abs().max(1.0),
+            confident: prediction.ensemble_agrees(),
             params,
             weights,
             aoa_deg: best.aoa,
@@ -799,7 +836,8 @@ impl Optimizer<'_> {
             if self.evals + moves.len() > limit {
                 break;
             }
-            let best = self.evaluate_blends(moves)?.1.into_iter().flatten().max_by(|a, b| a.objective.total_cmp(&b.objective));
+            let best =
+                self.evaluate_blends(moves)?.1.into_iter().flatten().max_by(|a, b| a.objective.total_cmp(&b.objective));
             match best {
                 Some(better) if better.objective > point.objective => point = better,
                 _ => delta *= 0.5,
@@ -824,7 +862,8 @@ impl Optimizer<'_> {
             }
         }
         let params: Vec<Vec<f64>> = points.iter().map(|p| self.design.params(&self.design.weights(&p[..n]))).collect();
-        let angles: Vec<Vec<f64>> = points.iter().map(|p| self.objective.angles(p.get(n).map(|a| a * AOA_SCALE))).collect();
+        let angles: Vec<Vec<f64>> =
+            points.iter().map(|p| self.objective.angles(p.get(n).map(|a| a * AOA_SCALE))).collect();
         let values = self.objectives(&params, &angles)?;
         Ok((0..x.len()).map(|i| (values[2 * i] - values[2 * i + 1]) / (2.0 * GRADIENT_STEP)).collect())
     }
@@ -839,7 +878,12 @@ const GRADIENT_STEP: f64 = 1e-3;
 const AOA_SCALE: f64 = 10.0;
 
 /// Runs an optimisation to the end.
-pub fn optimize(design: &DesignSpace, surrogate: &Surrogate, objective: Objective, options: OptimizeOptions) -> Result<Optimum, OptimizeError> {
+pub fn optimize(
+    design: &DesignSpace,
+    surrogate: &Surrogate,
+    objective: Objective,
+    options: OptimizeOptions,
+) -> Result<Optimum, OptimizeError> {
     let mut o = Optimizer::new(design, surrogate, objective, options)?;
     while o.step()?.is_some() {}
     o.finish()

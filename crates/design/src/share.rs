@@ -105,7 +105,8 @@ pub fn decode_link(fragment: &str, shapes: usize) -> Result<DesignLink, LinkErro
     if data.len() != 12 + 8 * n {
         return Err(LinkError::Corrupted);
     }
-    let values: Vec<f64> = data[12..].chunks_exact(8).map(|c| f64::from_le_bytes(c.try_into().expect("8 bytes"))).collect();
+    let values: Vec<f64> =
+        data[12..].chunks_exact(8).map(|c| f64::from_le_bytes(c.try_into().expect("8 bytes"))).collect();
     if !aoa_deg.is_finite() || values.iter().any(|v| !v.is_finite()) {
         return Err(LinkError::Design("a value is not a finite number".into()));
     }
@@ -113,7 +114,11 @@ pub fn decode_link(fragment: &str, shapes: usize) -> Result<DesignLink, LinkErro
         0 if n == PARAMS => LinkedDesign::Params(values),
         0 => return Err(LinkError::Design(DesignError::Length { got: n, want: PARAMS }.to_string())),
         1 if ConvexHull::are_weights(&values, shapes) => LinkedDesign::Weights(values),
-        1 => return Err(LinkError::Design(format!("{n} weights for {shapes} base shapes, a negative weight, or a sum that is zero or overflows"))),
+        1 => {
+            return Err(LinkError::Design(format!(
+                "{n} weights for {shapes} base shapes, a negative weight, or a sum that is zero or overflows"
+            )))
+        }
         k => return Err(LinkError::Design(format!("unknown design kind {k}"))),
     };
     Ok(DesignLink { design, aoa_deg })
@@ -129,7 +134,13 @@ mod tests {
 
     #[test]
     fn links_round_trip_bit_for_bit() {
-        for link in [weights(), DesignLink { design: LinkedDesign::Params((0..PARAMS).map(|i| (i as f64).sin() * 0.01).collect()), aoa_deg: -3.0 }] {
+        for link in [
+            weights(),
+            DesignLink {
+                design: LinkedDesign::Params((0..PARAMS).map(|i| (i as f64).sin() * 0.01).collect()),
+                aoa_deg: -3.0,
+            },
+        ] {
             let text = encode_link(&link);
             assert!(text.starts_with("g1") && text.chars().all(|c| c.is_ascii_alphanumeric() || c == '-' || c == '_'));
             assert_eq!(decode_link(&format!("#{text}"), 20).unwrap(), link);

@@ -21,8 +21,11 @@ fn picks_are_new_distinct_spread_out_and_usable() {
     // The base shapes themselves (known: never worth a row), and morphs between them, two of
     // them twice over (a near-duplicate pair: the second must lose its distance once the
     // first is picked).
-    let mut candidates: Vec<Candidate> =
-        known.iter().enumerate().map(|(i, p)| Candidate { id: format!("base-{i}"), source: "base".into(), params: p.clone() }).collect();
+    let mut candidates: Vec<Candidate> = known
+        .iter()
+        .enumerate()
+        .map(|(i, p)| Candidate { id: format!("base-{i}"), source: "base".into(), params: p.clone() })
+        .collect();
     for (a, b, k) in hull.morph_ids().into_iter().filter(|(_, _, k)| *k == 4) {
         candidates.push(Candidate { id: format!("m-{a}-{b}"), source: "morph".into(), params: hull.morph(a, b, k) });
         if a == 0 {
@@ -44,7 +47,11 @@ fn picks_are_new_distinct_spread_out_and_usable() {
     // Each pick's distance is to the known designs and the picks before it: a batch spreads out.
     for (i, p) in picks.iter().enumerate() {
         let d = |q: &[f64]| q.iter().zip(&p.candidate.params).map(|(x, y)| (x - y).powi(2)).sum::<f64>().sqrt();
-        let nearest = known.iter().map(|k| d(k)).chain(picks[..i].iter().map(|q| d(&q.candidate.params))).fold(f64::INFINITY, f64::min);
+        let nearest = known
+            .iter()
+            .map(|k| d(k))
+            .chain(picks[..i].iter().map(|q| d(&q.candidate.params)))
+            .fold(f64::INFINITY, f64::min);
         assert!((p.distance - nearest).abs() < 1e-12, "pick {i}: {} vs {nearest}", p.distance);
     }
     // An unusable first choice is asked about, passed over, and the batch is still full.

@@ -9,7 +9,10 @@ fn shipped() -> (DesignSpace, Surrogate) {
     let models = concat!(env!("CARGO_MANIFEST_DIR"), "/../../models/");
     let json = std::fs::read_to_string(format!("{models}surrogate.json")).unwrap();
     let weights = std::fs::read(format!("{models}surrogate.safetensors")).unwrap();
-    (DesignSpace::new(ShapeSpace::default(), &Library::shipped().unwrap()), Surrogate::from_bytes(&json, &weights).unwrap())
+    (
+        DesignSpace::new(ShapeSpace::default(), &Library::shipped().unwrap()),
+        Surrogate::from_bytes(&json, &weights).unwrap(),
+    )
 }
 
 fn quick() -> OptimizeOptions {
@@ -80,7 +83,12 @@ fn the_polish_climbs_from_where_the_search_ended_and_keeps_the_tube() {
             }
             let searched = searched.unwrap();
             let polished = o.finish().unwrap();
-            assert!(polished.objective >= searched.best_ld, "{aoa} deg: {} after the polish, {} before", polished.objective, searched.best_ld);
+            assert!(
+                polished.objective >= searched.best_ld,
+                "{aoa} deg: {} after the polish, {} before",
+                polished.objective,
+                searched.best_ld
+            );
             climbed += usize::from(polished.objective > searched.best_ld);
             assert!(polished.evals > searched.evals, "no polish ran");
             let mesh = design.shape_space().deform(&polished.params).unwrap();
@@ -93,7 +101,13 @@ fn the_polish_climbs_from_where_the_search_ended_and_keeps_the_tube() {
 #[test]
 fn the_runs_race_and_the_winner_gets_the_most_generations() {
     let (design, surrogate) = shipped();
-    let o = optimize(&design, &surrogate, Objective::Aoa(6.0), OptimizeOptions { max_evals: 3000, ..OptimizeOptions::default() }).unwrap();
+    let o = optimize(
+        &design,
+        &surrogate,
+        Objective::Aoa(6.0),
+        OptimizeOptions { max_evals: 3000, ..OptimizeOptions::default() },
+    )
+    .unwrap();
     assert_eq!(o.runs.len(), 10);
     let halved = o.runs.iter().filter(|r| r.stop == "halved").count();
     assert!(halved >= 8, "{:?}", o.runs);
@@ -106,7 +120,11 @@ fn the_runs_race_and_the_winner_gets_the_most_generations() {
 #[test]
 fn objectives_without_a_range_are_refused() {
     let (design, surrogate) = shipped();
-    for bad in [Objective::Aoa(f64::NAN), Objective::Band { min: 10.0, max: 5.0 }, Objective::FreeAoa { min: 0.0, max: f64::INFINITY }] {
+    for bad in [
+        Objective::Aoa(f64::NAN),
+        Objective::Band { min: 10.0, max: 5.0 },
+        Objective::FreeAoa { min: 0.0, max: f64::INFINITY },
+    ] {
         assert!(matches!(Optimizer::new(&design, &surrogate, bad, quick()), Err(OptimizeError::Objective(_))));
     }
 }
@@ -127,7 +145,13 @@ fn settings_no_run_can_use_or_the_machine_cannot_hold_are_refused() {
         let err = Optimizer::new(&design, &surrogate, Objective::Aoa(6.0), options.clone()).err();
         assert!(matches!(err, Some(OptimizeError::Options(_))), "{options:?}: {err:?}");
     }
-    assert!(Optimizer::new(&design, &surrogate, Objective::Aoa(6.0), OptimizeOptions { population: Some(2), ..quick() }).is_ok());
+    assert!(Optimizer::new(
+        &design,
+        &surrogate,
+        Objective::Aoa(6.0),
+        OptimizeOptions { population: Some(2), ..quick() }
+    )
+    .is_ok());
 }
 
 #[test]

@@ -46,7 +46,12 @@ pub struct DiveReport {
 }
 
 /// Flies `plan` from rest at the surface depth, trimmed for the descent.
-pub fn dive(glider: &Glider, hydro: &dyn Hydrodynamics, plan: &DivePlan, options: &SimOptions) -> Result<DiveReport, TrimError> {
+pub fn dive(
+    glider: &Glider,
+    hydro: &dyn Hydrodynamics,
+    plan: &DivePlan,
+    options: &SimOptions,
+) -> Result<DiveReport, TrimError> {
     let descent = trim(glider, hydro, plan.aoa_deg, plan.net_weight.abs())?;
     let ascent = trim(glider, hydro, -plan.aoa_deg, -plan.net_weight.abs())?;
     let down = Controls { shifter: descent.shifter, ballast: descent.ballast };

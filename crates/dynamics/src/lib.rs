@@ -36,6 +36,8 @@ mod motion;
 mod trim;
 
 pub use dive::{dive, DivePlan, DiveReport};
-pub use model::{CoefficientTable, Glider, Graver, Hardware, HydroLoads, Hydrodynamics, TableError, G};
+pub use model::{
+    CoefficientTable, Glider, Graver, Hardware, HydroLoads, Hydrodynamics, TableError, G, SEAWATER_DENSITY,
+};
 pub use motion::{simulate, step, Controls, Sample, SimOptions, Simulation, State, Steady};
 pub use trim::{glide_from_rest, trim, Trim, TrimError};

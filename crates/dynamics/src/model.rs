@@ -5,6 +5,10 @@ use serde::{Deserialize, Serialize};
 /// Gravity (m/s^2).
 pub const G: f64 = 9.81;
 
+/// Density of seawater (kg/m^3): the glider's fluid everywhere, the lab's CFD runs included
+/// (`glidewright_cfd::Flow::default`, held equal by a test in the CLI).
+pub const SEAWATER_DENSITY: f64 = 1025.0;
+
 /// Mass properties of a glider in the vertical plane, in body axes (x forward, z up) with the
 /// origin at the centre of buoyancy. The ballast sits at the origin, the hull's own mass at
 /// `hull_cg_z` below or above it; the shifter is a point mass on a track parallel to the body
@@ -210,15 +214,7 @@ pub struct Graver {
 impl Graver {
     /// The Slocum values: K_L = 132.5, K_D0 = 2.15, K_D = 25, K_M = -100, K_q = -50.
     pub fn slocum() -> Graver {
-        Graver {
-            k_l0: 0.0,
-            k_l: 132.5,
-            k_d0: 2.15,
-            k_d: 25.0,
-            k_m0: 0.0,
-            k_m: -100.0,
-            k_q: -50.0,
-        }
+        Graver { k_l0: 0.0, k_l: 132.5, k_d0: 2.15, k_d: 25.0, k_m0: 0.0, k_m: -100.0, k_q: -50.0 }
     }
 }
 
@@ -278,10 +274,9 @@ impl CoefficientTable {
         if n < 2 || self.cd.len() != n || self.cl.len() != n || self.cm.len() != n {
             return Err(TableError::Shape);
         }
-        let finite = [&self.aoa_deg, &self.cd, &self.cl, &self.cm]
-            .iter()
-            .all(|c| c.iter().all(|v| v.is_finite()));
-        let scalars = [self.rho, self.area, self.length, self.pitch_damping, self.moment_centre[0], self.moment_centre[1]];
+        let finite = [&self.aoa_deg, &self.cd, &self.cl, &self.cm].iter().all(|c| c.iter().all(|v| v.is_finite()));
+        let scalars =
+            [self.rho, self.area, self.length, self.pitch_damping, self.moment_centre[0], self.moment_centre[1]];
         if !finite || !scalars.iter().all(|v| v.is_finite()) || self.aoa_deg.windows(2).any(|w| w[1] <= w[0]) {
             return Err(TableError::Values);
         }
@@ -318,10 +313,6 @@ impl Hydrodynamics for CoefficientTable {
         let [cx, cz] = self.moment_centre;
         let arm = cx * force[1] - cz * force[0];
         let damping = -self.pitch_damping * 0.5 * self.rho * speed * self.area * self.length * self.length * pitch_rate;
-        HydroLoads {
-            lift,
-            drag,
-            moment: q_area * self.length * cm + arm + damping,
-        }
+        HydroLoads { lift, drag, moment: q_area * self.length * cm + arm + damping }
     }
 }

@@ -25,14 +25,7 @@ pub struct State {
 impl State {
     /// At rest at depth `depth` with the given pitch and actuators.
     pub fn at_rest(depth: f64, pitch: f64, shifter: f64, ballast: f64) -> State {
-        State {
-            x: 0.0,
-            z: -depth,
-            pitch,
-            momentum: [0.0; 3],
-            shifter,
-            ballast,
-        }
+        State { x: 0.0, z: -depth, pitch, momentum: [0.0; 3], shifter, ballast }
     }
 
     fn axpy(&self, k: f64, d: &State) -> State {
@@ -72,12 +65,7 @@ pub struct SimOptions {
 
 impl Default for SimOptions {
     fn default() -> Self {
-        SimOptions {
-            dt: 0.02,
-            sample_interval: 0.5,
-            duration: 300.0,
-            pump_efficiency: 0.5,
-        }
+        SimOptions { dt: 0.02, sample_interval: 0.5, duration: 300.0, pump_efficiency: 0.5 }
     }
 }
 
@@ -153,11 +141,7 @@ fn velocities(glider: &Glider, s: &State, shifter_rate: f64) -> [f64; 3] {
     let m = glider.mass_matrix(s.shifter, s.ballast);
     // The momentum of the shifter's own motion along its track.
     let drift = glider.shifter_mass * shifter_rate;
-    let rhs = [
-        s.momentum[0] - drift,
-        s.momentum[1],
-        s.momentum[2] + glider.shifter_z * drift,
-    ];
+    let rhs = [s.momentum[0] - drift, s.momentum[1], s.momentum[2] + glider.shifter_z * drift];
     solve3(m, rhs)
 }
 
@@ -191,7 +175,13 @@ struct Kinematics {
     pump_power: f64,
 }
 
-fn derivative(glider: &Glider, hydro: &dyn Hydrodynamics, s: &State, c: &Controls, pump_efficiency: f64) -> (State, Kinematics) {
+fn derivative(
+    glider: &Glider,
+    hydro: &dyn Hydrodynamics,
+    s: &State,
+    c: &Controls,
+    pump_efficiency: f64,
+) -> (State, Kinematics) {
     let shifter_rate = servo_rate(s.shifter, c.shifter, glider.shifter_speed, 0.002);
     let ballast_rate = servo_rate(s.ballast, c.ballast, glider.pump_rate, 0.002);
     let [u, w, q] = velocities(glider, s, shifter_rate);
@@ -201,10 +191,7 @@ fn derivative(glider: &Glider, hydro: &dyn Hydrodynamics, s: &State, c: &Control
     let (sa, ca) = aoa.sin_cos();
     let (st, ct) = s.pitch.sin_cos();
     let net = glider.net_weight(s.ballast) * G;
-    let force = [
-        -loads.drag * ca + loads.lift * sa - net * st,
-        loads.drag * sa + loads.lift * ca - net * ct,
-    ];
+    let force = [-loads.drag * ca + loads.lift * sa - net * st, loads.drag * sa + loads.lift * ca - net * ct];
     let torque = loads.moment + glider.weight_moment(s.shifter, s.pitch);
     let p = s.momentum;
     let d = State {
@@ -313,7 +300,8 @@ fn steady_of(samples: &[Sample], pump_efficiency: f64) -> Steady {
     let tail = &samples[samples.len() - (samples.len() / 5).max(1)..];
     let mean = |f: &dyn Fn(&Sample) -> f64| tail.iter().map(f).sum::<f64>() / tail.len() as f64;
     let range = |f: &dyn Fn(&Sample) -> f64| {
-        let (lo, hi) = tail.iter().map(f).fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), v| (lo.min(v), hi.max(v)));
+        let (lo, hi) =
+            tail.iter().map(f).fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), v| (lo.min(v), hi.max(v)));
         hi - lo
     };
     let path = |s: &Sample| s.vz.atan2(s.vx).to_degrees();

@@ -54,7 +54,9 @@ pub enum TrimError {
         max_mm: f64,
     },
     /// The ballast for the net weight is beyond the engine's capacity.
-    #[error("net weight {net_weight} kg needs {ballast:.3} kg of ballast, beyond the engine's {min:.3} to {max:.3} kg")]
+    #[error(
+        "net weight {net_weight} kg needs {ballast:.3} kg of ballast, beyond the engine's {min:.3} to {max:.3} kg"
+    )]
     Ballast {
         /// The requested net weight.
         net_weight: f64,

@@ -26,7 +26,9 @@ fn validity(c: &mut Criterion) {
     let library = Library::shipped().expect("shipped library");
     let mesh = space.deform_unchecked(&library.get("seaglider").expect("seaglider").params);
     let n = mesh.positions.len();
-    c.bench_function(&format!("validity check, seaglider, {n} vertices"), |b| b.iter(|| validity::check(std::hint::black_box(&mesh))));
+    c.bench_function(&format!("validity check, seaglider, {n} vertices"), |b| {
+        b.iter(|| validity::check(std::hint::black_box(&mesh)))
+    });
     c.bench_function(&format!("validity check_moved (geometry only), {n} vertices"), |b| {
         b.iter(|| validity::check_moved(std::hint::black_box(&mesh)))
     });

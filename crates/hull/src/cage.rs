@@ -94,15 +94,7 @@ impl Cage {
                 }
             }
         }
-        let mirror = (0..HANDLES)
-            .map(|h| {
-                if h >= NOSE {
-                    h
-                } else {
-                    ring_handle(h / RING, RING - h % RING)
-                }
-            })
-            .collect();
+        let mirror = (0..HANDLES).map(|h| if h >= NOSE { h } else { ring_handle(h / RING, RING - h % RING) }).collect();
         let mut slots = Vec::with_capacity(PARAMS);
         let plane = |slots: &mut Vec<Slot>, handle| {
             slots.push(Slot { handle, axis: 0 });
@@ -112,10 +104,7 @@ impl Cage {
             plane(&mut slots, ring_handle(s, 0));
             for j in 1..RING / 2 {
                 for axis in 0..3 {
-                    slots.push(Slot {
-                        handle: ring_handle(s, j),
-                        axis,
-                    });
+                    slots.push(Slot { handle: ring_handle(s, j), axis });
                 }
             }
             plane(&mut slots, ring_handle(s, RING / 2));
@@ -123,22 +112,13 @@ impl Cage {
         plane(&mut slots, NOSE);
         plane(&mut slots, TAIL);
         debug_assert_eq!(slots.len(), PARAMS);
-        Cage {
-            rest,
-            triangles,
-            mirror,
-            slots,
-        }
+        Cage { rest, triangles, mirror, slots }
     }
 
     /// Handle positions for a design vector: rest plus offsets, mirrored.
     pub fn handles(&self, params: &[f64]) -> Vec<Vec3> {
         let offsets = self.offsets(params);
-        self.rest
-            .iter()
-            .zip(&offsets)
-            .map(|(r, o)| [r[0] + o[0], r[1] + o[1], r[2] + o[2]])
-            .collect()
+        self.rest.iter().zip(&offsets).map(|(r, o)| [r[0] + o[0], r[1] + o[1], r[2] + o[2]]).collect()
     }
 
     /// Per-handle offsets for a design vector (mirror half filled in).
@@ -172,10 +152,7 @@ impl Cage {
 
     /// The cage as a mesh (for drawing and for the inside test).
     pub fn mesh(&self, params: &[f64]) -> TriMesh {
-        TriMesh {
-            positions: self.handles(params),
-            triangles: self.triangles.clone(),
-        }
+        TriMesh { positions: self.handles(params), triangles: self.triangles.clone() }
     }
 }
 

@@ -18,12 +18,7 @@ pub struct Ellipsoid {
 impl Default for Ellipsoid {
     /// 1.1 m long, 0.2 m across (the paper's shell length), 5122 vertices.
     fn default() -> Self {
-        Ellipsoid {
-            length: 1.1,
-            width: 0.2,
-            height: 0.2,
-            resolution: 8,
-        }
+        Ellipsoid { length: 1.1, width: 0.2, height: 0.2, resolution: 8 }
     }
 }
 
@@ -62,11 +57,7 @@ impl Ellipsoid {
                 } else {
                     phi.sin_cos()
                 };
-                rings.push([
-                    (-a * theta.cos()) as f32,
-                    (b * theta.sin() * sp) as f32,
-                    (c * theta.sin() * cp) as f32,
-                ]);
+                rings.push([(-a * theta.cos()) as f32, (b * theta.sin() * sp) as f32, (c * theta.sin() * cp) as f32]);
             }
         }
         TriMesh::from_rings([-a as f32, 0.0, 0.0], rings, m, [a as f32, 0.0, 0.0])

@@ -104,7 +104,7 @@ fn features_at(positions: &[Vec3], triangles: &[[u32; 3]], aoa_deg: &[f64], out:
             *sum += 0.25 * (c * n[0] + s * n[2]).abs();
         }
     }
-    if !(volume > 1e-12) {
+    if volume.is_nan() || volume <= 1e-12 {
         out.extend(aoa_deg.iter().map(|_| None));
         return;
     }

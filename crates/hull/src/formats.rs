@@ -91,19 +91,11 @@ pub fn parse_stl(bytes: &[u8], units: Units) -> Result<TriMesh, StlError> {
         parse_ascii(bytes)?
     } else if bytes.len() >= 84 {
         let n = u32::from_le_bytes([bytes[80], bytes[81], bytes[82], bytes[83]]);
-        return Err(StlError::Truncated {
-            triangles: n,
-            expected: binary_size(n),
-            got: bytes.len(),
-        });
+        return Err(StlError::Truncated { triangles: n, expected: binary_size(n), got: bytes.len() });
     } else if bytes.is_empty() {
         return Err(StlError::Empty);
     } else {
-        return Err(StlError::Truncated {
-            triangles: 0,
-            expected: 84,
-            got: bytes.len(),
-        });
+        return Err(StlError::Truncated { triangles: 0, expected: 84, got: bytes.len() });
     };
     if soup.is_empty() {
         return Err(StlError::Empty);
@@ -163,11 +155,7 @@ fn parse_binary(bytes: &[u8]) -> Result<Vec<[Vec3; 3]>, StlError> {
     let n = u32::from_le_bytes([bytes[80], bytes[81], bytes[82], bytes[83]]);
     let expected = binary_size(n);
     if (bytes.len() as u64) < expected {
-        return Err(StlError::Truncated {
-            triangles: n,
-            expected,
-            got: bytes.len(),
-        });
+        return Err(StlError::Truncated { triangles: n, expected, got: bytes.len() });
     }
     let f = |o: usize| f32::from_le_bytes([bytes[o], bytes[o + 1], bytes[o + 2], bytes[o + 3]]);
     Ok((0..n as usize)
@@ -190,10 +178,7 @@ fn parse_ascii(bytes: &[u8]) -> Result<Vec<[Vec3; 3]>, StlError> {
     let mut corners: Vec<Vec3> = Vec::new();
     let mut in_facet = false;
     for (i, line) in text.lines().enumerate() {
-        let err = |message: &str| StlError::Syntax {
-            line: i + 1,
-            message: message.to_string(),
-        };
+        let err = |message: &str| StlError::Syntax { line: i + 1, message: message.to_string() };
         let mut words = line.split_whitespace();
         match words.next() {
             Some("facet") => {
@@ -246,10 +231,7 @@ pub fn write_stl_binary(mesh: &TriMesh, units: Units) -> Vec<u8> {
     let s = 1.0 / units.scale();
     let mut out = Vec::with_capacity(84 + 50 * mesh.triangles.len());
     let mut header = [b' '; 80];
-    let label = format!(
-        "glidewright hull, units {}",
-        if units == Units::Metres { "m" } else { "mm" }
-    );
+    let label = format!("glidewright hull, units {}", if units == Units::Metres { "m" } else { "mm" });
     header[..label.len()].copy_from_slice(label.as_bytes());
     out.extend_from_slice(&header);
     out.extend_from_slice(&(mesh.triangles.len() as u32).to_le_bytes());
@@ -301,11 +283,7 @@ mod tests {
     use crate::Ellipsoid;
 
     fn hull() -> TriMesh {
-        Ellipsoid {
-            resolution: 2,
-            ..Ellipsoid::default()
-        }
-        .mesh()
+        Ellipsoid { resolution: 2, ..Ellipsoid::default() }.mesh()
     }
 
     #[test]

@@ -22,7 +22,6 @@
 //! ```
 
 pub mod cage;
-pub mod design;
 pub mod ellipsoid;
 pub mod features;
 pub mod formats;
@@ -33,9 +32,8 @@ pub mod space;
 pub mod validity;
 
 pub use cage::{Cage, LAYOUT_VERSION, PARAMS};
-pub use design::{DesignFile, DesignFileError};
 pub use ellipsoid::Ellipsoid;
 pub use features::{features, FeatureSpace, FEATURES, FEATURE_NAMES};
 pub use library::{BaseShape, ConvexHull, Library, LibraryError};
 pub use mesh::{Measures, References, TriMesh, Vec3};
-pub use space::{DesignError, ShapeSpace};
+pub use space::{check_params, DesignError, ShapeSpace};

@@ -84,9 +84,7 @@ impl Library {
 
     /// The convex hull of the shapes' design vectors.
     pub fn hull(&self) -> ConvexHull {
-        ConvexHull {
-            vertices: self.shapes.iter().map(|s| s.params.clone()).collect(),
-        }
+        ConvexHull { vertices: self.shapes.iter().map(|s| s.params.clone()).collect() }
     }
 }
 
@@ -138,19 +136,13 @@ impl ConvexHull {
     /// Morph `k` of `MORPHS_PER_PAIR` between vertices `a` and `b`: `t = (k + 1) / 11`.
     pub fn morph(&self, a: usize, b: usize, k: usize) -> Vec<f64> {
         let t = (k + 1) as f64 / (MORPHS_PER_PAIR + 1) as f64;
-        self.vertices[a]
-            .iter()
-            .zip(&self.vertices[b])
-            .map(|(x, y)| (1.0 - t) * x + t * y)
-            .collect()
+        self.vertices[a].iter().zip(&self.vertices[b]).map(|(x, y)| (1.0 - t) * x + t * y).collect()
     }
 
     /// All morphs: `(a, b, k)` for every pair `a < b` and `k < MORPHS_PER_PAIR`.
     pub fn morph_ids(&self) -> Vec<(usize, usize, usize)> {
         let n = self.vertices.len();
-        (0..n)
-            .flat_map(|a| (a + 1..n).flat_map(move |b| (0..MORPHS_PER_PAIR).map(move |k| (a, b, k))))
-            .collect()
+        (0..n).flat_map(|a| (a + 1..n).flat_map(move |b| (0..MORPHS_PER_PAIR).map(move |k| (a, b, k)))).collect()
     }
 
     /// The concentrations [`ConvexHull::sample`] takes: below, every gamma draw can underflow
@@ -180,14 +172,11 @@ impl ConvexHull {
     pub fn project(&self, x: &[f64]) -> Projection {
         let k = self.vertices.len();
         // Gram matrix G = V V^T and b = V x: the objective is w^T G w / 2 - b^T w + const.
-        let g: Vec<Vec<f64>> = (0..k)
-            .map(|i| (0..k).map(|j| dotv(&self.vertices[i], &self.vertices[j])).collect())
-            .collect();
+        let g: Vec<Vec<f64>> =
+            (0..k).map(|i| (0..k).map(|j| dotv(&self.vertices[i], &self.vertices[j])).collect()).collect();
         let b: Vec<f64> = (0..k).map(|i| dotv(&self.vertices[i], x)).collect();
         let lipschitz = power_iteration(&g).max(1e-30);
-        let grad = |w: &[f64]| -> Vec<f64> {
-            (0..k).map(|i| dotv(&g[i], w) - b[i]).collect()
-        };
+        let grad = |w: &[f64]| -> Vec<f64> { (0..k).map(|i| dotv(&g[i], w) - b[i]).collect() };
         let mut w = vec![1.0 / k as f64; k];
         let mut y = w.clone();
         let mut t = 1.0f64;
@@ -197,11 +186,7 @@ impl ConvexHull {
             let next = project_simplex(&step);
             let t_next = (1.0 + (1.0 + 4.0 * t * t).sqrt()) / 2.0;
             let change: f64 = next.iter().zip(&w).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
-            y = next
-                .iter()
-                .zip(&w)
-                .map(|(n, o)| n + (t - 1.0) / t_next * (n - o))
-                .collect();
+            y = next.iter().zip(&w).map(|(n, o)| n + (t - 1.0) / t_next * (n - o)).collect();
             w = next;
             t = t_next;
             if change < 1e-12 {
@@ -210,11 +195,7 @@ impl ConvexHull {
         }
         let point = self.point(&w);
         let distance = point.iter().zip(x).map(|(a, b)| (a - b).powi(2)).sum::<f64>().sqrt();
-        Projection {
-            weights: w,
-            point,
-            distance,
-        }
+        Projection { weights: w, point, distance }
     }
 
     /// True if `x` is within `tol` (design-space metres) of the hull.
@@ -266,9 +247,7 @@ mod tests {
 
     fn toy() -> ConvexHull {
         // A triangle in 3D.
-        ConvexHull {
-            vertices: vec![vec![0.0, 0.0, 0.0], vec![1.0, 0.0, 0.0], vec![0.0, 1.0, 0.0]],
-        }
+        ConvexHull { vertices: vec![vec![0.0, 0.0, 0.0], vec![1.0, 0.0, 0.0], vec![0.0, 1.0, 0.0]] }
     }
 
     #[test]

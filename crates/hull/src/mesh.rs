@@ -33,19 +33,11 @@ pub struct Measures {
 }
 
 pub(crate) fn sub(a: Vec3, b: Vec3) -> [f64; 3] {
-    [
-        a[0] as f64 - b[0] as f64,
-        a[1] as f64 - b[1] as f64,
-        a[2] as f64 - b[2] as f64,
-    ]
+    [a[0] as f64 - b[0] as f64, a[1] as f64 - b[1] as f64, a[2] as f64 - b[2] as f64]
 }
 
 pub(crate) fn cross(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
-    [
-        a[1] * b[2] - a[2] * b[1],
-        a[2] * b[0] - a[0] * b[2],
-        a[0] * b[1] - a[1] * b[0],
-    ]
+    [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
 }
 
 pub(crate) fn dot(a: [f64; 3], b: [f64; 3]) -> f64 {
@@ -80,30 +72,20 @@ impl TriMesh {
                 triangles.push([at(k + 1, j), at(k + 1, j + 1), at(k, j + 1)]);
             }
         }
-        TriMesh {
-            positions,
-            triangles,
-        }
+        TriMesh { positions, triangles }
     }
 
     /// The three corner positions of triangle `t`.
     pub fn corners(&self, t: usize) -> [Vec3; 3] {
         let [a, b, c] = self.triangles[t];
-        [
-            self.positions[a as usize],
-            self.positions[b as usize],
-            self.positions[c as usize],
-        ]
+        [self.positions[a as usize], self.positions[b as usize], self.positions[c as usize]]
     }
 
     /// Axis-aligned bounds `(min, max)`; `None` for a mesh without vertices.
     pub fn bounds(&self) -> Option<(Vec3, Vec3)> {
         let first = *self.positions.first()?;
         Some(self.positions.iter().fold((first, first), |(lo, hi), p| {
-            (
-                [lo[0].min(p[0]), lo[1].min(p[1]), lo[2].min(p[2])],
-                [hi[0].max(p[0]), hi[1].max(p[1]), hi[2].max(p[2])],
-            )
+            ([lo[0].min(p[0]), lo[1].min(p[1]), lo[2].min(p[2])], [hi[0].max(p[0]), hi[1].max(p[1]), hi[2].max(p[2])])
         }))
     }
 
@@ -142,9 +124,7 @@ impl TriMesh {
 
     /// Total surface area.
     pub fn area(&self) -> f64 {
-        (0..self.triangles.len())
-            .map(|t| self.triangle_area(t))
-            .sum()
+        (0..self.triangles.len()).map(|t| self.triangle_area(t)).sum()
     }
 
     /// Area of the silhouette projected on the y-z plane (the frontal area for flow along x).
@@ -154,17 +134,11 @@ impl TriMesh {
             return 0.0;
         };
         let (y0, z0) = (lo[1] as f64, lo[2] as f64);
-        let (dy, dz) = (
-            ((hi[1] - lo[1]) as f64 / N as f64).max(1e-12),
-            ((hi[2] - lo[2]) as f64 / N as f64).max(1e-12),
-        );
+        let (dy, dz) = (((hi[1] - lo[1]) as f64 / N as f64).max(1e-12), ((hi[2] - lo[2]) as f64 / N as f64).max(1e-12));
         let mut covered = vec![false; N * N];
         for t in 0..self.triangles.len() {
             let c = self.corners(t);
-            let p: Vec<(f64, f64)> = c
-                .iter()
-                .map(|v| ((v[1] as f64 - y0) / dy, (v[2] as f64 - z0) / dz))
-                .collect();
+            let p: Vec<(f64, f64)> = c.iter().map(|v| ((v[1] as f64 - y0) / dy, (v[2] as f64 - z0) / dz)).collect();
             let area2 = (p[1].0 - p[0].0) * (p[2].1 - p[0].1) - (p[2].0 - p[0].0) * (p[1].1 - p[0].1);
             if area2.abs() < 1e-12 {
                 continue;
@@ -239,14 +213,10 @@ impl TriMesh {
 
     /// The mesh with every position mapped by `f`.
     pub fn map_positions(&self, f: impl Fn(Vec3) -> Vec3) -> TriMesh {
-        TriMesh {
-            positions: self.positions.iter().map(|&p| f(p)).collect(),
-            triangles: self.triangles.clone(),
-        }
+        TriMesh { positions: self.positions.iter().map(|&p| f(p)).collect(), triangles: self.triangles.clone() }
     }
 }
 
-/// A unit cube, outward-oriented (for tests).
 /// Reference quantities of the coefficients. L/D does not depend on them.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct References {
@@ -271,27 +241,13 @@ impl References {
     }
 }
 
+/// A unit cube, outward-oriented (for tests).
 #[cfg(test)]
 pub(crate) fn unit_cube() -> TriMesh {
-        let positions = (0..8)
-            .map(|i| [(i & 1) as f32, ((i >> 1) & 1) as f32, ((i >> 2) & 1) as f32])
-            .collect();
-        let quads = [
-            [0, 2, 3, 1],
-            [4, 5, 7, 6],
-            [0, 1, 5, 4],
-            [2, 6, 7, 3],
-            [0, 4, 6, 2],
-            [1, 3, 7, 5],
-        ];
-        let triangles = quads
-            .iter()
-            .flat_map(|q| [[q[0], q[1], q[2]], [q[0], q[2], q[3]]])
-            .collect();
-        TriMesh {
-            positions,
-            triangles,
-        }
+    let positions = (0..8).map(|i| [(i & 1) as f32, ((i >> 1) & 1) as f32, ((i >> 2) & 1) as f32]).collect();
+    let quads = [[0, 2, 3, 1], [4, 5, 7, 6], [0, 1, 5, 4], [2, 6, 7, 3], [0, 4, 6, 2], [1, 3, 7, 5]];
+    let triangles = quads.iter().flat_map(|q| [[q[0], q[1], q[2]], [q[0], q[2], q[3]]]).collect();
+    TriMesh { positions, triangles }
 }
 
 #[cfg(test)]

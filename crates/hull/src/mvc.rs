@@ -77,8 +77,7 @@ pub fn mean_value_coordinates(x: [f64; 3], verts: &[Vec3], tris: &[[u32; 3]]) ->
         }
         for i in 0..3 {
             let (ip, im) = ((i + 1) % 3, (i + 2) % 3);
-            w[idx[i]] += (theta[i] - c[ip] * theta[im] - c[im] * theta[ip])
-                / (d[idx[i]] * theta[ip].sin() * s[im]);
+            w[idx[i]] += (theta[i] - c[ip] * theta[im] - c[im] * theta[ip]) / (d[idx[i]] * theta[ip].sin() * s[im]);
         }
     }
     let total: f64 = w.iter().sum();
@@ -99,11 +98,7 @@ impl Weights {
                 w[h * nv + v] = *cw as f32;
             }
         }
-        Weights {
-            vertices: nv,
-            handles: nh,
-            w,
-        }
+        Weights { vertices: nv, handles: nh, w }
     }
 
     /// Number of deformed points.
@@ -129,13 +124,7 @@ impl Weights {
     /// `out[v] = rest[v] + sum_h w[h][v] * offsets[h]`: exact for any cage because the weights
     /// sum to one, and handles that did not move cost nothing (a single dragged handle is one
     /// axpy). `scratch` holds three planes of `vertices` floats between calls.
-    pub fn deform_offsets(
-        &self,
-        rest: &[Vec3],
-        offsets: &[Vec3],
-        scratch: &mut Vec<f32>,
-        out: &mut Vec<Vec3>,
-    ) {
+    pub fn deform_offsets(&self, rest: &[Vec3], offsets: &[Vec3], scratch: &mut Vec<f32>, out: &mut Vec<Vec3>) {
         let nv = self.vertices;
         scratch.clear();
         scratch.resize(3 * nv, 0.0);
@@ -153,11 +142,7 @@ impl Weights {
             }
         }
         out.clear();
-        out.extend(
-            rest.iter()
-                .enumerate()
-                .map(|(v, r)| [r[0] + xs[v], r[1] + ys[v], r[2] + zs[v]]),
-        );
+        out.extend(rest.iter().enumerate().map(|(v, r)| [r[0] + xs[v], r[1] + ys[v], r[2] + zs[v]]));
     }
 }
 

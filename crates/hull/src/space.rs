@@ -49,25 +49,15 @@ pub const MAX_OFFSET: f64 = 5.0;
 /// Checks a design vector's length and entries (not its mesh).
 pub fn check_params(params: &[f64]) -> Result<(), DesignError> {
     if params.len() != PARAMS {
-        return Err(DesignError::Length {
-            got: params.len(),
-            want: PARAMS,
-        });
+        return Err(DesignError::Length { got: params.len(), want: PARAMS });
     }
     for (index, &value) in params.iter().enumerate() {
         let name = || crate::cage::param_names()[index].clone();
         if !value.is_finite() {
-            return Err(DesignError::NonFinite {
-                index,
-                name: name(),
-            });
+            return Err(DesignError::NonFinite { index, name: name() });
         }
         if value.abs() > MAX_OFFSET {
-            return Err(DesignError::OutOfRange {
-                index,
-                name: name(),
-                value,
-            });
+            return Err(DesignError::OutOfRange { index, name: name(), value });
         }
     }
     Ok(())
@@ -90,29 +80,21 @@ impl ShapeSpace {
         let rest = ellipsoid.mesh();
         let cage = Cage::around(ellipsoid.length, ellipsoid.width, ellipsoid.height);
         let weights = Weights::compute(&rest.positions, &cage.rest, &cage.triangles);
-        ShapeSpace {
-            rest,
-            cage,
-            weights,
-        }
+        ShapeSpace { rest, cage, weights }
     }
 
     /// Deformed vertex positions for a design vector, without checks (hot path for drags).
     /// `scratch` is reused between calls.
     pub fn deform_into(&self, params: &[f64], scratch: &mut Vec<f32>, out: &mut Vec<Vec3>) {
         let offsets = self.cage.offsets(params);
-        self.weights
-            .deform_offsets(&self.rest.positions, &offsets, scratch, out);
+        self.weights.deform_offsets(&self.rest.positions, &offsets, scratch, out);
     }
 
     /// The deformed mesh, unchecked.
     pub fn deform_unchecked(&self, params: &[f64]) -> TriMesh {
         let mut positions = Vec::new();
         self.deform_into(params, &mut Vec::new(), &mut positions);
-        TriMesh {
-            positions,
-            triangles: self.rest.triangles.clone(),
-        }
+        TriMesh { positions, triangles: self.rest.triangles.clone() }
     }
 
     /// The deformed mesh; an invalid design vector or an invalid hull is an error.
@@ -135,10 +117,7 @@ mod tests {
     use super::*;
 
     fn space() -> ShapeSpace {
-        ShapeSpace::new(Ellipsoid {
-            resolution: 4,
-            ..Ellipsoid::default()
-        })
+        ShapeSpace::new(Ellipsoid { resolution: 4, ..Ellipsoid::default() })
     }
 
     #[test]
@@ -147,11 +126,7 @@ mod tests {
         // A symmetric affine map: shear x by z, scale y and z, translate x and z.
         let f = |p: Vec3| -> Vec3 {
             let [x, y, z] = p.map(|c| c as f64);
-            [
-                (1.1 * x + 0.3 * z + 0.05) as f32,
-                (1.7 * y) as f32,
-                (0.6 * z - 0.2 * x - 0.01) as f32,
-            ]
+            [(1.1 * x + 0.3 * z + 0.05) as f32, (1.7 * y) as f32, (0.6 * z - 0.2 * x - 0.01) as f32]
         };
         let targets: Vec<Vec3> = s.cage.rest.iter().map(|&p| f(p)).collect();
         let params = s.cage.params_for_handles(&targets);

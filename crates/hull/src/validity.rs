@@ -52,11 +52,7 @@ pub fn check_topology(mesh: &TriMesh) -> Result<(), Invalid> {
     if mesh.triangles.is_empty() {
         return Err(Invalid::Empty);
     }
-    if let Some(i) = mesh
-        .positions
-        .iter()
-        .position(|p| p.iter().any(|c| !c.is_finite()))
-    {
+    if let Some(i) = mesh.positions.iter().position(|p| p.iter().any(|c| !c.is_finite())) {
         return Err(Invalid::NonFinite(i));
     }
     let n = mesh.positions.len() as u32;
@@ -96,9 +92,7 @@ pub fn check_topology(mesh: &TriMesh) -> Result<(), Invalid> {
     let mut next: HashMap<u32, Vec<(u32, u32)>> = HashMap::new();
     for tri in &mesh.triangles {
         for k in 0..3 {
-            next.entry(tri[k])
-                .or_default()
-                .push((tri[(k + 1) % 3], tri[(k + 2) % 3]));
+            next.entry(tri[k]).or_default().push((tri[(k + 1) % 3], tri[(k + 2) % 3]));
         }
     }
     for (&v, fan) in &next {
@@ -145,16 +139,22 @@ pub fn find_self_intersection(mesh: &TriMesh) -> Option<(usize, usize)> {
     let avg_edge = (mesh.area() / nt as f64 * 2.0).sqrt().max(1e-9);
     let cell = 2.0 * avg_edge;
     let dims: [usize; 3] = std::array::from_fn(|k| (((hi[k] - lo[k]) as f64 / cell).ceil() as usize).clamp(1, 1024));
-    let cell_of = |p: f32, k: usize| -> usize { (((p as f64 - lo[k] as f64) / cell).floor().max(0.0) as usize).min(dims[k] - 1) };
+    let cell_of =
+        |p: f32, k: usize| -> usize { (((p as f64 - lo[k] as f64) / cell).floor().max(0.0) as usize).min(dims[k] - 1) };
     // Per triangle: its box in space and in cells.
     let extents: Vec<(Vec3, Vec3)> = (0..nt)
         .map(|t| {
             let c = mesh.corners(t);
-            (std::array::from_fn(|k| c[0][k].min(c[1][k]).min(c[2][k])), std::array::from_fn(|k| c[0][k].max(c[1][k]).max(c[2][k])))
+            (
+                std::array::from_fn(|k| c[0][k].min(c[1][k]).min(c[2][k])),
+                std::array::from_fn(|k| c[0][k].max(c[1][k]).max(c[2][k])),
+            )
         })
         .collect();
-    let boxes: Vec<([usize; 3], [usize; 3])> =
-        extents.iter().map(|(mn, mx)| (std::array::from_fn(|k| cell_of(mn[k], k)), std::array::from_fn(|k| cell_of(mx[k], k)))).collect();
+    let boxes: Vec<([usize; 3], [usize; 3])> = extents
+        .iter()
+        .map(|(mn, mx)| (std::array::from_fn(|k| cell_of(mn[k], k)), std::array::from_fn(|k| cell_of(mx[k], k))))
+        .collect();
     let key = |i: usize, j: usize, k: usize| ((i * dims[1] + j) * dims[2] + k) as u64;
     let mut entries: Vec<(u64, u32)> = Vec::with_capacity(4 * nt);
     for (t, (a, b)) in boxes.iter().enumerate() {

@@ -35,8 +35,8 @@ fn main() {
         for dim in DIMS {
             for seed in 0..seeds {
                 let options = Options { seed, ftarget: Some(FTARGET), ..Options::default() };
-                let report = minimize_ipop(f, &vec![x0_value; dim], sigma0, &options, RESTARTS)
-                    .expect("valid settings");
+                let report =
+                    minimize_ipop(f, &vec![x0_value; dim], sigma0, &options, RESTARTS).expect("valid settings");
                 if json {
                     println!(
                         "{{\"function\":\"{name}\",\"dim\":{dim},\"seed\":{seed},\"x0\":{x0_value:?},\

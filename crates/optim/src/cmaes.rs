@@ -157,15 +157,13 @@ impl Parameters {
     pub fn new(n: usize, lambda: usize) -> Self {
         let nf = n as f64;
         let mu = lambda / 2;
-        let raw: Vec<f64> =
-            (1..=lambda).map(|i| ((lambda as f64 + 1.0) / 2.0).ln() - (i as f64).ln()).collect();
+        let raw: Vec<f64> = (1..=lambda).map(|i| ((lambda as f64 + 1.0) / 2.0).ln() - (i as f64).ln()).collect();
         let positive_sum: f64 = raw[..mu].iter().sum();
         let positive_squares: f64 = raw[..mu].iter().map(|w| w * w).sum();
         let mu_eff = positive_sum * positive_sum / positive_squares;
         let negative_sum: f64 = raw[mu..].iter().filter(|w| **w < 0.0).map(|w| -w).sum();
         let negative_squares: f64 = raw[mu..].iter().map(|w| w * w).sum();
-        let mu_eff_minus =
-            if negative_squares > 0.0 { negative_sum * negative_sum / negative_squares } else { 0.0 };
+        let mu_eff_minus = if negative_squares > 0.0 { negative_sum * negative_sum / negative_squares } else { 0.0 };
 
         let alpha_cov = 2.0;
         let c_sigma = (mu_eff + 2.0) / (nf + mu_eff + 5.0);
@@ -181,10 +179,8 @@ impl Parameters {
         let alpha_mu_eff = 1.0 + 2.0 * mu_eff_minus / (mu_eff + 2.0);
         let alpha_pos_def = (1.0 - c_1 - c_mu) / (nf * c_mu);
         let negative_scale = alpha_mu.min(alpha_mu_eff).min(alpha_pos_def);
-        let weights = raw
-            .iter()
-            .map(|&w| if w >= 0.0 { w / positive_sum } else { negative_scale * w / negative_sum })
-            .collect();
+        let weights =
+            raw.iter().map(|&w| if w >= 0.0 { w / positive_sum } else { negative_scale * w / negative_sum }).collect();
         let chi_n = nf.sqrt() * (1.0 - 1.0 / (4.0 * nf) + 1.0 / (21.0 * nf * nf));
         Parameters { lambda, mu, weights, mu_eff, c_sigma, d_sigma, c_c, c_1, c_mu, chi_n }
     }
@@ -283,9 +279,9 @@ impl Cmaes {
             None => x0.to_vec(),
         };
         let params = Parameters::new(n, lambda);
-        let max_generations = options.max_generations.unwrap_or_else(|| {
-            100 + (150.0 * ((n + 3) * (n + 3)) as f64 / (lambda as f64).sqrt()).floor() as usize
-        });
+        let max_generations = options
+            .max_generations
+            .unwrap_or_else(|| 100 + (150.0 * ((n + 3) * (n + 3)) as f64 / (lambda as f64).sqrt()).floor() as usize);
         let mut identity = vec![0.0; n * n];
         for i in 0..n {
             identity[i * n + i] = 1.0;
@@ -444,9 +440,8 @@ impl Cmaes {
     /// `C^{-1/2} y = B D^{-1} B^T y`, with the latest decomposition.
     fn inverse_sqrt_times(&self, y: &[f64]) -> Vec<f64> {
         let n = self.n;
-        let projected: Vec<f64> = (0..n)
-            .map(|k| (0..n).map(|i| self.basis[i * n + k] * y[i]).sum::<f64>() / self.axis_lengths[k])
-            .collect();
+        let projected: Vec<f64> =
+            (0..n).map(|k| (0..n).map(|i| self.basis[i * n + k] * y[i]).sum::<f64>() / self.axis_lengths[k]).collect();
         (0..n).map(|i| (0..n).map(|k| self.basis[i * n + k] * projected[k]).sum()).collect()
     }
 
@@ -556,10 +551,8 @@ impl Cmaes {
         let o = &self.options;
         let lambda = self.params.lambda;
         let stds: Vec<f64> = (0..n).map(|i| self.sigma * self.cov[i * n + i].sqrt()).collect();
-        let (d_min, d_max) = self
-            .axis_lengths
-            .iter()
-            .fold((f64::INFINITY, 0.0f64), |(lo, hi), &d| (lo.min(d), hi.max(d)));
+        let (d_min, d_max) =
+            self.axis_lengths.iter().fold((f64::INFINITY, 0.0f64), |(lo, hi), &d| (lo.min(d), hi.max(d)));
 
         if o.ftarget.is_some_and(|target| self.best_f <= target) {
             return Some(Stop::FTarget);

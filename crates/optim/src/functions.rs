@@ -23,8 +23,7 @@ pub fn rosenbrock(x: &[f64]) -> f64 {
 
 /// `10 n + sum x_i^2 - 10 cos(2 pi x_i)`: highly multimodal; global minimum at 0.
 pub fn rastrigin(x: &[f64]) -> f64 {
-    10.0 * x.len() as f64
-        + x.iter().map(|v| v * v - 10.0 * (2.0 * std::f64::consts::PI * v).cos()).sum::<f64>()
+    10.0 * x.len() as f64 + x.iter().map(|v| v * v - 10.0 * (2.0 * std::f64::consts::PI * v).cos()).sum::<f64>()
 }
 
 /// The functions above by name (`sphere`, `ellipsoid`, `rosenbrock`, `rastrigin`).

@@ -174,10 +174,7 @@ fn malformed_tells_are_errors_and_change_nothing() {
         es.tell(&population[1..], &fitness[1..]),
         Err(Error::PopulationSize { expected: lambda, got: lambda - 1 })
     );
-    assert_eq!(
-        es.tell(&population, &fitness[1..]),
-        Err(Error::FitnessLength { expected: lambda, got: lambda - 1 })
-    );
+    assert_eq!(es.tell(&population, &fitness[1..]), Err(Error::FitnessLength { expected: lambda, got: lambda - 1 }));
     let mut short = population.clone();
     short[2].pop();
     assert_eq!(es.tell(&short, &fitness), Err(Error::PointDimension { index: 2, expected: 4, got: 3 }));

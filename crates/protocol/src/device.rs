@@ -7,8 +7,8 @@ use alloc::vec::Vec;
 
 use crate::frame::{encode_frame, Decoder};
 use crate::message::{
-    Capabilities, CommandKind, CommandResult, Hello, Message, ParamRef, ParamResult, ParamValue,
-    Telemetry, FIRMWARE_VERSION_MAX,
+    Capabilities, CommandKind, CommandResult, Hello, Message, ParamRef, ParamResult, ParamValue, Telemetry,
+    FIRMWARE_VERSION_MAX,
 };
 use crate::params::{index, param_index, PARAMS, SHIFTER_TRAVEL_MM};
 use crate::PROTOCOL_VERSION;
@@ -212,10 +212,7 @@ impl Device {
                 let result = self.command(request_id, kind, hardware);
                 self.send(&Message::CommandAck { request_id, kind, result });
             }
-            Message::ParamValue(_)
-            | Message::ParamAck { .. }
-            | Message::CommandAck { .. }
-            | Message::Telemetry(_) => {}
+            Message::ParamValue(_) | Message::ParamAck { .. } | Message::CommandAck { .. } | Message::Telemetry(_) => {}
         }
     }
 
@@ -250,12 +247,7 @@ impl Device {
         ParamResult::Accepted
     }
 
-    fn command(
-        &mut self,
-        request_id: u16,
-        kind: CommandKind,
-        hardware: &mut impl GliderHardware,
-    ) -> CommandResult {
+    fn command(&mut self, request_id: u16, kind: CommandKind, hardware: &mut impl GliderHardware) -> CommandResult {
         // Abort is always run: doing it twice is harmless, missing it is not.
         if kind != CommandKind::Abort {
             let done = self.done_commands.iter().find(|(id, k, _)| *id == request_id && *k == kind);
@@ -370,9 +362,7 @@ fn truncate(s: &str, max: usize) -> &str {
 fn version_number(version: &str) -> f32 {
     let numeric = version.split(|c: char| !(c.is_ascii_digit() || c == '.')).next().unwrap_or("");
     let mut parts = numeric.split('.').map(|part| part.parse::<u32>().ok());
-    let (Some(Some(major)), Some(Some(minor)), Some(Some(patch))) =
-        (parts.next(), parts.next(), parts.next())
-    else {
+    let (Some(Some(major)), Some(Some(minor)), Some(Some(patch))) = (parts.next(), parts.next(), parts.next()) else {
         return 0.0;
     };
     if major > 99 || minor > 99 || patch > 99 {

@@ -144,8 +144,7 @@ pub fn decode_frame(encoded: &[u8]) -> Result<Frame, FrameError> {
     if received != computed {
         return Err(FrameError::Crc { received, computed });
     }
-    let (version, message_type, seq) =
-        (covered[0], covered[1], u16::from_le_bytes([covered[2], covered[3]]));
+    let (version, message_type, seq) = (covered[0], covered[1], u16::from_le_bytes([covered[2], covered[3]]));
     // A Hello's layout is frozen, so a Hello of any version can be read and answered.
     if version != PROTOCOL_VERSION && message_type != message_type::HELLO {
         return Err(FrameError::UnsupportedVersion { version });

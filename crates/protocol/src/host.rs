@@ -10,8 +10,7 @@ use core::fmt;
 
 use crate::frame::{encode_frame, Decoder};
 use crate::message::{
-    Capabilities, CommandKind, CommandResult, Hello, Message, ParamRef, ParamResult, ParamValue,
-    Telemetry,
+    Capabilities, CommandKind, CommandResult, Hello, Message, ParamRef, ParamResult, ParamValue, Telemetry,
 };
 use crate::params::{param_index, ParamError, ParamSpec, PARAMS};
 use crate::PROTOCOL_VERSION;
@@ -60,10 +59,9 @@ impl fmt::Display for HostError {
             HostError::UnknownParam => write!(f, "no parameter has this name"),
             HostError::ReadOnly => write!(f, "the parameter is read-only"),
             HostError::Invalid(error) => write!(f, "{error}"),
-            HostError::IncompatibleDevice { protocol_version } => write!(
-                f,
-                "the device speaks protocol version {protocol_version}, this host {PROTOCOL_VERSION}"
-            ),
+            HostError::IncompatibleDevice { protocol_version } => {
+                write!(f, "the device speaks protocol version {protocol_version}, this host {PROTOCOL_VERSION}")
+            }
         }
     }
 }
@@ -148,6 +146,16 @@ pub enum HostEvent {
         /// The command.
         kind: CommandKind,
     },
+    /// The host gave up on a set or command before its ack: every request ends in exactly
+    /// one of an ack, a refusal, a time-out or this.
+    RequestDropped {
+        /// The id [`Host::set`] or [`Host::command`] returned.
+        request_id: u16,
+        /// What it asked for.
+        request: HostRequest,
+        /// Why it was dropped.
+        reason: DropReason,
+    },
     /// A telemetry sample arrived ([`Host::telemetry`] keeps the latest).
     Telemetry(Telemetry),
 }
@@ -211,14 +219,49 @@ impl Resent {
 #[derive(Clone, Debug)]
 struct Request {
     request_id: u16,
-    what: Requested,
+    what: HostRequest,
     outgoing: Resent,
 }
 
-#[derive(Clone, Copy, Debug)]
-enum Requested {
-    Set { index: u16, value: f32 },
+/// What a request waiting for its ack asked for.
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+pub enum HostRequest {
+    /// A set of the parameter at `index` to `value`.
+    Set {
+        /// The parameter's index.
+        index: u16,
+        /// The value asked for.
+        value: f32,
+    },
+    /// A command.
     Command(CommandKind),
+}
+
+/// Why the host gave up on a request before its ack or its retries ran out.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+pub enum DropReason {
+    /// A newer set of the same parameter replaced it (only the latest is sent).
+    Superseded,
+    /// An abort was sent: a resent command must not follow it.
+    Aborted,
+    /// The device speaks another protocol version.
+    IncompatibleDevice,
+    /// The port closed ([`Host::disconnect`]).
+    Disconnected,
+}
+
+impl DropReason {
+    /// What it means, in a sentence's words.
+    pub fn describe(self) -> &'static str {
+        match self {
+            DropReason::Superseded => "replaced by a newer set before the glider answered",
+            DropReason::Aborted => "dropped: an abort was sent",
+            DropReason::IncompatibleDevice => "dropped: the glider speaks another protocol version",
+            DropReason::Disconnected => "the port closed before the glider answered",
+        }
+    }
 }
 
 /// A parameter list in progress.
@@ -320,11 +363,7 @@ impl Host {
         self.check_compatible()?;
         let frame = self.encode(&Message::ParamListRequest);
         self.queued.push(frame);
-        self.list = Some(ListRequest {
-            received: vec![false; PARAMS.len()],
-            last_activity_ms: None,
-            retries: 0,
-        });
+        self.list = Some(ListRequest { received: vec![false; PARAMS.len()], last_activity_ms: None, retries: 0 });
         Ok(())
     }
 
@@ -339,12 +378,12 @@ impl Host {
             return Err(HostError::ReadOnly);
         }
         spec.check(value).map_err(HostError::Invalid)?;
-        self.requests.retain(|r| !matches!(r.what, Requested::Set { index: i, .. } if i == index));
+        self.drop_requests(|r| matches!(r, HostRequest::Set { index: i, .. } if i == index), DropReason::Superseded);
         let request_id = self.request_id();
         let frame = self.encode(&Message::ParamSet { request_id, index, value });
         self.requests.push(Request {
             request_id,
-            what: Requested::Set { index, value },
+            what: HostRequest::Set { index, value },
             outgoing: Resent::new(frame),
         });
         Ok(request_id)
@@ -355,15 +394,11 @@ impl Host {
     pub fn command(&mut self, kind: CommandKind) -> Result<u16, HostError> {
         self.check_compatible()?;
         if kind == CommandKind::Abort {
-            self.requests.retain(|r| !matches!(r.what, Requested::Command(_)));
+            self.drop_requests(|r| matches!(r, HostRequest::Command(_)), DropReason::Aborted);
         }
         let request_id = self.request_id();
         let frame = self.encode(&Message::Command { request_id, kind });
-        self.requests.push(Request {
-            request_id,
-            what: Requested::Command(kind),
-            outgoing: Resent::new(frame),
-        });
+        self.requests.push(Request { request_id, what: HostRequest::Command(kind), outgoing: Resent::new(frame) });
         Ok(request_id)
     }
 
@@ -401,10 +436,8 @@ impl Host {
                     let request = self.requests.remove(i);
                     let request_id = request.request_id;
                     self.push_event(match request.what {
-                        Requested::Set { index, value } => {
-                            HostEvent::SetTimedOut { request_id, index, value }
-                        }
-                        Requested::Command(kind) => HostEvent::CommandTimedOut { request_id, kind },
+                        HostRequest::Set { index, value } => HostEvent::SetTimedOut { request_id, index, value },
+                        HostRequest::Command(kind) => HostEvent::CommandTimedOut { request_id, kind },
                     });
                     continue;
                 }
@@ -426,8 +459,7 @@ impl Host {
         if now_ms.wrapping_sub(last) < self.config.list_timeout_ms {
             return;
         }
-        let missing: Vec<u16> =
-            (0..list.received.len() as u16).filter(|&i| !list.received[i as usize]).collect();
+        let missing: Vec<u16> = (0..list.received.len() as u16).filter(|&i| !list.received[i as usize]).collect();
         if list.retries >= self.config.max_retries {
             self.list = None;
             self.push_event(HostEvent::ParamListIncomplete { missing });
@@ -467,7 +499,7 @@ impl Host {
                 self.hello = None;
                 if !compatible {
                     // They would be dropped by the device as frames of another version.
-                    self.requests.clear();
+                    self.drop_requests(|_| true, DropReason::IncompatibleDevice);
                     self.queued.clear();
                     self.list = None;
                 }
@@ -481,7 +513,7 @@ impl Host {
             Message::ParamValue(param) => self.handle_param_value(param),
             Message::ParamAck { request_id, index, value, result } => {
                 let Some(position) = self.requests.iter().position(|r| {
-                    r.request_id == request_id && matches!(r.what, Requested::Set { index: i, .. } if i == index)
+                    r.request_id == request_id && matches!(r.what, HostRequest::Set { index: i, .. } if i == index)
                 }) else {
                     return; // A duplicate (its set was resent) or a superseded set's ack.
                 };
@@ -498,9 +530,11 @@ impl Host {
                 });
             }
             Message::CommandAck { request_id, kind, result } => {
-                let Some(position) = self.requests.iter().position(|r| {
-                    r.request_id == request_id && matches!(r.what, Requested::Command(k) if k == kind)
-                }) else {
+                let Some(position) = self
+                    .requests
+                    .iter()
+                    .position(|r| r.request_id == request_id && matches!(r.what, HostRequest::Command(k) if k == kind))
+                else {
                     return;
                 };
                 self.requests.remove(position);
@@ -510,10 +544,7 @@ impl Host {
                 self.telemetry = Some(telemetry);
                 self.push_event(HostEvent::Telemetry(telemetry));
             }
-            Message::ParamListRequest
-            | Message::ParamGet(_)
-            | Message::ParamSet { .. }
-            | Message::Command { .. } => {}
+            Message::ParamListRequest | Message::ParamGet(_) | Message::ParamSet { .. } | Message::Command { .. } => {}
         }
     }
 
@@ -562,6 +593,21 @@ impl Host {
         self.device.as_ref()
     }
 
+    /// The sets and commands waiting for their ack, oldest first, with their request ids.
+    pub fn waiting(&self) -> impl Iterator<Item = (u16, HostRequest)> + '_ {
+        self.requests.iter().map(|r| (r.request_id, r.what))
+    }
+
+    /// The port closed: every set and command still waiting is dropped
+    /// ([`DropReason::Disconnected`]), with the frames not yet written and the list in progress.
+    /// What the device told (its Hello, the values) stays until a [`Host::connect`].
+    pub fn disconnect(&mut self) {
+        self.drop_requests(|_| true, DropReason::Disconnected);
+        self.queued.clear();
+        self.list = None;
+        self.hello = None;
+    }
+
     /// How many sets, commands and Hellos wait for their answer.
     pub fn pending(&self) -> usize {
         self.requests.len() + usize::from(self.hello.is_some())
@@ -594,10 +640,57 @@ impl Host {
         encode_frame(seq, message).expect("host messages fit their fields")
     }
 
+    /// Drops the waiting requests `which` picks, each reported as [`HostEvent::RequestDropped`].
+    fn drop_requests(&mut self, which: impl Fn(HostRequest) -> bool, reason: DropReason) {
+        let mut kept = Vec::with_capacity(self.requests.len());
+        for r in core::mem::take(&mut self.requests) {
+            if which(r.what) {
+                self.push_event(HostEvent::RequestDropped { request_id: r.request_id, request: r.what, reason });
+            } else {
+                kept.push(r);
+            }
+        }
+        self.requests = kept;
+    }
+
     fn push_event(&mut self, event: HostEvent) {
         if self.events.len() == MAX_EVENTS {
             self.events.pop_front();
         }
         self.events.push_back(event);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::params::index;
+
+    fn drops(host: &mut Host) -> Vec<(u16, DropReason)> {
+        let mut out = Vec::new();
+        while let Some(event) = host.next_event() {
+            if let HostEvent::RequestDropped { request_id, reason, .. } = event {
+                out.push((request_id, reason));
+            }
+        }
+        out
+    }
+
+    #[test]
+    fn every_request_the_host_gives_up_on_is_reported_once() {
+        let mut host = Host::new(HostConfig::default());
+        let name = PARAMS[index::DIVE_CYCLES as usize].name;
+        let first = host.set(name, 2.0).unwrap();
+        let second = host.set(name, 3.0).unwrap();
+        assert_eq!(drops(&mut host), [(first, DropReason::Superseded)]);
+        let dive = host.command(CommandKind::StartDive).unwrap();
+        let abort = host.command(CommandKind::Abort).unwrap();
+        assert_eq!(drops(&mut host), [(dive, DropReason::Aborted)]);
+        let waiting: Vec<u16> = host.waiting().map(|(id, _)| id).collect();
+        assert_eq!(waiting, [second, abort]);
+        host.disconnect();
+        assert_eq!(drops(&mut host), [(second, DropReason::Disconnected), (abort, DropReason::Disconnected)]);
+        assert_eq!(host.waiting().count(), 0);
+        assert!(drops(&mut host).is_empty(), "reported twice");
     }
 }

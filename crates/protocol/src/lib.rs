@@ -43,21 +43,22 @@ mod device;
 mod frame;
 mod host;
 mod message;
+mod names;
 mod params;
 
-pub use device::{Device, DivePlan, DeviceStats, GliderHardware, TelemetrySource};
+pub use device::{Device, DeviceStats, DivePlan, GliderHardware, TelemetrySource};
 pub use frame::{
-    decode_frame, encode_frame, Decoder, Frame, FrameError, CRC, CRC_LEN, HEADER_LEN, MAX_BODY_LEN,
-    MAX_ENCODED_LEN, MAX_PAYLOAD_LEN,
+    decode_frame, encode_frame, Decoder, Frame, FrameError, CRC, CRC_LEN, HEADER_LEN, MAX_BODY_LEN, MAX_ENCODED_LEN,
+    MAX_PAYLOAD_LEN,
 };
-pub use host::{Host, HostConfig, HostError, HostEvent, HostStats};
+pub use host::{DropReason, Host, HostConfig, HostError, HostEvent, HostRequest, HostStats};
 pub use message::{
-    message_type, Capabilities, CommandKind, CommandResult, EncodeError, GliderState, Hello,
-    Message, ParamRef, ParamResult, ParamValue, PayloadError, Telemetry, FIRMWARE_VERSION_MAX,
+    message_type, Capabilities, CommandKind, CommandResult, EncodeError, GliderState, Hello, Message, ParamRef,
+    ParamResult, ParamValue, PayloadError, Telemetry, FIRMWARE_VERSION_MAX,
 };
+pub use names::UnknownName;
 pub use params::{
-    index, param, param_index, ParamError, ParamSpec, PARAMS, PARAM_NAME_MAX, PUMP_REACH_ML,
-    SHIFTER_TRAVEL_MM,
+    index, param, param_index, ParamError, ParamSpec, PARAMS, PARAM_NAME_MAX, PUMP_REACH_ML, SHIFTER_TRAVEL_MM,
 };
 
 /// The protocol version this crate speaks, the first byte of every frame body. A change to any

@@ -360,15 +360,7 @@ impl Message {
             }
             Message::Telemetry(t) => {
                 out.extend_from_slice(&t.time_ms.to_le_bytes());
-                for value in [
-                    t.depth_m,
-                    t.pitch_deg,
-                    t.roll_deg,
-                    t.heading_deg,
-                    t.shifter_mm,
-                    t.pump_ml,
-                    t.battery_v,
-                ] {
+                for value in [t.depth_m, t.pitch_deg, t.roll_deg, t.heading_deg, t.shifter_mm, t.pump_ml, t.battery_v] {
                     out.extend_from_slice(&value.to_le_bytes());
                 }
                 out.push(t.state as u8);
@@ -487,43 +479,17 @@ impl Reader<'_> {
 }
 
 fn param_result(code: u8) -> Result<ParamResult, PayloadError> {
-    Ok(match code {
-        0 => ParamResult::Accepted,
-        1 => ParamResult::OutOfRange,
-        2 => ParamResult::ReadOnly,
-        3 => ParamResult::UnknownParam,
-        _ => return Err(PayloadError::InvalidCode("result")),
-    })
+    ParamResult::from_code(code).ok_or(PayloadError::InvalidCode("result"))
 }
 
 fn command_kind(code: u8) -> Result<CommandKind, PayloadError> {
-    Ok(match code {
-        1 => CommandKind::StartDive,
-        2 => CommandKind::Abort,
-        3 => CommandKind::HomeShifter,
-        4 => CommandKind::ZeroDepth,
-        _ => return Err(PayloadError::InvalidCode("kind")),
-    })
+    CommandKind::from_code(code).ok_or(PayloadError::InvalidCode("kind"))
 }
 
 fn command_result(code: u8) -> Result<CommandResult, PayloadError> {
-    Ok(match code {
-        0 => CommandResult::Accepted,
-        1 => CommandResult::Rejected,
-        2 => CommandResult::Unsupported,
-        _ => return Err(PayloadError::InvalidCode("result")),
-    })
+    CommandResult::from_code(code).ok_or(PayloadError::InvalidCode("result"))
 }
 
 fn glider_state(code: u8) -> Result<GliderState, PayloadError> {
-    Ok(match code {
-        0 => GliderState::Idle,
-        1 => GliderState::Descending,
-        2 => GliderState::Pumping,
-        3 => GliderState::Ascending,
-        4 => GliderState::Surfaced,
-        5 => GliderState::Aborted,
-        6 => GliderState::Homing,
-        _ => return Err(PayloadError::InvalidCode("state")),
-    })
+    GliderState::from_code(code).ok_or(PayloadError::InvalidCode("state"))
 }

@@ -183,12 +183,7 @@ pub const PARAMS: &[ParamSpec] = &[
         (-30.0, 30.0, 0.0),
         "Roll servo angle, positive rolls to starboard; also held during dives.",
     ),
-    spec(
-        "dive_depth_m",
-        "m",
-        (1.0, 50.0, 2.0),
-        "Depth at which a dive turns to ascend (pool tests: at most 50 m).",
-    ),
+    spec("dive_depth_m", "m", (1.0, 50.0, 2.0), "Depth at which a dive turns to ascend (pool tests: at most 50 m)."),
     spec(
         "descent_pump_ml",
         "ml",
@@ -225,18 +220,8 @@ pub const PARAMS: &[ParamSpec] = &[
         (10.0, 1800.0, 180.0),
         "Longest time for one cycle; past it the glider aborts and floats up.",
     ),
-    spec(
-        "surface_wait_s",
-        "s",
-        (0.0, 600.0, 10.0),
-        "Time spent at the surface between two cycles.",
-    ),
-    spec(
-        "telemetry_hz",
-        "Hz",
-        (0.0, 50.0, 5.0),
-        "Telemetry frames per second; 0 stops the stream.",
-    ),
+    spec("surface_wait_s", "s", (0.0, 600.0, 10.0), "Time spent at the surface between two cycles."),
+    spec("telemetry_hz", "Hz", (0.0, 50.0, 5.0), "Telemetry frames per second; 0 stops the stream."),
     spec(
         "battery_min_v",
         "V",

@@ -3,8 +3,7 @@
 mod common;
 
 use glidewright_protocol::{
-    encode_frame, message_type, Capabilities, Decoder, Frame, FrameError, Hello, Message, CRC,
-    MAX_ENCODED_LEN,
+    encode_frame, message_type, Capabilities, Decoder, Frame, FrameError, Hello, Message, CRC, MAX_ENCODED_LEN,
 };
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;

@@ -1,8 +1,6 @@
 //! docs/protocol.md agrees with the code: the parameter table, the example frames, the constants.
 
-use glidewright_protocol::{
-    encode_frame, message_type, Message, ParamResult, MAX_BODY_LEN, PARAMS, PROTOCOL_VERSION,
-};
+use glidewright_protocol::{encode_frame, message_type, Message, ParamResult, MAX_BODY_LEN, PARAMS, PROTOCOL_VERSION};
 
 const DOC: &str = include_str!("../../../docs/protocol.md");
 
@@ -12,7 +10,13 @@ fn table_rows() -> Vec<String> {
         .iter()
         .enumerate()
         .map(|(i, spec)| {
-            let kind = if spec.read_only { "read-only" } else if spec.integer { "integer" } else { "real" };
+            let kind = if spec.read_only {
+                "read-only"
+            } else if spec.integer {
+                "integer"
+            } else {
+                "real"
+            };
             format!(
                 "| {i} | `{}` | {} | {} | {} | {} | {kind} | {} |",
                 spec.name, spec.unit, spec.min, spec.max, spec.default, spec.description
@@ -25,11 +29,7 @@ fn table_rows() -> Vec<String> {
 fn the_parameter_table_matches_params() {
     let rows = table_rows();
     let missing: Vec<&String> = rows.iter().filter(|row| !DOC.contains(row.as_str())).collect();
-    assert!(
-        missing.is_empty(),
-        "docs/protocol.md lacks these rows; its table should read:\n{}",
-        rows.join("\n")
-    );
+    assert!(missing.is_empty(), "docs/protocol.md lacks these rows; its table should read:\n{}", rows.join("\n"));
     for spec in PARAMS {
         assert!(DOC.contains(&format!("`{}`", spec.name)), "{}", spec.name);
     }

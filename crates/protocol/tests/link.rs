@@ -4,8 +4,8 @@ mod common;
 
 use common::BenchGlider;
 use glidewright_protocol::{
-    encode_frame, param, Capabilities, CommandKind, CommandResult, Device, Host, HostConfig,
-    HostError, HostEvent, Message, ParamError, ParamResult, PARAMS,
+    encode_frame, param, Capabilities, CommandKind, CommandResult, Device, Host, HostConfig, HostError, HostEvent,
+    Message, ParamError, ParamResult, PARAMS,
 };
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -124,7 +124,11 @@ fn sets_through_a_lossy_channel(seed: u64) {
                 4 => f32::NAN,
                 _ => {
                     let v = rng.random_range(spec.min..=spec.max);
-                    if spec.integer { v.round() } else { v }
+                    if spec.integer {
+                        v.round()
+                    } else {
+                        v
+                    }
                 }
             };
             match link.host.set(spec.name, value) {
@@ -218,11 +222,7 @@ fn commands_are_acknowledged_and_run_once_through_a_lossy_channel() {
             ])
         );
         // Resent commands whose first copy arrived were answered, not run again.
-        assert_eq!(
-            (link.glider.homings, link.glider.zeroings, link.glider.dives_started),
-            (1, 1, 1),
-            "seed {seed}"
-        );
+        assert_eq!((link.glider.homings, link.glider.zeroings, link.glider.dives_started), (1, 1, 1), "seed {seed}");
         let plan = link.glider.plan.unwrap();
         assert_eq!(plan.depth_m, param("dive_depth_m").unwrap().default);
 
@@ -343,10 +343,7 @@ fn a_lost_set_times_out_after_its_retries() {
         writes += host.poll(t).len();
     }
     assert_eq!(writes, 3, "sent once and resent twice");
-    assert_eq!(
-        host.next_event(),
-        Some(HostEvent::SetTimedOut { request_id: id, index: 5, value: 3.0 })
-    );
+    assert_eq!(host.next_event(), Some(HostEvent::SetTimedOut { request_id: id, index: 5, value: 3.0 }));
     assert_eq!(host.pending(), 0);
 }
 

@@ -3,8 +3,8 @@
 mod common;
 
 use glidewright_protocol::{
-    decode_frame, encode_frame, message_type, Decoder, EncodeError, Message, ParamRef, ParamValue,
-    MAX_ENCODED_LEN, PROTOCOL_VERSION,
+    decode_frame, encode_frame, message_type, Decoder, EncodeError, Message, ParamRef, ParamValue, MAX_ENCODED_LEN,
+    PROTOCOL_VERSION,
 };
 
 #[test]
@@ -45,12 +45,8 @@ fn frame_body_layout_is_as_documented() {
 
 #[test]
 fn over_long_strings_are_refused_when_encoding() {
-    let message = Message::ParamValue(ParamValue {
-        index: 0,
-        count: 1,
-        value: 0.0,
-        name: "a_name_longer_than_16".into(),
-    });
+    let message =
+        Message::ParamValue(ParamValue { index: 0, count: 1, value: 0.0, name: "a_name_longer_than_16".into() });
     assert_eq!(encode_frame(0, &message), Err(EncodeError::StringTooLong { len: 21, max: 16 }));
     let get = Message::ParamGet(ParamRef::Name("n".repeat(17)));
     assert!(encode_frame(0, &get).is_err());

@@ -2,17 +2,15 @@
 //! dynamics model.
 
 use glidewright_dynamics::{
-    step, CoefficientTable, Controls, Glider, Hardware, Hydrodynamics, Sample, SimOptions, State, G,
+    step, CoefficientTable, Controls, Glider, Hardware, Hydrodynamics, Sample, SimOptions, State, G, SEAWATER_DENSITY,
 };
 use glidewright_protocol::{
-    index, CommandResult, DivePlan, GliderHardware, GliderState, Telemetry, TelemetrySource, PARAMS,
-    PUMP_REACH_ML, SHIFTER_TRAVEL_MM,
+    index, CommandResult, DivePlan, GliderHardware, GliderState, Telemetry, TelemetrySource, PARAMS, PUMP_REACH_ML,
+    SHIFTER_TRAVEL_MM,
 };
 
-/// Sea water (kg/m^3): the water the glider flies in and pumps.
-pub const SEA_WATER_RHO: f64 = 1025.0;
 /// The mass of one ml of sea water in the buoyancy engine (kg): 1.025 g.
-pub const KG_PER_ML: f64 = SEA_WATER_RHO * 1e-6;
+pub const KG_PER_ML: f64 = SEAWATER_DENSITY * 1e-6;
 /// The pressure at the surface (Pa): what the simulated sensor reads there before any zeroing.
 pub const ATMOSPHERE_PA: f64 = 101_325.0;
 
@@ -53,7 +51,7 @@ pub fn paper_hydrodynamics() -> CoefficientTable {
         cl: aoa_deg.iter().map(|a| 0.03 * a).collect(),
         cm: aoa_deg.iter().map(|a| -0.002 * a).collect(),
         aoa_deg,
-        rho: SEA_WATER_RHO,
+        rho: SEAWATER_DENSITY,
         area: HULL_VOLUME_M3.powf(2.0 / 3.0),
         length: HULL_LENGTH_M,
         moment_centre: [0.0, 0.0],
@@ -129,7 +127,7 @@ impl SimGlider {
     /// coefficients of [`paper_hydrodynamics`].
     pub fn paper_glider() -> SimGlider {
         let hardware = Hardware { ballast: f64::from(PUMP_REACH_ML) * KG_PER_ML, ..Hardware::default() };
-        let glider = Glider::for_hull(HULL_VOLUME_M3, HULL_LENGTH_M, SEA_WATER_RHO, &hardware);
+        let glider = Glider::for_hull(HULL_VOLUME_M3, HULL_LENGTH_M, SEAWATER_DENSITY, &hardware);
         SimGlider::new(glider, Box::new(paper_hydrodynamics()))
     }
 
@@ -200,9 +198,7 @@ impl SimGlider {
         match self.mode {
             Mode::Idle => (self.manual_shifter_mm, self.manual_pump_ml),
             Mode::Homing => (0.0, self.manual_pump_ml),
-            Mode::Diving(Dive { plan, phase: Phase::Descending, .. }) => {
-                (plan.descent_shift_mm, plan.descent_pump_ml)
-            }
+            Mode::Diving(Dive { plan, phase: Phase::Descending, .. }) => (plan.descent_shift_mm, plan.descent_pump_ml),
             Mode::Diving(Dive { plan, .. }) => (plan.ascent_shift_mm, plan.ascent_pump_ml),
             Mode::Aborted => (self.abort_shift_mm, PUMP_REACH_ML),
         }
@@ -231,9 +227,7 @@ impl SimGlider {
         }
         match dive.phase {
             Phase::Descending if depth >= f64::from(plan.depth_m) => dive.phase = Phase::Pumping,
-            Phase::Pumping if self.arrived(plan.ascent_shift_mm, plan.ascent_pump_ml) => {
-                dive.phase = Phase::Ascending
-            }
+            Phase::Pumping if self.arrived(plan.ascent_shift_mm, plan.ascent_pump_ml) => dive.phase = Phase::Ascending,
             Phase::Ascending if depth <= SURFACE_DEPTH_M => dive.phase = Phase::Surfaced { since_s: now },
             Phase::Surfaced { since_s } if now - since_s >= f64::from(plan.surface_wait_s) => {
                 if dive.cycle >= plan.cycles {
@@ -277,12 +271,12 @@ impl SimGlider {
 
     /// What the pressure sensor reads (Pa).
     pub fn pressure_pa(&self) -> f64 {
-        ATMOSPHERE_PA + SEA_WATER_RHO * G * self.true_depth_m()
+        ATMOSPHERE_PA + SEAWATER_DENSITY * G * self.true_depth_m()
     }
 
     /// Depth as the glider knows it: the pressure sensor's reading below the zeroed surface (m).
     pub fn depth_m(&self) -> f64 {
-        (self.pressure_pa() - self.zero_pressure_pa) / (SEA_WATER_RHO * G)
+        (self.pressure_pa() - self.zero_pressure_pa) / (SEAWATER_DENSITY * G)
     }
 
     /// Depth in the model, below the real surface (m).
@@ -367,12 +361,8 @@ impl GliderHardware for SimGlider {
         }
         self.abort_shift_mm = plan.ascent_shift_mm;
         self.roll_deg = plan.roll_deg;
-        self.mode = Mode::Diving(Dive {
-            plan: *plan,
-            phase: Phase::Descending,
-            cycle: 1,
-            cycle_started_s: self.sample.t,
-        });
+        self.mode =
+            Mode::Diving(Dive { plan: *plan, phase: Phase::Descending, cycle: 1, cycle_started_s: self.sample.t });
         CommandResult::Accepted
     }
 

@@ -42,9 +42,9 @@ mod glider;
 mod link;
 mod tuning;
 
-pub use glider::{paper_hydrodynamics, SimGlider, ATMOSPHERE_PA, KG_PER_ML, SEA_WATER_RHO};
+pub use glider::{paper_hydrodynamics, SimGlider, ATMOSPHERE_PA, KG_PER_ML};
 pub use link::{SimLink, FIRMWARE_VERSION};
 pub use tuning::{
-    trim_setpoints, DiveLog, Leg, LegGlide, MeasureOptions, MeasuredGlide, Setpoint, SpeedSource,
-    TrimSetpoints, CSV_HEADER,
+    trim_setpoints, DiveLog, Leg, LegGlide, MeasureOptions, MeasuredGlide, Setpoint, SpeedSource, TrimSetpoints,
+    CSV_HEADER,
 };

@@ -76,44 +76,26 @@ pub fn trim_setpoints(trim: &Trim, shifter_range: (f64, f64)) -> TrimSetpoints {
     let centre = 0.5 * (shifter_range.0 + shifter_range.1);
     let shifter_mm = round_tenth((trim.shifter - centre) * 1000.0 + 0.5 * f64::from(SHIFTER_TRAVEL_MM));
     let pump_ml = round_tenth(-trim.net_weight / KG_PER_ML);
-    let leg = if trim.net_weight > 0.0 {
-        Leg::Descent
-    } else {
-        Leg::Ascent
-    };
+    let leg = if trim.net_weight > 0.0 { Leg::Descent } else { Leg::Ascent };
     let (shift_name, pump_name) = match leg {
         Leg::Descent => ("descent_shift_mm", "descent_pump_ml"),
         Leg::Ascent => ("ascent_shift_mm", "ascent_pump_ml"),
     };
-    let setpoints: Vec<Setpoint> = [
-        ("shifter_mm", shifter_mm),
-        ("pump_ml", pump_ml),
-        (shift_name, shifter_mm),
-        (pump_name, pump_ml),
-    ]
-    .into_iter()
-    .map(|(name, value)| {
-        let spec = param(name).expect("the tuning names are in the table");
-        Setpoint {
-            name,
-            value,
-            unit: spec.unit,
-            refused: spec
-                .check(value)
-                .err()
-                .map(|e| format!("{name} = {value} {}: {e}", spec.unit)),
-        }
-    })
-    .collect();
+    let setpoints: Vec<Setpoint> =
+        [("shifter_mm", shifter_mm), ("pump_ml", pump_ml), (shift_name, shifter_mm), (pump_name, pump_ml)]
+            .into_iter()
+            .map(|(name, value)| {
+                let spec = param(name).expect("the tuning names are in the table");
+                Setpoint {
+                    name,
+                    value,
+                    unit: spec.unit,
+                    refused: spec.check(value).err().map(|e| format!("{name} = {value} {}: {e}", spec.unit)),
+                }
+            })
+            .collect();
     let sendable = setpoints.iter().all(|s| s.refused.is_none());
-    TrimSetpoints {
-        leg,
-        shifter_mm,
-        pump_ml,
-        setpoints,
-        sendable,
-        trim: *trim,
-    }
+    TrimSetpoints { leg, shifter_mm, pump_ml, setpoints, sendable, trim: *trim }
 }
 
 /// What the measured glide is to be computed with.
@@ -202,18 +184,6 @@ const SETTLE_SHARE: f64 = 0.25;
 /// A path within this of the horizontal gives no usable horizontal speed (deg).
 const FLAT_PATH_DEG: f64 = 1.0;
 
-fn state_name(state: GliderState) -> &'static str {
-    match state {
-        GliderState::Idle => "idle",
-        GliderState::Descending => "descending",
-        GliderState::Pumping => "pumping",
-        GliderState::Ascending => "ascending",
-        GliderState::Surfaced => "surfaced",
-        GliderState::Aborted => "aborted",
-        GliderState::Homing => "homing",
-    }
-}
-
 impl DiveLog {
     /// An empty log.
     pub fn new() -> DiveLog {
@@ -262,7 +232,7 @@ impl DiveLog {
                 t.shifter_mm,
                 t.pump_ml,
                 t.battery_v,
-                state_name(t.state)
+                t.state.name()
             ));
         }
         out
@@ -302,11 +272,7 @@ impl DiveLog {
         }
         let lds: Vec<f64> = legs.iter().filter_map(|l| l.effective_ld).collect();
         let mean_effective_ld = (!lds.is_empty()).then(|| lds.iter().sum::<f64>() / lds.len() as f64);
-        MeasuredGlide {
-            legs,
-            predicted_ld: options.predicted_ld,
-            mean_effective_ld,
-        }
+        MeasuredGlide { legs, predicted_ld: options.predicted_ld, mean_effective_ld }
     }
 
     fn leg_glide(
@@ -353,12 +319,7 @@ impl DiveLog {
         if var_t <= 0.0 {
             return None; // Every sample at one instant: nothing to fit.
         }
-        let slope = ts
-            .iter()
-            .zip(&depths)
-            .map(|(t, d)| (t - t_mean) * (d - d_mean))
-            .sum::<f64>()
-            / var_t;
+        let slope = ts.iter().zip(&depths).map(|(t, d)| (t - t_mean) * (d - d_mean)).sum::<f64>() / var_t;
         let pitch_deg = pitches.iter().sum::<f64>() / n;
         let pitch_std_deg = (pitches.iter().map(|p| (p - pitch_deg).powi(2)).sum::<f64>() / n).sqrt();
         // Depth grows on a descent, falls on an ascent.
@@ -396,9 +357,7 @@ impl DiveLog {
         } else {
             notes.push("no angle of attack or horizontal speed given: no horizontal speed");
         }
-        let effective_ld = horizontal_speed
-            .filter(|_| vertical_speed > 1e-6)
-            .map(|h| h / vertical_speed);
+        let effective_ld = horizontal_speed.filter(|_| vertical_speed > 1e-6).map(|h| h / vertical_speed);
         Some(LegGlide {
             leg,
             cycle,
@@ -445,11 +404,7 @@ mod tests {
         let down = trim(&glider, &paper_hydrodynamics(), 8.0, 0.05).unwrap();
         let s = trim_setpoints(&down, glider.shifter_range);
         assert_eq!(s.leg, Leg::Descent);
-        assert!(
-            s.shifter_mm > 80.0,
-            "nose down: shifter forward of centre, {}",
-            s.shifter_mm
-        );
+        assert!(s.shifter_mm > 80.0, "nose down: shifter forward of centre, {}", s.shifter_mm);
         assert!((s.shifter_mm - (80.0 + 1000.0 * down.shifter) as f32).abs() <= 0.05);
         let names: Vec<&str> = s.setpoints.iter().map(|p| p.name).collect();
         assert_eq!(names, ["shifter_mm", "pump_ml", "descent_shift_mm", "descent_pump_ml"]);
@@ -459,20 +414,10 @@ mod tests {
         assert!(s.pump_ml > 48.0 && s.shifter_mm < 80.0, "{s:?}");
         assert_eq!(s.setpoints[3].name, "ascent_pump_ml");
         // Too light for a descent parameter, too heavy for the engine: refused, not sendable.
-        let heavy = Trim {
-            net_weight: 0.2,
-            ..down
-        };
+        let heavy = Trim { net_weight: 0.2, ..down };
         let s = trim_setpoints(&heavy, glider.shifter_range);
         assert!(!s.sendable);
-        assert!(
-            s.setpoints[1]
-                .refused
-                .as_deref()
-                .unwrap()
-                .contains("outside -150..=150"),
-            "{s:?}"
-        );
+        assert!(s.setpoints[1].refused.as_deref().unwrap().contains("outside -150..=150"), "{s:?}");
     }
 
     #[test]
@@ -484,11 +429,7 @@ mod tests {
         let lines: Vec<&str> = csv.lines().collect();
         assert_eq!(lines[0], CSV_HEADER);
         assert_eq!(lines.len(), 3);
-        assert!(
-            lines[2].starts_with("0.200,100,0.25,-20,"),
-            "wrapping clock: {}",
-            lines[2]
-        );
+        assert!(lines[2].starts_with("0.200,100,0.25,-20,"), "wrapping clock: {}", lines[2]);
         assert!(lines[2].ends_with(",descending"));
     }
 
@@ -504,11 +445,8 @@ mod tests {
             log
         };
         let log = log_at(-20.0);
-        let m = log.measured_glide(&MeasureOptions {
-            aoa_deg: Some(5.0),
-            horizontal_speed: None,
-            predicted_ld: Some(2.0),
-        });
+        let m =
+            log.measured_glide(&MeasureOptions { aoa_deg: Some(5.0), horizontal_speed: None, predicted_ld: Some(2.0) });
         assert_eq!(m.legs.len(), 1);
         let leg = &m.legs[0];
         assert!(leg.steady && leg.note.is_none(), "{leg:?}");
@@ -518,17 +456,11 @@ mod tests {
         assert!((leg.effective_ld.unwrap() - ld).abs() < 1e-5, "{leg:?}");
         assert_eq!(m.predicted_ld, Some(2.0));
         // By hand: 0.3 m/s along the pool is L/D 3.
-        let m = log.measured_glide(&MeasureOptions {
-            horizontal_speed: Some(0.3),
-            ..MeasureOptions::default()
-        });
+        let m = log.measured_glide(&MeasureOptions { horizontal_speed: Some(0.3), ..MeasureOptions::default() });
         assert_eq!(m.legs[0].horizontal_from, Some(SpeedSource::Hand));
         assert!((m.legs[0].effective_ld.unwrap() - 3.0).abs() < 1e-5);
         // A nose-up pitch as large as the AoA on the way down gives no model speed, and says why.
-        let m = log_at(5.0).measured_glide(&MeasureOptions {
-            aoa_deg: Some(5.0),
-            ..MeasureOptions::default()
-        });
+        let m = log_at(5.0).measured_glide(&MeasureOptions { aoa_deg: Some(5.0), ..MeasureOptions::default() });
         assert!(m.legs[0].effective_ld.is_none() && m.legs[0].note.as_deref().unwrap().contains("by hand"));
         // A NaN depth from a failing sensor is not a steady glide, and the note says why.
         let mut log = log_at(-20.0);
@@ -569,18 +501,12 @@ mod tests {
             }
         }
         let (aoa, true_ld) = *truth.last().unwrap();
-        let m = log.measured_glide(&MeasureOptions {
-            aoa_deg: Some(aoa),
-            ..MeasureOptions::default()
-        });
+        let m = log.measured_glide(&MeasureOptions { aoa_deg: Some(aoa), ..MeasureOptions::default() });
         let descent = m.legs.iter().find(|l| l.leg == Leg::Descent).unwrap();
         assert!(descent.steady, "{descent:?}");
         let ld = descent.effective_ld.unwrap();
         println!("descent at AoA {aoa:.2} deg: measured L/D {ld:.3}, the model's {true_ld:.3}; {descent:?}");
-        assert!(
-            (ld - true_ld).abs() < 0.05 * true_ld,
-            "measured L/D {ld:.3}, the model's {true_ld:.3}: {descent:?}"
-        );
+        assert!((ld - true_ld).abs() < 0.05 * true_ld, "measured L/D {ld:.3}, the model's {true_ld:.3}: {descent:?}");
         assert!(m.legs.iter().any(|l| l.leg == Leg::Ascent), "{m:?}");
     }
 }

@@ -1,11 +1,12 @@
 //! A protocol host talking to the simulated glider in-process: parameters, sets, refusals, a
 //! dive flown by the physics, an abort, and a link that corrupts a tenth of its frames.
 
+use glidewright_dynamics::SEAWATER_DENSITY;
 use glidewright_protocol::{
-    encode_frame, CommandKind, CommandResult, Decoder, GliderState, Host, HostConfig, HostError, HostEvent,
-    Message, ParamError, ParamResult, Telemetry, PARAMS,
+    encode_frame, CommandKind, CommandResult, Decoder, GliderState, Host, HostConfig, HostError, HostEvent, Message,
+    ParamError, ParamResult, Telemetry, PARAMS,
 };
-use glidewright_sim::{SimGlider, SimLink, ATMOSPHERE_PA, SEA_WATER_RHO};
+use glidewright_sim::{SimGlider, SimLink, ATMOSPHERE_PA};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
@@ -121,7 +122,9 @@ impl Bench {
 
     fn command(&mut self, kind: CommandKind) -> CommandResult {
         let id = self.host.command(kind).unwrap();
-        match self.wait_for(5_000, |e| matches!(e, HostEvent::CommandAcknowledged { request_id, .. } if *request_id == id)) {
+        match self
+            .wait_for(5_000, |e| matches!(e, HostEvent::CommandAcknowledged { request_id, .. } if *request_id == id))
+        {
             HostEvent::CommandAcknowledged { result, .. } => result,
             _ => unreachable!(),
         }
@@ -247,12 +250,11 @@ fn depth_comes_from_the_pressure_sensor_and_pitch_from_the_imu() {
     assert_eq!(bench.command(CommandKind::ZeroDepth), CommandResult::Rejected, "not during a dive");
     bench.run_for(30_000);
     let glider = bench.link.glider();
-    let reading = (glider.pressure_pa() - ATMOSPHERE_PA) / (SEA_WATER_RHO * 9.81);
+    let reading = (glider.pressure_pa() - ATMOSPHERE_PA) / (SEAWATER_DENSITY * 9.81);
     assert!((glider.depth_m() - reading).abs() < 1e-9 && glider.depth_m() > 0.5);
     assert!((glider.depth_m() - glider.true_depth_m()).abs() < 1e-9);
     let last = *bench.telemetry().last().unwrap();
     assert!((f64::from(last.pitch_deg) - glider.body().pitch.to_degrees()).abs() < 0.5, "pitch from the IMU");
-
 }
 
 #[test]
@@ -359,7 +361,10 @@ fn every_write_is_acknowledged_with_a_tenth_of_frames_corrupted() {
         }
         // Commands too.
         assert_eq!(bench.command(CommandKind::Abort), CommandResult::Accepted);
-        assert!(!bench.events.iter().any(|e| matches!(e, HostEvent::SetTimedOut { .. } | HostEvent::SetRefused { .. })));
+        assert!(!bench
+            .events
+            .iter()
+            .any(|e| matches!(e, HostEvent::SetTimedOut { .. } | HostEvent::SetRefused { .. })));
         let (down, up) = (&bench.to_glider, &bench.to_host);
         assert!(down.corrupted * 100 / down.frames >= 5 && up.corrupted * 100 / up.frames >= 5);
         assert!(bench.link.device().stats().frame_errors > 0 && bench.host.stats().frame_errors > 0);

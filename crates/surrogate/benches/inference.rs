@@ -91,7 +91,9 @@ fn inference(c: &mut Criterion) {
         let inputs = inputs(&library, batch);
         group.throughput(Throughput::Elements(batch as u64));
         group.bench_function(format!("fused, batch {batch}"), |b| b.iter(|| s.predict(black_box(&inputs)).unwrap()));
-        group.bench_function(format!("candle, batch {batch}"), |b| b.iter(|| s.predict_candle(black_box(&inputs)).unwrap()));
+        group.bench_function(format!("candle, batch {batch}"), |b| {
+            b.iter(|| s.predict_candle(black_box(&inputs)).unwrap())
+        });
     }
     group.finish();
 
@@ -100,7 +102,12 @@ fn inference(c: &mut Criterion) {
     let widths: Vec<usize> =
         std::iter::once(glidewright_surrogate::INPUTS).chain(s.meta.hidden.iter().copied()).chain([3]).collect();
     let weights: Vec<Vec<Vec<f32>>> = (0..s.meta.members)
-        .map(|m| widths.windows(2).map(|p| (0..p[0] * p[1]).map(|i| ((i * 7 + m) % 13) as f32 * 0.01 - 0.06).collect()).collect())
+        .map(|m| {
+            widths
+                .windows(2)
+                .map(|p| (0..p[0] * p[1]).map(|i| ((i * 7 + m) % 13) as f32 * 0.01 - 0.06).collect())
+                .collect()
+        })
         .collect();
     let widest = *widths.iter().max().unwrap();
 
@@ -118,7 +125,13 @@ fn inference(c: &mut Criterion) {
             products = products.min(per_call(|| gemm_products(&s, batch, &weights, black_box(&x), &mut h), round));
         }
         let per_s = |t: f64| batch as f64 / t;
-        println!("{batch:>6} {:>12.0} {:>12.0} {:>7.1}x {:>14.0}", per_s(candle), per_s(fused), candle / fused, per_s(products));
+        println!(
+            "{batch:>6} {:>12.0} {:>12.0} {:>7.1}x {:>14.0}",
+            per_s(candle),
+            per_s(fused),
+            candle / fused,
+            per_s(products)
+        );
     }
 }
 

@@ -193,7 +193,15 @@ impl Isa {
     /// [`dense`] in this build. Each instantiation is its own function (not inlined into the
     /// caller): inlined together, LLVM kept the accumulator tiles on the stack as scalars.
     #[inline]
-    fn dense<const NR: usize, const TANH: bool>(self, x: &[f32], k: usize, w: &[f32], b: &[f32], n: usize, out: &mut [f32]) {
+    fn dense<const NR: usize, const TANH: bool>(
+        self,
+        x: &[f32],
+        k: usize,
+        w: &[f32],
+        b: &[f32],
+        n: usize,
+        out: &mut [f32],
+    ) {
         match self {
             Isa::Baseline => dense_baseline::<NR, TANH>(x, k, w, b, n, out),
             // SAFETY: `Isa::Avx2Fma` exists only where `detect` found AVX2 and FMA on this CPU,
@@ -208,7 +216,14 @@ impl Isa {
 }
 
 #[inline(never)]
-fn dense_baseline<const NR: usize, const TANH: bool>(x: &[f32], k: usize, w: &[f32], b: &[f32], n: usize, out: &mut [f32]) {
+fn dense_baseline<const NR: usize, const TANH: bool>(
+    x: &[f32],
+    k: usize,
+    w: &[f32],
+    b: &[f32],
+    n: usize,
+    out: &mut [f32],
+) {
     dense::<BASELINE_TR, NR, TANH, false>(x, k, w, b, n, out)
 }
 
@@ -236,7 +251,14 @@ unsafe fn dense_avx2_fma<const NR: usize, const TANH: bool>(
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx512f,fma")]
 #[inline(never)]
-unsafe fn dense_avx512<const NR: usize, const TANH: bool>(x: &[f32], k: usize, w: &[f32], b: &[f32], n: usize, out: &mut [f32]) {
+unsafe fn dense_avx512<const NR: usize, const TANH: bool>(
+    x: &[f32],
+    k: usize,
+    w: &[f32],
+    b: &[f32],
+    n: usize,
+    out: &mut [f32],
+) {
     dense::<{ 2 * MR }, NR, TANH, true>(x, k, w, b, n, out)
 }
 
@@ -317,7 +339,8 @@ pub(crate) const TANH_P: [f32; 7] = [
 ];
 /// The denominator's coefficients, x^6 down to 1.
 #[allow(clippy::excessive_precision)]
-pub(crate) const TANH_Q: [f32; 4] = [1.19825839466702e-06, 1.18534705686654e-04, 2.26843463243900e-03, 4.89352518554385e-03];
+pub(crate) const TANH_Q: [f32; 4] =
+    [1.19825839466702e-06, 1.18534705686654e-04, 2.26843463243900e-03, 4.89352518554385e-03];
 /// Where the rational is clamped: beyond it, it holds 1 - 2.4e-7 (tanh is 1.0 in f32 from 9.01).
 #[allow(clippy::excessive_precision)]
 pub(crate) const TANH_CLAMP: f32 = 7.99881172180175781;
@@ -419,7 +442,12 @@ mod tests {
         };
         let widths = [inputs, hidden, hidden, 3];
         let layers: Vec<Vec<(Vec<f32>, Vec<f32>)>> = (0..members)
-            .map(|_| widths.windows(2).map(|d| ((0..d[0] * d[1]).map(|_| next()).collect(), (0..d[1]).map(|_| next()).collect())).collect())
+            .map(|_| {
+                widths
+                    .windows(2)
+                    .map(|d| ((0..d[0] * d[1]).map(|_| next()).collect(), (0..d[1]).map(|_| next()).collect()))
+                    .collect()
+            })
             .collect();
         let f = Fused::new(&layers, &[0.1; 7], &[1.5; 7], &[0.2, 0.3, 0.4], &[2.0, 3.0, 4.0]);
         #[allow(unused_mut)]

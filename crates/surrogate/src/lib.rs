@@ -50,9 +50,9 @@
 mod fused;
 pub mod lanes;
 #[cfg(feature = "train")]
-pub mod train;
-#[cfg(feature = "train")]
 pub mod recipe;
+#[cfg(feature = "train")]
+pub mod train;
 
 use candle_core::{DType, Device, Tensor, Var};
 use glidewright_hull::{FeatureSpace, FEATURES, FEATURE_NAMES, LAYOUT_VERSION, PARAMS};
@@ -186,6 +186,14 @@ pub struct Prediction {
     pub cl_std: f64,
 }
 
+impl Prediction {
+    /// Whether the ensemble agrees here: its L/D spread is at most a tenth of |L/D| (of 1, for
+    /// an L/D near zero). The optimiser's "confident" and the page's badge are this test.
+    pub fn ensemble_agrees(&self) -> bool {
+        self.ld_std <= 0.1 * self.ld.abs().max(1.0)
+    }
+}
+
 /// A loaded ensemble.
 #[derive(Clone, Debug)]
 pub struct Surrogate {
@@ -263,7 +271,9 @@ impl Surrogate {
         let output_log = match meta.output_log.as_slice() {
             [] => [false; 3],
             &[cd, cl, cm] => [cd, cl, cm],
-            other => return Err(SurrogateError::Metadata(format!("output_log has {} entries, expected 3", other.len()))),
+            other => {
+                return Err(SurrogateError::Metadata(format!("output_log has {} entries, expected 3", other.len())))
+            }
         };
         if meta.activation != "tanh" {
             return Err(SurrogateError::Metadata(format!("activation '{}' is not supported", meta.activation)));
@@ -275,7 +285,8 @@ impl Surrogate {
         }
         let tensors = candle_core::safetensors::load_buffer(safetensors, &Device::Cpu)
             .map_err(|e| SurrogateError::Weights(e.to_string()))?;
-        let widths: Vec<usize> = std::iter::once(inputs).chain(meta.hidden.iter().copied()).chain([OUTPUTS.len()]).collect();
+        let widths: Vec<usize> =
+            std::iter::once(inputs).chain(meta.hidden.iter().copied()).chain([OUTPUTS.len()]).collect();
         let mut members = Vec::new();
         let mut plain = Vec::new();
         for m in 0..meta.members {
@@ -286,7 +297,10 @@ impl Surrogate {
                     let name = tensor_name(m, l, what);
                     let t = tensors.get(&name).ok_or_else(|| SurrogateError::Weights(format!("no tensor {name}")))?;
                     if t.dims() != shape {
-                        return Err(SurrogateError::Weights(format!("{name} has shape {:?}, expected {shape:?}", t.dims())));
+                        return Err(SurrogateError::Weights(format!(
+                            "{name} has shape {:?}, expected {shape:?}",
+                            t.dims()
+                        )));
                     }
                     let t = t.to_dtype(DType::F32)?;
                     let values = t.flatten_all()?.to_vec1::<f32>()?;
@@ -303,7 +317,8 @@ impl Surrogate {
             members.push(layers);
             plain.push(plain_layers);
         }
-        let row = |v: &[f64]| Tensor::from_vec(v.iter().map(|&x| x as f32).collect::<Vec<_>>(), (1, v.len()), &Device::Cpu);
+        let row =
+            |v: &[f64]| Tensor::from_vec(v.iter().map(|&x| x as f32).collect::<Vec<_>>(), (1, v.len()), &Device::Cpu);
         if meta.input_std.iter().chain(&meta.output_std).any(|s| !(s.is_finite() && *s > 0.0)) {
             return Err(SurrogateError::Metadata("a normalisation spread is not positive".into()));
         }
@@ -349,7 +364,11 @@ impl Surrogate {
             let columns = (0..3)
                 .map(|k| {
                     let c = y.narrow(1, k, 1)?;
-                    if self.output_log[k] { c.exp() } else { Ok(c) }
+                    if self.output_log[k] {
+                        c.exp()
+                    } else {
+                        Ok(c)
+                    }
                 })
                 .collect::<candle_core::Result<Vec<_>>>()?;
             Tensor::cat(&columns, 1)
@@ -360,7 +379,11 @@ impl Surrogate {
     /// Output `k` of a member from its denormalised network output (in f32 like the rest of
     /// the fused path: within 2.5e-7 of the f64 exponential).
     fn coefficient(&self, k: usize, y: f64) -> f64 {
-        if self.output_log[k] { fused::exp_small((y as f32).clamp(-20.0, 20.0)) as f64 } else { y }
+        if self.output_log[k] {
+            fused::exp_small((y as f32).clamp(-20.0, 20.0)) as f64
+        } else {
+            y
+        }
     }
 
     /// Network inputs per row: [`INPUTS`], and the hull features if the model takes them.
@@ -399,8 +422,8 @@ impl Surrogate {
             data.extend(params.iter().map(|&p| p as f32));
             data.push(*aoa as f32);
             if self.features.is_some() {
-                let f: [f64; FEATURES] =
-                    hull[index].ok_or_else(|| SurrogateError::Input { index, reason: "the hull has no volume".into() })?;
+                let f: [f64; FEATURES] = hull[index]
+                    .ok_or_else(|| SurrogateError::Input { index, reason: "the hull has no volume".into() })?;
                 data.extend(f.iter().map(|&v| v as f32));
             }
         }
@@ -453,7 +476,8 @@ impl Surrogate {
             return Ok(Vec::new());
         }
         let x = self.input_tensor(batch)?;
-        let outs: Vec<Vec<Vec<f32>>> = self.forward(&x)?.iter().map(|t| t.to_vec2::<f32>()).collect::<Result<_, _>>()?;
+        let outs: Vec<Vec<Vec<f32>>> =
+            self.forward(&x)?.iter().map(|t| t.to_vec2::<f32>()).collect::<Result<_, _>>()?;
         Ok(summarise(outs.len(), batch.len(), |m, i, k| outs[m][i][k] as f64))
     }
 
@@ -480,7 +504,12 @@ impl Surrogate {
 
     /// The gradient of L/D of the ensemble means (`cautious` None) or of the cautious L/D
     /// (`cautious` = (caution, sign)).
-    fn gradient(&self, params: &[f64], aoa_deg: f64, cautious: Option<(f64, f64)>) -> Result<(f64, Vec<f64>, f64), SurrogateError> {
+    fn gradient(
+        &self,
+        params: &[f64],
+        aoa_deg: f64,
+        cautious: Option<(f64, f64)>,
+    ) -> Result<(f64, Vec<f64>, f64), SurrogateError> {
         if self.features.is_some() {
             // The features are no candle ops, so autodiff would miss their share of the slope.
             return Err(SurrogateError::Metadata("the gradient of a model with hull features is not available".into()));
@@ -531,7 +560,8 @@ mod tests {
             for r in 0..rows {
                 let mut h: Vec<f64> = (0..INPUTS)
                     .map(|i| {
-                        (x[r * INPUTS + i] as f64 - s.meta.input_mean[i] as f32 as f64) / (s.meta.input_std[i] as f32 as f64)
+                        (x[r * INPUTS + i] as f64 - s.meta.input_mean[i] as f32 as f64)
+                            / (s.meta.input_std[i] as f32 as f64)
                     })
                     .collect();
                 for (l, layer) in layers.iter().enumerate() {
@@ -551,7 +581,8 @@ mod tests {
                         .collect();
                 }
                 for k in 0..3 {
-                    out[(m * rows + r) * 3 + k] = h[k] * s.meta.output_std[k] as f32 as f64 + s.meta.output_mean[k] as f32 as f64;
+                    out[(m * rows + r) * 3 + k] =
+                        h[k] * s.meta.output_std[k] as f32 as f64 + s.meta.output_mean[k] as f32 as f64;
                 }
             }
         }
@@ -578,8 +609,9 @@ mod tests {
         let s = shipped();
         let library = glidewright_hull::Library::shipped().unwrap();
         let rows = 300;
-        let batch: Vec<(&[f64], f64)> =
-            (0..rows).map(|i| (library.shapes[i % library.shapes.len()].params.as_slice(), -30.0 + (i % 61) as f64)).collect();
+        let batch: Vec<(&[f64], f64)> = (0..rows)
+            .map(|i| (library.shapes[i % library.shapes.len()].params.as_slice(), -30.0 + (i % 61) as f64))
+            .collect();
         let x = s.input_rows(&batch).unwrap();
         let fused = s.fused.run(&x, rows);
         let candle: Vec<f64> = {
@@ -599,7 +631,9 @@ mod tests {
             (0..exact.len()).map(|i| (a(i) - exact[i]).abs() / s.meta.output_std[i % 3]).fold(0.0, f64::max)
         };
         let (wf, wc) = (worst(&|i| fused[i] as f64), worst(&|i| candle[i]));
-        let wfc = (0..exact.len()).map(|i| (fused[i] as f64 - candle[i]).abs() / s.meta.output_std[i % 3]).fold(0.0, f64::max);
+        let wfc = (0..exact.len())
+            .map(|i| (fused[i] as f64 - candle[i]).abs() / s.meta.output_std[i % 3])
+            .fold(0.0, f64::max);
         eprintln!("members vs f64, over the output spread: fused {wf:.2e}, candle {wc:.2e}; fused vs candle {wfc:.2e}");
         assert!(wf <= 2.0 * wc.max(1e-7), "fused {wf:e}, candle {wc:e}");
         // L/D and its spread over the members, ratios of member outputs: within what a 1e-6
@@ -613,8 +647,9 @@ mod tests {
         );
         for (i, (p, q)) in pf.iter().zip(&pc).enumerate() {
             let cond = |cd: f64, cl: f64| (cl.abs().max(1.0) + (cl / cd).abs() * cd.abs().max(1.0)) / cd.abs();
-            let cond =
-                (0..n).map(|m| cond(candle_coefficient(m, i, 0), candle_coefficient(m, i, 1))).fold(cond(q.cd, q.cl), f64::max);
+            let cond = (0..n)
+                .map(|m| cond(candle_coefficient(m, i, 0), candle_coefficient(m, i, 1)))
+                .fold(cond(q.cd, q.cl), f64::max);
             assert!((p.ld - q.ld).abs() <= 1e-6 * cond, "row {i}: L/D {} vs {}", p.ld, q.ld);
             assert!((p.ld_std - q.ld_std).abs() <= 1e-6 * cond, "row {i}: L/D spread {} vs {}", p.ld_std, q.ld_std);
         }

@@ -39,7 +39,11 @@ pub struct Variant {
 
 /// The study's rows: the default recipe, one change at a time from it, and the baselines.
 pub fn variants(default: &TrainOptions) -> Vec<Variant> {
-    let net = |name: &'static str, change: &str, o: TrainOptions| Variant { name, change: change.into(), model: Model::Network(o) };
+    let net = |name: &'static str, change: &str, o: TrainOptions| Variant {
+        name,
+        change: change.into(),
+        model: Model::Network(o),
+    };
     let d = || default.clone();
     vec![
         net("default", "the default recipe", d()),
@@ -48,8 +52,16 @@ pub fn variants(default: &TrainOptions) -> Vec<Variant> {
         net("epochs-400", "400 epochs", TrainOptions { epochs: 400, ..d() }),
         net("lr-0.03", "peak learning rate 0.03", TrainOptions { lr: 0.03, ..d() }),
         net("width-128", "hidden 128 x 3", TrainOptions { hidden: vec![128; 3], ..d() }),
-        Variant { name: "knn", change: "baseline: mean of the 5 nearest shapes at the angle".into(), model: Model::Knn },
-        Variant { name: "ridge", change: "baseline: ridge regression (AoA^2, AoA^3 terms)".into(), model: Model::Ridge },
+        Variant {
+            name: "knn",
+            change: "baseline: mean of the 5 nearest shapes at the angle".into(),
+            model: Model::Knn,
+        },
+        Variant {
+            name: "ridge",
+            change: "baseline: ridge regression (AoA^2, AoA^3 terms)".into(),
+            model: Model::Ridge,
+        },
         Variant { name: "gp", change: "baseline: Gaussian process (ln Cd, Cl, Cm)".into(), model: Model::Gp },
         net("members-3", "3 members", TrainOptions { members: 3, ..d() }),
         net("constant", "constant rate after the warm-up", TrainOptions { schedule: Schedule::Constant, ..d() }),
@@ -96,7 +108,12 @@ pub fn run(samples: &[Sample], v: &Variant, folds: usize, seed: u64) -> Result<O
             let cv = train::cross_validate(samples, &TrainOptions { seed, ..o.clone() }, folds)?;
             (cv.scores.into_iter().next().map(|(_, s)| s).unwrap_or_default(), network_macs(o))
         }
-        Model::Knn => (train::cross_validate_with(samples, folds, seed, |tr, te| te.iter().map(|s| train::knn_predict(tr, s, 5)).collect()), 0),
+        Model::Knn => (
+            train::cross_validate_with(samples, folds, seed, |tr, te| {
+                te.iter().map(|s| train::knn_predict(tr, s, 5)).collect()
+            }),
+            0,
+        ),
         Model::Ridge => (
             train::cross_validate_with(samples, folds, seed, |tr, te| {
                 let r = train::Ridge::fit(tr);
@@ -123,7 +140,8 @@ pub fn markdown(outcomes: &[Outcome], command: &str, about: &str) -> String {
          held out once and the figures pool all held-out rows. L/D error = mean |predicted - CFD L/D| / mean |CFD L/D|. \
          Multiply-adds: per evaluation, the speed cost (the default's is the budget the inference benchmarks meet).\n\n"
     );
-    let angles: Vec<f64> = outcomes.first().map_or(Vec::new(), |o| o.scores.ld_error_by_angle.iter().map(|a| a.0).collect());
+    let angles: Vec<f64> =
+        outcomes.first().map_or(Vec::new(), |o| o.scores.ld_error_by_angle.iter().map(|a| a.0).collect());
     let header: String = angles.iter().map(|a| format!(" {a} |")).collect();
     let _ = writeln!(
         s,
@@ -134,7 +152,11 @@ pub fn markdown(outcomes: &[Outcome], command: &str, about: &str) -> String {
         let cells: String = angles
             .iter()
             .map(|a| {
-                o.scores.ld_error_by_angle.iter().find(|e| e.0 == *a).map_or(" - |".into(), |e| format!(" {:.1} % |", 100.0 * e.1))
+                o.scores
+                    .ld_error_by_angle
+                    .iter()
+                    .find(|e| e.0 == *a)
+                    .map_or(" - |".into(), |e| format!(" {:.1} % |", 100.0 * e.1))
             })
             .collect();
         let sc = &o.scores;

@@ -128,7 +128,8 @@ fn bootstrap_rows(trainset: &[&Sample], seed: u64, member: usize) -> Vec<u32> {
         }
     }
     let shapes: Vec<&Vec<u32>> = by_shape.values().collect();
-    let mut rng = ChaCha8Rng::seed_from_u64(seed ^ BOOTSTRAP_SALT ^ (member as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15));
+    let mut rng =
+        ChaCha8Rng::seed_from_u64(seed ^ BOOTSTRAP_SALT ^ (member as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15));
     for _ in 0..shapes.len() {
         rows.extend_from_slice(shapes[rng.random_range(0..shapes.len())]);
     }
@@ -212,7 +213,8 @@ fn input_table(rows: &[&Sample], hull: bool) -> Result<Vec<Vec<f64>>, SurrogateE
             if let Some(space) = &space {
                 f.clear();
                 space.features_into(&s.params, &[s.aoa_deg], &mut scratch, &mut positions, &mut f);
-                let values = f[0].ok_or_else(|| SurrogateError::Metadata(format!("{}: the hull has no volume", s.shape_id)))?;
+                let values =
+                    f[0].ok_or_else(|| SurrogateError::Metadata(format!("{}: the hull has no volume", s.shape_id)))?;
                 x.extend(values);
             }
             Ok(x)
@@ -228,7 +230,11 @@ fn column_stats(rows: &[Vec<f64>]) -> (Vec<f64>, Vec<f64>) {
     let std: Vec<f64> = (0..k)
         .map(|j| {
             let s = (rows.iter().map(|r| (r[j] - mean[j]).powi(2)).sum::<f64>() / n).sqrt();
-            if s > 1e-9 { s } else { 1.0 }
+            if s > 1e-9 {
+                s
+            } else {
+                1.0
+            }
         })
         .collect();
     (mean, std)
@@ -350,7 +356,10 @@ pub fn score(samples: &[&Sample], predicted: &[[f64; 3]]) -> Scores {
     Scores {
         r2,
         ld_error: ratio(&pairs),
-        ld_error_by_angle: by_angle.into_iter().map(|(a, rows)| (a as f64 / 1000.0, ratio(&rows), rows.len())).collect(),
+        ld_error_by_angle: by_angle
+            .into_iter()
+            .map(|(a, rows)| (a as f64 / 1000.0, ratio(&rows), rows.len()))
+            .collect(),
     }
 }
 
@@ -456,10 +465,15 @@ impl Gp {
     /// Fits on `train` (learning ln Cd, as the network does by default).
     pub fn fit(train: &[&Sample]) -> Gp {
         let (mean, std) = column_stats(&train.iter().map(|s| inputs(s)).collect::<Vec<_>>());
-        let rows: Vec<Vec<f64>> = train.iter().map(|s| inputs(s).iter().zip(&mean).zip(&std).map(|((v, m), d)| (v - m) / d).collect()).collect();
+        let rows: Vec<Vec<f64>> = train
+            .iter()
+            .map(|s| inputs(s).iter().zip(&mean).zip(&std).map(|((v, m), d)| (v - m) / d).collect())
+            .collect();
         let n = rows.len();
         // Squared distances over the design and over the angle, once for every grid point.
-        let design = nalgebra::DMatrix::from_fn(n, n, |i, j| rows[i][..PARAMS].iter().zip(&rows[j][..PARAMS]).map(|(x, y)| (x - y).powi(2)).sum::<f64>());
+        let design = nalgebra::DMatrix::from_fn(n, n, |i, j| {
+            rows[i][..PARAMS].iter().zip(&rows[j][..PARAMS]).map(|(x, y)| (x - y).powi(2)).sum::<f64>()
+        });
         let angle = nalgebra::DMatrix::from_fn(n, n, |i, j| (rows[i][PARAMS] - rows[j][PARAMS]).powi(2));
         let mut outputs = Vec::new();
         for k in 0..3 {
@@ -470,10 +484,13 @@ impl Gp {
             for length in [4.0, 6.0, 9.0, 13.0] {
                 for aoa_length in [0.25, 0.5, 1.0] {
                     let kernel = nalgebra::DMatrix::from_fn(n, n, |i, j| {
-                        (-0.5 * design[(i, j)] / (length * length) - 0.5 * angle[(i, j)] / (aoa_length * aoa_length)).exp()
+                        (-0.5 * design[(i, j)] / (length * length) - 0.5 * angle[(i, j)] / (aoa_length * aoa_length))
+                            .exp()
                     });
                     for noise in [1e-4, 1e-3, 1e-2] {
-                        let Some(chol) = (&kernel + nalgebra::DMatrix::identity(n, n) * noise).cholesky() else { continue };
+                        let Some(chol) = (&kernel + nalgebra::DMatrix::identity(n, n) * noise).cholesky() else {
+                            continue;
+                        };
                         let alpha = chol.solve(&y);
                         let log_det: f64 = chol.l_dirty().diagonal().iter().map(|d| 2.0 * d.ln()).sum();
                         let evidence = -0.5 * y.dot(&alpha) - 0.5 * log_det;
@@ -562,7 +579,8 @@ fn train_holding_out(
     if o.batch < 2 || o.epochs == 0 || o.members == 0 || o.hidden.is_empty() {
         return bad("batch must be at least 2 and epochs, members and layers at least 1".into());
     }
-    let (test, trainset): (Vec<&Sample>, Vec<&Sample>) = samples.iter().partition(|s| test_shapes.contains(&s.shape_id));
+    let (test, trainset): (Vec<&Sample>, Vec<&Sample>) =
+        samples.iter().partition(|s| test_shapes.contains(&s.shape_id));
     if trainset.len() < o.batch.min(8) || test.is_empty() {
         return bad(format!("{} training and {} held-out rows are too few", trainset.len(), test.len()));
     }
@@ -581,7 +599,8 @@ fn train_holding_out(
     let y_train = to_tensor(&y_rows, &y_mean, &y_std)?;
     let x_test = to_tensor(&input_table(&test, o.hull_features)?, &x_mean, &x_std)?;
     let y_test = to_tensor(&test.iter().map(|s| learned(s)).collect::<Vec<_>>(), &y_mean, &y_std)?;
-    let widths: Vec<usize> = std::iter::once(x_mean.len()).chain(o.hidden.iter().copied()).chain([OUTPUTS.len()]).collect();
+    let widths: Vec<usize> =
+        std::iter::once(x_mean.len()).chain(o.hidden.iter().copied()).chain([OUTPUTS.len()]).collect();
     let mse = |net: &Net, x: &Tensor, y: &Tensor| -> candle_core::Result<f64> {
         net.forward(x, false)?.sub(y)?.sqr()?.mean_all()?.to_scalar::<f32>().map(f64::from)
     };
@@ -591,7 +610,8 @@ fn train_holding_out(
     for member in 0..o.members {
         let mut rng = ChaCha8Rng::seed_from_u64(o.seed.wrapping_mul(1000).wrapping_add(member as u64));
         let net = Net::new(&widths, &mut rng)?;
-        let mut opt = AdamW::new(net.vars(), ParamsAdamW { lr: o.lr, weight_decay: o.weight_decay, ..ParamsAdamW::default() })?;
+        let mut opt =
+            AdamW::new(net.vars(), ParamsAdamW { lr: o.lr, weight_decay: o.weight_decay, ..ParamsAdamW::default() })?;
         let mut order: Vec<u32> = match o.resample_shapes {
             false => (0..trainset.len() as u32).collect(),
             true => bootstrap_rows(&trainset, o.seed, member),
@@ -630,11 +650,19 @@ fn train_holding_out(
         members: o.members,
         input_mean: x_mean,
         input_std: x_std,
-        output_min: (0..OUTPUTS.len()).map(|k| trainset.iter().map(|s| s.target[k]).fold(f64::INFINITY, f64::min)).collect(),
-        output_max: (0..OUTPUTS.len()).map(|k| trainset.iter().map(|s| s.target[k]).fold(f64::NEG_INFINITY, f64::max)).collect(),
+        output_min: (0..OUTPUTS.len())
+            .map(|k| trainset.iter().map(|s| s.target[k]).fold(f64::INFINITY, f64::min))
+            .collect(),
+        output_max: (0..OUTPUTS.len())
+            .map(|k| trainset.iter().map(|s| s.target[k]).fold(f64::NEG_INFINITY, f64::max))
+            .collect(),
         output_log: vec![o.log_cd, false, false],
         dataset_rows: samples.len(),
-        input_features: if o.hull_features { FEATURE_NAMES.iter().map(|n| n.to_string()).collect() } else { Vec::new() },
+        input_features: if o.hull_features {
+            FEATURE_NAMES.iter().map(|n| n.to_string()).collect()
+        } else {
+            Vec::new()
+        },
         output_mean: y_mean,
         output_std: y_std,
         training: serde_json::Value::Null,
@@ -667,16 +695,7 @@ fn train_holding_out(
         meta.training["members_resample"] = "bootstrap of the non-base shapes".into();
     }
     let json = serde_json::to_string_pretty(&meta).expect("serialisable");
-    Ok(Trained {
-        json,
-        safetensors,
-        scores,
-        held_out,
-        curve,
-        rows: (trainset.len(), test.len()),
-        test_shapes,
-        seconds,
-    })
+    Ok(Trained { json, safetensors, scores, held_out, curve, rows: (trainset.len(), test.len()), test_shapes, seconds })
 }
 
 /// Cross-validated accuracy: every non-base shape held out once.
@@ -734,7 +753,13 @@ pub fn cross_validate(samples: &[Sample], o: &TrainOptions, folds: usize) -> Res
 
 /// `models/surrogate-report.md`; `cv`, if given, adds the cross-validated figures, the ones a
 /// recipe is chosen on; the lockbox's come after them.
-pub fn report(t: &Trained, o: &TrainOptions, dataset_rows: usize, command: &str, cv: Option<&CrossValidation>) -> String {
+pub fn report(
+    t: &Trained,
+    o: &TrainOptions,
+    dataset_rows: usize,
+    command: &str,
+    cv: Option<&CrossValidation>,
+) -> String {
     let mut s = format!(
         "# Surrogate report\n\nGenerated by `{command}` from `models/dataset/cfd.csv` ({dataset_rows} rows; the \
          converged ones train). Trained on {} rows, every converged row outside the lockbox; the lockbox ({} shapes, {} \
@@ -781,9 +806,19 @@ pub fn report(t: &Trained, o: &TrainOptions, dataset_rows: usize, command: &str,
 fn scores_tables(s: &mut String, scores: &[(String, Scores)], over: &str, angle_heading: &str) {
     let _ = writeln!(s, "| model | R^2 Cd | R^2 Cl | R^2 Cm | L/D error |\n|---|---|---|---|---|");
     for (name, sc) in scores {
-        let _ = writeln!(s, "| {name} | {:.4} | {:.4} | {:.4} | {:.1} % |", sc.r2[0], sc.r2[1], sc.r2[2], 100.0 * sc.ld_error);
+        let _ = writeln!(
+            s,
+            "| {name} | {:.4} | {:.4} | {:.4} | {:.1} % |",
+            sc.r2[0],
+            sc.r2[1],
+            sc.r2[2],
+            100.0 * sc.ld_error
+        );
     }
-    let _ = writeln!(s, "\nL/D error = mean |predicted - CFD L/D| / mean |CFD L/D| over the {over}.\n\n### {angle_heading}\n");
+    let _ = writeln!(
+        s,
+        "\nL/D error = mean |predicted - CFD L/D| / mean |CFD L/D| over the {over}.\n\n### {angle_heading}\n"
+    );
     let header: String = scores.iter().map(|(n, _)| format!(" {n} |")).collect();
     let _ = writeln!(s, "| AoA (deg) | rows |{header}\n|---|---|{}", "---|".repeat(scores.len()));
     for (i, (a, _, n)) in scores[0].1.ld_error_by_angle.iter().enumerate() {

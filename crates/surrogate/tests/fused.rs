@@ -89,8 +89,15 @@ fn fused_matches_candle_on_a_small_odd_model() {
     for shape in 0..30 {
         let params: Vec<f64> = (0..PARAMS).map(|_| rng.random_range(-0.05..0.05)).collect();
         for a in [-10.0f64, 0.0, 10.0] {
-            let target = [0.1 + 4.0 * params[0] * params[0] + 0.0004 * a * a, 0.06 * a + 2.0 * params[1], 0.01 * a - params[2]];
-            samples.push(Sample { shape_id: format!("s{shape}"), params: params.clone(), aoa_deg: a, target, base: false });
+            let target =
+                [0.1 + 4.0 * params[0] * params[0] + 0.0004 * a * a, 0.06 * a + 2.0 * params[1], 0.01 * a - params[2]];
+            samples.push(Sample {
+                shape_id: format!("s{shape}"),
+                params: params.clone(),
+                aoa_deg: a,
+                target,
+                base: false,
+            });
         }
         base.push(params);
     }

@@ -18,7 +18,13 @@ fn synthetic() -> Vec<Sample> {
             let cd = 0.1 + 4.0 * params[0] * params[0] + 0.0004 * a * a;
             let cl = 0.06 * a + 2.0 * params[1];
             let cm = 0.01 * a - params[2];
-            out.push(Sample { shape_id: format!("s{shape}"), params: params.clone(), aoa_deg: a, target: [cd, cl, cm], base: false });
+            out.push(Sample {
+                shape_id: format!("s{shape}"),
+                params: params.clone(),
+                aoa_deg: a,
+                target: [cd, cl, cm],
+                base: false,
+            });
         }
     }
     out
@@ -54,7 +60,12 @@ fn training_learns_a_smooth_function_and_the_files_round_trip() {
 
 /// Asserts that `(value, grad, grad_aoa)` at `(params, aoa)` are `f` there and match its
 /// central differences in the AoA and in a few design entries.
-fn assert_gradient_of(f: impl Fn(&[f64], f64) -> f64, params: &[f64], aoa: f64, (value, grad, grad_aoa): (f64, Vec<f64>, f64)) {
+fn assert_gradient_of(
+    f: impl Fn(&[f64], f64) -> f64,
+    params: &[f64],
+    aoa: f64,
+    (value, grad, grad_aoa): (f64, Vec<f64>, f64),
+) {
     assert!((value - f(params, aoa)).abs() < 1e-4 * value.abs().max(1.0), "{value} vs {}", f(params, aoa));
     let fd_aoa = (f(params, aoa + 0.05) - f(params, aoa - 0.05)) / 0.1;
     assert!((fd_aoa - grad_aoa).abs() < 2e-2 * fd_aoa.abs().max(0.1), "d/daoa {grad_aoa} vs {fd_aoa}");
@@ -94,7 +105,10 @@ fn a_network_of_ln_cd_predicts_positive_drag_and_its_candle_path_agrees() {
     let (fused, candle) = (model.predict(&batch).unwrap(), model.predict_candle(&batch).unwrap());
     for (f, c) in fused.iter().zip(&candle) {
         assert!(f.cd > 0.0, "{f:?}");
-        assert!((f.cd - c.cd).abs() < 1e-5 * c.cd && (f.ld - c.ld).abs() < 1e-4 * c.ld.abs().max(1.0), "{f:?} vs {c:?}");
+        assert!(
+            (f.cd - c.cd).abs() < 1e-5 * c.cd && (f.ld - c.ld).abs() < 1e-4 * c.ld.abs().max(1.0),
+            "{f:?} vs {c:?}"
+        );
     }
     // A metadata file with the wrong number of entries is refused.
     let bad = t.json.replace("\"output_log\": [\n    true,", "\"output_log\": [\n    true,\n    true,");
@@ -137,8 +151,12 @@ fn bad_files_and_inputs_are_refused() {
 
 #[test]
 fn the_lockbox_keeps_each_shape_on_its_side_as_the_data_grows_and_never_holds_a_base_shape() {
-    let sample = |id: String, base| Sample { shape_id: id, params: vec![0.0; PARAMS], aoa_deg: 0.0, target: [0.0; 3], base };
-    let small: Vec<Sample> = (0..50).map(|i| sample(format!("m{i}"), false)).chain((0..20).map(|i| sample(format!("base-{i}"), true))).collect();
+    let sample =
+        |id: String, base| Sample { shape_id: id, params: vec![0.0; PARAMS], aoa_deg: 0.0, target: [0.0; 3], base };
+    let small: Vec<Sample> = (0..50)
+        .map(|i| sample(format!("m{i}"), false))
+        .chain((0..20).map(|i| sample(format!("base-{i}"), true)))
+        .collect();
     let mut big = small.clone();
     big.extend((50..400).map(|i| sample(format!("m{i}"), false)));
     let (a, b) = (train::lockbox_shapes(&small), train::lockbox_shapes(&big));
@@ -203,10 +221,14 @@ fn a_model_of_the_hull_features_loads_predicts_and_a_file_without_them_is_refuse
     // The same weights with the features' names dropped: the inputs no longer add up.
     let mut meta: serde_json::Value = serde_json::from_str(&t.json).unwrap();
     meta.as_object_mut().unwrap().remove("input_features");
-    let Err(SurrogateError::Metadata(why)) = Surrogate::from_bytes(&meta.to_string(), &t.safetensors) else { panic!("loaded") };
+    let Err(SurrogateError::Metadata(why)) = Surrogate::from_bytes(&meta.to_string(), &t.safetensors) else {
+        panic!("loaded")
+    };
     assert!(why.contains("no hull features listed"), "{why}");
     // Names this build does not compute are refused by name.
     meta["input_features"] = serde_json::json!(["volume"]);
-    let Err(SurrogateError::Metadata(why)) = Surrogate::from_bytes(&meta.to_string(), &t.safetensors) else { panic!("loaded") };
+    let Err(SurrogateError::Metadata(why)) = Surrogate::from_bytes(&meta.to_string(), &t.safetensors) else {
+        panic!("loaded")
+    };
     assert!(why.contains("volume"), "{why}");
 }

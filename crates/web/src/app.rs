@@ -1,14 +1,13 @@
 //! The designer's state, independent of the browser.
 
-use glidewright_design::{decode_link, encode_link, glider_for_design, DesignLink, DesignSpace, LinkedDesign};
-use glidewright_dynamics::{glide_from_rest, Hardware, SimOptions, Steady, Trim};
+use glidewright_design::{
+    decode_link, encode_link, glider_for_design, DesignLink, DesignRecord, DesignSpace, LinkedDesign, Predicted,
+};
+use glidewright_dynamics::{glide_from_rest, Hardware, SimOptions, Steady, Trim, SEAWATER_DENSITY};
 use glidewright_hull::space::MAX_OFFSET;
-use glidewright_hull::{formats, validity, ConvexHull, DesignFile, Library, LibraryError, Measures, ShapeSpace, TriMesh};
+use glidewright_hull::{formats, validity, ConvexHull, Library, LibraryError, Measures, ShapeSpace, TriMesh};
 use glidewright_surrogate::Surrogate;
 use serde::Serialize;
-
-/// Sea water, as in the CFD data set.
-const RHO: f64 = 1025.0;
 
 /// The AoA range the model was trained on (deg): the data set's.
 pub const AOA_RANGE: (f64, f64) = glidewright_surrogate::AOA_RANGE_DEG;
@@ -62,19 +61,10 @@ pub struct DrawMesh {
 pub struct PredictionView {
     /// AoA (deg).
     pub aoa_deg: f64,
-    /// Ensemble means.
-    pub cd: f64,
-    /// See `cd`.
-    pub cl: f64,
-    /// See `cd`.
-    pub cm: f64,
-    /// Mean over members of Cl/Cd.
-    pub ld: f64,
-    /// Spread of L/D over the members.
-    pub ld_std: f64,
-    /// Whether the members agree (spread under 10 % of |L/D|, or under 0.1 near zero lift):
-    /// where they do not, the model extrapolates and the viewer says so.
-    pub confident: bool,
+    /// The coefficients there, and whether the members agree (where they do not, the model
+    /// extrapolates and the viewer says so).
+    #[serde(flatten)]
+    pub predicted: Predicted,
 }
 
 /// A base shape's outline for the gallery (see [`App::silhouettes`]).
@@ -115,7 +105,8 @@ impl App {
     pub fn new() -> Result<App, LibraryError> {
         let library = Library::shipped()?;
         let design_space = DesignSpace::new(ShapeSpace::default(), &library);
-        let design = Design { params: library.shapes[0].params.clone(), weights: Some(one_hot(0, library.shapes.len())) };
+        let design =
+            Design { params: library.shapes[0].params.clone(), weights: Some(one_hot(0, library.shapes.len())) };
         let mesh = design_space.shape_space().deform_unchecked(&design.params);
         let cage_edges = edges(&design_space.shape_space().cage.triangles);
         Ok(App {
@@ -296,7 +287,9 @@ impl App {
 
     /// The morph `t` (0..1) between base shapes `a` and `b`.
     pub fn morph(&mut self, a: &str, b: &str, t: f64) -> Result<(), String> {
-        let index = |name: &str| self.library.shapes.iter().position(|s| s.name == name).ok_or_else(|| format!("no base shape '{name}'"));
+        let index = |name: &str| {
+            self.library.shapes.iter().position(|s| s.name == name).ok_or_else(|| format!("no base shape '{name}'"))
+        };
         let (ia, ib) = (index(a)?, index(b)?);
         if !(0.0..=1.0).contains(&t) {
             return Err("the morph runs from 0 to 1".into());
@@ -355,10 +348,10 @@ impl App {
 
     /// The design file of the design on show, with its AoA and prediction.
     pub fn design_file(&self) -> String {
-        let mut d = DesignFile::new(self.design.params.clone());
-        d.extra.insert("aoa_deg".into(), serde_json::json!(self.aoa_deg));
+        let mut d = DesignRecord::new(self.design.params.clone());
+        d.aoa_deg = Some(self.aoa_deg);
         if let Some(Ok(p)) = self.prediction() {
-            d.extra.insert("predicted".into(), serde_json::json!({"cd": p.cd, "cl": p.cl, "cm": p.cm, "ld": p.ld, "ld_std": p.ld_std, "confident": p.confident}));
+            d.predicted = Some(p.predicted);
         }
         d.to_json()
     }
@@ -386,13 +379,12 @@ impl App {
 
     /// Shows the base shape called `name`.
     pub fn select(&mut self, name: &str) -> Result<(), String> {
-        let i = self
-            .library
-            .shapes
-            .iter()
-            .position(|s| s.name == name)
-            .ok_or_else(|| format!("no base shape '{name}'"))?;
-        self.show(Design { params: self.library.shapes[i].params.clone(), weights: Some(one_hot(i, self.library.shapes.len())) })?;
+        let i =
+            self.library.shapes.iter().position(|s| s.name == name).ok_or_else(|| format!("no base shape '{name}'"))?;
+        self.show(Design {
+            params: self.library.shapes[i].params.clone(),
+            weights: Some(one_hot(i, self.library.shapes.len())),
+        })?;
         self.selected = i;
         Ok(())
     }
@@ -418,7 +410,11 @@ impl App {
             return None;
         }
         let s = self.surrogate.as_ref()?;
-        Some(s.predict(&[(&self.design.params, self.aoa_deg)]).map(|p| view(self.aoa_deg, &p[0])).map_err(|e| e.to_string()))
+        Some(
+            s.predict(&[(&self.design.params, self.aoa_deg)])
+                .map(|p| view(self.aoa_deg, &p[0]))
+                .map_err(|e| e.to_string()),
+        )
     }
 
     /// The efficiency curve of the design on show: its prediction at each of `aoas` (deg).
@@ -437,8 +433,8 @@ impl App {
     /// Opens a design file (as written by the CLI or [`App::design_file`]): its vector, and
     /// its AoA when it has one in range. A bad file is an error with the reason, and no change.
     pub fn open_design_file(&mut self, text: &str) -> Result<(), String> {
-        let file = DesignFile::from_json(text).map_err(|e| format!("this design file cannot be opened: {e}"))?;
-        let aoa = file.extra.get("aoa_deg").and_then(|v| v.as_f64());
+        let file = DesignRecord::from_json(text).map_err(|e| format!("this design file cannot be opened: {e}"))?;
+        let aoa = file.aoa_deg;
         let (lo, hi) = AOA_RANGE;
         if let Some(a) = aoa {
             if !(lo..=hi).contains(&a) {
@@ -460,14 +456,20 @@ impl App {
         let bad = |e: formats::StlError| format!("{name} is not a readable STL: {e}");
         let mut units = formats::Units::Millimetres;
         let mut mesh = formats::parse_stl(bytes, units).map_err(bad)?;
-        let extent = |m: &TriMesh| m.bounds().map(|(lo, hi)| (0..3).map(|k| hi[k] - lo[k]).fold(0.0f32, f32::max) as f64).unwrap_or(0.0);
+        let extent = |m: &TriMesh| {
+            m.bounds().map(|(lo, hi)| (0..3).map(|k| hi[k] - lo[k]).fold(0.0f32, f32::max) as f64).unwrap_or(0.0)
+        };
         if extent(&mesh) < formats::MIN_EXTENT {
             units = formats::Units::Metres;
             mesh = formats::parse_stl(bytes, units).map_err(bad)?;
         }
         let size = extent(&mesh);
         if !(formats::MIN_EXTENT..=formats::MAX_EXTENT).contains(&size) {
-            return Err(format!("{name} is {size:.3} m across; a hull is between {} and {} m", formats::MIN_EXTENT, formats::MAX_EXTENT));
+            return Err(format!(
+                "{name} is {size:.3} m across; a hull is between {} and {} m",
+                formats::MIN_EXTENT,
+                formats::MAX_EXTENT
+            ));
         }
         // Centre it as the designer's hulls are, so the camera frames it.
         let (lo, hi) = mesh.bounds().expect("non-empty");
@@ -497,9 +499,12 @@ impl App {
         if let Some(name) = &self.stl_on_show {
             return Err(format!("{name} is an STL, not a design: it has no design vector to predict from"));
         }
-        let fly = glider_for_design(self.space(), surrogate, &self.design.params, RHO, &Hardware::default()).map_err(|e| e.to_string())?;
+        let fly =
+            glider_for_design(self.space(), surrogate, &self.design.params, SEAWATER_DENSITY, &Hardware::default())
+                .map_err(|e| e.to_string())?;
         let options = SimOptions { duration, sample_interval: 1.0, ..SimOptions::default() };
-        let (t, run) = glide_from_rest(&fly.glider, &fly.table, self.aoa_deg, net_weight, 0.0, &options).map_err(|e| e.to_string())?;
+        let (t, run) = glide_from_rest(&fly.glider, &fly.table, self.aoa_deg, net_weight, 0.0, &options)
+            .map_err(|e| e.to_string())?;
         let column = |f: fn(&glidewright_dynamics::Sample) -> f64| run.samples.iter().map(f).collect();
         Ok(GlideView {
             trim: t,
@@ -533,11 +538,7 @@ impl App {
 
     /// Radius of a sphere around the hull (for camera framing).
     pub fn radius(&self) -> f32 {
-        self.mesh
-            .positions
-            .iter()
-            .map(|p| (p[0] * p[0] + p[1] * p[1] + p[2] * p[2]).sqrt())
-            .fold(0.0, f32::max)
+        self.mesh.positions.iter().map(|p| (p[0] * p[0] + p[1] * p[1] + p[2] * p[2]).sqrt()).fold(0.0, f32::max)
     }
 }
 
@@ -562,15 +563,7 @@ impl Engine {
 }
 
 fn view(aoa_deg: f64, p: &glidewright_surrogate::Prediction) -> PredictionView {
-    PredictionView {
-        aoa_deg,
-        cd: p.cd,
-        cl: p.cl,
-        cm: p.cm,
-        ld: p.ld,
-        ld_std: p.ld_std,
-        confident: p.ld_std <= 0.1 * p.ld.abs().max(1.0),
-    }
+    PredictionView { aoa_deg, predicted: Predicted::from(p) }
 }
 
 /// Why a moved rest mesh (a drag, an undo) is not a valid hull, for the page; the topology
@@ -652,6 +645,7 @@ mod tests {
         let at9 = app.prediction().unwrap().unwrap();
         app.set_aoa(0.0).unwrap();
         let at0 = app.prediction().unwrap().unwrap();
+        let (at9, at0) = (at9.predicted, at0.predicted);
         assert!(at9.cd.is_finite() && at9.cl.is_finite() && at9.ld_std >= 0.0);
         assert_ne!(at0.cl, at9.cl);
         app.set_aoa(10.0).unwrap();
@@ -791,9 +785,16 @@ mod tests {
         assert!(b.invalid().unwrap().contains("not closed"), "{:?}", b.invalid());
         // The gallery's outlines: the manta is wider than the torpedo.
         let outlines = b.silhouettes(24);
-        let widest = |name: &str| outlines.iter().find(|o| o.name == name).unwrap().half_span.iter().copied().fold(0.0, f32::max);
+        let widest = |name: &str| {
+            outlines.iter().find(|o| o.name == name).unwrap().half_span.iter().copied().fold(0.0, f32::max)
+        };
         assert_eq!(outlines.len(), 20);
-        assert!(widest("manta_ray") > 3.0 * widest("myring_torpedo"), "{} {}", widest("manta_ray"), widest("myring_torpedo"));
+        assert!(
+            widest("manta_ray") > 3.0 * widest("myring_torpedo"),
+            "{} {}",
+            widest("manta_ray"),
+            widest("myring_torpedo")
+        );
         // Picking a design leaves the STL.
         b.select("dolphin").unwrap();
         assert!(b.stl_on_show().is_none() && b.invalid().is_none());

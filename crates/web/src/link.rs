@@ -1,8 +1,9 @@
-//! The host end of the glider link for the page's Web Serial panel (`www/serial.js`): a [`Link`]
-//! wraps the protocol's [`Host`], so that JavaScript only moves bytes between the port's streams
-//! and this object, and draws what it reports. Framing, checksums, the parameter table's checks,
-//! acks and resends, the dive log and its measured glide, and the trim-to-parameter mapping all
-//! run here (in `glidewright-protocol` and `glidewright-sim`).
+//! The host end of the glider link for the page's Web Serial panel (`www/serial.js`): a
+//! [`Link`](crate::link::Link) wraps the protocol's [`Host`](glidewright_protocol::Host), so that
+//! JavaScript only moves bytes between the port's streams and this object, and draws what it
+//! reports. Framing, checksums, the parameter table's checks, acks and resends, the dive log and
+//! its measured glide, and the trim-to-parameter mapping all run here (in `glidewright-protocol`
+//! and `glidewright-sim`).
 //!
 //! Everything that crosses to JavaScript is JSON text (events, the parameter table, status),
 //! and every refusal is an error string that says what was refused and why.
@@ -14,48 +15,13 @@ use std::collections::VecDeque;
 
 use glidewright_dynamics::{Hardware, Trim};
 use glidewright_protocol::{
-    Capabilities, CommandKind, CommandResult, Hello, Host, HostConfig, HostError, HostEvent, ParamResult, Telemetry,
-    PARAMS,
+    Capabilities, CommandKind, CommandResult, DropReason, Hello, Host, HostConfig, HostError, HostEvent, HostRequest,
+    Telemetry, PARAMS,
 };
 use glidewright_sim::{trim_setpoints, DiveLog, MeasureOptions};
 use serde_json::{json, Value};
 #[cfg(target_arch = "wasm32")]
 use wasm_bindgen::prelude::*;
-
-/// A set or command sent and not yet answered, so that none is ever lost without a word.
-#[derive(Clone, Copy, Debug)]
-enum Pending {
-    Set { request_id: u16, index: u16, value: f32 },
-    Command { request_id: u16, kind: CommandKind },
-}
-
-impl Pending {
-    fn request_id(self) -> u16 {
-        match self {
-            Pending::Set { request_id, .. } | Pending::Command { request_id, .. } => request_id,
-        }
-    }
-}
-
-/// The command names the panel uses (as `glidewright link command`).
-fn command_kind(name: &str) -> Option<CommandKind> {
-    Some(match name {
-        "start-dive" => CommandKind::StartDive,
-        "abort" => CommandKind::Abort,
-        "home-shifter" => CommandKind::HomeShifter,
-        "zero-depth" => CommandKind::ZeroDepth,
-        _ => return None,
-    })
-}
-
-fn command_name(kind: CommandKind) -> &'static str {
-    match kind {
-        CommandKind::StartDive => "start-dive",
-        CommandKind::Abort => "abort",
-        CommandKind::HomeShifter => "home-shifter",
-        CommandKind::ZeroDepth => "zero-depth",
-    }
-}
 
 fn param_name(index: u16) -> &'static str {
     PARAMS.get(index as usize).map_or("?", |spec| spec.name)
@@ -93,7 +59,7 @@ fn hello_json(hello: &Hello) -> Value {
 fn telemetry_json(t: &Telemetry) -> Value {
     let mut v = serde_json::to_value(t).unwrap_or(Value::Null);
     if let Some(map) = v.as_object_mut() {
-        map.insert("state".into(), json!(format!("{:?}", t.state).to_lowercase()));
+        map.insert("state".into(), json!(t.state.name()));
     }
     v
 }
@@ -123,7 +89,6 @@ pub struct Link {
     host: Host,
     outgoing: Vec<u8>,
     events: VecDeque<Value>,
-    pending: Vec<Pending>,
     /// Damaged frames already reported.
     frame_errors_reported: u32,
     last_frame_ms: Option<u32>,
@@ -154,7 +119,6 @@ impl Link {
             host: Host::new(HostConfig::default()),
             outgoing: Vec::new(),
             events: VecDeque::new(),
-            pending: Vec::new(),
             frame_errors_reported: 0,
             last_frame_ms: None,
             now_ms: 0,
@@ -219,9 +183,7 @@ impl Link {
 
     /// Asks for every parameter.
     pub fn request_all_params(&mut self) -> Result<(), String> {
-        self.host
-            .request_all()
-            .map_err(|e| format!("cannot read the parameters: {e}"))
+        self.host.request_all().map_err(|e| format!("cannot read the parameters: {e}"))
     }
 
     /// Checks a value for a parameter against the protocol's table without sending anything:
@@ -231,8 +193,7 @@ impl Link {
         if spec.read_only {
             return Err(format!("{name} is read-only"));
         }
-        spec.check(value as f32)
-            .map_err(|e| refusal(name, value, spec.unit, &HostError::Invalid(e)))
+        spec.check(value as f32).map_err(|e| refusal(name, value, spec.unit, &HostError::Invalid(e)))
     }
 
     /// Queues a set of `name` to `value` and returns its request id; refused, with nothing
@@ -245,80 +206,26 @@ impl Link {
             HostError::UnknownParam => format!("no parameter is called `{name}`"),
             e => refusal(name, value, unit, &e),
         })?;
-        let index = glidewright_protocol::param_index(name).expect("the host knew it");
-        if let Some(position) = self
-            .pending
-            .iter()
-            .position(|p| matches!(p, Pending::Set { index: i, .. } if *i == index))
-        {
-            let Pending::Set {
-                request_id: old,
-                value: old_value,
-                ..
-            } = self.pending.remove(position)
-            else {
-                unreachable!()
-            };
-            self.push(json!({
-                "type": "set-failed", "request_id": old, "name": name, "value": num(old_value), "unit": unit,
-                "superseded": true,
-                "message": format!("{name} = {old_value} {unit} replaced by a newer set before the glider answered"),
-            }));
-        }
-        self.pending.push(Pending::Set {
-            request_id,
-            index,
-            value: value32,
-        });
+        // The set it replaced, if any, is reported now.
+        self.drain_host();
         Ok(request_id)
     }
 
     /// Queues a command (`start-dive`, `abort`, `home-shifter`, `zero-depth`) and returns its
     /// request id. An abort drops every command still waiting (reported as `command-failed`).
     pub fn command(&mut self, kind: &str) -> Result<u16, String> {
-        let kind = command_kind(kind)
-            .ok_or_else(|| format!("no command is called `{kind}` (start-dive, abort, home-shifter, zero-depth)"))?;
-        let request_id = self
-            .host
-            .command(kind)
-            .map_err(|e| format!("{} not sent: {e}", command_name(kind)))?;
-        if kind == CommandKind::Abort {
-            let dropped: Vec<Pending> = self
-                .pending
-                .iter()
-                .copied()
-                .filter(|p| matches!(p, Pending::Command { .. }))
-                .collect();
-            self.pending.retain(|p| matches!(p, Pending::Set { .. }));
-            for p in dropped {
-                if let Pending::Command { request_id, kind } = p {
-                    self.push(json!({
-                        "type": "command-failed", "request_id": request_id, "command": command_name(kind),
-                        "message": format!("{} dropped: an abort was sent", command_name(kind)),
-                    }));
-                }
-            }
-        }
-        self.pending.push(Pending::Command { request_id, kind });
+        let kind: CommandKind = kind.parse().map_err(|e: glidewright_protocol::UnknownName| e.to_string())?;
+        let request_id = self.host.command(kind).map_err(|e| format!("{kind} not sent: {e}"))?;
+        // The commands an abort dropped, if any, are reported now.
+        self.drain_host();
         Ok(request_id)
     }
 
     /// The port closed (unplugged, or closed by the page): every set and command still waiting
     /// is reported failed, and recording stops.
     pub fn disconnected(&mut self, reason: &str) {
-        for p in std::mem::take(&mut self.pending) {
-            let why = "the port closed before the glider answered";
-            self.push(match p {
-                Pending::Set { request_id, index, value } => json!({
-                    "type": "set-failed", "request_id": request_id, "name": param_name(index), "value": num(value),
-                    "unit": param_unit(index), "message": format!("{} = {value} {}: {why}", param_name(index), param_unit(index)),
-                }),
-                Pending::Command { request_id, kind } => json!({
-                    "type": "command-failed", "request_id": request_id, "command": command_name(kind),
-                    "message": format!("{}: {why}", command_name(kind)),
-                }),
-            });
-        }
+        self.host.disconnect();
+        self.drain_host();
         self.recording = false;
         self.outgoing.clear();
         self.push(json!({ "type": "disconnected", "message": format!("The glider is disconnected: {reason}") }));
@@ -352,7 +259,7 @@ impl Link {
             "frames_received": stats.frames_received,
             "frame_errors": stats.frame_errors,
             "resends": stats.resends,
-            "pending": self.pending.len(),
+            "pending": self.host.waiting().count(),
             "silent_ms": self.last_frame_ms.map(|t| self.now_ms.wrapping_sub(t)),
             "recording": self.recording,
             "log_samples": self.log.len(),
@@ -412,11 +319,7 @@ impl Link {
         if self.log.is_empty() {
             return Err("no dive is recorded: start recording, then a dive".into());
         }
-        let measured = self.log.measured_glide(&MeasureOptions {
-            aoa_deg,
-            horizontal_speed,
-            predicted_ld,
-        });
+        let measured = self.log.measured_glide(&MeasureOptions { aoa_deg, horizontal_speed, predicted_ld });
         if measured.legs.is_empty() {
             return Err("the recording holds no descent or ascent: record while a dive runs".into());
         }
@@ -447,10 +350,6 @@ impl Link {
             self.events.pop_front();
         }
         self.events.push_back(event);
-    }
-
-    fn settle(&mut self, request_id: u16) {
-        self.pending.retain(|p| p.request_id() != request_id);
     }
 
     /// Turns the host's events into the page's.
@@ -489,70 +388,53 @@ impl Link {
                     "type": "table-mismatch", "index": index, "name": name, "count": count,
                     "message": format!("The glider's parameter {index} is `{name}` of {count}, this page's `{}` of {}: the two were built from different tables", param_name(index), PARAMS.len()),
                 }),
-                HostEvent::SetAcknowledged {
-                    request_id,
-                    index,
-                    value,
-                } => {
-                    self.settle(request_id);
+                HostEvent::SetAcknowledged { request_id, index, value } => {
                     json!({
                         "type": "set-acked", "request_id": request_id, "name": param_name(index), "value": num(value), "unit": param_unit(index),
                     })
                 }
-                HostEvent::SetRefused {
-                    request_id,
-                    index,
-                    result,
-                } => {
-                    self.settle(request_id);
-                    let why = match result {
-                        ParamResult::Accepted => "accepted",
-                        ParamResult::OutOfRange => "out of range",
-                        ParamResult::ReadOnly => "read-only",
-                        ParamResult::UnknownParam => "unknown parameter",
-                    };
+                HostEvent::SetRefused { request_id, index, result } => {
+                    let why = result.name();
                     json!({
                         "type": "set-failed", "request_id": request_id, "name": param_name(index), "unit": param_unit(index),
                         "message": format!("{}: the glider refused the set ({why})", param_name(index)),
                     })
                 }
-                HostEvent::SetTimedOut {
-                    request_id,
-                    index,
-                    value,
-                } => {
-                    self.settle(request_id);
+                HostEvent::SetTimedOut { request_id, index, value } => {
                     json!({
                         "type": "set-failed", "request_id": request_id, "name": param_name(index), "value": num(value), "unit": param_unit(index),
                         "message": format!("{} = {value} {}: no answer from the glider after every retry", param_name(index), param_unit(index)),
                     })
                 }
-                HostEvent::CommandAcknowledged {
-                    request_id,
-                    kind,
-                    result,
-                } => {
-                    self.settle(request_id);
-                    let result = match result {
-                        CommandResult::Accepted => "accepted",
-                        CommandResult::Rejected => "rejected",
-                        CommandResult::Unsupported => "unsupported",
-                    };
+                HostEvent::CommandAcknowledged { request_id, kind, result } => {
                     json!({
-                        "type": "command-acked", "request_id": request_id, "command": command_name(kind), "result": result,
+                        "type": "command-acked", "request_id": request_id, "command": kind.name(), "result": result.name(),
                         "message": match result {
-                            "accepted" => format!("{}: accepted", command_name(kind)),
-                            "rejected" => format!("{}: rejected by the glider (not in its present state)", command_name(kind)),
-                            _ => format!("{}: this glider cannot do it", command_name(kind)),
+                            CommandResult::Accepted => format!("{kind}: accepted"),
+                            CommandResult::Rejected => format!("{kind}: rejected by the glider (not in its present state)"),
+                            CommandResult::Unsupported => format!("{kind}: this glider cannot do it"),
                         },
                     })
                 }
                 HostEvent::CommandTimedOut { request_id, kind } => {
-                    self.settle(request_id);
                     json!({
-                        "type": "command-failed", "request_id": request_id, "command": command_name(kind),
-                        "message": format!("{}: no answer from the glider after every retry", command_name(kind)),
+                        "type": "command-failed", "request_id": request_id, "command": kind.name(),
+                        "message": format!("{kind}: no answer from the glider after every retry"),
                     })
+                }
+                HostEvent::RequestDropped { request_id, request, reason } => {
+                    let why = reason.describe();
+                    match request {
+                        HostRequest::Set { index, value } => json!({
+                            "type": "set-failed", "request_id": request_id, "name": param_name(index), "value": num(value),
+                            "unit": param_unit(index), "superseded": reason == DropReason::Superseded,
+                            "message": format!("{} = {value} {} {why}", param_name(index), param_unit(index)).replace("  ", " "),
+                        }),
+                        HostRequest::Command(kind) => json!({
+                            "type": "command-failed", "request_id": request_id, "command": kind.name(),
+                            "message": format!("{kind} {why}"),
+                        }),
+                    }
                 }
                 HostEvent::Telemetry(t) => {
                     if self.recording {
@@ -617,20 +499,11 @@ mod tests {
 
         // Out of range: refused here, nothing written.
         let error = link.set_param("shifter_mm", 500.0).unwrap_err();
-        assert_eq!(
-            error,
-            "shifter_mm = 500 mm refused, nothing sent: the value lies outside 0..=160"
-        );
+        assert_eq!(error, "shifter_mm = 500 mm refused, nothing sent: the value lies outside 0..=160");
         link.poll(f64::from(clock));
         assert!(link.take_outgoing().is_empty());
-        assert!(link
-            .check_param("dive_cycles", 2.5)
-            .unwrap_err()
-            .contains("whole numbers"));
-        assert!(link
-            .check_param("firmware_version", 1.0)
-            .unwrap_err()
-            .contains("read-only"));
+        assert!(link.check_param("dive_cycles", 2.5).unwrap_err().contains("whole numbers"));
+        assert!(link.check_param("firmware_version", 1.0).unwrap_err().contains("read-only"));
         assert!(link.check_param("nope", 1.0).unwrap_err().contains("no parameter"));
         assert!(link.check_param("dive_depth_m", 3.0).is_ok());
 
@@ -652,10 +525,7 @@ mod tests {
         let csv = link.log_csv();
         assert_eq!(csv.lines().count(), link.log_len() + 1);
         let plot: Value = serde_json::from_str(&link.plot_json()).unwrap();
-        assert_eq!(
-            plot["t"].as_array().unwrap().len(),
-            plot["depth_m"].as_array().unwrap().len()
-        );
+        assert_eq!(plot["t"].as_array().unwrap().len(), plot["depth_m"].as_array().unwrap().len());
         let glide: Value =
             serde_json::from_str(&link.measured_glide_json(Some(6.0), None, Some(2.5)).unwrap()).unwrap();
         let descent = &glide["legs"][0];

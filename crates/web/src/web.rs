@@ -53,12 +53,7 @@ const ACTIVE_COLOUR: Srgba = Srgba::new(255, 90, 200, 255);
 fn material(context: &Context, albedo: Srgba) -> PhysicalMaterial {
     PhysicalMaterial::new_opaque(
         context,
-        &CpuMaterial {
-            albedo,
-            roughness: 0.45,
-            metallic: 0.05,
-            ..Default::default()
-        },
+        &CpuMaterial { albedo, roughness: 0.45, metallic: 0.05, ..Default::default() },
     )
 }
 
@@ -95,13 +90,21 @@ fn cage_instances(app: &App, active: Option<usize>) -> (Instances, Instances) {
     let handles = app.cage_handles();
     let r = 0.012 * app.radius().max(0.1);
     let edges = Instances {
-        transformations: app.cage_edges().iter().map(|e| segment(v3(handles[e[0] as usize]), v3(handles[e[1] as usize]), 0.25 * r)).collect(),
+        transformations: app
+            .cage_edges()
+            .iter()
+            .map(|e| segment(v3(handles[e[0] as usize]), v3(handles[e[1] as usize]), 0.25 * r))
+            .collect(),
         ..Default::default()
     };
     let mirror = active.map(|h| app.cage_mirror(h));
     let handles = Instances {
         transformations: handles.iter().map(|&p| Mat4::from_translation(v3(p)) * Mat4::from_scale(r)).collect(),
-        colors: Some((0..handles.len()).map(|i| if Some(i) == active || Some(i) == mirror { ACTIVE_COLOUR } else { HANDLE_COLOUR }).collect()),
+        colors: Some(
+            (0..handles.len())
+                .map(|i| if Some(i) == active || Some(i) == mirror { ACTIVE_COLOUR } else { HANDLE_COLOUR })
+                .collect(),
+        ),
         ..Default::default()
     };
     (edges, handles)
@@ -138,12 +141,11 @@ impl Designer {
     /// A designer drawing into `canvas` (WebGL2).
     #[wasm_bindgen(constructor)]
     pub fn new(canvas: HtmlCanvasElement) -> Result<Designer, JsValue> {
-        let gl: WebGl2RenderingContext = canvas
-            .get_context("webgl2")?
-            .ok_or_else(|| js_err("this browser has no WebGL2"))?
-            .dyn_into()?;
-        let context = Context::from_gl_context(Arc::new(context::Context::from_webgl2_context(gl)))
-            .map_err(js_err)?;
+        let gl: WebGl2RenderingContext =
+            canvas.get_context("webgl2")?.ok_or_else(|| js_err("this browser has no WebGL2"))?.dyn_into()?;
+        // three-d takes the GL context in an Arc, though WebGL's is neither Send nor Sync.
+        #[allow(clippy::arc_with_non_send_sync)]
+        let context = Context::from_gl_context(Arc::new(context::Context::from_webgl2_context(gl))).map_err(js_err)?;
         let app = App::new().map_err(js_err)?;
         let (width, height) = (canvas.width().max(1), canvas.height().max(1));
         let mut camera = Camera::new_perspective(
@@ -158,8 +160,12 @@ impl Designer {
         frame(&mut camera, &app);
         let model = build_model(&context, &app);
         let (edges, handles) = cage_instances(&app, None);
-        let cage_edges = Gm::new(InstancedMesh::new(&context, &edges, &CpuMesh::cylinder(6)), material(&context, Srgba::new(120, 190, 235, 255)));
-        let cage_handles = Gm::new(InstancedMesh::new(&context, &handles, &CpuMesh::sphere(8)), material(&context, Srgba::WHITE));
+        let cage_edges = Gm::new(
+            InstancedMesh::new(&context, &edges, &CpuMesh::cylinder(6)),
+            material(&context, Srgba::new(120, 190, 235, 255)),
+        );
+        let cage_handles =
+            Gm::new(InstancedMesh::new(&context, &handles, &CpuMesh::sphere(8)), material(&context, Srgba::WHITE));
         let flow = Gm::new(
             InstancedMesh::new(&context, &flow_instances(&app), &CpuMesh::arrow(0.75, 0.45, 12)),
             material(&context, Srgba::new(90, 200, 255, 255)),
@@ -246,7 +252,8 @@ impl Designer {
         if same {
             let Positions::F32(positions) = &cpu.positions else { unreachable!() };
             let normals = cpu.normals.as_deref().unwrap_or_default();
-            let ok = self.model.geometry.set_positions(positions).is_ok() && self.model.geometry.set_normals(normals).is_ok();
+            let ok = self.model.geometry.set_positions(positions).is_ok()
+                && self.model.geometry.set_normals(normals).is_ok();
             if !ok {
                 self.model = build_model(&self.context, &self.app);
             }
@@ -318,7 +325,8 @@ impl Designer {
 
     /// Starts dragging handle `handle` (from [`Designer::pick_handle`]).
     pub fn begin_drag(&mut self, handle: usize) -> Result<(), JsValue> {
-        let p = *self.app.cage_handles().get(handle).ok_or_else(|| js_err(format!("the cage has no handle {handle}")))?;
+        let p =
+            *self.app.cage_handles().get(handle).ok_or_else(|| js_err(format!("the cage has no handle {handle}")))?;
         self.drag = Some(Drag { handle, plane_point: v3(p) });
         self.redraw_hull();
         Ok(())
@@ -497,11 +505,19 @@ impl Designer {
         let (a, d1, d2) = &self.lights;
         let lights = [a as &dyn Light, d1, d2];
         let target = RenderTarget::screen(&self.context, self.width, self.height);
-        target.clear(ClearState::color_and_depth(0.06, 0.16, 0.26, 1.0, 1.0)).render(&self.camera, &self.model, &lights);
+        target.clear(ClearState::color_and_depth(0.06, 0.16, 0.26, 1.0, 1.0)).render(
+            &self.camera,
+            &self.model,
+            &lights,
+        );
         if self.app.stl_on_show().is_none() {
             target.render(&self.camera, &self.flow, &lights);
             if self.show_cage {
-                target.render(&self.camera, &self.cage_edges, &lights).render(&self.camera, &self.cage_handles, &lights);
+                target.render(&self.camera, &self.cage_edges, &lights).render(
+                    &self.camera,
+                    &self.cage_handles,
+                    &lights,
+                );
             }
         }
     }
@@ -511,6 +527,19 @@ thread_local! {
     /// The worker's engine, built by the first job and kept for the worker's life: jobs
     /// borrow it, so it is leaked once rather than rebuilt (20 base meshes) per job.
     static ENGINE: std::cell::OnceCell<&'static Engine> = const { std::cell::OnceCell::new() };
+}
+
+/// The lowest angle of attack the model covers (deg): the page's inputs and curve take their
+/// range from here.
+#[wasm_bindgen]
+pub fn aoa_min() -> f64 {
+    crate::app::AOA_RANGE.0
+}
+
+/// The highest angle of attack the model covers (deg).
+#[wasm_bindgen]
+pub fn aoa_max() -> f64 {
+    crate::app::AOA_RANGE.1
 }
 
 /// One optimisation, run a generation at a time in a Web Worker.
@@ -534,7 +563,8 @@ impl OptimizeJob {
             Ok(e)
         })?;
         let options = OptimizeOptions { seed, ..OptimizeOptions::default() };
-        let optimizer = Optimizer::new(&engine.design, &engine.surrogate, Objective::Aoa(aoa_deg), options).map_err(js_err)?;
+        let optimizer =
+            Optimizer::new(&engine.design, &engine.surrogate, Objective::Aoa(aoa_deg), options).map_err(js_err)?;
         Ok(OptimizeJob { optimizer })
     }
 
@@ -596,7 +626,8 @@ impl Model {
     /// Runs `repeats` predictions of a batch of `batch` base-shape inputs; the caller times it.
     pub fn run_batches(&self, batch: usize, repeats: usize) -> Result<f64, JsValue> {
         let library = glidewright_hull::Library::shipped().map_err(js_err)?;
-        let inputs: Vec<(&[f64], f64)> = (0..batch).map(|i| (library.shapes[i % 20].params.as_slice(), -30.0 + (i % 61) as f64)).collect();
+        let inputs: Vec<(&[f64], f64)> =
+            (0..batch).map(|i| (library.shapes[i % 20].params.as_slice(), -30.0 + (i % 61) as f64)).collect();
         let mut checksum = 0.0;
         for _ in 0..repeats {
             checksum += self.surrogate.predict(&inputs).map_err(js_err)?[0].cd;

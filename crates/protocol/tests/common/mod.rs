@@ -2,9 +2,7 @@
 
 #![allow(dead_code)]
 
-use glidewright_protocol::{
-    CommandResult, DivePlan, GliderHardware, GliderState, Telemetry, TelemetrySource,
-};
+use glidewright_protocol::{CommandResult, DivePlan, GliderHardware, GliderState, Telemetry, TelemetrySource};
 
 /// Records every call; refuses a second dive while one runs, as firmware would.
 #[derive(Debug, Default)]
@@ -76,9 +74,7 @@ impl TelemetrySource for BenchGlider {
     }
 }
 
-use glidewright_protocol::{
-    Capabilities, CommandKind, Hello, Message, ParamRef, ParamResult, ParamValue,
-};
+use glidewright_protocol::{Capabilities, CommandKind, Hello, Message, ParamRef, ParamResult, ParamValue};
 
 /// At least one of every message, with every enum value and strings at their longest.
 pub fn sample_messages() -> Vec<Message> {
@@ -99,40 +95,19 @@ pub fn sample_messages() -> Vec<Message> {
             capabilities: Capabilities::empty(),
         }),
         Message::ParamListRequest,
-        Message::ParamValue(ParamValue {
-            index: 1,
-            count: 15,
-            value: 80.0,
-            name: "shifter_mm".into(),
-        }),
-        Message::ParamValue(ParamValue {
-            index: 0,
-            count: 15,
-            value: 10203.0,
-            name: "firmware_version".into(),
-        }),
+        Message::ParamValue(ParamValue { index: 1, count: 15, value: 80.0, name: "shifter_mm".into() }),
+        Message::ParamValue(ParamValue { index: 0, count: 15, value: 10203.0, name: "firmware_version".into() }),
         Message::ParamGet(ParamRef::Index(4)),
         Message::ParamGet(ParamRef::Name("dive_depth_m".into())),
         Message::ParamSet { request_id: 0xBEEF, index: 3, value: -150.0 },
         Message::Command { request_id: 0, kind: CommandKind::Abort },
     ];
-    for result in [
-        ParamResult::Accepted,
-        ParamResult::OutOfRange,
-        ParamResult::ReadOnly,
-        ParamResult::UnknownParam,
-    ] {
+    for result in [ParamResult::Accepted, ParamResult::OutOfRange, ParamResult::ReadOnly, ParamResult::UnknownParam] {
         messages.push(Message::ParamAck { request_id: 7, index: 9, value: 50.0, result });
     }
-    for kind in [
-        CommandKind::StartDive,
-        CommandKind::Abort,
-        CommandKind::HomeShifter,
-        CommandKind::ZeroDepth,
-    ] {
+    for kind in [CommandKind::StartDive, CommandKind::Abort, CommandKind::HomeShifter, CommandKind::ZeroDepth] {
         messages.push(Message::Command { request_id: 0xFFFF, kind });
-        for result in [CommandResult::Accepted, CommandResult::Rejected, CommandResult::Unsupported]
-        {
+        for result in [CommandResult::Accepted, CommandResult::Rejected, CommandResult::Unsupported] {
             messages.push(Message::CommandAck { request_id: 12, kind, result });
         }
     }
