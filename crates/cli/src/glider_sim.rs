@@ -4,7 +4,9 @@
 //! and its protocol end are pure.
 
 use std::io::{self, ErrorKind, Read, Write};
-use std::net::{TcpListener, TcpStream};
+use std::net::{SocketAddr, TcpListener, TcpStream};
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::{mpsc, Arc};
 use std::path::PathBuf;
 use std::thread;
 use std::time::{Duration, Instant};
@@ -17,7 +19,7 @@ use glidewright_hull::ShapeSpace;
 use glidewright_protocol::PUMP_REACH_ML;
 use glidewright_sim::{SimGlider, SimLink, KG_PER_ML};
 use serialport::{SerialPort, TTYPort};
-use tungstenite::{Message as WsMessage, WebSocket};
+use tungstenite::{HandshakeError, Message as WsMessage, WebSocket};
 
 /// How long one turn of the loop waits for bytes: short beside the host's 300 ms ack timeout,
 /// long enough to leave the CPU alone.
@@ -195,39 +197,46 @@ impl Pty {
     }
 }
 
-/// A WebSocket server on 127.0.0.1 for one client at a time; later ones wait in the backlog.
+/// A WebSocket server on 127.0.0.1 for one client at a time. Connections are accepted and
+/// handshaken off the serving loop (a thread for the listener, one per handshake, at most
+/// [`MAX_HANDSHAKES`] at once), so that a client that connects and says nothing holds up
+/// neither the pty nor the next client; a handshaken client that finds another connected waits
+/// in the queue until that one goes.
 struct WsServer {
-    listener: TcpListener,
+    handshaken: mpsc::Receiver<(WebSocket<TcpStream>, SocketAddr)>,
     client: Option<WebSocket<TcpStream>>,
     url: String,
 }
+
+/// Handshakes in progress at once; a connection beyond them is closed at once (a flood of idle
+/// sockets costs a few threads, not memory without end).
+const MAX_HANDSHAKES: usize = 8;
+
+/// How long a client has to finish its handshake, in all (a slow trickle of bytes included).
+const HANDSHAKE_TIMEOUT: Duration = Duration::from_secs(2);
 
 impl WsServer {
     fn bind(port: u16) -> Result<WsServer> {
         let listener =
             TcpListener::bind(("127.0.0.1", port)).with_context(|| format!("listening on 127.0.0.1:{port}"))?;
-        listener.set_nonblocking(true)?;
         let url = format!("ws://{}", listener.local_addr()?);
-        Ok(WsServer { listener, client: None, url })
+        let (sender, handshaken) = mpsc::channel();
+        thread::Builder::new()
+            .name("glider-sim-ws".into())
+            .spawn(move || accept_connections(&listener, &sender))
+            .context("starting the WebSocket listener")?;
+        Ok(WsServer { handshaken, client: None, url })
     }
 
-    /// Takes a waiting client when none is connected; true if one was taken.
+    /// Takes a handshaken client when none is connected; true if one was taken.
     fn accept(&mut self) -> bool {
         if self.client.is_some() {
             return false;
         }
-        let Ok((stream, peer)) = self.listener.accept() else { return false };
-        match handshake(stream) {
-            Ok(client) => {
-                eprintln!("glider-sim: WebSocket client {peer} connected");
-                self.client = Some(client);
-                true
-            }
-            Err(e) => {
-                eprintln!("glider-sim: WebSocket handshake with {peer} failed: {e:#}");
-                false
-            }
-        }
+        let Ok((client, peer)) = self.handshaken.try_recv() else { return false };
+        eprintln!("glider-sim: WebSocket client {peer} connected");
+        self.client = Some(client);
+        true
     }
 
     /// The binary messages that arrived; a closed or failed connection is dropped.
@@ -262,12 +271,51 @@ impl WsServer {
     }
 }
 
-/// The WebSocket handshake, blocking (bounded by a timeout), then the socket made non-blocking
-/// for the loop.
+/// The listener's thread: each connection handshaken on a thread of its own, the clients sent
+/// to the serving loop; ends when the loop's side of the channel is gone.
+fn accept_connections(listener: &TcpListener, handshaken: &mpsc::Sender<(WebSocket<TcpStream>, SocketAddr)>) {
+    let in_flight = Arc::new(AtomicUsize::new(0));
+    for stream in listener.incoming() {
+        let Ok(stream) = stream else { continue };
+        let peer = stream.peer_addr().unwrap_or_else(|_| SocketAddr::from(([0, 0, 0, 0], 0)));
+        if in_flight.load(Ordering::SeqCst) >= MAX_HANDSHAKES {
+            eprintln!("glider-sim: {MAX_HANDSHAKES} WebSocket handshakes already under way; closed {peer}");
+            continue;
+        }
+        in_flight.fetch_add(1, Ordering::SeqCst);
+        let (in_flight, handshaken) = (Arc::clone(&in_flight), handshaken.clone());
+        let spawned = thread::Builder::new().name("glider-sim-handshake".into()).spawn(move || {
+            let client = handshake(stream);
+            in_flight.fetch_sub(1, Ordering::SeqCst);
+            match client {
+                Ok(client) => {
+                    let _ = handshaken.send((client, peer));
+                }
+                Err(e) => eprintln!("glider-sim: WebSocket handshake with {peer} failed: {e:#}"),
+            }
+        });
+        if spawned.is_err() {
+            eprintln!("glider-sim: no thread for the handshake with {peer}; closed it");
+        }
+    }
+}
+
+/// The WebSocket handshake within [`HANDSHAKE_TIMEOUT`], then the socket made non-blocking for
+/// the serving loop.
 fn handshake(stream: TcpStream) -> Result<WebSocket<TcpStream>> {
+    let deadline = Instant::now() + HANDSHAKE_TIMEOUT;
     stream.set_nonblocking(false)?;
-    stream.set_read_timeout(Some(Duration::from_secs(2)))?;
-    let client = tungstenite::accept(stream).map_err(|e| anyhow::anyhow!("{e}"))?;
+    // Short reads, so that the deadline is checked between them.
+    stream.set_read_timeout(Some(Duration::from_millis(100)))?;
+    let mut attempt = tungstenite::accept(stream);
+    let client = loop {
+        match attempt {
+            Ok(client) => break client,
+            Err(HandshakeError::Interrupted(mid)) if Instant::now() < deadline => attempt = mid.handshake(),
+            Err(HandshakeError::Interrupted(_)) => bail!("no handshake within {HANDSHAKE_TIMEOUT:?}"),
+            Err(HandshakeError::Failure(e)) => bail!("{e}"),
+        }
+    };
     client.get_ref().set_nonblocking(true)?;
     client.get_ref().set_nodelay(true)?;
     Ok(client)
@@ -276,7 +324,7 @@ fn handshake(stream: TcpStream) -> Result<WebSocket<TcpStream>> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use glidewright_protocol::{Host, HostConfig};
+    use glidewright_protocol::{Host, HostConfig, HostEvent};
 
     fn args(ws: Option<u16>, no_pty: bool) -> GliderSimArgs {
         GliderSimArgs { ws, no_pty, speedup: 1.0, design: None, model: PathBuf::from("models") }
@@ -333,6 +381,47 @@ mod tests {
         assert!(converse(&mut server, &mut host, &mut exchange, everything_read));
         assert_eq!(host.value("dive_depth_m"), Some(4.0));
         assert!(converse(&mut server, &mut host, &mut exchange, |host| host.telemetry().is_some()));
+    }
+
+    #[test]
+    fn idle_websocket_connections_hold_up_no_serial_set() {
+        let mut server = Server::open(&args(Some(0), false)).unwrap();
+        let address = server.ws_url().unwrap().trim_start_matches("ws://").to_string();
+        // Three clients that connect and never say a word (before the handshake moved off the
+        // loop, each held it for 2 s).
+        let _idle: Vec<TcpStream> = (0..3).map(|_| TcpStream::connect(&address).unwrap()).collect();
+        let path = server.pty_path().unwrap().to_string();
+        let mut port = serialport::new(&path, 115_200).timeout(Duration::from_millis(1)).open().unwrap();
+        let mut host = Host::new(HostConfig::default());
+        host.connect();
+        let mut buffer = [0u8; 1024];
+        let started = Instant::now();
+        let mut acknowledged = 0;
+        for i in 0..100 {
+            let wanted = 1.0 + i as f32 * 0.05;
+            let id = host.set("dive_depth_m", wanted).unwrap();
+            let sent = Instant::now();
+            let acked = loop {
+                assert!(sent.elapsed() < Duration::from_secs(5), "set {i} got no answer");
+                for frame in host.poll(started.elapsed().as_millis() as u32) {
+                    port.write_all(&frame).unwrap();
+                }
+                server.tick().unwrap();
+                if let Ok(n) = port.read(&mut buffer) {
+                    host.receive(&buffer[..n]);
+                }
+                match host.next_event() {
+                    Some(HostEvent::SetAcknowledged { request_id, value, .. }) if request_id == id => break value,
+                    Some(event @ (HostEvent::SetTimedOut { .. } | HostEvent::RequestDropped { .. })) => {
+                        panic!("set {i}: {event:?}")
+                    }
+                    _ => {}
+                }
+            };
+            assert_eq!(acked, wanted);
+            acknowledged += 1;
+        }
+        assert_eq!(acknowledged, 100);
     }
 
     #[test]

@@ -5,7 +5,7 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{bail, Context, Result};
 use glidewright_cfd::dataset;
-use glidewright_hull::{FeatureSpace, ShapeSpace};
+use glidewright_design::Evaluator;
 use glidewright_surrogate::recipe;
 use glidewright_surrogate::train::{self, Sample, Schedule, TrainOptions};
 use glidewright_surrogate::{fnv64, Surrogate};
@@ -366,9 +366,7 @@ pub fn load(model: &Path) -> Result<Surrogate> {
 /// JSON lines in, JSON lines out; a bad line gets an error line and the stream goes on.
 pub fn eval(model: &Path, hull_features: bool) -> Result<()> {
     let surrogate = load(model)?;
-    let space = ShapeSpace::default();
-    let features = hull_features.then(FeatureSpace::default);
-    let (mut scratch, mut positions) = (Vec::new(), Vec::new());
+    let mut evaluator = Evaluator::new(hull_features);
     let stdout = std::io::stdout();
     let mut out = stdout.lock();
     // Lines as bytes: a line that is not UTF-8 gets its error line like any other bad line,
@@ -378,30 +376,9 @@ pub fn eval(model: &Path, hull_features: bool) -> Result<()> {
         if bytes.iter().all(u8::is_ascii_whitespace) {
             continue;
         }
-        let answer = (|| -> Result<serde_json::Value> {
-            let line = std::str::from_utf8(&bytes).context("not UTF-8 text")?;
-            let v: serde_json::Value = serde_json::from_str(line).context("not JSON")?;
-            let params: Vec<f64> =
-                serde_json::from_value(v["params"].clone()).context("`params` must be an array of numbers")?;
-            let aoa = v["aoa_deg"].as_f64().context("`aoa_deg` must be a number")?;
-            let p = surrogate.predict(&[(&params, aoa)])?[0];
-            let valid = space.deform(&params).is_ok();
-            // `valid` is the hull's geometry; `in_range` says whether the model covers the
-            // question at all (a valid hull at an angle the data set has).
-            let (lo, hi) = glidewright_surrogate::AOA_RANGE_DEG;
-            let in_range = valid && (lo..=hi).contains(&aoa);
-            let mut answer = json!({"cd": p.cd, "cl": p.cl, "cm": p.cm, "ld": p.ld, "uncertainty": p.ld_std, "valid": valid,
-                                    "in_range": in_range, "aoa_range_deg": [lo, hi]});
-            if let Some(f) = &features {
-                let mut out = Vec::new();
-                f.features_into(&params, &[aoa], &mut scratch, &mut positions, &mut out);
-                answer["hull_features"] = json!(out[0]);
-            }
-            Ok(answer)
-        })();
-        let text = match answer {
-            Ok(v) => v.to_string(),
-            Err(e) => json!({"error": format!("{e:#}")}).to_string(),
+        let text = match evaluator.answer_line(&surrogate, &bytes) {
+            Ok(answer) => serde_json::to_string(&answer)?,
+            Err(e) => json!({"error": format!("{:#}", anyhow::Error::from(e))}).to_string(),
         };
         writeln!(out, "{text}")?;
         out.flush()?;

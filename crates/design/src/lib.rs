@@ -7,18 +7,20 @@
 //! dynamics (`glidewright-dynamics`); and the optimisation of a design over the convex hull
 //! of the base shapes with the internal tube as a constraint (CMA-ES from
 //! `glidewright-optim`, the surrogate as the objective); the design file ([`DesignRecord`]);
-//! share links; and where the next CFD rows teach the surrogate the most (`acquire`).
+//! share links; the answer to one question to the model (`glidewright eval`'s line); and where the next CFD rows teach the surrogate the most (`acquire`).
 //!
 //! **Invariant:** compiles to wasm32; no IO, no threads, no native-only dependencies. Files,
 //! command lines and the DOM stay in the CLI and web crates.
 
 pub mod acquire;
 mod blend;
+mod eval;
 mod glider;
 mod optimize;
 pub mod record;
 mod share;
 
+pub use eval::{covers, EvalAnswer, EvalError, EvalQuery, Evaluator};
 pub use glider::{glider_for_design, DesignGlider, GliderError, TABLE_AOA_DEG};
 pub use optimize::{
     optimize, tube_violation, DesignSpace, Generation, Objective, OptimizeError, OptimizeOptions, Optimizer, Optimum,

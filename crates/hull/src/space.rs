@@ -101,7 +101,9 @@ impl ShapeSpace {
     pub fn deform(&self, params: &[f64]) -> Result<TriMesh, DesignError> {
         check_params(params)?;
         let mesh = self.deform_unchecked(params);
-        validity::check(&mesh)?;
+        // The rest mesh's topology is the ellipsoid's, closed and manifold (a test holds it to
+        // that), and deforming moves vertices only: the geometry is all there is to check.
+        validity::check_moved(&mesh)?;
         Ok(mesh)
     }
 }
@@ -118,6 +120,15 @@ mod tests {
 
     fn space() -> ShapeSpace {
         ShapeSpace::new(Ellipsoid { resolution: 4, ..Ellipsoid::default() })
+    }
+
+    #[test]
+    fn the_rest_mesh_is_a_valid_hull_at_every_resolution() {
+        // What lets `deform` check the geometry only.
+        for resolution in [1, 2, 4, 8, 11] {
+            let s = ShapeSpace::new(Ellipsoid { resolution, ..Ellipsoid::default() });
+            assert_eq!(validity::check(&s.rest), Ok(()), "resolution {resolution}");
+        }
     }
 
     #[test]

@@ -129,73 +129,302 @@ pub fn check_topology(mesh: &TriMesh) -> Result<(), Invalid> {
 
 /// A pair of non-adjacent triangles that cross, if any.
 ///
-/// Broad phase: a uniform grid of cells about twice an average edge, as a sorted list of
-/// (cell, triangle) entries rather than a hash map of lists (one allocation, cache-friendly).
-/// A pair that shares several cells is tested only in the lowest cell of the overlap of
-/// their boxes, so no set of tested pairs is needed.
+/// Broad phase: a uniform grid of cells about twice an average edge, as (cell, triangle)
+/// entries bucketed by cell (a counting sort: no hash map), each entry carrying its triangle's
+/// box so the pair loop reads memory in order; within a cell, a sweep along x. A pair that
+/// shares several cells is tested only in the lowest cell of the overlap of their boxes, so no
+/// set of tested pairs is needed. Narrow phase: the boxes, then the planes (a triangle wholly
+/// on one side of the other's plane cannot cross it, which rejects nearly every pair on a
+/// smooth hull), then the edge-through-triangle tests. The buffers are kept per thread between
+/// calls: `eval` and a drag check one mesh after another.
 pub fn find_self_intersection(mesh: &TriMesh) -> Option<(usize, usize)> {
-    let (lo, hi) = mesh.bounds()?;
-    let nt = mesh.triangles.len();
-    let avg_edge = (mesh.area() / nt as f64 * 2.0).sqrt().max(1e-9);
-    let cell = 2.0 * avg_edge;
-    let dims: [usize; 3] = std::array::from_fn(|k| (((hi[k] - lo[k]) as f64 / cell).ceil() as usize).clamp(1, 1024));
-    let cell_of =
-        |p: f32, k: usize| -> usize { (((p as f64 - lo[k] as f64) / cell).floor().max(0.0) as usize).min(dims[k] - 1) };
-    // Per triangle: its box in space and in cells.
-    let extents: Vec<(Vec3, Vec3)> = (0..nt)
-        .map(|t| {
-            let c = mesh.corners(t);
+    thread_local! {
+        static SCRATCH: std::cell::RefCell<Grid> = std::cell::RefCell::default();
+    }
+    SCRATCH.with(|grid| match grid.try_borrow_mut() {
+        Ok(mut grid) => grid.find_crossing_where_possible(mesh),
+        Err(_) => Grid::default().find_crossing_where_possible(mesh),
+    })
+}
+
+/// The broad phase's buffers.
+#[derive(Default)]
+struct Grid {
+    /// The triangles the grid holds.
+    ids: Vec<u32>,
+    /// The star test's: each vertex's direction from the centre, the triangles facing it, the
+    /// direction cells they cover.
+    directions: Vec<[f64; 3]>,
+    facing_in: Vec<u32>,
+    marked: Vec<u32>,
+    /// Per triangle: its box in space, and in cells.
+    extents: Vec<(Vec3, Vec3)>,
+    boxes: Vec<([u16; 3], [u16; 3])>,
+    /// Per cell: where its entries end (after the placement).
+    ends: Vec<u32>,
+    entries: Vec<Entry>,
+}
+
+/// A triangle's entry in a grid cell: its box in space and its first cell.
+#[derive(Clone, Copy)]
+struct Entry {
+    triangle: u32,
+    first_cell: [u16; 3],
+    lo: Vec3,
+    hi: Vec3,
+}
+
+impl Grid {
+    /// A crossing pair, testing only the triangles [`Grid::star_candidates`] leaves (all of them
+    /// where the mesh is not star-shaped enough to leave fewer).
+    fn find_crossing_where_possible(&mut self, mesh: &TriMesh) -> Option<(usize, usize)> {
+        if !self.star_candidates(mesh) {
+            self.ids.clear();
+            self.ids.extend(0..mesh.triangles.len() as u32);
+        }
+        if self.ids.len() < 2 {
+            return None;
+        }
+        self.find_crossing(mesh)
+    }
+
+    /// The triangles a crossing could involve, into `ids`, by the degree of the central
+    /// projection; false where the test does not apply (then any pair may cross).
+    ///
+    /// Seen from a centre `c`, project the closed, consistently oriented mesh onto the unit
+    /// sphere. Each triangle that faces away from `c` maps with positive orientation; the
+    /// others (`facing_in`) with negative or none. The number of times the mesh winds around
+    /// `c` is the signed count of the preimages of any direction (the solid angles' sum over
+    /// 4 pi). Where it is 1, a direction that no facing-in triangle covers has preimages of
+    /// positive sign only, hence exactly one: two triangles that cross there would give its
+    /// neighbours two. So every crossing lies in a direction some facing-in triangle covers,
+    /// and only the triangles whose projections meet theirs need testing, none at all on a
+    /// star-shaped hull (12 of the 20 base shapes from their volume centroid). Projections are
+    /// bounded by the boxes of their corners' unit directions, grown by the spherical bulge
+    /// `1 - cos(largest corner angle)`, and met in a 32^3 grid over the directions: a
+    /// superset, so the answer is the full test's.
+    fn star_candidates(&mut self, mesh: &TriMesh) -> bool {
+        let Some(centre) = volume_centroid(mesh) else { return false };
+        self.directions.clear();
+        for p in &mesh.positions {
+            let d = [p[0] as f64 - centre[0], p[1] as f64 - centre[1], p[2] as f64 - centre[2]];
+            let r = dot(d, d).sqrt();
+            if !(r > 0.0 && r.is_finite()) {
+                return false;
+            }
+            self.directions.push(d.map(|x| x / r));
+        }
+        // Facing in (the projection's orientation: the sign of the corners' directions' triple
+        // product), and the winding number from the solid angles (Van Oosterom and Strackee's
+        // formula for unit vectors).
+        self.facing_in.clear();
+        let mut solid = 0.0;
+        for (t, tri) in mesh.triangles.iter().enumerate() {
+            let [a, b, c] = tri.map(|v| self.directions[v as usize]);
+            let orientation = dot(a, cross(b, c));
+            if orientation <= 1e-12 {
+                self.facing_in.push(t as u32);
+            }
+            solid += 2.0 * small_atan2(orientation, 1.0 + dot(a, b) + dot(a, c) + dot(b, c));
+        }
+        let winding = solid / (4.0 * std::f64::consts::PI);
+        if !((winding - 1.0).abs() < 0.25) {
+            return false;
+        }
+        self.ids.clear();
+        if self.facing_in.is_empty() {
+            return true;
+        }
+        // Cells about the size of a triangle's direction box (a 1.1 m hull of 10k triangles
+        // seen from its centroid: ~0.03); the facing-in triangles' cells as a sorted list.
+        const DIMS: usize = 160;
+        const REACH: f64 = 1.25;
+        let cell_of = |x: f64| (((x + REACH) / (2.0 * REACH) * DIMS as f64).floor().max(0.0) as usize).min(DIMS - 1);
+        let directions = &self.directions;
+        let direction_box = |t: usize| -> ([usize; 3], [usize; 3]) {
+            let [a, b, c] = mesh.triangles[t].map(|v| directions[v as usize]);
+            let bulge = 1.0 - dot(a, b).min(dot(b, c)).min(dot(a, c));
+            (
+                std::array::from_fn(|k| cell_of(a[k].min(b[k]).min(c[k]) - bulge)),
+                std::array::from_fn(|k| cell_of(a[k].max(b[k]).max(c[k]) + bulge)),
+            )
+        };
+        let index = |i: usize, j: usize, k: usize| ((i * DIMS + j) * DIMS + k) as u32;
+        self.marked.clear();
+        for &t in &self.facing_in {
+            let (lo, hi) = direction_box(t as usize);
+            if (0..3).map(|k| hi[k] - lo[k] + 1).product::<usize>() > 4096 {
+                return false; // a huge projection (a triangle near the centre): test everything
+            }
+            for i in lo[0]..=hi[0] {
+                for j in lo[1]..=hi[1] {
+                    for k in lo[2]..=hi[2] {
+                        self.marked.push(index(i, j, k));
+                    }
+                }
+            }
+        }
+        self.marked.sort_unstable();
+        self.marked.dedup();
+        let marked = &self.marked;
+        for t in 0..mesh.triangles.len() {
+            let (lo, hi) = direction_box(t);
+            // A large projection (a triangle close to the centre) is kept rather than looked up
+            // cell by cell.
+            let large = (0..3).map(|k| hi[k] - lo[k] + 1).product::<usize>() > 64;
+            let meets = large
+                || (lo[0]..=hi[0]).any(|i| {
+                    (lo[1]..=hi[1]).any(|j| (lo[2]..=hi[2]).any(|k| marked.binary_search(&index(i, j, k)).is_ok()))
+                });
+            if meets {
+                self.ids.push(t as u32);
+            }
+        }
+        true
+    }
+
+    /// A crossing pair among the triangles in `ids`.
+    fn find_crossing(&mut self, mesh: &TriMesh) -> Option<(usize, usize)> {
+        let (lo, hi) = mesh.bounds()?;
+        let nt = self.ids.len();
+        self.extents.clear();
+        self.extents.extend(self.ids.iter().map(|&t| {
+            let c = mesh.corners(t as usize);
             (
                 std::array::from_fn(|k| c[0][k].min(c[1][k]).min(c[2][k])),
                 std::array::from_fn(|k| c[0][k].max(c[1][k]).max(c[2][k])),
             )
-        })
-        .collect();
-    let boxes: Vec<([usize; 3], [usize; 3])> = extents
-        .iter()
-        .map(|(mn, mx)| (std::array::from_fn(|k| cell_of(mn[k], k)), std::array::from_fn(|k| cell_of(mx[k], k))))
-        .collect();
-    let key = |i: usize, j: usize, k: usize| ((i * dims[1] + j) * dims[2] + k) as u64;
-    let mut entries: Vec<(u64, u32)> = Vec::with_capacity(4 * nt);
-    for (t, (a, b)) in boxes.iter().enumerate() {
-        for i in a[0]..=b[0] {
-            for j in a[1]..=b[1] {
-                for k in a[2]..=b[2] {
-                    entries.push((key(i, j, k), t as u32));
+        }));
+        // Cells about twice an average edge; coarser where a few large triangles would
+        // otherwise cover so many cells that the entries outgrow the mesh (a hostile STL: one
+        // huge triangle among many small ones), so the entries stay a small multiple of the
+        // triangles.
+        let mut cell = 2.0 * (mesh.area() / mesh.triangles.len() as f64 * 2.0).sqrt().max(1e-9);
+        let (dims, covered) = loop {
+            let dims: [usize; 3] =
+                std::array::from_fn(|k| (((hi[k] - lo[k]) as f64 / cell).ceil() as usize).clamp(1, 1024));
+            let cell_of = |p: f32, k: usize| -> u16 {
+                (((p as f64 - lo[k] as f64) / cell).floor().max(0.0) as usize).min(dims[k] - 1) as u16
+            };
+            self.boxes.clear();
+            self.boxes.extend(self.extents.iter().map(|(mn, mx)| {
+                (std::array::from_fn(|k| cell_of(mn[k], k)), std::array::from_fn(|k| cell_of(mx[k], k)))
+            }));
+            let covered: u64 =
+                self.boxes.iter().map(|(a, b)| (0..3).map(|k| u64::from(b[k] - a[k] + 1)).product::<u64>()).sum();
+            if covered <= 16 * nt as u64 + 64 || dims == [1, 1, 1] {
+                break (dims, covered as usize);
+            }
+            cell *= 2.0;
+        };
+        let key = |c: [u16; 3]| (c[0] as usize * dims[1] + c[1] as usize) * dims[2] + c[2] as usize;
+        let cells = dims[0] * dims[1] * dims[2];
+        // Counting sort: count per cell, turn the counts into starts, place (each start moves
+        // to its cell's end).
+        self.ends.clear();
+        self.ends.resize(cells, 0);
+        for (a, b) in &self.boxes {
+            for i in a[0]..=b[0] {
+                for j in a[1]..=b[1] {
+                    for k in a[2]..=b[2] {
+                        self.ends[key([i, j, k])] += 1;
+                    }
                 }
             }
         }
-    }
-    entries.sort_unstable();
-    let mut start = 0;
-    while start < entries.len() {
-        let c = entries[start].0;
-        let end = start + entries[start..].iter().take_while(|e| e.0 == c).count();
-        let list = &entries[start..end];
-        for (i, &(_, s)) in list.iter().enumerate() {
-            for &(_, t) in &list[i + 1..] {
-                let (s, t) = (s as usize, t as usize);
-                let (bs, bt) = (boxes[s], boxes[t]);
-                // Test each pair once: in the lowest cell both boxes cover.
-                if key(bs.0[0].max(bt.0[0]), bs.0[1].max(bt.0[1]), bs.0[2].max(bt.0[2])) != c {
-                    continue;
+        let mut total = 0;
+        for end in &mut self.ends {
+            let count = *end;
+            *end = total;
+            total += count;
+        }
+        self.entries.clear();
+        self.entries.resize(covered, Entry { triangle: 0, first_cell: [0; 3], lo: [0.0; 3], hi: [0.0; 3] });
+        for (i, (a, b)) in self.boxes.iter().enumerate() {
+            let (lo, hi) = self.extents[i];
+            let entry = Entry { triangle: self.ids[i], first_cell: *a, lo, hi };
+            for i in a[0]..=b[0] {
+                for j in a[1]..=b[1] {
+                    for k in a[2]..=b[2] {
+                        let slot = &mut self.ends[key([i, j, k])];
+                        self.entries[*slot as usize] = entry;
+                        *slot += 1;
+                    }
                 }
-                let ((mns, mxs), (mnt, mxt)) = (extents[s], extents[t]);
-                if (0..3).any(|k| mxs[k] < mnt[k] || mxt[k] < mns[k]) {
-                    continue; // boxes apart
-                }
-                let (ts, tt) = (mesh.triangles[s], mesh.triangles[t]);
-                if ts.iter().any(|v| tt.contains(v)) {
-                    continue; // adjacent: they touch by construction
-                }
-                if triangles_cross(mesh.corners(s), mesh.corners(t)) {
+            }
+        }
+        let scale = (0..3).map(|k| (hi[k] - lo[k]) as f64).fold(0.0, f64::max).max(1e-9);
+        let mut begin = 0;
+        for c in 0..cells {
+            let end = self.ends[c] as usize;
+            let list = &mut self.entries[begin..end];
+            begin = end;
+            // Sweep along x: once a box starts beyond s's end, so do all after it.
+            list.sort_unstable_by(|a, b| a.lo[0].total_cmp(&b.lo[0]));
+            for (i, es) in list.iter().enumerate() {
+                let ts = mesh.triangles[es.triangle as usize];
+                for et in &list[i + 1..] {
+                    if et.lo[0] > es.hi[0] {
+                        break;
+                    }
+                    if es.hi[1] < et.lo[1] || et.hi[1] < es.lo[1] || es.hi[2] < et.lo[2] || et.hi[2] < es.lo[2] {
+                        continue; // boxes apart
+                    }
+                    // Test each pair once: in the lowest cell both boxes cover.
+                    if key(std::array::from_fn(|k| es.first_cell[k].max(et.first_cell[k]))) != c {
+                        continue;
+                    }
+                    let tt = mesh.triangles[et.triangle as usize];
+                    if ts.iter().any(|v| tt.contains(v)) {
+                        continue; // adjacent: they touch by construction
+                    }
+                    let (a, b) = (mesh.corners(es.triangle as usize), mesh.corners(et.triangle as usize));
+                    if one_side(a, b, scale) || one_side(b, a, scale) || !triangles_cross(a, b) {
+                        continue;
+                    }
+                    let (s, t) = (es.triangle as usize, et.triangle as usize);
                     return Some((s.min(t), s.max(t)));
                 }
             }
         }
-        start = end;
+        None
     }
-    None
+}
+
+/// `atan2(y, x)`, by its series where the angle is small (a triangle's solid angle from a
+/// hull's centre: the sum over 10k of them needs to be right to a fraction of pi, not to the
+/// last bit, and `atan2` itself is most of the star test's time).
+fn small_atan2(y: f64, x: f64) -> f64 {
+    if x > 0.0 && y.abs() < 0.1 * x {
+        let r = y / x;
+        r * (1.0 - r * r * (1.0 / 3.0 - r * r / 5.0))
+    } else {
+        y.atan2(x)
+    }
+}
+
+/// The centroid of the enclosed volume (of the signed tetrahedra to the origin); `None` where
+/// the volume is not positive.
+fn volume_centroid(mesh: &TriMesh) -> Option<[f64; 3]> {
+    let (mut volume, mut moment) = (0.0, [0.0; 3]);
+    for t in 0..mesh.triangles.len() {
+        let [a, b, c] = mesh.corners(t).map(|p| p.map(f64::from));
+        let v = dot(a, cross(b, c)) / 6.0;
+        volume += v;
+        for k in 0..3 {
+            moment[k] += v * (a[k] + b[k] + c[k]) / 4.0;
+        }
+    }
+    (volume > 0.0 && volume.is_finite()).then(|| moment.map(|m| m / volume))
+}
+
+/// All three corners of `b` strictly on one side of `a`'s plane, by more than rounding (in a
+/// mesh of extent `scale`): then the two cannot cross.
+fn one_side(a: [Vec3; 3], b: [Vec3; 3], scale: f64) -> bool {
+    let n = cross(sub(a[1], a[0]), sub(a[2], a[0]));
+    let margin = 1e-12 * dot(n, n).sqrt() * scale;
+    let d = b.map(|p| dot(n, sub(p, a[0])));
+    d.iter().all(|&x| x > margin) || d.iter().all(|&x| x < -margin)
 }
 
 /// [`check`] for a mesh whose triangles are those of a valid hull moved vertex by vertex (a
@@ -251,6 +480,50 @@ fn segment_hits_triangle(p: Vec3, q: Vec3, tri: [Vec3; 3]) -> bool {
 mod tests {
     use super::*;
     use crate::mesh::unit_cube as cube;
+
+    /// The full broad phase over every triangle, for comparison.
+    fn full_test(mesh: &TriMesh) -> Option<(usize, usize)> {
+        let mut grid = Grid::default();
+        grid.ids.extend(0..mesh.triangles.len() as u32);
+        grid.find_crossing(mesh)
+    }
+
+    #[test]
+    fn the_star_test_finds_what_the_full_test_finds() {
+        use crate::{Ellipsoid, Library, ShapeSpace, PARAMS};
+        let space = ShapeSpace::new(Ellipsoid { resolution: 4, ..Ellipsoid::default() });
+        let library = Library::shipped().unwrap();
+        // Base shapes, blends of pairs, and random pushes of growing size, from harmless to
+        // folding: both tests must agree on every one, and both outcomes must occur.
+        let mut state = 0x9e37_79b9_7f4a_7c15u64;
+        let mut uniform = || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            (state >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let (mut valid, mut folded) = (0, 0);
+        for (i, a) in library.shapes.iter().enumerate() {
+            let b = &library.shapes[(i * 7 + 3) % library.shapes.len()];
+            for push in [0.0, 0.02, 0.05, 0.1, 0.2] {
+                let params: Vec<f64> = (0..PARAMS)
+                    .map(|k| {
+                        let w = uniform();
+                        w * a.params[k] + (1.0 - w) * b.params[k] + push * (2.0 * uniform() - 1.0)
+                    })
+                    .collect();
+                let mesh = space.deform_unchecked(&params);
+                let (fast, full) = (find_self_intersection(&mesh), full_test(&mesh));
+                assert_eq!(fast.is_some(), full.is_some(), "{} / {} push {push}: {fast:?} {full:?}", a.name, b.name);
+                if full.is_some() {
+                    folded += 1;
+                } else {
+                    valid += 1;
+                }
+            }
+        }
+        assert!(valid > 10 && folded > 10, "{valid} valid, {folded} folded");
+    }
 
     #[test]
     fn cube_is_valid() {
