@@ -25,8 +25,24 @@ const MEMORY_LIMIT: u64 = 4 << 30;
 fn number() -> impl Strategy<Value = String> {
     prop_oneof![
         prop::sample::select(vec![
-            "0", "-0", "-1", "1", "NaN", "nan", "inf", "-inf", "1e308", "-1e308", "1e-308", "5e-324",
-            "18446744073709551616", "9999999999", "", "abc", "0x10", "1,5",
+            "0",
+            "-0",
+            "-1",
+            "1",
+            "NaN",
+            "nan",
+            "inf",
+            "-inf",
+            "1e308",
+            "-1e308",
+            "1e-308",
+            "5e-324",
+            "18446744073709551616",
+            "9999999999",
+            "",
+            "abc",
+            "0x10",
+            "1,5",
         ])
         .prop_map(str::to_string),
         (-100.0f64..100.0).prop_map(|v| v.to_string()),

@@ -41,7 +41,8 @@ impl EvalQuery {
     pub fn parse(line: &[u8]) -> Result<EvalQuery, EvalError> {
         let text = std::str::from_utf8(line)?;
         let value: serde_json::Value = serde_json::from_str(text).map_err(EvalError::NotJson)?;
-        let params = serde_json::from_value(value.get("params").cloned().unwrap_or_default()).map_err(EvalError::Params)?;
+        let params =
+            serde_json::from_value(value.get("params").cloned().unwrap_or_default()).map_err(EvalError::Params)?;
         let aoa_deg = value.get("aoa_deg").and_then(serde_json::Value::as_f64).ok_or(EvalError::Aoa)?;
         Ok(EvalQuery { params, aoa_deg })
     }
