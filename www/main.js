@@ -66,10 +66,12 @@ function showPrediction(designer) {
   $('cl').textContent = p.cl.toFixed(4);
   $('cm').textContent = p.cm.toFixed(4);
   const c = $('confidence');
-  c.textContent = p.confident
-    ? 'The five networks of the ensemble agree here.'
-    : 'The ensemble disagrees here: the model is extrapolating, trust CFD over it.';
-  c.classList.toggle('warn', !p.confident);
+  c.textContent = !p.in_range
+    ? `Outside what the model covers (a valid hull at ${aoaMin()} to ${aoaMax()} degrees): these numbers are an extrapolation.`
+    : p.confident
+      ? 'The five networks of the ensemble agree here.'
+      : 'The ensemble disagrees here: the model is extrapolating, trust CFD over it.';
+  c.classList.toggle('warn', !p.confident || !p.in_range);
 }
 
 // --- The efficiency curve: L/D against AoA, the optima and the design on show ---------------

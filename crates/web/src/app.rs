@@ -61,6 +61,10 @@ pub struct DrawMesh {
 pub struct PredictionView {
     /// AoA (deg).
     pub aoa_deg: f64,
+    /// Whether the model covers the question (a valid hull at a trained angle,
+    /// `glidewright_design::covers`, the rule `glidewright eval` answers by): where not, the
+    /// numbers are an extrapolation and the page says so.
+    pub in_range: bool,
     /// The coefficients there, and whether the members agree (where they do not, the model
     /// extrapolates and the viewer says so).
     #[serde(flatten)]
@@ -412,7 +416,7 @@ impl App {
         let s = self.surrogate.as_ref()?;
         Some(
             s.predict(&[(&self.design.params, self.aoa_deg)])
-                .map(|p| view(self.aoa_deg, &p[0]))
+                .map(|p| view(self.aoa_deg, self.invalid.is_none(), &p[0]))
                 .map_err(|e| e.to_string()),
         )
     }
@@ -427,7 +431,13 @@ impl App {
         let s = self.surrogate.as_ref().ok_or("no model is loaded")?;
         let batch: Vec<(&[f64], f64)> = designs.iter().map(|(p, a)| (p.as_slice(), *a)).collect();
         let predictions = s.predict(&batch).map_err(|e| e.to_string())?;
-        Ok(predictions.iter().zip(designs).map(|(p, (_, a))| view(*a, p)).collect())
+        // A curve asks about one design at many angles: check each run of one hull once.
+        let mut valid = Vec::with_capacity(designs.len());
+        for (i, (params, _)) in designs.iter().enumerate() {
+            let same = i > 0 && designs[i - 1].0 == *params;
+            valid.push(if same { valid[i - 1] } else { self.space().deform(params).is_ok() });
+        }
+        Ok(predictions.iter().zip(designs).zip(valid).map(|((p, (_, a)), valid)| view(*a, valid, p)).collect())
     }
 
     /// Opens a design file (as written by the CLI or [`App::design_file`]): its vector, and
@@ -562,8 +572,8 @@ impl Engine {
     }
 }
 
-fn view(aoa_deg: f64, p: &glidewright_surrogate::Prediction) -> PredictionView {
-    PredictionView { aoa_deg, predicted: Predicted::from(p) }
+fn view(aoa_deg: f64, valid: bool, p: &glidewright_surrogate::Prediction) -> PredictionView {
+    PredictionView { aoa_deg, in_range: glidewright_design::covers(valid, aoa_deg), predicted: Predicted::from(p) }
 }
 
 /// Why a moved rest mesh (a drag, an undo) is not a valid hull, for the page; the topology
@@ -652,6 +662,19 @@ mod tests {
         let g = app.glide(0.05, 60.0).unwrap();
         assert_eq!(g.t.len(), 61);
         assert!(g.depth.last().unwrap() > &0.5, "{:?}", g.steady);
+        assert!(app.prediction().unwrap().unwrap().in_range);
+        // A folded hull (the drag that folds the first design, as in the drag test): the
+        // numbers still show, marked as outside what the model covers.
+        let mut folded = App::new().unwrap();
+        folded.load_model(&json, &weights).unwrap();
+        let top = glidewright_hull::cage::ring_handle(3, 0);
+        let mut to = folded.cage_handles()[top];
+        to[1] -= 0.6;
+        folded.drag_handle(top, to).unwrap();
+        folded.end_drag();
+        assert!(folded.invalid().is_some());
+        assert!(!folded.prediction().unwrap().unwrap().in_range);
+        assert!(folded.curve(&[0.0, 5.0]).unwrap().iter().all(|p| !p.in_range));
     }
 
     #[test]
