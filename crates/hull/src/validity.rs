@@ -228,7 +228,7 @@ impl Grid {
             solid += 2.0 * small_atan2(orientation, 1.0 + dot(a, b) + dot(a, c) + dot(b, c));
         }
         let winding = solid / (4.0 * std::f64::consts::PI);
-        if !((winding - 1.0).abs() < 0.25) {
+        if (winding - 1.0).abs().is_nan() || (winding - 1.0).abs() >= 0.25 {
             return false;
         }
         self.ids.clear();
