@@ -204,7 +204,7 @@ impl Grid {
     /// `1 - cos(largest corner angle)`, and met in a 32^3 grid over the directions: a
     /// superset, so the answer is the full test's.
     fn star_candidates(&mut self, mesh: &TriMesh) -> bool {
-        let Some(centre) = volume_centroid(mesh) else { return false };
+        let Some(centre) = mesh.volume_centroid() else { return false };
         self.directions.clear();
         for p in &mesh.positions {
             let d = [p[0] as f64 - centre[0], p[1] as f64 - centre[1], p[2] as f64 - centre[2]];
@@ -401,21 +401,6 @@ fn small_atan2(y: f64, x: f64) -> f64 {
     } else {
         y.atan2(x)
     }
-}
-
-/// The centroid of the enclosed volume (of the signed tetrahedra to the origin); `None` where
-/// the volume is not positive.
-fn volume_centroid(mesh: &TriMesh) -> Option<[f64; 3]> {
-    let (mut volume, mut moment) = (0.0, [0.0; 3]);
-    for t in 0..mesh.triangles.len() {
-        let [a, b, c] = mesh.corners(t).map(|p| p.map(f64::from));
-        let v = dot(a, cross(b, c)) / 6.0;
-        volume += v;
-        for k in 0..3 {
-            moment[k] += v * (a[k] + b[k] + c[k]) / 4.0;
-        }
-    }
-    (volume > 0.0 && volume.is_finite()).then(|| moment.map(|m| m / volume))
 }
 
 /// All three corners of `b` strictly on one side of `a`'s plane, by more than rounding (in a
