@@ -10,7 +10,7 @@
 //! A worker takes one shape at a time and all its pending angles: the mesh is made once and
 //! serves every angle (the freestream is rotated, not the hull).
 
-use std::collections::{HashSet, VecDeque};
+use std::collections::{BTreeSet, HashSet, VecDeque};
 use std::io::Write as _;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicUsize, Ordering};
@@ -93,6 +93,32 @@ pub enum RunnerError {
     /// A folder to merge from holds no rows.
     #[error("{0} holds no cfd.csv or failures.csv to merge")]
     NothingToMerge(PathBuf),
+    /// A data set holds rows of one physics (mesh level and model) and would get another's:
+    /// each data set is one physics, so no reader can mix them by mistake.
+    #[error("{path} holds {have} rows; this run is {want}: give it its own folder")]
+    Physics {
+        /// The CSV.
+        path: PathBuf,
+        /// The physics of rows already in it.
+        have: Physics,
+        /// The physics asked for.
+        want: Physics,
+    },
+}
+
+/// What a row's numbers are a solution of: its mesh level and flow model, as `cfd.csv` names them.
+#[derive(Clone, Debug, PartialEq, Eq, PartialOrd, Ord, Serialize, Deserialize)]
+pub struct Physics {
+    /// The mesh level's name (`fine`, `wall`, ...).
+    pub mesh_level: String,
+    /// The model's name (`kOmegaSST`, `laminar`, ...).
+    pub turbulence: String,
+}
+
+impl std::fmt::Display for Physics {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "{} at the {} level", self.turbulence, self.mesh_level)
+    }
 }
 
 impl Manifest {
@@ -133,6 +159,12 @@ impl Manifest {
             }
         }
         Ok(())
+    }
+
+    /// The physics every row of this manifest will carry.
+    pub fn physics(&self) -> Result<Physics, RunnerError> {
+        let (level, turbulence) = self.settings_for_mesh()?;
+        Ok(Physics { mesh_level: level.name.to_string(), turbulence: turbulence.name().to_string() })
     }
 
     fn settings_for_mesh(&self) -> Result<(MeshLevel, Turbulence), RunnerError> {
@@ -216,6 +248,7 @@ pub fn failure_header() -> Vec<String> {
 pub struct CsvLog {
     path: PathBuf,
     file: Mutex<std::fs::File>,
+    physics: BTreeSet<Physics>,
 }
 
 impl CsvLog {
@@ -223,6 +256,7 @@ impl CsvLog {
     /// the keys of the rows already in it.
     pub fn open(path: &Path, header: &[String]) -> Result<(CsvLog, HashSet<(String, String)>), RunnerError> {
         let mut keys = HashSet::new();
+        let mut physics = BTreeSet::new();
         if path.exists() {
             let mut bytes = std::fs::read(path)?;
             if !bytes.is_empty() && !bytes.ends_with(b"\n") {
@@ -238,16 +272,21 @@ impl CsvLog {
                     return Err(RunnerError::Columns(path.to_path_buf()));
                 }
                 let (id, aoa) = (column(header, "shape_id"), column(header, "aoa_deg"));
+                let physics_columns =
+                    header.iter().position(|h| h == "mesh_level").zip(header.iter().position(|h| h == "turbulence"));
                 for record in reader.records() {
                     let r = record?;
                     let a: f64 = r[aoa].parse().unwrap_or(f64::NAN);
                     keys.insert(job_key(&r[id], a));
+                    if let Some((level, model)) = physics_columns {
+                        physics.insert(Physics { mesh_level: r[level].to_string(), turbulence: r[model].to_string() });
+                    }
                 }
             }
         }
         let fresh = !path.exists() || std::fs::metadata(path)?.len() == 0;
         let file = std::fs::OpenOptions::new().create(true).append(true).open(path)?;
-        let log = CsvLog { path: path.to_path_buf(), file: Mutex::new(file) };
+        let log = CsvLog { path: path.to_path_buf(), file: Mutex::new(file), physics };
         if fresh {
             log.append(header)?;
         }
@@ -268,6 +307,15 @@ impl CsvLog {
     /// The file.
     pub fn path(&self) -> &Path {
         &self.path
+    }
+
+    /// Refuses rows of `want` in a file that holds rows of another physics (a file without
+    /// physics columns, `failures.csv`, holds any).
+    pub fn check_physics(&self, want: &Physics) -> Result<(), RunnerError> {
+        match self.physics.iter().find(|p| *p != want) {
+            Some(have) => Err(RunnerError::Physics { path: self.path.clone(), have: have.clone(), want: want.clone() }),
+            None => Ok(()),
+        }
     }
 }
 
@@ -437,6 +485,7 @@ pub fn run_manifest(
     std::fs::create_dir_all(opts.work.join("cases"))?;
     let _lock = Lock::take(&opts.out)?;
     let (rows, mut done) = CsvLog::open(&opts.out.join("cfd.csv"), &row_header())?;
+    rows.check_physics(&manifest.physics()?)?;
     let (failures, failed) = CsvLog::open(&opts.out.join("failures.csv"), &failure_header())?;
     done.extend(failed);
 
@@ -572,13 +621,21 @@ pub fn merge(into: &Path, from: &[PathBuf]) -> Result<(usize, usize), RunnerErro
     let mut added = [0usize; 2];
     for (k, (name, header)) in [("cfd.csv", row_header()), ("failures.csv", failure_header())].into_iter().enumerate() {
         let (log, mut have) = CsvLog::open(&into.join(name), &header)?;
+        let mut physics = log.physics.first().cloned();
         for dir in from {
             let path = dir.join(name);
             if !path.exists() {
                 continue;
             }
-            // Opening cuts a torn last line and checks the columns.
-            drop(CsvLog::open(&path, &header)?);
+            // Opening cuts a torn last line and checks the columns; every folder must hold the
+            // physics of the first rows met.
+            let source = CsvLog::open(&path, &header)?.0;
+            if physics.is_none() {
+                physics = source.physics.first().cloned();
+            }
+            if let Some(want) = &physics {
+                source.check_physics(want)?;
+            }
             let mut reader = csv::Reader::from_path(&path)?;
             let (id, aoa) = (column(&header, "shape_id"), column(&header, "aoa_deg"));
             for record in reader.records() {
@@ -641,6 +698,40 @@ mod tests {
         assert!(!path.exists());
         std::fs::write(&path, "not a pid").unwrap();
         assert!(Lock::take(dir.path()).is_ok());
+    }
+
+    fn row_of(id: &str, aoa: f64, level: &str, model: &str) -> Vec<String> {
+        let mut r = row(id, aoa);
+        r[column(&row_header(), "mesh_level")] = level.to_string();
+        r[column(&row_header(), "turbulence")] = model.to_string();
+        r
+    }
+
+    #[test]
+    fn a_data_set_of_one_physics_refuses_another_and_so_does_merge() {
+        let dir = tempfile::tempdir().unwrap();
+        let (sst, laminar) = (dir.path().join("sst"), dir.path().join("laminar"));
+        for (d, level, model) in [(&sst, "fine", "kOmegaSST"), (&laminar, "wall", "laminar")] {
+            std::fs::create_dir_all(d).unwrap();
+            let (log, _) = CsvLog::open(&d.join("cfd.csv"), &row_header()).unwrap();
+            log.append(&row_of("s1", 0.0, level, model)).unwrap();
+        }
+        let (log, _) = CsvLog::open(&sst.join("cfd.csv"), &row_header()).unwrap();
+        let fine_sst = Physics { mesh_level: "fine".into(), turbulence: "kOmegaSST".into() };
+        let wall_laminar = Physics { mesh_level: "wall".into(), turbulence: "laminar".into() };
+        assert!(log.check_physics(&fine_sst).is_ok());
+        let refused = log.check_physics(&wall_laminar).unwrap_err();
+        assert!(refused.to_string().contains("kOmegaSST at the fine level"), "{refused}");
+        assert!(matches!(merge(&sst, &[laminar.clone()]), Err(RunnerError::Physics { .. })));
+        let into = dir.path().join("into");
+        assert!(matches!(merge(&into, &[sst.clone(), laminar]), Err(RunnerError::Physics { .. })));
+        // A manifest names its rows' physics the way the rows do.
+        let m = Manifest::from_json(
+            r#"{"layout_version":1,"mesh_level":"wall","turbulence":"laminar","iterations":300,"angles":[0],
+            "shapes":[{"id":"a","source":"base","stl":"a.stl"}]}"#,
+        )
+        .unwrap();
+        assert_eq!(m.physics().unwrap(), wall_laminar);
     }
 
     #[test]

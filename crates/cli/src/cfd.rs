@@ -276,6 +276,10 @@ pub enum CfdCommand {
         level: String,
         #[command(flatten)]
         physics: PhysicsArgs,
+        /// Put the CFD-verified optima of this file (`models/optima.json`) first, each at its own
+        /// angle: a data set of another physics starts by verifying the page's optima in it.
+        #[arg(long)]
+        optima: Option<PathBuf>,
         /// Output manifest.
         #[arg(long, default_value = "models/dataset/manifest.json")]
         out: PathBuf,
@@ -494,7 +498,7 @@ pub fn run(cmd: CfdCommand) -> Result<()> {
             println!("{}", json!({"job": job, "rows_added": rows, "failures_added": failures}));
             Ok(())
         }
-        CfdCommand::Manifest { extra, pool, alpha, seed, aoa, level, physics, out } => {
+        CfdCommand::Manifest { extra, pool, alpha, seed, aoa, level, physics, optima, out } => {
             parse_level(&level)?;
             if !ConvexHull::ALPHA_RANGE.contains(&alpha) {
                 bail!("--alpha must be in {:?}, not {alpha}", ConvexHull::ALPHA_RANGE);
@@ -510,7 +514,17 @@ pub fn run(cmd: CfdCommand) -> Result<()> {
                 turbulence: physics.turbulence.clone(),
                 flow: Flow { rho: physics.rho, nu: physics.nu, speed: physics.speed },
             };
-            let m = campaign::dataset_manifest(&Library::shipped()?, &ShapeSpace::default(), &opts);
+            let mut m = campaign::dataset_manifest(&Library::shipped()?, &ShapeSpace::default(), &opts);
+            if let Some(path) = optima {
+                let front = crate::refine::read_optima(&path)?.into_iter().map(|o| runner::ShapeJob {
+                    id: optimum_id(o.aoa_deg),
+                    source: "design".into(),
+                    params: Some(campaign::stored(o.params)),
+                    stl: None,
+                    angles: Some(vec![o.aoa_deg]),
+                });
+                m.shapes.splice(0..0, front);
+            }
             m.check()?;
             if let Some(dir) = out.parent() {
                 std::fs::create_dir_all(dir)?;
@@ -691,6 +705,12 @@ fn plate(turbulence: &str, tu: &str, re: f64, iterations: usize, workers: usize,
         crate::refine::write_whole(&path.with_extension("json"), serde_json::to_string(&results)?.as_bytes())?;
     }
     Ok(())
+}
+
+/// The manifest id of the verified optimum at `aoa` (deg): `optimum-9`, `optimum-m4.5`.
+fn optimum_id(aoa: f64) -> String {
+    let sign = if aoa < 0.0 { "m" } else { "" };
+    format!("optimum-{sign}{}", aoa.abs())
 }
 
 /// The hull a transition-study name stands for.
