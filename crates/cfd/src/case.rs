@@ -32,6 +32,10 @@ pub struct CaseSettings {
     /// Mesh half the domain (y >= 0) with a symmetry plane; false meshes all of it (to check
     /// that the symmetry holds the coefficients).
     pub half_domain: bool,
+    /// Start each angle after the first from the last settled angle's fields on the same mesh,
+    /// the freestream rotated (docs/cfd.md, "Warm starts"); false starts every angle from the
+    /// uniform freestream.
+    pub warm_start: bool,
 }
 
 /// What a command asks of every case it runs, the hull and the mesh level aside: the fluid, the
@@ -79,6 +83,7 @@ impl CaseSettings {
             turbulence,
             inlet_tu: turbulence.default_inlet_tu(),
             half_domain: true,
+            warm_start: false,
         }
     }
 }
@@ -212,6 +217,21 @@ fn field(class: &str, object: &str, dims: &str, internal: &str, boundary: &str) 
 pub fn directions(aoa_deg: f64) -> ([f64; 3], [f64; 3]) {
     let a = aoa_deg.to_radians();
     ([a.cos(), 0.0, a.sin()], [-a.sin(), 0.0, a.cos()])
+}
+
+/// `changeDictionary`'s instructions for a warm start at `aoa_deg`: the far field's freestream
+/// velocity is the only boundary value that turns with the angle. (v1912 names the fields at the
+/// top level; it reads an older file's `dictionaryReplacement` as a field of that name.)
+pub fn warm_start_dict(s: &CaseSettings, aoa_deg: f64) -> String {
+    let (u_dir, _) = directions(aoa_deg);
+    let u = v3(u_dir.map(|c| c * s.flow.speed));
+    dict(
+        "changeDictionaryDict",
+        &format!(
+            "U\n{{\n  boundaryField\n  {{\n    farfield\n    {{\n      type freestreamVelocity;\n      \
+             freestreamValue uniform {u};\n      value uniform {u};\n    }}\n  }}\n}}\n"
+        ),
+    )
 }
 
 fn v3(v: [f64; 3]) -> String {

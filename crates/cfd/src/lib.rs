@@ -20,6 +20,7 @@
 pub mod campaign;
 pub mod case;
 pub mod coeffs;
+pub mod compare;
 pub mod dataset;
 pub mod mesh_study;
 pub mod plate;
@@ -182,6 +183,10 @@ pub struct AngleResult {
     /// True when the first try diverged or did not settle and these numbers are the robust retry's.
     #[serde(default)]
     pub retried: bool,
+    /// Started from the previous angle's settled fields on the same mesh, not the uniform
+    /// freestream (false in records from before warm starts).
+    #[serde(default)]
+    pub warm_start: bool,
     /// Final initial residuals per field.
     pub residuals: std::collections::BTreeMap<String, f64>,
     /// y+ of the first cell on the hull, from the fields written when the solver stopped.

@@ -180,12 +180,28 @@ fn clear_solution(dir: &Path) -> std::io::Result<()> {
 /// Solves one angle on a meshed case: simpleFoam runs until the coefficients settle (see
 /// [`coeffs::Settling`]) or the settings' iteration limit.
 fn solve_once(m: &Meshed, s: &CaseSettings, aoa_deg: f64, suffix: &str) -> Result<AngleResult, CfdError> {
+    let warm = m.dir.join("warm-start");
+    if warm.exists() {
+        std::fs::remove_dir_all(&warm)?;
+    }
+    let previous = if s.warm_start { latest_solution(&m.dir) } else { None };
+    if let Some(time) = &previous {
+        std::fs::rename(time, &warm)?;
+    }
     clear_solution(&m.dir)?;
     case::write_fields(&m.dir, s, aoa_deg)?;
     std::fs::write(m.dir.join("system/controlDict"), case::control_dict(s, aoa_deg))?;
     // Rewritten per solve so a retry's relaxation takes effect.
     std::fs::write(m.dir.join("system/fvSolution"), case::fv_solution(s))?;
-    let settling = s.turbulence.settling();
+    if previous.is_some() {
+        start_from(&m.dir, &warm, s, aoa_deg, suffix)?;
+    }
+    // The model's minimum keeps a uniform start from stopping before the freestream has
+    // crossed the hull; a warm start begins from a developed field, so the window is enough.
+    let settling = match previous {
+        Some(_) => coeffs::Settling { min_iterations: s.turbulence.settling().window, ..s.turbulence.settling() },
+        None => s.turbulence.settling(),
+    };
     let coefficients = m.dir.join("postProcessing/forceCoeffs1/0/coefficient.dat");
     let read_rows = || {
         std::fs::read_to_string(&coefficients)
@@ -211,7 +227,39 @@ fn solve_once(m: &Meshed, s: &CaseSettings, aoa_deg: f64, suffix: &str) -> Resul
         Some(n) => summarise(&rows[n - settling.window..n], n, true, coeffs::final_residuals(&log), aoa_deg),
         None => summarise(&rows[rows.len() / 2..], rows.len(), false, coeffs::final_residuals(&log), aoa_deg),
     }?;
-    Ok(AngleResult { y_plus: read_y_plus(&m.dir), transition: read_transition(&m.dir), ..result })
+    Ok(AngleResult {
+        y_plus: read_y_plus(&m.dir),
+        transition: read_transition(&m.dir),
+        warm_start: previous.is_some(),
+        ..result
+    })
+}
+
+/// The latest time folder a solve left (its settled fields), if any.
+fn latest_solution(dir: &Path) -> Option<PathBuf> {
+    std::fs::read_dir(dir)
+        .ok()?
+        .flatten()
+        .filter_map(|e| Some((e.file_name().to_str()?.parse::<f64>().ok().filter(|t| *t > 0.0)?, e.path())))
+        .max_by(|a, b| a.0.total_cmp(&b.0))
+        .map(|(_, path)| path)
+}
+
+/// Makes `0/` the fields of the solution in `from` (each field the fresh `0/` has), with the
+/// far field's freestream turned to `aoa_deg`; pressure and turbulence on the far field do not
+/// depend on the angle. `from` is removed after.
+fn start_from(dir: &Path, from: &Path, s: &CaseSettings, aoa_deg: f64, suffix: &str) -> Result<(), CfdError> {
+    for entry in std::fs::read_dir(dir.join("0"))? {
+        let name = entry?.file_name();
+        let solved = from.join(&name);
+        if solved.is_file() {
+            std::fs::copy(&solved, dir.join("0").join(&name))?;
+        }
+    }
+    std::fs::write(dir.join("system/changeDictionaryDict"), case::warm_start_dict(s, aoa_deg))?;
+    foam(dir, "changeDictionary", &[], suffix)?;
+    std::fs::remove_dir_all(from)?;
+    Ok(())
 }
 
 /// The latest file `name` under a function object's `postProcessing/OBJECT/<time>/` folders.
@@ -334,6 +382,7 @@ pub fn summarise(
         iterations,
         converged,
         retried: false,
+        warm_start: false,
         residuals,
         y_plus: None,
         transition: None,
@@ -444,11 +493,22 @@ pub fn run_hull(hull: &TriMesh, settings: &CaseSettings, angles: &[f64], dir: &P
 
 /// Solves one angle; on divergence, once more with stronger under-relaxation.
 pub fn solve_angle(m: &Meshed, s: &CaseSettings, aoa_deg: f64) -> Result<AngleResult, CfdError> {
+    let result = solve_or_retry(m, s, aoa_deg);
+    if !matches!(&result, Ok(r) if r.converged) {
+        // The next angle starts from the uniform field, not from this one's.
+        clear_solution(&m.dir)?;
+    }
+    result
+}
+
+fn solve_or_retry(m: &Meshed, s: &CaseSettings, aoa_deg: f64) -> Result<AngleResult, CfdError> {
     let tag = format!(".{aoa_deg}");
     match solve_once(m, s, aoa_deg, &tag) {
         Ok(r) if r.converged => Ok(r),
         Err(e) if e.is_machine() => Err(e),
         first => {
+            // The retry starts from the uniform field, not from the try that did not settle.
+            clear_solution(&m.dir)?;
             let robust = CaseSettings { relax_u: 0.5, relax_turb: 0.4, iterations: s.iterations * 2, ..s.clone() };
             match solve_once(m, &robust, aoa_deg, &format!("{tag}.retry")) {
                 Ok(r) => Ok(AngleResult { retried: true, ..r }),

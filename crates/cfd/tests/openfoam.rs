@@ -20,6 +20,7 @@ fn coarse_ellipsoid_gives_physical_coefficients() {
         turbulence: Turbulence::KOmegaSst,
         inlet_tu: Turbulence::KOmegaSst.default_inlet_tu(),
         half_domain: true,
+        warm_start: false,
     };
     let dir = tempfile::tempdir().unwrap();
     let meshed = run::mesh_case(&dir.path().join("case"), &hull, &settings, 0.0).unwrap();
@@ -46,6 +47,7 @@ fn coarse_settings(hull: &glidewright_hull::TriMesh) -> CaseSettings {
         turbulence: Turbulence::KOmegaSst,
         inlet_tu: Turbulence::KOmegaSst.default_inlet_tu(),
         half_domain: true,
+        warm_start: false,
     }
 }
 

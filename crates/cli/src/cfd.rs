@@ -15,7 +15,7 @@ use glidewright_hull::{ConvexHull, Library, ShapeSpace};
 use serde_json::json;
 
 /// What `cfd run --json` prints: the run and the STL it was made from.
-#[derive(serde::Serialize)]
+#[derive(serde::Serialize, serde::Deserialize)]
 struct StlRun {
     stl: String,
     #[serde(flatten)]
@@ -135,12 +135,27 @@ pub enum CfdCommand {
         /// Mesh the whole domain instead of half of it with a symmetry plane.
         #[arg(long)]
         full_domain: bool,
+        /// Start each angle after the first from the last settled angle's fields (the
+        /// freestream turned) instead of the uniform freestream.
+        #[arg(long)]
+        warm_start: bool,
         /// Keep the case here (default: a temporary folder, removed after).
         #[arg(long)]
         case_dir: Option<PathBuf>,
         /// Print JSON.
         #[arg(long)]
         json: bool,
+    },
+    /// Two runs of each hull side by side (`cfd run --json` output, base then new): iterations
+    /// and coefficients per angle, as markdown. What a change of settings (`--warm-start`, a
+    /// mesh level, a model) costs and changes.
+    Compare {
+        /// Pairs of runs: BASE NEW [BASE NEW ...].
+        #[arg(required = true, num_args = 2..)]
+        runs: Vec<PathBuf>,
+        /// What to call the two sides.
+        #[arg(long, default_value = "base,new")]
+        names: String,
     },
     /// Mesh study: base shapes at several mesh levels and angles, with each level's deviation
     /// from the finest.
@@ -395,7 +410,19 @@ pub fn default_workers() -> usize {
 
 pub fn run(cmd: CfdCommand) -> Result<()> {
     match cmd {
-        CfdCommand::Run { stl, units, aoa, physics, length, ref_area, level, full_domain, case_dir, json: as_json } => {
+        CfdCommand::Run {
+            stl,
+            units,
+            aoa,
+            physics,
+            length,
+            ref_area,
+            level,
+            full_domain,
+            warm_start,
+            case_dir,
+            json: as_json,
+        } => {
             let units = Units::parse(&units).with_context(|| format!("--units must be m or mm, not '{units}'"))?;
             let angles = parse_angles(&aoa)?;
             let bytes = crate::read_input(&stl)?;
@@ -408,6 +435,7 @@ pub fn run(cmd: CfdCommand) -> Result<()> {
                 settings.refs.area = a;
             }
             settings.half_domain = !full_domain;
+            settings.warm_start = warm_start;
             let tmp;
             let dir = match case_dir {
                 Some(d) => d,
@@ -425,6 +453,26 @@ pub fn run(cmd: CfdCommand) -> Result<()> {
                     println!("{}", serde_json::to_string(a)?);
                 }
             }
+            Ok(())
+        }
+        CfdCommand::Compare { runs, names } => {
+            let Some((a, b)) = names.split_once(',') else { bail!("--names must be two names: BASE,NEW") };
+            if runs.len() % 2 != 0 {
+                bail!("give the runs in pairs, BASE NEW; {} files is an odd count", runs.len());
+            }
+            let read = |path: &PathBuf| -> Result<StlRun> {
+                serde_json::from_str(
+                    &std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?,
+                )
+                .with_context(|| format!("{} is not `cfd run --json` output", path.display()))
+            };
+            let mut pairs = Vec::new();
+            for pair in runs.chunks(2) {
+                let (base, new) = (read(&pair[0])?, read(&pair[1])?);
+                let hull = Path::new(&base.stl).file_stem().map_or(base.stl.clone(), |s| s.to_string_lossy().into());
+                pairs.push((hull, base.run, new.run));
+            }
+            print!("{}", glidewright_cfd::compare::table([a, b], &pairs));
             Ok(())
         }
         CfdCommand::Plate { turbulence, tu, re, iterations, workers, out, table_from } => match table_from {
