@@ -149,11 +149,10 @@ pub(crate) fn design_file(o: &Optimum, objective: &Objective, s: &Search) -> Des
     d.aoa_deg = Some(o.aoa_deg);
     d.predicted = Some(Predicted::from(&o.prediction));
     let training = &s.surrogate.meta.training;
-    let text = |key: &str| training.get(key).and_then(Value::as_str).map(str::to_string);
     d.model = Some(ModelStamp {
         weights_fnv64: s.surrogate.meta.weights_fnv64.clone(),
-        dataset_fnv64: text("dataset_fnv64"),
-        members_resample: text("members_resample"),
+        dataset_fnv64: Some(training.dataset_fnv64.clone()).filter(|h| !h.is_empty()),
+        members_resample: training.members_resample.clone(),
     });
     d.optimizer = Some(OptimizerStamp { objective: *objective, options: s.options.clone(), evals: o.evals });
     d
@@ -266,7 +265,7 @@ pub fn run_sweep(a: &SweepArgs) -> Result<()> {
         let m = &s.surrogate.meta;
         let doc = json!({
             "command": format!("glidewright sweep --aoa {} --optima {}", a.aoa, path.display()),
-            "model": {"weights_fnv64": m.weights_fnv64, "dataset_fnv64": m.training.get("dataset_fnv64")},
+            "model": {"weights_fnv64": m.weights_fnv64, "dataset_fnv64": m.training.dataset_fnv64},
             "optima": optima,
         });
         std::fs::write(path, serde_json::to_string_pretty(&doc)?)

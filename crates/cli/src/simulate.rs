@@ -104,7 +104,7 @@ fn vehicle(a: &SimulateArgs) -> Result<Vehicle> {
         }),
         source: json!({
             "hydro": "surrogate", "design": path.display().to_string(), "model": a.model.display().to_string(),
-            "data_set": surrogate.meta.training.get("dataset_fnv64").cloned().unwrap_or(Value::Null),
+            "data_set": surrogate.meta.training.dataset_fnv64,
             "assumptions": "added mass and inertia of the equivalent prolate spheroid; pitch damping 0.5 (not from CFD); coefficients at the data set's Reynolds number",
         }),
     })

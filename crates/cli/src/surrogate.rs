@@ -8,7 +8,7 @@ use glidewright_cfd::dataset;
 use glidewright_design::Evaluator;
 use glidewright_surrogate::recipe;
 use glidewright_surrogate::train::{self, Sample, Schedule, TrainOptions};
-use glidewright_surrogate::{fnv64, Surrogate};
+use glidewright_surrogate::{fnv64, DataPhysics, DataSource, Surrogate};
 use serde_json::json;
 
 /// After the warm-up.
@@ -196,8 +196,9 @@ impl TrainArgs {
 }
 
 /// The converged rows of `data`'s cfd.csv (its first `rows` only, if given) as training
-/// samples, with the row count and the FNV-64 hash of the bytes they came from.
-pub fn samples(data: &Path, rows: Option<usize>) -> Result<(Vec<Sample>, usize, String)> {
+/// samples, with the row count, and the FNV-64 hash of the bytes they came from with the
+/// physics the rows share (one data set is one physics; the runner refuses others).
+pub fn samples(data: &Path, rows: Option<usize>) -> Result<(Vec<Sample>, usize, DataSource)> {
     let csv = data.join("cfd.csv");
     let mut bytes = std::fs::read(&csv).with_context(|| format!("reading {}", csv.display()))?;
     let mut all = dataset::read_rows(&csv)?;
@@ -223,13 +224,26 @@ pub fn samples(data: &Path, rows: Option<usize>) -> Result<(Vec<Sample>, usize, 
             base: r.source == "base",
         })
         .collect();
-    Ok((samples, all.len(), fnv64(&bytes)))
+    let mut physics =
+        all.iter().map(|r| DataPhysics { mesh_level: r.mesh_level.clone(), turbulence: r.turbulence.clone() });
+    let first = physics.next();
+    if let Some(other) = physics.find(|p| Some(p) != first.as_ref()) {
+        bail!(
+            "{} mixes physics ({} at {} and {} at {}): train on one data set of one physics",
+            csv.display(),
+            first.as_ref().map_or("", |p| p.turbulence.as_str()),
+            first.as_ref().map_or("", |p| p.mesh_level.as_str()),
+            other.turbulence,
+            other.mesh_level
+        );
+    }
+    Ok((samples, all.len(), DataSource { fnv64: fnv64(&bytes), physics: first }))
 }
 
 /// Trains, writes the model and its report into `a.out`, and returns the report.
 pub fn train(a: &TrainArgs) -> Result<String> {
     let opts = a.recipe.options()?;
-    let (samples, rows, hash) = samples(&a.data, a.rows)?;
+    let (samples, rows, source) = samples(&a.data, a.rows)?;
     if let Some(fraction) = a.if_grown {
         if !(fraction.is_finite() && fraction >= 0.0) {
             bail!("--if-grown must be a fraction >= 0, not {fraction}");
@@ -250,7 +264,7 @@ pub fn train(a: &TrainArgs) -> Result<String> {
         "training on the {} settled rows outside the lockbox, of {rows} ...",
         train::outside_lockbox(&samples).len()
     );
-    let t = train::train(&samples, &opts, &hash)?;
+    let t = train::train(&samples, &opts, &source)?;
     std::fs::create_dir_all(&a.out)?;
     std::fs::write(a.out.join("surrogate.safetensors"), &t.safetensors)?;
     std::fs::write(a.out.join("surrogate.json"), &t.json)?;
@@ -300,7 +314,8 @@ pub struct RecipeStudyArgs {
 /// Runs the study's variants not yet in the cache, then writes the table of all; returns it.
 pub fn recipe_study(a: &RecipeStudyArgs) -> Result<String> {
     let default = a.recipe.options()?;
-    let (samples, rows, hash) = samples(&a.data, a.rows)?;
+    let (samples, rows, source) = samples(&a.data, a.rows)?;
+    let hash = source.fnv64;
     let variants = recipe::variants(&default);
     if let Some(only) = &a.only {
         for name in only.split(',') {

@@ -111,12 +111,89 @@ pub struct Metadata {
     /// it): `glidewright train --if-grown` retrains once the data set outgrows this.
     #[serde(default)]
     pub dataset_rows: usize,
-    /// Training settings, data-set hash, held-out shapes and metrics (free-form, from `train`).
-    pub training: serde_json::Value,
+    /// How it was trained: the recipe, the data it saw and its lockbox scores.
+    pub training: Training,
     /// Shape ids held out of training: the lockbox (`train::lockbox_shapes` at training time).
     pub test_shapes: Vec<String>,
     /// FNV-1a 64 of the safetensors file, hex: a corrupted weights file is refused.
     pub weights_fnv64: String,
+}
+
+/// How a model was trained, as `glidewright train` records it. (Fields in alphabetical order:
+/// the order the free-form record before it was written in, so a retrained model's file is
+/// byte for byte the one the same data and recipe gave then.)
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
+pub struct Training {
+    /// Rows per step.
+    pub batch: usize,
+    /// FNV-1a 64 (hex) of the data-set bytes it was trained from.
+    pub dataset_fnv64: String,
+    /// Epochs.
+    pub epochs: usize,
+    /// Which rows were held out of training.
+    pub held_out: String,
+    /// The shipped network's scores on the held-out rows (the lockbox).
+    pub lockbox: HeldOutScores,
+    /// The loss.
+    pub loss: String,
+    /// Peak learning rate.
+    pub lr: f64,
+    /// What each member trained on, when not every row (absent: every row).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub members_resample: Option<String>,
+    /// The optimiser.
+    pub optimizer: String,
+    /// What the rows are solutions of (absent in models from before one data set per physics,
+    /// all of which were k-omega SST with wall functions at the `fine` level).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub physics: Option<DataPhysics>,
+    /// Learning-rate schedule after the warm-up.
+    pub schedule: String,
+    /// Wall time of the training (s).
+    pub seconds: f64,
+    /// Seed of the initialisation and the batches.
+    pub seed: u64,
+    /// Held-out rows.
+    pub test_rows: usize,
+    /// Rows trained on.
+    pub train_rows: usize,
+    /// Warm-up epochs.
+    pub warmup_epochs: usize,
+    /// Adam's decoupled weight decay.
+    pub weight_decay: f64,
+}
+
+/// R^2 of each coefficient and the L/D error (mean |predicted - CFD L/D| / mean |CFD L/D|)
+/// on held-out rows.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct HeldOutScores {
+    /// L/D error (a fraction).
+    pub ld_error: f64,
+    /// R^2 of Cd.
+    pub r2_cd: f64,
+    /// R^2 of Cl.
+    pub r2_cl: f64,
+    /// R^2 of Cm.
+    pub r2_cm: f64,
+}
+
+/// The physics of a data set's rows, as `cfd.csv` names it: the mesh level and the flow model.
+#[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub struct DataPhysics {
+    /// Mesh level (`fine`, `wall`).
+    pub mesh_level: String,
+    /// Flow model (`kOmegaSST`, `laminar`, `kOmegaSSTLM`).
+    pub turbulence: String,
+}
+
+/// What a model is trained from: the data set's hash and the physics of its rows.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct DataSource {
+    /// FNV-1a 64 (hex) of the data-set bytes.
+    pub fnv64: String,
+    /// The rows' physics, if they share one.
+    pub physics: Option<DataPhysics>,
 }
 
 /// Why a model cannot be used.
@@ -551,6 +628,18 @@ mod tests {
         let json = std::fs::read_to_string(format!("{models}surrogate.json")).unwrap();
         let weights = std::fs::read(format!("{models}surrogate.safetensors")).unwrap();
         Surrogate::from_bytes(&json, &weights).unwrap()
+    }
+
+    #[test]
+    fn the_typed_training_record_keeps_every_field_of_the_shipped_one() {
+        let models = concat!(env!("CARGO_MANIFEST_DIR"), "/../../models/");
+        let json: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(format!("{models}surrogate.json")).unwrap()).unwrap();
+        let typed = serde_json::to_value(&shipped().meta.training).unwrap();
+        assert_eq!(typed, json["training"], "a field was lost or renamed");
+        // The same text too: a model retrained on the same data writes the same file.
+        let written = serde_json::to_string(&shipped().meta.training).unwrap();
+        assert_eq!(written, serde_json::to_string(&json["training"]).unwrap());
     }
 
     /// Each member's outputs in f64 throughout (from the same f32 inputs and weights).

@@ -15,7 +15,10 @@ use candle_nn::{AdamW, BatchNorm, Optimizer as _, ParamsAdamW};
 use rand::{seq::SliceRandom as _, Rng as _, SeedableRng as _};
 use rand_chacha::ChaCha8Rng;
 
-use crate::{fnv1a, fnv64, tensor_name, Metadata, Surrogate, SurrogateError, FORMAT, OUTPUTS};
+use crate::{
+    fnv1a, fnv64, tensor_name, DataSource, HeldOutScores, Metadata, Surrogate, SurrogateError, Training, FORMAT,
+    OUTPUTS,
+};
 use glidewright_hull::{FeatureSpace, FEATURE_NAMES, LAYOUT_VERSION, PARAMS};
 
 /// One training example: a CFD row.
@@ -560,8 +563,8 @@ pub struct Trained {
 
 /// Trains the ensemble on every sample outside the lockbox (rows of a data set whose hash is
 /// `dataset_hash`) and scores it on the lockbox ([`lockbox_shapes`]).
-pub fn train(samples: &[Sample], o: &TrainOptions, dataset_hash: &str) -> Result<Trained, SurrogateError> {
-    train_holding_out(samples, o, lockbox_shapes(samples), dataset_hash)
+pub fn train(samples: &[Sample], o: &TrainOptions, source: &DataSource) -> Result<Trained, SurrogateError> {
+    train_holding_out(samples, o, lockbox_shapes(samples), source)
 }
 
 /// Trains on every shape but `test_shapes`, and scores on those.
@@ -569,7 +572,7 @@ fn train_holding_out(
     samples: &[Sample],
     o: &TrainOptions,
     test_shapes: BTreeSet<String>,
-    dataset_hash: &str,
+    source: &DataSource,
 ) -> Result<Trained, SurrogateError> {
     let start = std::time::Instant::now();
     let bad = |s: String| Err(SurrogateError::Metadata(s));
@@ -665,7 +668,7 @@ fn train_holding_out(
         },
         output_mean: y_mean,
         output_std: y_std,
-        training: serde_json::Value::Null,
+        training: Training::default(),
         test_shapes: test_shapes.iter().cloned().collect(),
         weights_fnv64: fnv64(&safetensors),
     };
@@ -683,17 +686,31 @@ fn train_holding_out(
     ];
     let held_out = (test.iter().map(|s| (*s).clone()).collect(), vec![net_pred, knn, lin]);
     let net_scores = &scores[0].1;
-    meta.training = serde_json::json!({
-        "optimizer": "Adam", "lr": o.lr, "batch": o.batch, "epochs": o.epochs, "warmup_epochs": o.warmup,
-        "schedule": format!("{:?}", o.schedule), "loss": if o.log_cd { "MSE on normalised ln Cd, Cl, Cm" } else { "MSE on normalised Cd, Cl, Cm" }, "seed": o.seed,
-        "weight_decay": o.weight_decay, "held_out": "the lockbox (test_shapes)", "dataset_fnv64": dataset_hash,
-        "train_rows": trainset.len(), "test_rows": test.len(), "seconds": seconds,
-        "lockbox": {"r2_cd": net_scores.r2[0], "r2_cl": net_scores.r2[1], "r2_cm": net_scores.r2[2], "ld_error": net_scores.ld_error},
-    });
-    if o.resample_shapes {
+    meta.training = Training {
+        optimizer: "Adam".into(),
+        lr: o.lr,
+        batch: o.batch,
+        epochs: o.epochs,
+        warmup_epochs: o.warmup,
+        schedule: format!("{:?}", o.schedule),
+        loss: if o.log_cd { "MSE on normalised ln Cd, Cl, Cm" } else { "MSE on normalised Cd, Cl, Cm" }.into(),
+        seed: o.seed,
+        weight_decay: o.weight_decay,
+        held_out: "the lockbox (test_shapes)".into(),
+        dataset_fnv64: source.fnv64.clone(),
+        physics: source.physics.clone(),
+        train_rows: trainset.len(),
+        test_rows: test.len(),
+        seconds,
+        lockbox: HeldOutScores {
+            r2_cd: net_scores.r2[0],
+            r2_cl: net_scores.r2[1],
+            r2_cm: net_scores.r2[2],
+            ld_error: net_scores.ld_error,
+        },
         // Only when on, so models trained before the option existed rebuild byte for byte.
-        meta.training["members_resample"] = "bootstrap of the non-base shapes".into();
-    }
+        members_resample: o.resample_shapes.then(|| "bootstrap of the non-base shapes".into()),
+    };
     let json = serde_json::to_string_pretty(&meta).expect("serialisable");
     Ok(Trained { json, safetensors, scores, held_out, curve, rows: (trainset.len(), test.len()), test_shapes, seconds })
 }
@@ -732,7 +749,7 @@ pub fn cross_validate(samples: &[Sample], o: &TrainOptions, folds: usize) -> Res
     let mut trained_on = BTreeSet::new();
     for test_shapes in splits {
         trained_on.extend(pool.iter().filter(|s| !test_shapes.contains(&s.shape_id)).map(|s| s.shape_id.clone()));
-        let t = train_holding_out(&pool, o, test_shapes, "")?;
+        let t = train_holding_out(&pool, o, test_shapes, &DataSource::default())?;
         rows.extend(t.held_out.0);
         predictions.resize(t.held_out.1.len(), Vec::new());
         for (all, fold) in predictions.iter_mut().zip(t.held_out.1) {
