@@ -340,3 +340,21 @@ fn output_into_a_closed_pipe_ends_quietly() {
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(!err.contains("panicked"), "{err}");
 }
+
+#[test]
+fn train_refuses_a_data_set_that_mixes_physics() {
+    let dir = tempfile::tempdir().unwrap();
+    let shipped =
+        std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/../../models/dataset/cfd.csv")).unwrap();
+    let mut lines: Vec<String> = shipped.lines().take(60).map(String::from).collect();
+    // One row of another physics among k-omega SST rows at fine.
+    lines[40] = lines[40].replacen(",fine,kOmegaSST,", ",wall,laminar,", 1);
+    std::fs::write(dir.path().join("cfd.csv"), lines.join("\n") + "\n").unwrap();
+    let out = dir.path().join("model");
+    let o =
+        glidewright(&["train", "--data", dir.path().to_str().unwrap(), "--out", out.to_str().unwrap(), "--folds", "0"]);
+    assert!(!o.status.success(), "trained on mixed physics");
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("mixes physics") && err.contains("laminar at wall"), "{err}");
+    assert!(!out.exists(), "wrote a model");
+}
