@@ -372,13 +372,16 @@ pub fn table(records: &[Record]) -> String {
             );
         }
     }
-    let _ = writeln!(t, "\nRank correlation (Spearman) of L/D across the hulls, SSTLM against SST:");
-    for &aoa in &angles {
-        let pairs: Vec<(f64, f64)> =
-            hulls.iter().filter_map(|h| Some((ld(find(h, "sst", aoa))?, ld(find(h, "sstlm", aoa))?))).collect();
-        let (a, b): (Vec<f64>, Vec<f64>) = pairs.iter().copied().unzip();
-        let rho = rank_correlation(&a, &b).map_or("- (under 3 hulls in both)".into(), |r| format!("{r:.2}"));
-        let _ = writeln!(t, "- {aoa} deg: {rho} over {} hulls", pairs.len());
+    // SSTLM is the reference: does each cheaper physics order the hulls as it does?
+    for (other, name) in [("sst", "SST"), ("laminar", "laminar")] {
+        let _ = writeln!(t, "\nRank correlation (Spearman) of L/D across the hulls, SSTLM against {name}:");
+        for &aoa in &angles {
+            let pairs: Vec<(f64, f64)> =
+                hulls.iter().filter_map(|h| Some((ld(find(h, other, aoa))?, ld(find(h, "sstlm", aoa))?))).collect();
+            let (a, b): (Vec<f64>, Vec<f64>) = pairs.iter().copied().unzip();
+            let rho = rank_correlation(&a, &b).map_or("- (under 3 hulls in both)".into(), |r| format!("{r:.2}"));
+            let _ = writeln!(t, "- {aoa} deg: {rho} over {} hulls", pairs.len());
+        }
     }
     t
 }
