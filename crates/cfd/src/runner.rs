@@ -722,7 +722,7 @@ mod tests {
         assert!(log.check_physics(&fine_sst).is_ok());
         let refused = log.check_physics(&wall_laminar).unwrap_err();
         assert!(refused.to_string().contains("kOmegaSST at the fine level"), "{refused}");
-        assert!(matches!(merge(&sst, &[laminar.clone()]), Err(RunnerError::Physics { .. })));
+        assert!(matches!(merge(&sst, std::slice::from_ref(&laminar)), Err(RunnerError::Physics { .. })));
         let into = dir.path().join("into");
         assert!(matches!(merge(&into, &[sst.clone(), laminar]), Err(RunnerError::Physics { .. })));
         // A manifest names its rows' physics the way the rows do.

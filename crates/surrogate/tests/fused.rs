@@ -112,7 +112,7 @@ fn fused_matches_candle_on_a_small_odd_model() {
             schedule: Schedule::Cosine,
             ..TrainOptions::paper()
         };
-        let t = train::train(&samples, &o, "test").unwrap();
+        let t = train::train(&samples, &o, &glidewright_surrogate::DataSource::default()).unwrap();
         let s = Surrogate::from_bytes(&t.json, &t.safetensors).unwrap();
         assert_eq!(s.meta.hidden, hidden);
         let d = check(&s, &base);

@@ -37,7 +37,7 @@ fn options() -> TrainOptions {
 #[test]
 fn training_learns_a_smooth_function_and_the_files_round_trip() {
     let samples = synthetic();
-    let t = train::train(&samples, &options(), "test").unwrap();
+    let t = train::train(&samples, &options(), &glidewright_surrogate::DataSource::default()).unwrap();
     let net = &t.scores[0].1;
     eprintln!("network {:?}\nknn {:?}\nridge {:?}", net, t.scores[1].1, t.scores[2].1);
     assert!(net.r2[1] > 0.9, "R^2 of Cl {:?}", net.r2);
@@ -47,7 +47,7 @@ fn training_learns_a_smooth_function_and_the_files_round_trip() {
     assert_eq!(model.meta.test_shapes.len(), t.test_shapes.len());
     assert!(t.rows.0 + t.rows.1 == samples.len());
     // Deterministic for a seed.
-    let again = train::train(&samples, &options(), "test").unwrap();
+    let again = train::train(&samples, &options(), &glidewright_surrogate::DataSource::default()).unwrap();
     assert_eq!(again.safetensors, t.safetensors);
     // Batched and one-by-one inference agree.
     let batch: Vec<(&[f64], f64)> = samples[..8].iter().map(|s| (s.params.as_slice(), s.aoa_deg)).collect();
@@ -84,7 +84,12 @@ fn the_gradient_of_ld_matches_finite_differences() {
     let samples = synthetic();
     // Through a network that learns Cd and through one that learns ln Cd.
     for log_cd in [false, true] {
-        let t = train::train(&samples, &TrainOptions { epochs: 30, log_cd, ..options() }, "test").unwrap();
+        let t = train::train(
+            &samples,
+            &TrainOptions { epochs: 30, log_cd, ..options() },
+            &glidewright_surrogate::DataSource::default(),
+        )
+        .unwrap();
         let model = Surrogate::from_bytes(&t.json, &t.safetensors).unwrap();
         assert_eq!(model.meta.output_log, [log_cd, false, false]);
         let (params, aoa) = (&samples[0].params, 4.0);
@@ -96,7 +101,12 @@ fn the_gradient_of_ld_matches_finite_differences() {
 #[test]
 fn a_network_of_ln_cd_predicts_positive_drag_and_its_candle_path_agrees() {
     let samples = synthetic();
-    let t = train::train(&samples, &TrainOptions { log_cd: true, ..options() }, "test").unwrap();
+    let t = train::train(
+        &samples,
+        &TrainOptions { log_cd: true, ..options() },
+        &glidewright_surrogate::DataSource::default(),
+    )
+    .unwrap();
     assert!(t.scores[0].1.r2[0] > 0.7, "R^2 of Cd {:?}", t.scores[0].1.r2);
     let model = Surrogate::from_bytes(&t.json, &t.safetensors).unwrap();
     // Far outside the data, where a linear output would happily go below zero.
@@ -119,7 +129,12 @@ fn a_network_of_ln_cd_predicts_positive_drag_and_its_candle_path_agrees() {
 #[test]
 fn the_gradient_of_the_cautious_ld_matches_finite_differences() {
     let samples = synthetic();
-    let t = train::train(&samples, &TrainOptions { epochs: 30, members: 3, ..options() }, "test").unwrap();
+    let t = train::train(
+        &samples,
+        &TrainOptions { epochs: 30, members: 3, ..options() },
+        &glidewright_surrogate::DataSource::default(),
+    )
+    .unwrap();
     let model = Surrogate::from_bytes(&t.json, &t.safetensors).unwrap();
     let (params, aoa, caution) = (&samples[5].params, 6.0, 1.0);
     let cautious_at = |p: &[f64], a: f64| model.cautious_ld_toward(&model.predict(&[(p, a)]).unwrap()[0], caution, 1.0);
@@ -132,7 +147,12 @@ fn the_gradient_of_the_cautious_ld_matches_finite_differences() {
 
 #[test]
 fn bad_files_and_inputs_are_refused() {
-    let t = train::train(&synthetic(), &TrainOptions { epochs: 2, ..options() }, "test").unwrap();
+    let t = train::train(
+        &synthetic(),
+        &TrainOptions { epochs: 2, ..options() },
+        &glidewright_surrogate::DataSource::default(),
+    )
+    .unwrap();
     // A flipped byte in the weights.
     let mut corrupted = t.safetensors.clone();
     let n = corrupted.len();
@@ -197,7 +217,7 @@ fn the_lockbox_is_in_no_training_set_and_cross_validation_holds_out_every_other_
     assert_eq!(network.0, "network");
     assert!(network.1.r2[1] > 0.9, "the network did not learn lift: {:?}", network.1);
     // The shipped model trains on everything but the lockbox and is scored on the lockbox.
-    let t = train::train(&samples, &o, "").unwrap();
+    let t = train::train(&samples, &o, &glidewright_surrogate::DataSource::default()).unwrap();
     assert_eq!(t.test_shapes, lockbox);
     assert_eq!(t.rows, (samples.len() - 5 * lockbox.len(), 5 * lockbox.len()));
     let model = Surrogate::from_bytes(&t.json, &t.safetensors).unwrap();
@@ -208,7 +228,12 @@ fn the_lockbox_is_in_no_training_set_and_cross_validation_holds_out_every_other_
 fn a_model_of_the_hull_features_loads_predicts_and_a_file_without_them_is_refused() {
     // Hull-shaped designs: the synthetic vectors' small offsets around the rest ellipsoid.
     let samples = synthetic();
-    let t = train::train(&samples, &TrainOptions { epochs: 30, hull_features: true, ..options() }, "test").unwrap();
+    let t = train::train(
+        &samples,
+        &TrainOptions { epochs: 30, hull_features: true, ..options() },
+        &glidewright_surrogate::DataSource::default(),
+    )
+    .unwrap();
     let model = Surrogate::from_bytes(&t.json, &t.safetensors).unwrap();
     assert_eq!(model.meta.input_features, glidewright_hull::FEATURE_NAMES);
     assert_eq!(model.inputs(), glidewright_surrogate::INPUTS + glidewright_hull::FEATURES);
