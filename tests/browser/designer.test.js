@@ -44,6 +44,30 @@ after(async () => {
 });
 
 /** Fraction of canvas pixels that differ from the background, and the number of distinct shades. */
+/// A second page beside the first, loaded until its model is ready (and it draws frames). On a
+/// busy machine it loads slowly (the share-link test's took 25 s in a fresh-clone run beside the
+/// CFD workers), and a fresh-clone run has twice timed out with nothing loaded, then passed on its
+/// rerun: wait for the page's own signals, not the load event, and on a timeout say how far it got.
+async function secondPage(address, init) {
+  const other = await browser.newPage();
+  other.on('pageerror', (e) => consoleErrors.push(String(e)));
+  if (init) await other.addInitScript(init);
+  const pending = new Set();
+  const said = [];
+  other.on('request', (r) => pending.add(r.url()));
+  other.on('requestfinished', (r) => pending.delete(r.url()));
+  other.on('requestfailed', (r) => { pending.delete(r.url()); said.push(`failed ${r.url()}: ${r.failure()?.errorText}`); });
+  other.on('console', (m) => said.push(`${m.type()}: ${m.text()}`));
+  await other.goto(address, { waitUntil: 'commit' });
+  // Frames come from requestAnimationFrame, which Chromium may throttle in a page behind another.
+  await other.bringToFront();
+  await other.waitForFunction(() => window.glidewrightModelReady === true && window.glidewrightFrames > 0, null, { timeout: 90000 }).catch(async (e) => {
+    const state = await other.evaluate(() => ({ ready: window.glidewrightModelReady, frames: window.glidewrightFrames, build: window.glidewrightWasmBuild, visibility: document.visibilityState, controlled: navigator.serviceWorker.controller !== null, readyState: document.readyState }));
+    throw new Error(`${e.message}; page state ${JSON.stringify(state)}; requests still open: ${JSON.stringify([...pending])}; console: ${JSON.stringify(said)}`);
+  });
+  return other;
+}
+
 async function canvasStats() {
   const png = PNG.sync.read(await page.locator('#view').screenshot());
   // The background is the most common colour (corners are rounded off, so not pixel 0).
@@ -229,8 +253,7 @@ test('Undo returns to the design before the optimisation', async () => {
 
 test('a worker that crashes mid-run says so, and the design it previewed stays one undo step', async () => {
   // A stand-in Worker that previews one design and then crashes when the test says.
-  const other = await browser.newPage();
-  await other.addInitScript(() => {
+  const other = await secondPage(url, () => {
     window.Worker = class {
       constructor() { window.glidewrightFakeWorker = this; }
       postMessage() {
@@ -240,11 +263,6 @@ test('a worker that crashes mid-run says so, and the design it previewed stays o
       terminate() {}
     };
   });
-  // A second page on a busy machine: wait for its own signals, not the load event (as the
-  // simd128 test does), and bring it to the front, since the preview is drawn in a frame.
-  await other.goto(url, { waitUntil: 'commit' });
-  await other.bringToFront();
-  await other.waitForFunction(() => window.glidewrightModelReady === true, null, { timeout: 90000 });
   await other.selectOption('#shape', 'manta_ray');
   const previewed = await other.evaluate(() => window.glidewright.params());
   await other.selectOption('#shape', 'sea_turtle');
@@ -476,26 +494,7 @@ test('the hull features a model may take come out the same in wasm as natively',
 });
 
 test('with ?simd=simd128 the page runs the simd128 build', async () => {
-  const other = await browser.newPage();
-  other.on('pageerror', (e) => consoleErrors.push(String(e)));
-  // What the page asked for and what it said, for the timeout's message below.
-  const pending = new Set();
-  const said = [];
-  other.on('request', (r) => pending.add(r.url()));
-  other.on('requestfinished', (r) => pending.delete(r.url()));
-  other.on('requestfailed', (r) => { pending.delete(r.url()); said.push(`failed ${r.url()}: ${r.failure()?.errorText}`); });
-  other.on('console', (m) => said.push(`${m.type()}: ${m.text()}`));
-  // A second page beside the first loads slowly on a busy machine (the share-link test's took
-  // 25 s in a fresh-clone run beside the CFD workers): wait for the page's own signals, not
-  // for the load event.
-  await other.goto(`${url}?simd=simd128`, { waitUntil: 'commit' });
-  // Frames come from requestAnimationFrame, which Chromium may throttle in a page behind another.
-  await other.bringToFront();
-  await other.waitForFunction(() => window.glidewrightModelReady === true && window.glidewrightFrames > 0, null, { timeout: 90000 }).catch(async (e) => {
-    // Say how far the page got: a fresh-clone run once timed out here, and passed on its rerun.
-    const state = await other.evaluate(() => ({ ready: window.glidewrightModelReady, frames: window.glidewrightFrames, build: window.glidewrightWasmBuild, visibility: document.visibilityState, controlled: navigator.serviceWorker.controller !== null, readyState: document.readyState }));
-    throw new Error(`${e.message}; page state ${JSON.stringify(state)}; requests still open: ${JSON.stringify([...pending])}; console: ${JSON.stringify(said)}`);
-  });
+  const other = await secondPage(`${url}?simd=simd128`);
   assert.equal(await other.evaluate(() => window.glidewrightWasmBuild), 'simd128');
   assert.match(await other.getByTestId('ld-value').innerText(), /^-?\d+\.\d\d$/);
   await other.close();

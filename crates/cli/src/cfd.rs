@@ -461,10 +461,8 @@ pub fn run(cmd: CfdCommand) -> Result<()> {
                 bail!("give the runs in pairs, BASE NEW; {} files is an odd count", runs.len());
             }
             let read = |path: &PathBuf| -> Result<StlRun> {
-                serde_json::from_str(
-                    &std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?,
-                )
-                .with_context(|| format!("{} is not `cfd run --json` output", path.display()))
+                serde_json::from_slice(&crate::read_input(path)?)
+                    .with_context(|| format!("{} is not `cfd run --json` output", path.display()))
             };
             let mut pairs = Vec::new();
             for pair in runs.chunks(2) {
