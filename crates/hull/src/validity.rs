@@ -9,6 +9,10 @@ use std::collections::HashMap;
 
 use crate::mesh::{cross, dot, sub, TriMesh, Vec3};
 
+/// The broad phase's grid holds at most this many cells a triangle (plus a few thousand); the
+/// base shapes' meshes take 0.3-1.5.
+const MAX_CELLS_PER_TRIANGLE: u64 = 16;
+
 /// Why a mesh is not a valid hull.
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
 pub enum Invalid {
@@ -283,24 +287,16 @@ impl Grid {
         true
     }
 
-    /// A crossing pair among the triangles in `ids`.
-    fn find_crossing(&mut self, mesh: &TriMesh) -> Option<(usize, usize)> {
-        let (lo, hi) = mesh.bounds()?;
-        let nt = self.ids.len();
-        self.extents.clear();
-        self.extents.extend(self.ids.iter().map(|&t| {
-            let c = mesh.corners(t as usize);
-            (
-                std::array::from_fn(|k| c[0][k].min(c[1][k]).min(c[2][k])),
-                std::array::from_fn(|k| c[0][k].max(c[1][k]).max(c[2][k])),
-            )
-        }));
-        // Cells about twice an average edge; coarser where a few large triangles would
-        // otherwise cover so many cells that the entries outgrow the mesh (a hostile STL: one
-        // huge triangle among many small ones), so the entries stay a small multiple of the
-        // triangles.
-        let mut cell = 2.0 * (mesh.area() / mesh.triangles.len() as f64 * 2.0).sqrt().max(1e-9);
-        let (dims, covered) = loop {
+    /// The grid's cells per axis and the entries the boxes take, with `boxes` filled in.
+    /// Cells are about twice an average edge; coarser where a few large triangles would
+    /// otherwise cover so many cells that the entries outgrow the mesh (a hostile STL: one
+    /// huge triangle among many small ones), and where the box holds far more cells than
+    /// there are triangles (a few tiny triangles far apart: a 1024^3 grid of them took 4 GiB),
+    /// so both the entries and the cells stay a small multiple of the triangles.
+    fn size_cells(&mut self, lo: Vec3, hi: Vec3, area: f64) -> ([usize; 3], usize) {
+        let nt = self.extents.len() as u64;
+        let mut cell = 2.0 * (area / nt as f64 * 2.0).sqrt().max(1e-9);
+        loop {
             let dims: [usize; 3] =
                 std::array::from_fn(|k| (((hi[k] - lo[k]) as f64 / cell).ceil() as usize).clamp(1, 1024));
             let cell_of = |p: f32, k: usize| -> u16 {
@@ -312,11 +308,26 @@ impl Grid {
             }));
             let covered: u64 =
                 self.boxes.iter().map(|(a, b)| (0..3).map(|k| u64::from(b[k] - a[k] + 1)).product::<u64>()).sum();
-            if covered <= 16 * nt as u64 + 64 || dims == [1, 1, 1] {
-                break (dims, covered as usize);
+            let cells = dims.iter().map(|&d| d as u64).product::<u64>();
+            if (covered <= 16 * nt + 64 && cells <= MAX_CELLS_PER_TRIANGLE * nt + 4096) || dims == [1, 1, 1] {
+                return (dims, covered as usize);
             }
             cell *= 2.0;
-        };
+        }
+    }
+
+    /// A crossing pair among the triangles in `ids`.
+    fn find_crossing(&mut self, mesh: &TriMesh) -> Option<(usize, usize)> {
+        let (lo, hi) = mesh.bounds()?;
+        self.extents.clear();
+        self.extents.extend(self.ids.iter().map(|&t| {
+            let c = mesh.corners(t as usize);
+            (
+                std::array::from_fn(|k| c[0][k].min(c[1][k]).min(c[2][k])),
+                std::array::from_fn(|k| c[0][k].max(c[1][k]).max(c[2][k])),
+            )
+        }));
+        let (dims, covered) = self.size_cells(lo, hi, mesh.area());
         let key = |c: [u16; 3]| (c[0] as usize * dims[1] + c[1] as usize) * dims[2] + c[2] as usize;
         let cells = dims[0] * dims[1] * dims[2];
         // Counting sort: count per cell, turn the counts into starts, place (each start moves
@@ -508,6 +519,22 @@ mod tests {
             }
         }
         assert!(valid > 10 && folded > 10, "{valid} valid, {folded} folded");
+    }
+
+    #[test]
+    fn a_few_tiny_triangles_far_apart_get_a_small_grid() {
+        // Found by the STL fuzzer: 64 specks along a 1 km diagonal once asked for 1024^3 cells.
+        let mut mesh = TriMesh::default();
+        for i in 0..64u32 {
+            let p = i as f32 * 16.0;
+            mesh.positions.extend([[p, p, p], [p + 1e-4, p, p], [p, p + 1e-4, p]]);
+            mesh.triangles.push([3 * i, 3 * i + 1, 3 * i + 2]);
+        }
+        let mut grid = Grid::default();
+        grid.ids.extend(0..64);
+        assert_eq!(grid.find_crossing(&mesh), None);
+        let cells = grid.ends.len() as u64;
+        assert!(cells <= 64 * 64 + 4096, "{cells} cells for 64 triangles");
     }
 
     #[test]
