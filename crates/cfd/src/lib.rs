@@ -4,7 +4,8 @@
 //! Owns the case writer ([`case`]: blockMesh + snappyHexMesh + simpleFoam k-omega SST with
 //! forceCoeffs, half domain with a symmetry plane), running the OpenFOAM tools ([`run`]: one
 //! hull at several angles is a typed [`HullRun`]) and reading their output ([`coeffs`]:
-//! averaged coefficients with their spread, residuals, divergence detection), the resumable
+//! averaged coefficients with their spread, residuals, divergence detection), solved cases kept
+//! for ParaView with an `Allrun` ([`keep`]), the resumable
 //! many-case runner ([`runner`]: manifest, workers, CSV rows, Slurm-task merge), the data-set
 //! campaign's shape order ([`campaign`]), reading the data set back and its coverage report
 //! ([`dataset`]), and the validation studies: the sphere ([`sphere`], with the axisymmetric
@@ -12,8 +13,10 @@
 //! models ([`plate`]) and the transition study's runs in three physics ([`transition`]). Each
 //! study returns typed records and renders its own table; the binary only parses and prints.
 //!
-//! **Invariant:** native only; it shells out to Debian's OpenFOAM v1912 (`/usr/bin`, with
-//! `WM_PROJECT_DIR=/usr/share/openfoam`) and never to anything else. It depends on the hull
+//! **Invariant:** native only; it shells out to the OpenFOAM on the PATH (Debian's v1912 from
+//! `scripts/setup`, with `WM_PROJECT_DIR=/usr/share/openfoam` unless a loaded OpenFOAM
+//! environment set its own; an older or OpenFOAM.org build is refused after blockMesh) and
+//! never to anything else; each result records the version its logs name. It depends on the hull
 //! crate for meshes and STL, serde for results. Every number it returns comes from an OpenFOAM
 //! run whose settings travel with it.
 
@@ -22,6 +25,7 @@ pub mod case;
 pub mod coeffs;
 pub mod compare;
 pub mod dataset;
+pub mod keep;
 pub mod mesh_study;
 pub mod plate;
 pub mod run;

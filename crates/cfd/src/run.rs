@@ -9,10 +9,30 @@ use serde::{Deserialize, Serialize};
 
 use crate::case::{self, CaseSettings};
 use crate::coeffs;
+use crate::keep;
 use crate::{AngleResult, Flow, References, YPlus};
 
-/// The OpenFOAM these runs use, as written into every result.
-pub const OPENFOAM_VERSION: &str = "v1912 (Debian 1912.200626)";
+/// The OpenFOAM release the case dictionaries are written for (OpenFOAM.com, ESI); later
+/// ESI releases read them too, the OpenFOAM.org line does not.
+pub const OPENFOAM_RELEASE: u32 = 1912;
+
+/// The OpenFOAM a tool's log says ran it, from its header's `Build` line: Debian's
+/// `Build  : OPENFOAM=1912 patch=200626` gives `v1912 (patch 200626)`; a build line of another
+/// form is given as it stands.
+pub fn version_from_log(log: &str) -> Option<String> {
+    let build = log.lines().take(60).find_map(|l| l.strip_prefix("Build"))?.trim_start().strip_prefix(':')?.trim();
+    let field = |key: &str| build.split_whitespace().find_map(|w| w.strip_prefix(key));
+    Some(match (field("OPENFOAM="), field("patch=")) {
+        (Some(v), Some(p)) => format!("v{v} (patch {p})"),
+        (Some(v), None) => format!("v{v}"),
+        _ => build.to_string(),
+    })
+}
+
+/// Whether a [`version_from_log`] names an ESI release the cases are written for.
+fn compatible(version: &str) -> bool {
+    version.strip_prefix('v').and_then(|v| v.get(..4)?.parse::<u32>().ok()).is_some_and(|r| r >= OPENFOAM_RELEASE)
+}
 
 /// Why a case produced no coefficients.
 #[derive(Debug, thiserror::Error)]
@@ -50,6 +70,15 @@ pub enum CfdError {
     /// Writing or reading case files failed.
     #[error("case files: {0}")]
     Io(#[from] std::io::Error),
+    /// The OpenFOAM on the PATH is not one the cases are written for.
+    #[error(
+        "OpenFOAM '{0}' cannot run these cases: they are written for OpenFOAM.com (ESI) v{OPENFOAM_RELEASE} or later \
+         (scripts/setup installs Debian's v1912)"
+    )]
+    Incompatible(String),
+    /// The folder asked to keep cases in holds something already.
+    #[error("--keep {0}: the folder exists and is not empty (name a new or empty one)")]
+    KeepNotEmpty(String),
 }
 
 impl CfdError {
@@ -62,19 +91,21 @@ impl CfdError {
         const SIGKILL: i32 = 9;
         const SIGTERM: i32 = 15;
         match self {
-            CfdError::Spawn { .. } | CfdError::Io(_) => true,
+            CfdError::Spawn { .. } | CfdError::Io(_) | CfdError::Incompatible(_) => true,
             CfdError::Tool { signal: Some(s), .. } => [SIGHUP, SIGINT, SIGKILL, SIGTERM].contains(s),
-            CfdError::Tool { .. } | CfdError::Diverged { .. } => false,
+            CfdError::Tool { .. } | CfdError::Diverged { .. } | CfdError::KeepNotEmpty(_) => false,
         }
     }
 }
 
 fn foam_command(dir: &Path, tool: &str) -> Command {
     let mut c = Command::new(tool);
-    c.current_dir(dir)
-        .env("WM_PROJECT_DIR", "/usr/share/openfoam")
-        .env("OMPI_ALLOW_RUN_AS_ROOT", "1")
-        .env("OMPI_ALLOW_RUN_AS_ROOT_CONFIRM", "1");
+    c.current_dir(dir).env("OMPI_ALLOW_RUN_AS_ROOT", "1").env("OMPI_ALLOW_RUN_AS_ROOT_CONFIRM", "1");
+    // Debian's OpenFOAM finds its etc/ by this; a loaded environment (a cluster's module,
+    // OpenFOAM's own bashrc) has set it for its own build.
+    if std::env::var_os("WM_PROJECT_DIR").is_none() {
+        c.env("WM_PROJECT_DIR", "/usr/share/openfoam");
+    }
     c
 }
 
@@ -120,6 +151,10 @@ pub struct Meshed {
     pub cells: usize,
     /// The prism layers grown on the hull (wall-resolved levels only).
     pub layers: Option<LayerCoverage>,
+    /// Where each solved angle is kept as a case of its own ([`keep`]); none by default.
+    pub keep: Option<PathBuf>,
+    /// The OpenFOAM that meshed it, from blockMesh's log ([`version_from_log`]).
+    pub openfoam: String,
 }
 
 /// How much of the asked prism layer snappyHexMesh could grow on the hull.
@@ -152,6 +187,12 @@ pub fn mesh_case(dir: &Path, hull: &TriMesh, s: &CaseSettings, first_aoa: f64) -
     // The empty file ParaView's OpenFOAM reader opens a case by.
     std::fs::write(dir.join("case.foam"), "")?;
     foam(dir, "blockMesh", &[], "")?;
+    // Checked on the first tool's log, before the meshing and solving that take the time.
+    let log = std::fs::read_to_string(dir.join("log.blockMesh")).unwrap_or_default();
+    let openfoam = version_from_log(&log).unwrap_or_else(|| "unknown (no Build line in log.blockMesh)".into());
+    if !compatible(&openfoam) {
+        return Err(CfdError::Incompatible(openfoam));
+    }
     foam(dir, "snappyHexMesh", &["-overwrite"], "")?;
     // checkMesh fails on quality warnings it can live with; only the cell count matters here.
     let _ = foam(dir, "checkMesh", &["-constant"], "");
@@ -162,7 +203,7 @@ pub fn mesh_case(dir: &Path, hull: &TriMesh, s: &CaseSettings, first_aoa: f64) -
         }
         false => None,
     };
-    Ok(Meshed { dir: dir.to_path_buf(), cells: cell_count(dir).unwrap_or(0), layers })
+    Ok(Meshed { dir: dir.to_path_buf(), cells: cell_count(dir).unwrap_or(0), layers, keep: None, openfoam })
 }
 
 fn clear_solution(dir: &Path) -> std::io::Result<()> {
@@ -211,6 +252,8 @@ fn solve_once(m: &Meshed, s: &CaseSettings, aoa_deg: f64, suffix: &str) -> Resul
     };
     let stop = (m.dir.join("system/controlDict"), case::stop_dict(s, aoa_deg));
     let solved = foam_until(&m.dir, "simpleFoam", suffix, || settling.settled_at(&read_rows()).is_some(), stop);
+    // The case's own controlDict again, not the stop's: the folder reruns as it ran.
+    std::fs::write(m.dir.join("system/controlDict"), case::control_dict(s, aoa_deg))?;
     let log = std::fs::read_to_string(m.dir.join(format!("log.simpleFoam{suffix}"))).unwrap_or_default();
     if let Err(e) = solved {
         return Err(match crash_reason(&log) {
@@ -461,10 +504,17 @@ impl AngleOutcome {
 
 /// Meshes `hull` once in `dir` and solves every angle. A failed mesh is an error; a failed angle
 /// is an [`AngleOutcome::Failed`] and the others still run.
-pub fn run_hull(hull: &TriMesh, settings: &CaseSettings, angles: &[f64], dir: &Path) -> Result<HullRun, CfdError> {
+/// With `keep`, each solved angle is also kept there as a case of its own ([`keep`]).
+pub fn run_hull(
+    hull: &TriMesh,
+    settings: &CaseSettings,
+    angles: &[f64],
+    dir: &Path,
+    keep: Option<&Path>,
+) -> Result<HullRun, CfdError> {
     let start = std::time::Instant::now();
     let first = angles.first().copied().unwrap_or(0.0);
-    let meshed = mesh_case(dir, hull, settings, first)?;
+    let meshed = Meshed { keep: keep.map(Path::to_path_buf), ..mesh_case(dir, hull, settings, first)? };
     let mesh_seconds = start.elapsed().as_secs_f64();
     let angles = angles
         .iter()
@@ -483,7 +533,7 @@ pub fn run_hull(hull: &TriMesh, settings: &CaseSettings, angles: &[f64], dir: &P
         iterations: settings.iterations,
         turbulence: settings.turbulence.name().to_string(),
         inlet_tu: Some(settings.inlet_tu),
-        openfoam_version: OPENFOAM_VERSION.to_string(),
+        openfoam_version: meshed.openfoam.clone(),
         half_domain: Some(settings.half_domain),
         mesh_seconds,
         seconds: start.elapsed().as_secs_f64(),
@@ -491,9 +541,14 @@ pub fn run_hull(hull: &TriMesh, settings: &CaseSettings, angles: &[f64], dir: &P
     })
 }
 
-/// Solves one angle; on divergence, once more with stronger under-relaxation.
+/// Solves one angle; on divergence, once more with stronger under-relaxation. Where the case
+/// is kept ([`Meshed::keep`]), an angle that gave coefficients (settled or not) is copied
+/// there before the next one changes the folder.
 pub fn solve_angle(m: &Meshed, s: &CaseSettings, aoa_deg: f64) -> Result<AngleResult, CfdError> {
     let result = solve_or_retry(m, s, aoa_deg);
+    if let (Some(hull), Ok(_)) = (&m.keep, &result) {
+        keep::save_case(&m.dir, &keep::angle_folder(hull, aoa_deg))?;
+    }
     if !matches!(&result, Ok(r) if r.converged) {
         // The next angle starts from the uniform field, not from this one's.
         clear_solution(&m.dir)?;
@@ -524,7 +579,33 @@ fn solve_or_retry(m: &Meshed, s: &CaseSettings, aoa_deg: f64) -> Result<AngleRes
 
 #[cfg(test)]
 mod tests {
-    use super::{crash_reason, parse_layer_table};
+    use super::{compatible, crash_reason, parse_layer_table, version_from_log};
+
+    #[test]
+    fn the_version_is_read_from_the_build_line() {
+        // The header of a real log.blockMesh of Debian's OpenFOAM (this machine, 2026-12-18).
+        let debian = "| =========                 |                                                 |
+| \\\\      /  F ield         | OpenFOAM: The Open Source CFD Toolbox           |
+|  \\\\    /   O peration     | Version:                                        |
+\\*---------------------------------------------------------------------------*/
+Build  : OPENFOAM=1912 patch=200626
+Arch   : \"LSB;label=32;scalar=64\"
+Exec   : blockMesh
+";
+        let v = version_from_log(debian).unwrap();
+        assert_eq!(v, "v1912 (patch 200626)");
+        assert!(compatible(&v));
+        // A later ESI release reads the same dictionaries; the OpenFOAM.org line and an older
+        // ESI one do not.
+        let esi = version_from_log("Build  : _fbf00d6b-20230626 OPENFOAM=2306 patch=230110 version=2306\n").unwrap();
+        assert_eq!(esi, "v2306 (patch 230110)");
+        assert!(compatible(&esi));
+        let org = version_from_log("Build  : 11-ad7ad0c4b3f2\nExec   : blockMesh\n").unwrap();
+        assert_eq!(org, "11-ad7ad0c4b3f2");
+        assert!(!compatible(&org));
+        assert!(!compatible(&version_from_log("Build  : OPENFOAM=1812 patch=190531\n").unwrap()));
+        assert_eq!(version_from_log("no header here"), None);
+    }
 
     #[test]
     fn reads_the_final_layer_table() {

@@ -22,7 +22,7 @@ use glidewright_hull::{ShapeSpace, TriMesh, LAYOUT_VERSION, PARAMS};
 use serde::{Deserialize, Serialize};
 
 use crate::case::{CaseSettings, Turbulence};
-use crate::run::{self, OPENFOAM_VERSION};
+use crate::run;
 use crate::{AngleResult, Flow, MeshLevel};
 
 /// What to run: the settings every case shares, and the shapes with their angles.
@@ -335,6 +335,8 @@ pub struct RunOptions {
     pub slice: Option<(usize, usize)>,
     /// Stop after this many jobs have finished (None: run them all).
     pub max_jobs: Option<usize>,
+    /// Where each solved angle is kept as a case of its own (`--keep`), by shape id.
+    pub keep: Option<crate::keep::KeptCases>,
 }
 
 /// What a run did.
@@ -406,7 +408,7 @@ pub fn shape_hull(space: &ShapeSpace, job: &ShapeJob) -> Result<TriMesh, String>
 fn row_fields(
     job: &ShapeJob,
     s: &CaseSettings,
-    cells: usize,
+    meshed: &run::Meshed,
     r: &AngleResult,
     mesh_s: f64,
     solve_s: f64,
@@ -427,7 +429,7 @@ fn row_fields(
         r.retried.to_string(),
         r.iterations.to_string(),
         s.iterations.to_string(),
-        cells.to_string(),
+        meshed.cells.to_string(),
         s.mesh.name.to_string(),
         s.turbulence.name().to_string(),
         s.flow.reynolds(s.refs.length).to_string(),
@@ -447,7 +449,7 @@ fn row_fields(
         res("omega"),
         format!("{mesh_s:.2}"),
         format!("{solve_s:.2}"),
-        OPENFOAM_VERSION.to_string(),
+        meshed.openfoam.clone(),
     ];
     match &job.params {
         Some(p) => v.extend(p.iter().map(|x| x.to_string())),
@@ -521,7 +523,8 @@ pub fn run_manifest(
         let eta = (total.min(budget).saturating_sub(n)) as f64 / n as f64 * elapsed;
         progress(&format!("[{n}/{total}] {} {aoa} deg: {what} | {per_hour:.0}/h, ETA {:.0} min", job.id, eta / 60.0));
     };
-    let fail = |job: &ShapeJob, aoa: f64, stage: &str, reason: &str| -> Result<(), RunnerError> {
+    // `openfoam`: the version that ran (empty where none did: a refused shape).
+    let fail = |job: &ShapeJob, aoa: f64, stage: &str, reason: &str, openfoam: &str| -> Result<(), RunnerError> {
         failures.append(&[
             job.id.clone(),
             job.source.clone(),
@@ -529,7 +532,7 @@ pub fn run_manifest(
             stage.to_string(),
             reason.replace('\n', " "),
             manifest.mesh_level.clone(),
-            OPENFOAM_VERSION.to_string(),
+            openfoam.to_string(),
         ])?;
         n_failures.fetch_add(1, Ordering::SeqCst);
         report(job, aoa, &format!("FAILED ({stage}): {reason}"));
@@ -541,7 +544,7 @@ pub fn run_manifest(
             Ok(h) => h,
             Err(reason) => {
                 for &a in angles {
-                    fail(job, a, "refused", &reason)?;
+                    fail(job, a, "refused", &reason, "")?;
                 }
                 return Ok(());
             }
@@ -554,12 +557,14 @@ pub fn run_manifest(
         }
         let t0 = Instant::now();
         let meshed = match run::mesh_case(&dir, &hull, &settings, angles[0]) {
-            Ok(m) => m,
+            Ok(m) => run::Meshed { keep: opts.keep.as_ref().map(|k| k.hull(&job.id)), ..m },
             // The machine, not the shape: stop, so the jobs stay pending.
             Err(e) if e.is_machine() => return Err(RunnerError::Machine(e.to_string())),
             Err(e) => {
+                let log = std::fs::read_to_string(dir.join("log.blockMesh")).unwrap_or_default();
+                let openfoam = run::version_from_log(&log).unwrap_or_default();
                 for &a in angles {
-                    fail(job, a, "mesh", &e.to_string())?;
+                    fail(job, a, "mesh", &e.to_string(), &openfoam)?;
                 }
                 return Ok(());
             }
@@ -574,13 +579,13 @@ pub fn run_manifest(
             match run::solve_angle(&meshed, &settings, a) {
                 Ok(r) => {
                     let solve_s = t1.elapsed().as_secs_f64();
-                    rows.append(&row_fields(job, &settings, meshed.cells, &r, mesh_s / angles.len() as f64, solve_s))?;
+                    rows.append(&row_fields(job, &settings, &meshed, &r, mesh_s / angles.len() as f64, solve_s))?;
                     n_rows.fetch_add(1, Ordering::SeqCst);
                     report(job, a, &format!("cd {:.4} cl {:.4} in {solve_s:.0} s", r.cd, r.cl));
                     summary.push(serde_json::to_value(&r).unwrap_or_default());
                 }
                 Err(e) if e.is_machine() => return Err(RunnerError::Machine(e.to_string())),
-                Err(e) => fail(job, a, "solve", &e.to_string())?,
+                Err(e) => fail(job, a, "solve", &e.to_string(), &meshed.openfoam)?,
             }
         }
         let summary =

@@ -106,7 +106,7 @@ fn solve(
             let mut s = CaseSettings::standard(flow, level, &hull, iterations, turbulence);
             s.refs.area = std::f64::consts::PI * DIAMETER * DIAMETER / 4.0;
             s.refs.length = DIAMETER;
-            let run = run_hull(&hull, &s, &[0.0], dir)?;
+            let run = run_hull(&hull, &s, &[0.0], dir, None)?;
             let outcome = match run.angles.into_iter().next() {
                 Some(AngleOutcome::Solved(r)) => Ok(r),
                 Some(AngleOutcome::Failed { failed, .. }) => Err(failed),

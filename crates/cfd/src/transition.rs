@@ -7,7 +7,7 @@
 //! one JSON line appended to the study's file, so a killed study resumes where it stopped.
 
 use std::io::Write as _;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::Mutex;
 
@@ -222,7 +222,7 @@ impl Study<'_> {
             if self.keep.iter().any(|k| k == name) {
                 // The kept case holds the last angle's fields; each angle's own copy is saved.
                 let saved = self.work.join(format!("{name}-{}-{aoa}", physics.name));
-                copy_case(&dir, &saved)?;
+                crate::keep::save_case(&dir, &saved)?;
             }
         }
         std::fs::remove_dir_all(&dir)?;
@@ -246,28 +246,6 @@ fn progress_line(r: &Record) -> String {
         ),
         None => format!("{} {} {} deg: failed: {}", r.hull, r.physics, r.aoa_deg, r.failed.as_deref().unwrap_or("")),
     }
-}
-
-/// Copies a case folder (mesh, settings, the written fields, logs, the `.foam` file ParaView
-/// opens it by).
-fn copy_case(from: &Path, to: &Path) -> std::io::Result<()> {
-    fn copy_dir(from: &Path, to: &Path) -> std::io::Result<()> {
-        std::fs::create_dir_all(to)?;
-        for entry in std::fs::read_dir(from)? {
-            let path = entry?.path();
-            let target: PathBuf = to.join(path.file_name().expect("entries have names"));
-            if path.is_dir() {
-                copy_dir(&path, &target)?;
-            } else {
-                std::fs::copy(&path, &target)?;
-            }
-        }
-        Ok(())
-    }
-    if to.exists() {
-        std::fs::remove_dir_all(to)?;
-    }
-    copy_dir(from, to)
 }
 
 /// Spearman's rank correlation of two equally long series (average ranks for ties); `None`

@@ -25,6 +25,8 @@ fn coarse_ellipsoid_gives_physical_coefficients() {
     let dir = tempfile::tempdir().unwrap();
     let meshed = run::mesh_case(&dir.path().join("case"), &hull, &settings, 0.0).unwrap();
     assert!(meshed.cells > 1000, "{} cells", meshed.cells);
+    // The version is the one the real log.blockMesh names (a v-release of OpenFOAM.com).
+    assert!(meshed.openfoam.starts_with('v') && meshed.openfoam.len() >= 5, "version {}", meshed.openfoam);
     let zero = run::solve_angle(&meshed, &settings, 0.0).unwrap();
     let ten = run::solve_angle(&meshed, &settings, 10.0).unwrap();
     eprintln!("{} cells; 0 deg: {zero:?}\n10 deg: {ten:?}", meshed.cells);
@@ -156,4 +158,45 @@ fn a_coarse_transition_case_converges_and_its_layers_lower_the_first_cells_y_plu
             && e.path().join("gammaInt").exists()
     });
     assert!(written, "no time folder with the settled fields");
+}
+
+#[test]
+fn a_kept_case_reruns_with_its_allrun() {
+    let hull = Ellipsoid { resolution: 4, ..Ellipsoid::default() }.mesh();
+    let settings = coarse_settings(&hull);
+    let dir = tempfile::tempdir().unwrap();
+    let kept = glidewright_cfd::keep::KeptCases::new(&dir.path().join("kept")).unwrap();
+    let meshed = run::Meshed {
+        keep: Some(kept.hull("ellipsoid")),
+        ..run::mesh_case(&dir.path().join("case"), &hull, &settings, 0.0).unwrap()
+    };
+    let r = run::solve_angle(&meshed, &settings, 5.0).unwrap();
+    let case = dir.path().join("kept/ellipsoid/5deg");
+    for part in ["case.foam", "Allrun", "constant/polyMesh/faces", "0/U", "system/controlDict"] {
+        assert!(case.join(part).exists(), "the kept case has no {part}");
+    }
+    let written = |case: &std::path::Path| {
+        std::fs::read_dir(case)
+            .unwrap()
+            .flatten()
+            .filter_map(|e| e.file_name().to_str()?.parse::<u32>().ok().filter(|&t| t > 0))
+            .max()
+    };
+    assert!(written(&case).is_some(), "no settled fields were kept");
+    let history = |case: &std::path::Path| {
+        let text = std::fs::read_to_string(case.join("postProcessing/forceCoeffs1/0/coefficient.dat")).unwrap();
+        text.lines().filter(|l| !l.starts_with('#')).map(String::from).collect::<Vec<_>>()
+    };
+    let before = history(&case);
+    let status = std::process::Command::new("sh").arg(case.join("Allrun")).status().unwrap();
+    assert!(status.success(), "Allrun failed; see {}", case.join("log.simpleFoam.Allrun").display());
+    let after = history(&case);
+    eprintln!("settled at {} iterations (converged {}); rerun: {} iterations", r.iterations, r.converged, after.len());
+    // The rerun goes on to endTime; up to where the kept run stopped it repeats it line for line.
+    assert!(after.len() >= before.len() && !before.is_empty(), "{} rows then, {} now", before.len(), after.len());
+    assert_eq!(&after[..before.len()], &before[..], "the rerun's coefficient history differs");
+    // endTime: the iteration limit of the try kept (a retry has twice the first's).
+    let limit = settings.iterations * if r.retried { 2 } else { 1 };
+    assert_eq!(after.len(), limit, "the rerun did not run to endTime");
+    assert_eq!(written(&case), Some(limit as u32), "the rerun wrote no fields at endTime");
 }

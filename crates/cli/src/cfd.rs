@@ -6,6 +6,7 @@ use anyhow::{bail, Context, Result};
 use clap::{Args, Subcommand};
 use glidewright_cfd::campaign::{self, CampaignOptions, DATASET_LEVEL};
 use glidewright_cfd::case::{CaseRequest, CaseSettings, Turbulence};
+use glidewright_cfd::keep::KeptCases;
 use glidewright_cfd::runner::{self, Manifest, RunOptions};
 use glidewright_cfd::wedge::WedgeModel;
 use glidewright_cfd::{dataset, mesh_study, run_hull, Flow, HullRun, MeshLevel};
@@ -139,9 +140,15 @@ pub enum CfdCommand {
         /// freestream turned) instead of the uniform freestream.
         #[arg(long)]
         warm_start: bool,
-        /// Keep the case here (default: a temporary folder, removed after).
+        /// The working case folder (default: a temporary folder, removed after); it ends with
+        /// the last angle's solve. `--keep` keeps every angle.
         #[arg(long)]
         case_dir: Option<PathBuf>,
+        /// Keep each solved angle as an OpenFOAM case of its own in DIR/<hull>/<aoa>deg (mesh,
+        /// settled fields, logs, a case.foam for ParaView, an Allrun that reruns it); DIR must
+        /// be new or empty.
+        #[arg(long, value_name = "DIR")]
+        keep: Option<PathBuf>,
         /// Print JSON.
         #[arg(long)]
         json: bool,
@@ -236,6 +243,11 @@ pub enum CfdCommand {
         /// Stop after this many jobs.
         #[arg(long)]
         max_jobs: Option<usize>,
+        /// Keep each solved angle as an OpenFOAM case of its own in DIR/<shape_id>/<aoa>deg (mesh,
+        /// settled fields, logs, a case.foam for ParaView, an Allrun that reruns it); DIR must
+        /// be new or empty.
+        #[arg(long, value_name = "DIR")]
+        keep: Option<PathBuf>,
     },
     /// Run a manifest on a Slurm cluster: a job array whose task i runs `cfd batch --slice i/N`
     /// into OUT/tasks/i; with --wait, waits for the array and merges the tasks into OUT.
@@ -315,6 +327,11 @@ pub enum CfdCommand {
         /// Data-set folder.
         #[arg(long, default_value = "models/dataset")]
         data: PathBuf,
+        /// Keep each solved angle as an OpenFOAM case of its own in DIR/<shape_id>/<aoa>deg (mesh,
+        /// settled fields, logs, a case.foam for ParaView, an Allrun that reruns it); DIR must
+        /// be new or empty.
+        #[arg(long, value_name = "DIR")]
+        keep: Option<PathBuf>,
         /// Print JSON.
         #[arg(long)]
         json: bool,
@@ -421,8 +438,10 @@ pub fn run(cmd: CfdCommand) -> Result<()> {
             full_domain,
             warm_start,
             case_dir,
+            keep,
             json: as_json,
         } => {
+            let kept = keep.as_deref().map(KeptCases::new).transpose()?;
             let units = Units::parse(&units).with_context(|| format!("--units must be m or mm, not '{units}'"))?;
             let angles = parse_angles(&aoa)?;
             let bytes = crate::read_input(&stl)?;
@@ -444,7 +463,8 @@ pub fn run(cmd: CfdCommand) -> Result<()> {
                     tmp.path().join("case")
                 }
             };
-            let run = run_hull(&hull, &settings, &angles, &dir)?;
+            let name = stl.file_stem().map_or("hull".into(), |s| s.to_string_lossy().into_owned());
+            let run = run_hull(&hull, &settings, &angles, &dir, kept.as_ref().map(|k| k.hull(&name)).as_deref())?;
             if as_json {
                 let out = StlRun { stl: stl.display().to_string(), run };
                 println!("{}", serde_json::to_string_pretty(&out)?);
@@ -496,7 +516,7 @@ pub fn run(cmd: CfdCommand) -> Result<()> {
             }
             None => mesh_study(&shapes, &levels, &aoa, &physics, workers, out.as_deref()),
         },
-        CfdCommand::Batch { manifest, out, work, workers, slice, max_jobs } => {
+        CfdCommand::Batch { manifest, out, work, workers, slice, max_jobs, keep } => {
             let text = std::fs::read_to_string(&manifest).with_context(|| format!("reading {}", manifest.display()))?;
             let m = Manifest::from_json(&text).with_context(|| format!("{} refused", manifest.display()))?;
             let opts = RunOptions {
@@ -505,6 +525,7 @@ pub fn run(cmd: CfdCommand) -> Result<()> {
                 workers,
                 slice: slice.as_deref().map(parse_slice).transpose()?,
                 max_jobs,
+                keep: keep.as_deref().map(KeptCases::new).transpose()?,
             };
             let summary = runner::run_manifest(&m, &opts, &|line| eprintln!("{line}"))?;
             println!("{}", serde_json::to_string(&summary)?);
@@ -591,7 +612,9 @@ pub fn run(cmd: CfdCommand) -> Result<()> {
             eprintln!("{}: {} rows, {} failures", data.join("README.md").display(), rows.len(), failures.len());
             Ok(())
         }
-        CfdCommand::Reproduce { shape_id, aoa, data, json: as_json } => reproduce(&shape_id, aoa, &data, as_json),
+        CfdCommand::Reproduce { shape_id, aoa, data, keep, json: as_json } => {
+            reproduce(&shape_id, aoa, &data, keep.as_deref(), as_json)
+        }
         CfdCommand::Bench { shapes, from, manifest, workers, level } => {
             let text = std::fs::read_to_string(&manifest).with_context(|| format!("reading {}", manifest.display()))?;
             let mut m = Manifest::from_json(&text)?;
@@ -615,6 +638,7 @@ pub fn run(cmd: CfdCommand) -> Result<()> {
                 workers,
                 slice: None,
                 max_jobs: None,
+                keep: None,
             };
             let summary = runner::run_manifest(&m, &opts, &|line| eprintln!("{line}"))?;
             let per_hour = summary.rows as f64 / summary.seconds * 3600.0;
@@ -638,14 +662,15 @@ pub fn run(cmd: CfdCommand) -> Result<()> {
 }
 
 /// Reruns a stored row: the same design vector and settings through the same pipeline.
-fn reproduce(shape_id: &str, aoa: f64, data: &Path, as_json: bool) -> Result<()> {
+fn reproduce(shape_id: &str, aoa: f64, data: &Path, keep: Option<&Path>, as_json: bool) -> Result<()> {
+    let kept = keep.map(KeptCases::new).transpose()?;
     let rows = dataset::read_rows(&data.join("cfd.csv"))?;
     let row = rows
         .iter()
         .find(|r| r.shape_id == shape_id && (r.aoa_deg - aoa).abs() < 1e-6)
         .with_context(|| format!("no row {shape_id} at {aoa} deg in {}", data.join("cfd.csv").display()))?;
     let tmp = tempfile::tempdir()?;
-    let out = dataset::reproduce(row, &tmp.path().join("case"))?;
+    let out = dataset::reproduce(row, &tmp.path().join("case"), kept.as_ref().map(|k| k.hull(shape_id)).as_deref())?;
     if as_json {
         println!("{}", serde_json::to_string_pretty(&out)?);
     } else {

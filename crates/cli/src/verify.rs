@@ -32,6 +32,10 @@ pub struct VerifyArgs {
     /// Print JSON lines instead of the table.
     #[arg(long)]
     json: bool,
+    /// Keep each design's solved case in DIR/<design file>/<aoa>deg (mesh, settled fields,
+    /// logs, a case.foam for ParaView, an Allrun that reruns it); DIR must be new or empty.
+    #[arg(long, value_name = "DIR")]
+    keep: Option<PathBuf>,
     #[command(flatten)]
     physics: PhysicsArgs,
 }
@@ -157,6 +161,7 @@ pub fn run(a: &VerifyArgs) -> Result<()> {
     if let Some(out) = &a.out {
         crate::check_out_file(out)?;
     }
+    let kept = a.keep.as_deref().map(glidewright_cfd::keep::KeptCases::new).transpose()?;
     let write_table = |table: &str| -> Result<()> {
         if let Some(out) = &a.out {
             let text = format!("# Optimal designs verified with OpenFOAM\n\nWritten by `glidewright verify` ({} level; error = (predicted - CFD) / |CFD|; baselines from the data set's base-shape rows at the same angle).\n\n{table}", level.name);
@@ -170,7 +175,8 @@ pub fn run(a: &VerifyArgs) -> Result<()> {
         let name = path.file_name().map_or(String::new(), |n| n.to_string_lossy().into_owned());
         let tmp = tempfile::tempdir()?;
         eprintln!("verifying {} at {aoa} deg ({} level) ...", path.display(), level.name);
-        let result = glidewright_cfd::run_hull(hull, settings, &[aoa], &tmp.path().join("case"))?;
+        let keep = kept.as_ref().map(|k| k.hull(&name));
+        let result = glidewright_cfd::run_hull(hull, settings, &[aoa], &tmp.path().join("case"), keep.as_deref())?;
         let r = match result.angles.first() {
             Some(AngleOutcome::Solved(r)) => r,
             other => {
