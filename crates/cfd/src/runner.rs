@@ -68,6 +68,15 @@ pub struct ShapeJob {
     pub angles: Option<Vec<f64>>,
 }
 
+/// Where [`Manifest::queue_front`] puts jobs.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Front {
+    /// Before every other job.
+    First,
+    /// Behind the leading `design` jobs.
+    AfterDesigns,
+}
+
 /// Why a manifest or an output folder cannot be used.
 #[derive(Debug, thiserror::Error)]
 pub enum RunnerError {
@@ -184,6 +193,45 @@ impl Manifest {
     pub fn settings(&self, hull: &TriMesh) -> Result<CaseSettings, RunnerError> {
         let (mesh, turbulence) = self.settings_for_mesh()?;
         Ok(CaseSettings::standard(self.flow, mesh, hull, self.iterations, turbulence))
+    }
+
+    /// Puts `jobs` at the front of the queue, in their order: first of all with
+    /// [`Front::First`], behind the leading `design` jobs (the loop's designs, whose
+    /// verification comes first) with [`Front::AfterDesigns`]. A job whose id is already
+    /// queued moves up instead of repeating: the new job's fields win, and its angles are the
+    /// queued job's (the manifest's where it had none of its own) followed by the new job's it
+    /// lacks, so rows already run stay part of it. The one way `refine`, `acquire` and
+    /// `cfd manifest --optima` reorder a manifest.
+    pub fn queue_front(&mut self, jobs: Vec<ShapeJob>, at: Front) {
+        let defaults = self.angles.clone();
+        // The queued job's angles, then the new job's it lacks.
+        let merge = |queued: Option<Vec<f64>>, job: &mut ShapeJob| {
+            let mut angles = queued.unwrap_or_else(|| defaults.clone());
+            for a in job.angles.take().unwrap_or_else(|| defaults.clone()) {
+                if !angles.iter().any(|b| job_key("", a) == job_key("", *b)) {
+                    angles.push(a);
+                }
+            }
+            job.angles = Some(angles);
+        };
+        let mut front: Vec<ShapeJob> = Vec::with_capacity(jobs.len());
+        for mut job in jobs {
+            if let Some(earlier) = front.iter_mut().find(|j| j.id == job.id) {
+                // Named twice in `jobs`: one job, where it came first.
+                merge(earlier.angles.take(), &mut job);
+                *earlier = job;
+                continue;
+            }
+            if let Some(k) = self.shapes.iter().position(|j| j.id == job.id) {
+                merge(self.shapes.remove(k).angles, &mut job);
+            }
+            front.push(job);
+        }
+        let at = match at {
+            Front::First => 0,
+            Front::AfterDesigns => self.shapes.iter().take_while(|j| j.source == "design").count(),
+        };
+        self.shapes.splice(at..at, front);
     }
 
     /// Every (shape, angle) job, in order.
@@ -688,6 +736,46 @@ mod tests {
         let text = std::fs::read_to_string(&path).unwrap();
         assert_eq!(text.lines().count(), 4, "{text}");
         assert!(text.lines().all(|l| l.split(',').count() == row_header().len()));
+    }
+
+    #[test]
+    fn queue_front_moves_queued_jobs_up_with_their_angles_and_keeps_designs_first() {
+        let job = |id: &str, source: &str, angles: Option<Vec<f64>>| ShapeJob {
+            id: id.into(),
+            source: source.into(),
+            params: Some(vec![0.0]),
+            stl: None,
+            angles,
+        };
+        let mut m = Manifest {
+            layout_version: LAYOUT_VERSION,
+            mesh_level: "fine".into(),
+            iterations: 300,
+            turbulence: default_turbulence(),
+            flow: Flow::default(),
+            angles: vec![0.0, 10.0],
+            shapes: vec![
+                job("round-1-9", "design", Some(vec![9.0])),
+                job("base-a", "base", None),
+                job("morph-b", "morph", Some(vec![5.0])),
+            ],
+        };
+        // A pick already queued farther back, and a new one, behind the waiting design.
+        m.queue_front(
+            vec![job("morph-b", "morph", Some(vec![2.0, 5.0])), job("sample-c", "sample", Some(vec![7.0]))],
+            Front::AfterDesigns,
+        );
+        let order: Vec<&str> = m.shapes.iter().map(|j| j.id.as_str()).collect();
+        assert_eq!(order, ["round-1-9", "morph-b", "sample-c", "base-a"]);
+        assert_eq!(m.shapes[1].angles, Some(vec![5.0, 2.0]), "the queued job's angles first, no repeat");
+        // A design first of all; a queued job with the manifest's angles keeps them and gains
+        // the new ones.
+        let base = |a: f64| job("base-a", "base", Some(vec![a]));
+        m.queue_front(vec![job("round-2-4", "design", Some(vec![4.0])), base(4.0), base(4.0)], Front::First);
+        let order: Vec<&str> = m.shapes.iter().map(|j| j.id.as_str()).collect();
+        assert_eq!(order, ["round-2-4", "base-a", "round-1-9", "morph-b", "sample-c"]);
+        assert_eq!(m.shapes[1].angles, Some(vec![0.0, 10.0, 4.0]));
+        m.check().unwrap();
     }
 
     #[test]

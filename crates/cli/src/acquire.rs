@@ -7,7 +7,7 @@ use std::path::PathBuf;
 
 use anyhow::{bail, Context, Result};
 use glidewright_cfd::dataset::read_rows_if_present;
-use glidewright_cfd::runner::{Manifest, ShapeJob};
+use glidewright_cfd::runner::{Front, Manifest, ShapeJob};
 use glidewright_design::acquire::{acquire, Candidate};
 use glidewright_design::{DesignSpace, Objective, OptimizeOptions, Optimizer};
 use glidewright_hull::{Library, ShapeSpace};
@@ -143,33 +143,19 @@ pub fn run(a: &AcquireArgs) -> Result<()> {
     if a.dry_run || picks.is_empty() {
         return Ok(());
     }
-    // At the front, behind any refine designs still waiting (their verification comes first).
-    let mut front: Vec<ShapeJob> = Vec::new();
-    for p in &picks {
-        let mut list = probe.clone();
-        if let Some(k) = manifest.shapes.iter().position(|j| j.id == p.candidate.id) {
-            // A morph the campaign had queued farther back: moved up, with its angles too.
-            let job = manifest.shapes.remove(k);
-            for x in job.angles.clone().unwrap_or_else(|| manifest.angles.clone()) {
-                if !list.contains(&x) {
-                    list.push(x);
-                }
-            }
-            front.push(ShapeJob { angles: Some(list), ..job });
-        } else {
-            front.push(ShapeJob {
-                id: p.candidate.id.clone(),
-                source: p.candidate.source.clone(),
-                params: Some(p.candidate.params.clone()),
-                stl: None,
-                angles: Some(list),
-            });
-        }
-    }
-    let designs = manifest.shapes.iter().take_while(|j| j.source == "design").count();
-    let rest = manifest.shapes.split_off(designs);
-    manifest.shapes.extend(front);
-    manifest.shapes.extend(rest);
+    // At the front, behind any refine designs still waiting (their verification comes first);
+    // a morph the campaign had queued farther back moves up with its angles.
+    let picked = picks
+        .iter()
+        .map(|p| ShapeJob {
+            id: p.candidate.id.clone(),
+            source: p.candidate.source.clone(),
+            params: Some(p.candidate.params.clone()),
+            stl: None,
+            angles: Some(probe.clone()),
+        })
+        .collect();
+    manifest.queue_front(picked, Front::AfterDesigns);
     manifest.check()?;
     crate::refine::write_whole(&manifest_path, serde_json::to_string_pretty(&manifest)?.as_bytes())?;
     eprintln!(

@@ -583,14 +583,14 @@ pub fn run(cmd: CfdCommand) -> Result<()> {
             };
             let mut m = campaign::dataset_manifest(&Library::shipped()?, &ShapeSpace::default(), &opts);
             if let Some(path) = optima {
-                let front = crate::refine::read_optima(&path)?.into_iter().map(|o| runner::ShapeJob {
+                let optima = crate::refine::read_optima(&path)?.into_iter().map(|o| runner::ShapeJob {
                     id: optimum_id(o.aoa_deg),
                     source: "design".into(),
                     params: Some(campaign::stored(o.params)),
                     stl: None,
                     angles: Some(vec![o.aoa_deg]),
                 });
-                m.shapes.splice(0..0, front);
+                m.queue_front(optima.collect(), runner::Front::First);
             }
             m.check()?;
             if let Some(dir) = out.parent() {

@@ -16,7 +16,7 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result};
 use glidewright_cfd::dataset::{read_failures, read_rows_if_present};
-use glidewright_cfd::runner::{Manifest, ShapeJob};
+use glidewright_cfd::runner::{Front, Manifest, ShapeJob};
 use glidewright_design::{optimize, DesignRecord, Objective};
 
 use crate::optimize::{design_file, search, SearchArgs};
@@ -260,7 +260,6 @@ fn propose(a: &RefineArgs, round: usize) -> Result<usize> {
         });
     }
     let added = jobs.len();
-    manifest.shapes.retain(|j| !jobs.iter().any(|n| n.id == j.id));
     // The baselines at these angles: the torpedo, the base shape with the best CFD L/D at the
     // nearest angle the data set has, and every base shape that holds the tube (the optima's
     // fair rivals) get the round's angles and run right after it.
@@ -283,19 +282,12 @@ fn propose(a: &RefineArgs, round: usize) -> Result<usize> {
             baselines.push(id);
         }
     }
-    let default_angles = manifest.angles.clone();
-    let mut front = Vec::new();
     for id in baselines {
-        if let Some(k) = manifest.shapes.iter().position(|j| j.id == id) {
-            let mut job = manifest.shapes.remove(k);
-            let list = job.angles.get_or_insert_with(|| default_angles.clone());
-            list.extend(angles.iter().filter(|a| !list.contains(a)).collect::<Vec<_>>());
-            front.push(job);
+        if let Some(queued) = manifest.shapes.iter().find(|j| j.id == id) {
+            jobs.push(ShapeJob { angles: Some(angles.clone()), ..queued.clone() });
         }
     }
-    jobs.append(&mut front);
-    jobs.append(&mut manifest.shapes);
-    manifest.shapes = jobs;
+    manifest.queue_front(jobs, Front::First);
     manifest.check()?;
 
     write_whole(&manifest_path, serde_json::to_string_pretty(&manifest)?.as_bytes())?;
