@@ -281,6 +281,13 @@ pub fn train(a: &TrainArgs) -> Result<String> {
     }
     let report = train::report(&t, &opts, rows, &command, cv.as_ref());
     std::fs::write(a.out.join("surrogate-report.md"), &report)?;
+    let figures = a.out.join("cross-validation.json");
+    match &cv {
+        Some(cv) => std::fs::write(&figures, serde_json::to_string_pretty(cv)?)?,
+        // Figures of an earlier training would pass for this one's.
+        None if figures.exists() => std::fs::remove_file(&figures)?,
+        None => {}
+    }
     Ok(report)
 }
 

@@ -715,7 +715,9 @@ fn train_holding_out(
     Ok(Trained { json, safetensors, scores, held_out, curve, rows: (trainset.len(), test.len()), test_shapes, seconds })
 }
 
-/// Cross-validated accuracy: every non-base shape held out once.
+/// Cross-validated accuracy: every non-base shape held out once (`train` writes it as
+/// `cross-validation.json` beside the model, for scripts to read instead of the report).
+#[derive(Clone, Debug, serde::Serialize, serde::Deserialize)]
 pub struct CrossValidation {
     /// Folds trained.
     pub folds: usize,
