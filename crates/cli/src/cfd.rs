@@ -144,7 +144,7 @@ pub enum CfdCommand {
         /// the last angle's solve. `--keep` keeps every angle.
         #[arg(long)]
         case_dir: Option<PathBuf>,
-        /// Keep each solved angle as an OpenFOAM case of its own in DIR/<hull>/<aoa>deg (mesh,
+        /// Keep each solved angle as an OpenFOAM case of its own in DIR/{hull}/{aoa}deg (mesh,
         /// settled fields, logs, a case.foam for ParaView, an Allrun that reruns it); DIR must
         /// be new or empty.
         #[arg(long, value_name = "DIR")]
@@ -243,7 +243,7 @@ pub enum CfdCommand {
         /// Stop after this many jobs.
         #[arg(long)]
         max_jobs: Option<usize>,
-        /// Keep each solved angle as an OpenFOAM case of its own in DIR/<shape_id>/<aoa>deg (mesh,
+        /// Keep each solved angle as an OpenFOAM case of its own in DIR/{shape_id}/{aoa}deg (mesh,
         /// settled fields, logs, a case.foam for ParaView, an Allrun that reruns it); DIR must
         /// be new or empty.
         #[arg(long, value_name = "DIR")]
@@ -327,7 +327,7 @@ pub enum CfdCommand {
         /// Data-set folder.
         #[arg(long, default_value = "models/dataset")]
         data: PathBuf,
-        /// Keep each solved angle as an OpenFOAM case of its own in DIR/<shape_id>/<aoa>deg (mesh,
+        /// Keep each solved angle as an OpenFOAM case of its own in DIR/{shape_id}/{aoa}deg (mesh,
         /// settled fields, logs, a case.foam for ParaView, an Allrun that reruns it); DIR must
         /// be new or empty.
         #[arg(long, value_name = "DIR")]

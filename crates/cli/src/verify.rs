@@ -32,7 +32,7 @@ pub struct VerifyArgs {
     /// Print JSON lines instead of the table.
     #[arg(long)]
     json: bool,
-    /// Keep each design's solved case in DIR/<design file>/<aoa>deg (mesh, settled fields,
+    /// Keep each design's solved case in DIR/{design file}/{aoa}deg (mesh, settled fields,
     /// logs, a case.foam for ParaView, an Allrun that reruns it); DIR must be new or empty.
     #[arg(long, value_name = "DIR")]
     keep: Option<PathBuf>,
