@@ -11,7 +11,7 @@
 use glidewright_hull::{ConvexHull, Library, ShapeSpace};
 
 use crate::blend::BlendKernel;
-use glidewright_optim::{Cmaes, Options, Parameters, Stop};
+use glidewright_optim::{ipop_population, Cmaes, Options, Parameters, Stop};
 use glidewright_surrogate::{Prediction, Surrogate, SurrogateError};
 use serde::{Deserialize, Serialize};
 
@@ -541,8 +541,8 @@ impl<'a> Optimizer<'a> {
             upper[n - 1] = max / AOA_SCALE;
             bounds = Some((lower, upper));
         }
-        let growth = if options.ipop { run.min(20) } else { 0 };
-        let lambda = options.population.unwrap_or_else(|| Parameters::default_lambda(n)) << growth;
+        let first = options.population.unwrap_or_else(|| Parameters::default_lambda(n));
+        let lambda = if options.ipop { ipop_population(first, run) } else { first };
         let cma = Options {
             seed: options.seed + run as u64,
             lambda: Some(lambda),

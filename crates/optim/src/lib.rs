@@ -45,7 +45,7 @@ pub mod functions;
 mod restart;
 
 pub use cmaes::{Cmaes, Options, Parameters, Stop};
-pub use restart::{minimize_bipop, minimize_ipop, Report, Run};
+pub use restart::{ipop_population, minimize_bipop, minimize_ipop, Report, Run};
 
 use std::fmt;
 

@@ -52,6 +52,14 @@ impl Report {
     }
 }
 
+/// IPOP's population for run `run` (0 the first): the first run's doubled once per restart,
+/// at most 2^20 times (a million times the first population is past any budget this crate
+/// runs, and a larger shift overflows `usize` on wasm32). The one schedule of both IPOPs here:
+/// [`minimize_ipop`] and the design crate's stepwise optimiser.
+pub fn ipop_population(first: usize, run: usize) -> usize {
+    first.saturating_mul(1 << run.min(20))
+}
+
 /// Minimises `f` with IPOP-CMA-ES: a first run with `options` (population `options.lambda` or
 /// the default), then up to `restarts` more, each from `x0` with `sigma0` and twice the previous
 /// population, as long as the previous run stopped for a reason other than [`Stop::FTarget`] or
@@ -67,7 +75,7 @@ pub fn minimize_ipop(
     let base_lambda = options.lambda.unwrap_or_else(|| Parameters::default_lambda(x0.len()));
     let mut sequence = Sequence::new(x0);
     for k in 0..=restarts {
-        let lambda = base_lambda << k.min(40);
+        let lambda = ipop_population(base_lambda, k);
         if !sequence.run(&mut f, x0, sigma0, options, lambda, None)? {
             break;
         }
@@ -105,7 +113,7 @@ pub fn minimize_bipop(
                 break;
             }
             doublings += 1;
-            sequence.run(&mut f, x0, sigma0, options, base_lambda << doublings.min(40), None)?
+            sequence.run(&mut f, x0, sigma0, options, ipop_population(base_lambda, doublings), None)?
         } else {
             let u: f64 = regime_rng.random();
             let multiplier = 2f64.powi(doublings as i32).powf(u * u);
