@@ -17,7 +17,7 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::Mutex;
 use std::time::Instant;
 
-use glidewright_hull::formats::{self, Units};
+use glidewright_hull::formats;
 use glidewright_hull::{ShapeSpace, TriMesh, LAYOUT_VERSION, PARAMS};
 use serde::{Deserialize, Serialize};
 
@@ -60,7 +60,7 @@ pub struct ShapeJob {
     /// Design vector (layout `layout_version`).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub params: Option<Vec<f64>>,
-    /// Or a hull STL in metres.
+    /// Or a hull STL (its units by [`formats::detect_units`]: the header's, else mm, else m).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub stl: Option<PathBuf>,
     /// Angles for this shape, overriding the manifest's.
@@ -450,7 +450,8 @@ pub fn shape_hull(space: &ShapeSpace, job: &ShapeJob) -> Result<TriMesh, String>
     }
     let path = job.stl.as_ref().ok_or("no params and no stl")?;
     let bytes = std::fs::read(path).map_err(|e| format!("cannot read {}: {e}", path.display()))?;
-    formats::read_hull_stl(&bytes, Units::Metres).map_err(|e| format!("STL refused: {e}"))
+    let units = formats::detect_units(&bytes).map_err(|e| format!("STL refused: {e}"))?;
+    formats::read_hull_stl(&bytes, units).map_err(|e| format!("STL refused: {e}"))
 }
 
 fn row_fields(

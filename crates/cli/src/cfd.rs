@@ -10,7 +10,7 @@ use glidewright_cfd::keep::KeptCases;
 use glidewright_cfd::runner::{self, Manifest, RunOptions};
 use glidewright_cfd::wedge::WedgeModel;
 use glidewright_cfd::{dataset, mesh_study, run_hull, Flow, HullRun, MeshLevel};
-use glidewright_hull::formats::{self, Units};
+use glidewright_hull::formats;
 use glidewright_hull::TriMesh;
 use glidewright_hull::{ConvexHull, Library, ShapeSpace};
 use serde_json::json;
@@ -115,8 +115,9 @@ pub enum CfdCommand {
         /// Closed hull STL.
         #[arg(long)]
         stl: PathBuf,
-        /// Units of the STL: m or mm.
-        #[arg(long, default_value = "m")]
+        /// Units of the STL: m, mm, or auto (the unit its header states; else millimetres; else
+        /// metres where millimetres would make it under 1 cm).
+        #[arg(long, default_value = "auto")]
         units: String,
         /// Angles of attack in degrees, comma-separated.
         #[arg(long, allow_hyphen_values = true, default_value = "0")]
@@ -442,9 +443,13 @@ pub fn run(cmd: CfdCommand) -> Result<()> {
             json: as_json,
         } => {
             let kept = keep.as_deref().map(KeptCases::new).transpose()?;
-            let units = Units::parse(&units).with_context(|| format!("--units must be m or mm, not '{units}'"))?;
+            let units = crate::shapes::units_or_auto(&units)?;
             let angles = parse_angles(&aoa)?;
             let bytes = crate::read_input(&stl)?;
+            let units = match units {
+                Some(u) => u,
+                None => formats::detect_units(&bytes).with_context(|| format!("{} refused", stl.display()))?,
+            };
             let hull = formats::read_hull_stl(&bytes, units).with_context(|| format!("{} refused", stl.display()))?;
             let mut settings = physics.settings(&hull, parse_level(&level)?)?;
             if let Some(l) = length {

@@ -50,8 +50,8 @@ enum Command {
         /// Write an OBJ here.
         #[arg(long)]
         obj: Option<PathBuf>,
-        /// Units of the written files: m or mm.
-        #[arg(long, default_value = "m")]
+        /// Units of the written files: mm (files for people, what slicers expect) or m.
+        #[arg(long, default_value = "mm")]
         units: String,
         /// Print measures as JSON.
         #[arg(long)]

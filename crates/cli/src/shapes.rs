@@ -29,8 +29,8 @@ pub enum ShapesCommand {
         /// Output file (one shape) or folder (--all).
         #[arg(long)]
         out: PathBuf,
-        /// Units: m or mm.
-        #[arg(long, default_value = "m")]
+        /// Units: mm (files for people, what slicers expect) or m.
+        #[arg(long, default_value = "mm")]
         units: String,
         /// Format: stl (binary), stl-ascii or obj.
         #[arg(long, default_value = "stl")]
@@ -50,8 +50,8 @@ pub enum ShapesCommand {
         /// Folder for ID.stl and ID.json.
         #[arg(long)]
         out: PathBuf,
-        /// Units of the STL files: m or mm.
-        #[arg(long, default_value = "m")]
+        /// Units of the STL files: mm (files for people) or m.
+        #[arg(long, default_value = "mm")]
         units: String,
     },
     /// A morph between two base shapes (t in [0, 1]) as a design file.
@@ -112,6 +112,14 @@ pub enum ShapesCommand {
 
 fn units(s: &str) -> Result<Units> {
     Units::parse(s).with_context(|| format!("--units must be m or mm, not '{s}'"))
+}
+
+/// A reader's `--units`: `auto` is `None`, the rule of [`formats::detect_units`].
+pub fn units_or_auto(s: &str) -> Result<Option<Units>> {
+    match s {
+        "auto" => Ok(None),
+        _ => Units::parse(s).map(Some).with_context(|| format!("--units must be m, mm or auto, not '{s}'")),
+    }
 }
 
 fn library() -> Result<Library> {
@@ -231,7 +239,7 @@ pub fn run(cmd: ShapesCommand) -> Result<()> {
                 bail!("extents must be positive and --resolution in 1..=40");
             }
             let mesh = glidewright_hull::Ellipsoid { length, width, height, resolution }.mesh();
-            write(&out, &formats::write_stl_binary(&mesh, Units::Metres))?;
+            write(&out, &formats::write_stl_binary(&mesh, Units::Millimetres))?;
         }
         ShapesCommand::Fit { out, report, threads, rounds } => {
             let space = ShapeSpace::default();

@@ -42,8 +42,10 @@ fn export_sample_and_design_write_valid_meshes() {
     let v: serde_json::Value = serde_json::from_str(&json).unwrap();
     assert!(v["measures"]["volume"].as_f64().unwrap() > 0.0);
     assert!(v["hull_distance"].as_f64().unwrap() < 1e-6, "a hull sample lies in the hull");
-    glidewright_hull::formats::read_hull_stl(&std::fs::read(out).unwrap(), glidewright_hull::formats::Units::Metres)
-        .unwrap();
+    // Files for people are millimetres, and say so in their header.
+    let bytes = std::fs::read(out).unwrap();
+    assert_eq!(glidewright_hull::formats::stated_units(&bytes), Some(glidewright_hull::formats::Units::Millimetres));
+    glidewright_hull::formats::read_hull_stl(&bytes, glidewright_hull::formats::Units::Millimetres).unwrap();
 
     stdout(&glidewright(&["shapes", "export", "--all", "--out", d.join("all").to_str().unwrap()]));
     assert_eq!(std::fs::read_dir(d.join("all")).unwrap().count(), 20);
@@ -136,6 +138,34 @@ fn optimize_writes_a_design_file_that_simulate_flies() {
         assert!(s["steady"][key].is_number() || s["steady"][key].is_boolean(), "steady.{key} missing");
     }
     assert_eq!(s["samples"].as_array().unwrap().len(), 61);
+}
+
+/// One unit rule: `optimize --stl` writes millimetres (what a slicer wants) and `cfd run`, reading
+/// the unit from the file, meshes and solves the same hull at its real size.
+#[test]
+fn an_optimized_stl_runs_through_cfd_as_it_is() {
+    let dir = tempfile::tempdir().unwrap();
+    let (design, stl) = (dir.path().join("best.json"), dir.path().join("best.stl"));
+    let (d, s) = (design.to_str().unwrap(), stl.to_str().unwrap());
+    stdout(&glidewright(&["optimize", "--aoa", "4", "--evals", "200", "--model", MODEL, "--out", d, "--stl", s]));
+    let out = stdout(&glidewright(&[
+        "cfd",
+        "run",
+        "--stl",
+        s,
+        "--level",
+        "coarse",
+        "--iterations",
+        "30",
+        "--aoa",
+        "4",
+        "--json",
+    ]));
+    let run: serde_json::Value = serde_json::from_str(&out).unwrap();
+    // The reference length is the hull's: about a metre, not a thousand.
+    let length = run["references"]["length"].as_f64().unwrap();
+    assert!((0.5..3.0).contains(&length), "reference length {length} m");
+    assert!(run["angles"][0]["cd"].as_f64().unwrap() > 0.0, "{out}");
 }
 
 #[test]

@@ -13,9 +13,9 @@ use crate::validity::{self, Invalid};
 /// Units of coordinates in a file.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Units {
-    /// Metres (the default everywhere).
+    /// Metres (every computation, and the CFD cases' own files).
     Metres,
-    /// Millimetres (what slicers expect).
+    /// Millimetres (files for people: what slicers and CAD expect).
     Millimetres,
 }
 
@@ -34,6 +34,14 @@ impl Units {
             "m" => Some(Units::Metres),
             "mm" => Some(Units::Millimetres),
             _ => None,
+        }
+    }
+
+    /// The name files state it by (`m`, `mm`).
+    pub fn name(self) -> &'static str {
+        match self {
+            Units::Metres => "m",
+            Units::Millimetres => "mm",
         }
     }
 }
@@ -80,6 +88,40 @@ pub enum StlError {
 pub const MIN_EXTENT: f64 = 0.01;
 /// Largest accepted hull extent, metres.
 pub const MAX_EXTENT: f64 = 50.0;
+
+/// The unit an STL states in its header (a binary file's 80 bytes, an ASCII file's `solid`
+/// line): `units mm` or `units m` as this crate writes them, or `unit` / `units` with `=` or
+/// `:` and a unit's name, in any case.
+pub fn stated_units(bytes: &[u8]) -> Option<Units> {
+    let head = if looks_binary(bytes) {
+        &bytes[..80]
+    } else {
+        &bytes[..bytes.iter().position(|&b| b == b'\n').unwrap_or(bytes.len()).min(256)]
+    };
+    let text = String::from_utf8_lossy(head).to_ascii_lowercase();
+    let at = text.find("unit")?;
+    let rest = text[at + 4..].trim_start_matches('s').trim_start_matches([' ', '\t', '=', ':']);
+    let word: String = rest.chars().take_while(|c| c.is_ascii_alphabetic()).collect();
+    match word.as_str() {
+        "mm" | "millimetre" | "millimetres" | "millimeter" | "millimeters" => Some(Units::Millimetres),
+        "m" | "metre" | "metres" | "meter" | "meters" => Some(Units::Metres),
+        _ => None,
+    }
+}
+
+/// The units to read an STL in when none is given (the one rule of the page and every
+/// command): the unit its header states ([`stated_units`]); else millimetres, what slicers, CAD
+/// and this project's files for people use; else metres where millimetres would make it
+/// smaller than any hull ([`MIN_EXTENT`]).
+pub fn detect_units(bytes: &[u8]) -> Result<Units, StlError> {
+    if let Some(units) = stated_units(bytes) {
+        return Ok(units);
+    }
+    let mesh = parse_stl(bytes, Units::Millimetres)?;
+    let (lo, hi) = mesh.bounds().ok_or(StlError::Empty)?;
+    let extent = (0..3).map(|k| (hi[k] - lo[k]) as f64).fold(0.0, f64::max);
+    Ok(if extent < MIN_EXTENT { Units::Metres } else { Units::Millimetres })
+}
 
 /// Parses binary or ASCII STL into a welded mesh (shared corners merged by exact position),
 /// scaled to metres. Collapsed triangles (two corners at one point) are dropped. Checks the
@@ -231,7 +273,7 @@ pub fn write_stl_binary(mesh: &TriMesh, units: Units) -> Vec<u8> {
     let s = 1.0 / units.scale();
     let mut out = Vec::with_capacity(84 + 50 * mesh.triangles.len());
     let mut header = [b' '; 80];
-    let label = format!("glidewright hull, units {}", if units == Units::Metres { "m" } else { "mm" });
+    let label = format!("glidewright hull, units {}", units.name());
     header[..label.len()].copy_from_slice(label.as_bytes());
     out.extend_from_slice(&header);
     out.extend_from_slice(&(mesh.triangles.len() as u32).to_le_bytes());
@@ -250,7 +292,8 @@ pub fn write_stl_binary(mesh: &TriMesh, units: Units) -> Vec<u8> {
 /// ASCII STL, one solid named `name`, coordinates in `units`.
 pub fn write_stl_ascii(mesh: &TriMesh, name: &str, units: Units) -> String {
     let s = 1.0 / units.scale();
-    let mut out = format!("solid {name}\n");
+    // The unit in the `solid` line, where readers that know it ([`stated_units`]) find it.
+    let mut out = format!("solid {name} units {}\n", units.name());
     for t in 0..mesh.triangles.len() {
         let c = mesh.corners(t);
         let n = facet_normal(c);
@@ -267,7 +310,7 @@ pub fn write_stl_ascii(mesh: &TriMesh, name: &str, units: Units) -> String {
 /// Wavefront OBJ (positions and faces), coordinates in `units`.
 pub fn write_obj(mesh: &TriMesh, units: Units) -> String {
     let s = 1.0 / units.scale();
-    let mut out = String::from("# glidewright hull\n");
+    let mut out = format!("# glidewright hull, units {}\n", units.name());
     for p in &mesh.positions {
         let _ = writeln!(out, "v {} {} {}", p[0] * s, p[1] * s, p[2] * s);
     }
@@ -302,6 +345,32 @@ mod tests {
             }
         }
         assert_eq!(write_obj(&m, Units::Metres).lines().filter(|l| l.starts_with("f ")).count(), m.triangles.len());
+    }
+
+    #[test]
+    fn units_are_read_from_the_header_else_by_the_size_rule() {
+        let m = hull();
+        for units in [Units::Metres, Units::Millimetres] {
+            // What this crate writes says its unit, in both kinds of STL.
+            assert_eq!(stated_units(&write_stl_binary(&m, units)), Some(units));
+            assert_eq!(stated_units(write_stl_ascii(&m, "hull", units).as_bytes()), Some(units));
+            assert_eq!(detect_units(&write_stl_binary(&m, units)), Ok(units));
+        }
+        // Other tools' spellings.
+        assert_eq!(stated_units(b"solid part UNITS=MM\n"), Some(Units::Millimetres));
+        assert_eq!(stated_units(b"solid part unit: meters\n"), Some(Units::Metres));
+        assert_eq!(stated_units(b"solid part\n"), None);
+        assert_eq!(stated_units(b"solid part units furlongs\n"), None);
+        // A header that says nothing: millimetres, unless that makes a hull under 1 cm.
+        let unlabelled = |units: Units| {
+            let mut bytes = write_stl_binary(&m, units);
+            bytes[..80].fill(b' ');
+            bytes
+        };
+        assert_eq!(stated_units(&unlabelled(Units::Metres)), None);
+        assert_eq!(detect_units(&unlabelled(Units::Metres)), Ok(Units::Metres));
+        assert_eq!(detect_units(&unlabelled(Units::Millimetres)), Ok(Units::Millimetres));
+        assert_eq!(detect_units(b"not an stl"), Err(StlError::Truncated { triangles: 0, expected: 84, got: 10 }));
     }
 
     #[test]

@@ -458,22 +458,17 @@ impl App {
         Ok(())
     }
 
-    /// Shows a dropped STL (millimetres, as this page exports; metres when that makes it
-    /// smaller than any hull). Bytes that are not an STL are an error and change nothing; an
+    /// Shows a dropped STL, in the unit [`formats::detect_units`] finds (the header's; else
+    /// millimetres, as this page exports; else metres where millimetres make it smaller than
+    /// any hull). Bytes that are not an STL are an error and change nothing; an
     /// STL that is not a valid hull is shown with the reason in [`App::invalid`]. Returns a
     /// line for the user saying what was read.
     pub fn view_stl(&mut self, name: &str, bytes: &[u8]) -> Result<String, String> {
         let bad = |e: formats::StlError| format!("{name} is not a readable STL: {e}");
-        let mut units = formats::Units::Millimetres;
-        let mut mesh = formats::parse_stl(bytes, units).map_err(bad)?;
-        let extent = |m: &TriMesh| {
-            m.bounds().map(|(lo, hi)| (0..3).map(|k| hi[k] - lo[k]).fold(0.0f32, f32::max) as f64).unwrap_or(0.0)
-        };
-        if extent(&mesh) < formats::MIN_EXTENT {
-            units = formats::Units::Metres;
-            mesh = formats::parse_stl(bytes, units).map_err(bad)?;
-        }
-        let size = extent(&mesh);
+        let units = formats::detect_units(bytes).map_err(bad)?;
+        let mesh = formats::parse_stl(bytes, units).map_err(bad)?;
+        let size =
+            mesh.bounds().map(|(lo, hi)| (0..3).map(|k| hi[k] - lo[k]).fold(0.0f32, f32::max) as f64).unwrap_or(0.0);
         if !(formats::MIN_EXTENT..=formats::MAX_EXTENT).contains(&size) {
             return Err(format!(
                 "{name} is {size:.3} m across; a hull is between {} and {} m",
