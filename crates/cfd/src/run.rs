@@ -252,8 +252,9 @@ fn solve_once(m: &Meshed, s: &CaseSettings, aoa_deg: f64, suffix: &str) -> Resul
     };
     let stop = (m.dir.join("system/controlDict"), case::stop_dict(s, aoa_deg));
     let solved = foam_until(&m.dir, "simpleFoam", suffix, || settling.settled_at(&read_rows()).is_some(), stop);
-    // The case's own controlDict again, not the stop's: the folder reruns as it ran.
-    std::fs::write(m.dir.join("system/controlDict"), case::control_dict(s, aoa_deg))?;
+    // The case's own controlDict again, not the stop's: the folder reruns as it ran (an error
+    // here must not hide the solver's own).
+    let restored = std::fs::write(m.dir.join("system/controlDict"), case::control_dict(s, aoa_deg));
     let log = std::fs::read_to_string(m.dir.join(format!("log.simpleFoam{suffix}"))).unwrap_or_default();
     if let Err(e) = solved {
         return Err(match crash_reason(&log) {
@@ -262,6 +263,7 @@ fn solve_once(m: &Meshed, s: &CaseSettings, aoa_deg: f64, suffix: &str) -> Resul
             None => CfdError::Diverged { aoa_deg, reason: format!("simpleFoam stopped: {e}") },
         });
     }
+    restored?;
     let text = std::fs::read_to_string(&coefficients)?;
     let rows = coeffs::parse_coefficients(&text).map_err(|reason| CfdError::Diverged { aoa_deg, reason })?;
     // The result is fixed by the first settled iteration, however many more ran before the
