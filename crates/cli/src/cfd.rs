@@ -49,6 +49,24 @@ pub struct PhysicsArgs {
     pub tu: Option<f64>,
 }
 
+/// `--keep DIR`, on every command that solves cases for people to open.
+#[derive(clap::Args, Clone, Debug, Default)]
+pub struct KeepArgs {
+    /// Keep each solved angle as an OpenFOAM case of its own in DIR/{hull}/{aoa}deg, {hull} the
+    /// STL's, shape's or design file's name (mesh, settled fields, logs, a case.foam for
+    /// ParaView, an Allrun that reruns it); DIR must be new or empty.
+    #[arg(long, value_name = "DIR")]
+    pub keep: Option<PathBuf>,
+}
+
+impl KeepArgs {
+    /// The folder taken for kept cases, if one was asked for: refused before any work when it
+    /// exists and is not empty.
+    pub fn take(&self) -> Result<Option<KeptCases>> {
+        Ok(self.keep.as_deref().map(KeptCases::new).transpose()?)
+    }
+}
+
 impl PhysicsArgs {
     /// The validated request every case of a command is made from.
     pub fn request(&self) -> Result<CaseRequest> {
@@ -145,11 +163,8 @@ pub enum CfdCommand {
         /// the last angle's solve. `--keep` keeps every angle.
         #[arg(long)]
         case_dir: Option<PathBuf>,
-        /// Keep each solved angle as an OpenFOAM case of its own in DIR/{hull}/{aoa}deg (mesh,
-        /// settled fields, logs, a case.foam for ParaView, an Allrun that reruns it); DIR must
-        /// be new or empty.
-        #[arg(long, value_name = "DIR")]
-        keep: Option<PathBuf>,
+        #[command(flatten)]
+        keep: KeepArgs,
         /// Print JSON.
         #[arg(long)]
         json: bool,
@@ -244,11 +259,8 @@ pub enum CfdCommand {
         /// Stop after this many jobs.
         #[arg(long)]
         max_jobs: Option<usize>,
-        /// Keep each solved angle as an OpenFOAM case of its own in DIR/{shape_id}/{aoa}deg (mesh,
-        /// settled fields, logs, a case.foam for ParaView, an Allrun that reruns it); DIR must
-        /// be new or empty.
-        #[arg(long, value_name = "DIR")]
-        keep: Option<PathBuf>,
+        #[command(flatten)]
+        keep: KeepArgs,
     },
     /// Run a manifest on a Slurm cluster: a job array whose task i runs `cfd batch --slice i/N`
     /// into OUT/tasks/i; with --wait, waits for the array and merges the tasks into OUT.
@@ -328,11 +340,8 @@ pub enum CfdCommand {
         /// Data-set folder.
         #[arg(long, default_value = "models/dataset")]
         data: PathBuf,
-        /// Keep each solved angle as an OpenFOAM case of its own in DIR/{shape_id}/{aoa}deg (mesh,
-        /// settled fields, logs, a case.foam for ParaView, an Allrun that reruns it); DIR must
-        /// be new or empty.
-        #[arg(long, value_name = "DIR")]
-        keep: Option<PathBuf>,
+        #[command(flatten)]
+        keep: KeepArgs,
         /// Print JSON.
         #[arg(long)]
         json: bool,
@@ -442,7 +451,7 @@ pub fn run(cmd: CfdCommand) -> Result<()> {
             keep,
             json: as_json,
         } => {
-            let kept = keep.as_deref().map(KeptCases::new).transpose()?;
+            let kept = keep.take()?;
             let units = crate::shapes::units_or_auto(&units)?;
             let angles = parse_angles(&aoa)?;
             let bytes = crate::read_input(&stl)?;
@@ -530,7 +539,7 @@ pub fn run(cmd: CfdCommand) -> Result<()> {
                 workers,
                 slice: slice.as_deref().map(parse_slice).transpose()?,
                 max_jobs,
-                keep: keep.as_deref().map(KeptCases::new).transpose()?,
+                keep: keep.take()?,
             };
             let summary = runner::run_manifest(&m, &opts, &|line| eprintln!("{line}"))?;
             println!("{}", serde_json::to_string(&summary)?);
@@ -618,7 +627,7 @@ pub fn run(cmd: CfdCommand) -> Result<()> {
             Ok(())
         }
         CfdCommand::Reproduce { shape_id, aoa, data, keep, json: as_json } => {
-            reproduce(&shape_id, aoa, &data, keep.as_deref(), as_json)
+            reproduce(&shape_id, aoa, &data, &keep, as_json)
         }
         CfdCommand::Bench { shapes, from, manifest, workers, level } => {
             let text = std::fs::read_to_string(&manifest).with_context(|| format!("reading {}", manifest.display()))?;
@@ -667,8 +676,8 @@ pub fn run(cmd: CfdCommand) -> Result<()> {
 }
 
 /// Reruns a stored row: the same design vector and settings through the same pipeline.
-fn reproduce(shape_id: &str, aoa: f64, data: &Path, keep: Option<&Path>, as_json: bool) -> Result<()> {
-    let kept = keep.map(KeptCases::new).transpose()?;
+fn reproduce(shape_id: &str, aoa: f64, data: &Path, keep: &KeepArgs, as_json: bool) -> Result<()> {
+    let kept = keep.take()?;
     let rows = dataset::read_rows(&data.join("cfd.csv"))?;
     let row = rows
         .iter()

@@ -12,7 +12,7 @@ use glidewright_cfd::AngleOutcome;
 use glidewright_design::{tube_violation, Tube};
 use glidewright_hull::ShapeSpace;
 
-use crate::cfd::{parse_level, PhysicsArgs};
+use crate::cfd::{parse_level, KeepArgs, PhysicsArgs};
 
 /// Options of `glidewright verify`.
 #[derive(clap::Args)]
@@ -32,10 +32,8 @@ pub struct VerifyArgs {
     /// Print JSON lines instead of the table.
     #[arg(long)]
     json: bool,
-    /// Keep each design's solved case in DIR/{design file}/{aoa}deg (mesh, settled fields,
-    /// logs, a case.foam for ParaView, an Allrun that reruns it); DIR must be new or empty.
-    #[arg(long, value_name = "DIR")]
-    keep: Option<PathBuf>,
+    #[command(flatten)]
+    keep: KeepArgs,
     #[command(flatten)]
     physics: PhysicsArgs,
 }
@@ -161,7 +159,7 @@ pub fn run(a: &VerifyArgs) -> Result<()> {
     if let Some(out) = &a.out {
         crate::check_out_file(out)?;
     }
-    let kept = a.keep.as_deref().map(glidewright_cfd::keep::KeptCases::new).transpose()?;
+    let kept = a.keep.take()?;
     let write_table = |table: &str| -> Result<()> {
         if let Some(out) = &a.out {
             let text = format!("# Optimal designs verified with OpenFOAM\n\nWritten by `glidewright verify` ({} level; error = (predicted - CFD) / |CFD|; baselines from the data set's base-shape rows at the same angle).\n\n{table}", level.name);
