@@ -293,9 +293,10 @@ impl Grid {
     /// huge triangle among many small ones), and where the box holds far more cells than
     /// there are triangles (a few tiny triangles far apart: a 1024^3 grid of them took 4 GiB),
     /// so both the entries and the cells stay a small multiple of the triangles.
-    fn size_cells(&mut self, lo: Vec3, hi: Vec3, area: f64) -> ([usize; 3], usize) {
+    /// `mean_area` is the whole mesh's mean triangle area, however few triangles `ids` holds.
+    fn size_cells(&mut self, lo: Vec3, hi: Vec3, mean_area: f64) -> ([usize; 3], usize) {
         let nt = self.extents.len() as u64;
-        let mut cell = 2.0 * (area / nt as f64 * 2.0).sqrt().max(1e-9);
+        let mut cell = 2.0 * (mean_area * 2.0).sqrt().max(1e-9);
         loop {
             let dims: [usize; 3] =
                 std::array::from_fn(|k| (((hi[k] - lo[k]) as f64 / cell).ceil() as usize).clamp(1, 1024));
@@ -327,7 +328,7 @@ impl Grid {
                 std::array::from_fn(|k| c[0][k].max(c[1][k]).max(c[2][k])),
             )
         }));
-        let (dims, covered) = self.size_cells(lo, hi, mesh.area());
+        let (dims, covered) = self.size_cells(lo, hi, mesh.area() / mesh.triangles.len() as f64);
         let key = |c: [u16; 3]| (c[0] as usize * dims[1] + c[1] as usize) * dims[2] + c[2] as usize;
         let cells = dims[0] * dims[1] * dims[2];
         // Counting sort: count per cell, turn the counts into starts, place (each start moves
