@@ -29,6 +29,12 @@ pub fn version_from_log(log: &str) -> Option<String> {
     })
 }
 
+/// The OpenFOAM that meshed the case in `dir`, from its `log.blockMesh` (the first tool a case
+/// runs), if that log names one.
+pub fn meshed_by(dir: &Path) -> Option<String> {
+    version_from_log(&std::fs::read_to_string(dir.join("log.blockMesh")).ok()?)
+}
+
 /// Whether a [`version_from_log`] names an ESI release the cases are written for.
 fn compatible(version: &str) -> bool {
     version.strip_prefix('v').and_then(|v| v.get(..4)?.parse::<u32>().ok()).is_some_and(|r| r >= OPENFOAM_RELEASE)
@@ -188,8 +194,7 @@ pub fn mesh_case(dir: &Path, hull: &TriMesh, s: &CaseSettings, first_aoa: f64) -
     std::fs::write(dir.join("case.foam"), "")?;
     foam(dir, "blockMesh", &[], "")?;
     // Checked on the first tool's log, before the meshing and solving that take the time.
-    let log = std::fs::read_to_string(dir.join("log.blockMesh")).unwrap_or_default();
-    let openfoam = version_from_log(&log).unwrap_or_else(|| "unknown (no Build line in log.blockMesh)".into());
+    let openfoam = meshed_by(dir).unwrap_or_else(|| "unknown (no Build line in log.blockMesh)".into());
     if !compatible(&openfoam) {
         return Err(CfdError::Incompatible(openfoam));
     }

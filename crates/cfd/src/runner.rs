@@ -610,8 +610,7 @@ pub fn run_manifest(
             // The machine, not the shape: stop, so the jobs stay pending.
             Err(e) if e.is_machine() => return Err(RunnerError::Machine(e.to_string())),
             Err(e) => {
-                let log = std::fs::read_to_string(dir.join("log.blockMesh")).unwrap_or_default();
-                let openfoam = run::version_from_log(&log).unwrap_or_default();
+                let openfoam = run::meshed_by(&dir).unwrap_or_default();
                 for &a in angles {
                     fail(job, a, "mesh", &e.to_string(), &openfoam)?;
                 }
