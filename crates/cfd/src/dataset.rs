@@ -1,4 +1,5 @@
-//! Reading the data set the runner writes (`cfd.csv`, `failures.csv`) and reporting on it.
+//! What the lab does with the data set once written: its coverage report and reruns of its rows
+//! (the files themselves are read and written by [`crate::table`]).
 
 use std::collections::{BTreeMap, BTreeSet};
 use std::fmt::Write as _;
@@ -6,157 +7,8 @@ use std::path::Path;
 
 use glidewright_hull::PARAMS;
 
-use crate::runner::{job_key, Manifest, RunnerError};
-
-/// One row of `cfd.csv`, as the surrogate and `cfd reproduce` read it.
-#[derive(Clone, Debug, PartialEq)]
-pub struct DataRow {
-    /// Shape id.
-    pub shape_id: String,
-    /// base / morph / sample / design / stl.
-    pub source: String,
-    /// Angle of attack (deg).
-    pub aoa_deg: f64,
-    /// Coefficients and their iteration spreads.
-    pub cd: f64,
-    /// See `cd`.
-    pub cl: f64,
-    /// See `cd`.
-    pub cm: f64,
-    /// See `cd`.
-    pub cd_std: f64,
-    /// See `cd`.
-    pub cl_std: f64,
-    /// See `cd`.
-    pub cm_std: f64,
-    /// Settled (see `AngleResult::converged`).
-    pub converged: bool,
-    /// Settled only on the robust retry.
-    pub retried: bool,
-    /// Iterations of the try that counted.
-    pub iterations: usize,
-    /// Cells of the mesh.
-    pub cells: usize,
-    /// Mesh level name.
-    pub mesh_level: String,
-    /// Physics model name.
-    pub turbulence: String,
-    /// simpleFoam iterations per try (the setting).
-    pub iterations_per_try: usize,
-    /// Freestream speed, density, viscosity.
-    pub speed: f64,
-    /// See `speed`.
-    pub rho: f64,
-    /// See `speed`.
-    pub nu: f64,
-    /// Seconds of meshing (this row's share) and solving.
-    pub seconds: f64,
-    /// The design vector (empty for an STL shape).
-    pub params: Vec<f64>,
-}
-
-/// Reads `cfd.csv`. A last line without its newline (a row being appended, or torn by a kill
-/// that the next runner start cuts off) is left out.
-pub fn read_rows(path: &Path) -> Result<Vec<DataRow>, RunnerError> {
-    let mut bytes = std::fs::read(path)?;
-    bytes.truncate(bytes.iter().rposition(|&b| b == b'\n').map_or(0, |i| i + 1));
-    let mut reader = csv::Reader::from_reader(bytes.as_slice());
-    let header: Vec<String> = reader.headers()?.iter().map(String::from).collect();
-    let col = |name: &str| {
-        header
-            .iter()
-            .position(|h| h == name)
-            .ok_or_else(|| RunnerError::Manifest(format!("{} has no column {name}", path.display())))
-    };
-    let [id, source, aoa, cd, cl, cm, cd_std, cl_std, cm_std, converged, retried, counted, cells, level, turb, iters, speed, rho, nu, mesh_s, solve_s] =
-        [
-            "shape_id",
-            "source",
-            "aoa_deg",
-            "cd",
-            "cl",
-            "cm",
-            "cd_std",
-            "cl_std",
-            "cm_std",
-            "converged",
-            "retried",
-            "iterations",
-            "cells",
-            "mesh_level",
-            "turbulence",
-            "iterations_per_try",
-            "speed",
-            "rho",
-            "nu",
-            "mesh_seconds",
-            "solve_seconds",
-        ]
-        .map(col);
-    let p0 = col("p0")?;
-    let mut rows = Vec::new();
-    for (line, record) in reader.records().enumerate() {
-        let r = record?;
-        let bad = |what: &str| RunnerError::Manifest(format!("{} row {}: bad {what}", path.display(), line + 2));
-        let f = |k: &Result<usize, RunnerError>, what: &str| -> Result<f64, RunnerError> {
-            let k = *k.as_ref().map_err(|_| bad(what))?;
-            r[k].parse::<f64>().map_err(|_| bad(what))
-        };
-        let s = |k: &Result<usize, RunnerError>| k.as_ref().map(|&k| r[k].to_string()).unwrap_or_default();
-        let params = (p0..p0 + PARAMS)
-            .filter_map(|k| r.get(k))
-            .filter(|v| !v.is_empty())
-            .map(|v| v.parse::<f64>().ok().filter(|x| x.is_finite()).ok_or_else(|| bad("design parameter")))
-            .collect::<Result<Vec<f64>, _>>()?;
-        rows.push(DataRow {
-            shape_id: s(&id),
-            source: s(&source),
-            aoa_deg: f(&aoa, "aoa_deg")?,
-            cd: f(&cd, "cd")?,
-            cl: f(&cl, "cl")?,
-            cm: f(&cm, "cm")?,
-            cd_std: f(&cd_std, "cd_std")?,
-            cl_std: f(&cl_std, "cl_std")?,
-            cm_std: f(&cm_std, "cm_std")?,
-            converged: s(&converged) == "true",
-            retried: s(&retried) == "true",
-            iterations: f(&counted, "iterations")? as usize,
-            cells: f(&cells, "cells")? as usize,
-            mesh_level: s(&level),
-            turbulence: s(&turb),
-            iterations_per_try: f(&iters, "iterations_per_try")? as usize,
-            speed: f(&speed, "speed")?,
-            rho: f(&rho, "rho")?,
-            nu: f(&nu, "nu")?,
-            seconds: f(&mesh_s, "mesh_seconds")? + f(&solve_s, "solve_seconds")?,
-            params,
-        });
-    }
-    Ok(rows)
-}
-
-/// [`read_rows`], or no rows if the file does not exist yet (a data set not started).
-pub fn read_rows_if_present(path: &Path) -> Result<Vec<DataRow>, RunnerError> {
-    if path.exists() {
-        read_rows(path)
-    } else {
-        Ok(Vec::new())
-    }
-}
-
-/// (shape_id, aoa_deg, stage, reason) of `failures.csv`.
-pub fn read_failures(path: &Path) -> Result<Vec<(String, f64, String, String)>, RunnerError> {
-    if !path.exists() {
-        return Ok(Vec::new());
-    }
-    let mut reader = csv::Reader::from_path(path)?;
-    let mut out = Vec::new();
-    for r in reader.records() {
-        let r = r?;
-        out.push((r[0].to_string(), r[2].parse().unwrap_or(f64::NAN), r[3].to_string(), r[4].to_string()));
-    }
-    Ok(out)
-}
+use crate::runner::{job_key, Manifest};
+use crate::table::{DataRow, FailureRow};
 
 /// The shapes with a row at each of `angles` (a failed job leaves a gap).
 pub fn shapes_at_angles<'a>(rows: &'a [DataRow], angles: &[f64]) -> BTreeSet<&'a str> {
@@ -169,11 +21,7 @@ pub fn shapes_at_angles<'a>(rows: &'a [DataRow], angles: &[f64]) -> BTreeSet<&'a
 
 /// The coverage report (`models/dataset/README.md`): rows, shapes, angles, failures, CFD hours,
 /// and how the shapes spread over the hull.
-pub fn coverage_report(
-    rows: &[DataRow],
-    failures: &[(String, f64, String, String)],
-    manifest: Option<&Manifest>,
-) -> String {
+pub fn coverage_report(rows: &[DataRow], failures: &[FailureRow], manifest: Option<&Manifest>) -> String {
     let mut s = String::from(
         "# The CFD data set\n\nGenerated by `glidewright cfd report` from `cfd.csv`, `failures.csv` and `manifest.json` in this\n\
          folder. Every row is one real OpenFOAM run (provenance columns: mesh level, cells, iterations, residuals,\n\
@@ -183,7 +31,7 @@ pub fn coverage_report(
     // The campaign's target counts shapes with a row at every one of the manifest's default angles;
     // the loop's designs run at their own angles and only count where they happen to cover them.
     let complete = manifest.map(|m| (shapes_at_angles(rows, &m.angles), &m.angles));
-    let hours: f64 = rows.iter().map(|r| r.seconds).sum::<f64>() / 3600.0;
+    let hours: f64 = rows.iter().map(DataRow::seconds).sum::<f64>() / 3600.0;
     let converged = rows.iter().filter(|r| r.converged).count();
     let _ = writeln!(s, "## Totals\n\n| | |\n|---|---|");
     let _ = writeln!(s, "| rows | {} ({} converged) |", rows.len(), converged);
@@ -285,7 +133,7 @@ pub fn coverage_report(
     }
     if !failures.is_empty() {
         let mut reasons: BTreeMap<String, usize> = BTreeMap::new();
-        for (_, _, stage, reason) in failures {
+        for FailureRow { stage, reason, .. } in failures {
             // Group by what went wrong, not by the case-specific paths in the message.
             let short: String = reason.split(';').next().unwrap_or("").chars().take(90).collect();
             *reasons.entry(format!("{stage}: {short}")).or_default() += 1;
@@ -435,31 +283,7 @@ pub fn reproduce(row: &DataRow, dir: &Path, keep: Option<&Path>) -> Result<Repro
 mod tests {
     use super::*;
 
-    fn row(shape_id: &str, source: &str, aoa_deg: f64) -> DataRow {
-        DataRow {
-            shape_id: shape_id.into(),
-            source: source.into(),
-            aoa_deg,
-            cd: 0.1,
-            cl: 0.2,
-            cm: 0.0,
-            cd_std: 0.0,
-            cl_std: 0.0,
-            cm_std: 0.0,
-            converged: true,
-            retried: false,
-            iterations: 100,
-            cells: 1000,
-            mesh_level: "fine".into(),
-            turbulence: "kOmegaSST".into(),
-            iterations_per_try: 300,
-            speed: 0.25,
-            rho: 1025.0,
-            nu: 1.05e-6,
-            seconds: 60.0,
-            params: Vec::new(),
-        }
-    }
+    use crate::table::tests::row;
 
     #[test]
     fn a_shape_counts_only_with_every_campaign_angle() {
@@ -471,35 +295,5 @@ mod tests {
         rows.extend([row("close", "morph", -30.0), row("close", "morph", 0.0), row("close", "morph", 5.000000001)]);
         let done = shapes_at_angles(&rows, &angles);
         assert_eq!(done, BTreeSet::from(["full", "close"]));
-    }
-
-    #[test]
-    fn a_torn_last_row_is_left_out_and_a_garbled_parameter_refused() {
-        let header = crate::runner::row_header();
-        let line = |id: &str, p0: &str| {
-            let cells: Vec<String> = header
-                .iter()
-                .map(|h| match h.as_str() {
-                    "shape_id" => id.to_string(),
-                    "p0" => p0.to_string(),
-                    "source" | "mesh_level" | "turbulence" | "openfoam_version" => "x".into(),
-                    "converged" | "retried" => "true".into(),
-                    _ => "1".into(),
-                })
-                .collect();
-            cells.join(",")
-        };
-        let dir = tempfile::tempdir().unwrap();
-        let path = dir.path().join("cfd.csv");
-        let whole = format!("{}\n{}\n{}\n", header.join(","), line("a", "0.5"), line("b", "0.25"));
-        let torn = &line("c", "0.1")[..40];
-        std::fs::write(&path, format!("{whole}{torn}")).unwrap();
-        let rows = read_rows(&path).unwrap();
-        assert_eq!(rows.iter().map(|r| r.shape_id.as_str()).collect::<Vec<_>>(), ["a", "b"]);
-        assert_eq!(rows[1].params[0], 0.25);
-
-        std::fs::write(&path, format!("{whole}{}\n", line("c", "0.1x"))).unwrap();
-        let err = read_rows(&path).unwrap_err().to_string();
-        assert!(err.contains("row 4") && err.contains("design parameter"), "{err}");
     }
 }

@@ -6,8 +6,9 @@
 //! hull at several angles is a typed [`HullRun`]) and reading their output ([`coeffs`]:
 //! averaged coefficients with their spread, residuals, divergence detection), solved cases kept
 //! for ParaView with an `Allrun` ([`keep`]), the resumable
-//! many-case runner ([`runner`]: manifest, workers, CSV rows, Slurm-task merge), the data-set
-//! campaign's shape order ([`campaign`]), reading the data set back and its coverage report
+//! many-case runner ([`runner`]: manifest, workers, Slurm-task merge), the data set's two files
+//! and their one codec ([`table`]: `cfd.csv` rows, `failures.csv`), the data-set campaign's
+//! shape order ([`campaign`]), the data set's coverage report and reruns of its rows
 //! ([`dataset`]), and the validation studies: the sphere ([`sphere`], with the axisymmetric
 //! wedge of [`wedge`]), the mesh study ([`mesh_study`]), the flat plate of the wall-resolved
 //! models ([`plate`]) and the transition study's runs in three physics ([`transition`]). Each
@@ -31,6 +32,7 @@ pub mod plate;
 pub mod run;
 pub mod runner;
 pub mod sphere;
+pub mod table;
 pub mod transition;
 pub mod wedge;
 

@@ -18,11 +18,12 @@ use std::sync::Mutex;
 use std::time::Instant;
 
 use glidewright_hull::formats;
-use glidewright_hull::{ShapeSpace, TriMesh, LAYOUT_VERSION, PARAMS};
+use glidewright_hull::{ShapeSpace, TriMesh, LAYOUT_VERSION};
 use serde::{Deserialize, Serialize};
 
 use crate::case::{CaseSettings, Turbulence};
 use crate::run;
+use crate::table::{failure_header, row_header, DataRow, FailureRow, RESIDUAL_FIELDS};
 use crate::{AngleResult, Flow, MeshLevel};
 
 /// What to run: the settings every case shares, and the shapes with their angles.
@@ -99,6 +100,10 @@ pub enum RunnerError {
     /// A CSV could not be read.
     #[error("{0}")]
     Csv(#[from] csv::Error),
+    /// A data-set file (`cfd.csv`, `failures.csv`) is not what this build reads: the column or
+    /// the field that differs.
+    #[error("{0}")]
+    Table(String),
     /// A folder to merge from holds no rows.
     #[error("{0} holds no cfd.csv or failures.csv to merge")]
     NothingToMerge(PathBuf),
@@ -243,53 +248,6 @@ impl Manifest {
 /// The key that makes a row unique.
 pub fn job_key(shape_id: &str, aoa_deg: f64) -> (String, String) {
     (shape_id.to_string(), format!("{aoa_deg:.6}"))
-}
-
-/// Columns of `cfd.csv`: what the data set and the surrogate read.
-pub fn row_header() -> Vec<String> {
-    let fixed = [
-        "shape_id",
-        "source",
-        "layout_version",
-        "aoa_deg",
-        "cd",
-        "cl",
-        "cm",
-        "cd_std",
-        "cl_std",
-        "cm_std",
-        "converged",
-        "retried",
-        "iterations",
-        "iterations_per_try",
-        "cells",
-        "mesh_level",
-        "turbulence",
-        "re",
-        "speed",
-        "rho",
-        "nu",
-        "ref_area",
-        "ref_length",
-        "cofr_x",
-        "cofr_y",
-        "cofr_z",
-        "res_ux",
-        "res_uy",
-        "res_uz",
-        "res_p",
-        "res_k",
-        "res_omega",
-        "mesh_seconds",
-        "solve_seconds",
-        "openfoam_version",
-    ];
-    fixed.iter().map(|s| s.to_string()).chain((0..PARAMS).map(|i| format!("p{i}"))).collect()
-}
-
-/// Columns of `failures.csv`.
-pub fn failure_header() -> Vec<String> {
-    ["shape_id", "source", "aoa_deg", "stage", "reason", "mesh_level", "openfoam_version"].map(String::from).to_vec()
 }
 
 /// An append-only CSV whose rows are whole lines.
@@ -454,57 +412,46 @@ pub fn shape_hull(space: &ShapeSpace, job: &ShapeJob) -> Result<TriMesh, String>
     formats::read_hull_stl(&bytes, units).map_err(|e| format!("STL refused: {e}"))
 }
 
-fn row_fields(
+/// The row of one solved angle: the result with the settings and provenance it came from.
+fn data_row(
     job: &ShapeJob,
     s: &CaseSettings,
     meshed: &run::Meshed,
     r: &AngleResult,
     mesh_s: f64,
     solve_s: f64,
-) -> Vec<String> {
-    let res = |f: &str| r.residuals.get(f).map(|v| format!("{v:e}")).unwrap_or_default();
-    let mut v: Vec<String> = vec![
-        job.id.clone(),
-        job.source.clone(),
-        LAYOUT_VERSION.to_string(),
-        r.aoa_deg.to_string(),
-        r.cd.to_string(),
-        r.cl.to_string(),
-        r.cm.to_string(),
-        r.cd_std.to_string(),
-        r.cl_std.to_string(),
-        r.cm_std.to_string(),
-        r.converged.to_string(),
-        r.retried.to_string(),
-        r.iterations.to_string(),
-        s.iterations.to_string(),
-        meshed.cells.to_string(),
-        s.mesh.name.to_string(),
-        s.turbulence.name().to_string(),
-        s.flow.reynolds(s.refs.length).to_string(),
-        s.flow.speed.to_string(),
-        s.flow.rho.to_string(),
-        s.flow.nu.to_string(),
-        s.refs.area.to_string(),
-        s.refs.length.to_string(),
-        s.refs.moment_centre[0].to_string(),
-        s.refs.moment_centre[1].to_string(),
-        s.refs.moment_centre[2].to_string(),
-        res("Ux"),
-        res("Uy"),
-        res("Uz"),
-        res("p"),
-        res("k"),
-        res("omega"),
-        format!("{mesh_s:.2}"),
-        format!("{solve_s:.2}"),
-        meshed.openfoam.clone(),
-    ];
-    match &job.params {
-        Some(p) => v.extend(p.iter().map(|x| x.to_string())),
-        None => v.extend(std::iter::repeat_n(String::new(), PARAMS)),
+) -> DataRow {
+    DataRow {
+        shape_id: job.id.clone(),
+        source: job.source.clone(),
+        layout_version: LAYOUT_VERSION,
+        aoa_deg: r.aoa_deg,
+        cd: r.cd,
+        cl: r.cl,
+        cm: r.cm,
+        cd_std: r.cd_std,
+        cl_std: r.cl_std,
+        cm_std: r.cm_std,
+        converged: r.converged,
+        retried: r.retried,
+        iterations: r.iterations,
+        iterations_per_try: s.iterations,
+        cells: meshed.cells,
+        mesh_level: s.mesh.name.to_string(),
+        turbulence: s.turbulence.name().to_string(),
+        re: s.flow.reynolds(s.refs.length),
+        speed: s.flow.speed,
+        rho: s.flow.rho,
+        nu: s.flow.nu,
+        ref_area: s.refs.area,
+        ref_length: s.refs.length,
+        moment_centre: s.refs.moment_centre,
+        residuals: RESIDUAL_FIELDS.map(|f| r.residuals.get(f).copied()),
+        mesh_seconds: mesh_s,
+        solve_seconds: solve_s,
+        openfoam_version: meshed.openfoam.clone(),
+        params: job.params.clone().unwrap_or_default(),
     }
-    v
 }
 
 /// Removes a finished case folder's bulk (mesh, fields), keeping its logs and `summary.json`.
@@ -574,15 +521,16 @@ pub fn run_manifest(
     };
     // `openfoam`: the version that ran (empty where none did: a refused shape).
     let fail = |job: &ShapeJob, aoa: f64, stage: &str, reason: &str, openfoam: &str| -> Result<(), RunnerError> {
-        failures.append(&[
-            job.id.clone(),
-            job.source.clone(),
-            aoa.to_string(),
-            stage.to_string(),
-            reason.replace('\n', " "),
-            manifest.mesh_level.clone(),
-            openfoam.to_string(),
-        ])?;
+        let failure = FailureRow {
+            shape_id: job.id.clone(),
+            source: job.source.clone(),
+            aoa_deg: aoa,
+            stage: stage.to_string(),
+            reason: reason.to_string(),
+            mesh_level: manifest.mesh_level.clone(),
+            openfoam_version: openfoam.to_string(),
+        };
+        failures.append(&failure.to_fields())?;
         n_failures.fetch_add(1, Ordering::SeqCst);
         report(job, aoa, &format!("FAILED ({stage}): {reason}"));
         Ok(())
@@ -627,7 +575,9 @@ pub fn run_manifest(
             match run::solve_angle(&meshed, &settings, a) {
                 Ok(r) => {
                     let solve_s = t1.elapsed().as_secs_f64();
-                    rows.append(&row_fields(job, &settings, &meshed, &r, mesh_s / angles.len() as f64, solve_s))?;
+                    rows.append(
+                        &data_row(job, &settings, &meshed, &r, mesh_s / angles.len() as f64, solve_s).to_fields(),
+                    )?;
                     n_rows.fetch_add(1, Ordering::SeqCst);
                     report(job, a, &format!("cd {:.4} cl {:.4} in {solve_s:.0} s", r.cd, r.cl));
                     summary.push(serde_json::to_value(&r).unwrap_or_default());

@@ -6,8 +6,8 @@ use std::collections::BTreeSet;
 use std::path::PathBuf;
 
 use anyhow::{bail, Context, Result};
-use glidewright_cfd::dataset::read_rows_if_present;
 use glidewright_cfd::runner::{Front, Manifest, ShapeJob};
+use glidewright_cfd::table::read_rows_if_present;
 use glidewright_design::acquire::{acquire, Candidate};
 use glidewright_design::{DesignSpace, Objective, OptimizeOptions, Optimizer};
 use glidewright_hull::{Library, ShapeSpace};

@@ -9,7 +9,7 @@ use glidewright_cfd::case::{CaseRequest, CaseSettings, Turbulence};
 use glidewright_cfd::keep::KeptCases;
 use glidewright_cfd::runner::{self, Manifest, RunOptions};
 use glidewright_cfd::wedge::WedgeModel;
-use glidewright_cfd::{dataset, mesh_study, run_hull, Flow, HullRun, MeshLevel};
+use glidewright_cfd::{dataset, mesh_study, run_hull, table, Flow, HullRun, MeshLevel};
 use glidewright_hull::formats;
 use glidewright_hull::TriMesh;
 use glidewright_hull::{ConvexHull, Library, ShapeSpace};
@@ -615,8 +615,8 @@ pub fn run(cmd: CfdCommand) -> Result<()> {
             Ok(())
         }
         CfdCommand::Report { data } => {
-            let rows = dataset::read_rows(&data.join("cfd.csv"))?;
-            let failures = dataset::read_failures(&data.join("failures.csv"))?;
+            let rows = table::read_rows(&data.join("cfd.csv"))?;
+            let failures = table::read_failures(&data.join("failures.csv"))?;
             let manifest = match std::fs::read_to_string(data.join("manifest.json")) {
                 Ok(t) => Some(Manifest::from_json(&t)?),
                 Err(_) => None,
@@ -678,7 +678,7 @@ pub fn run(cmd: CfdCommand) -> Result<()> {
 /// Reruns a stored row: the same design vector and settings through the same pipeline.
 fn reproduce(shape_id: &str, aoa: f64, data: &Path, keep: &KeepArgs, as_json: bool) -> Result<()> {
     let kept = keep.take()?;
-    let rows = dataset::read_rows(&data.join("cfd.csv"))?;
+    let rows = table::read_rows(&data.join("cfd.csv"))?;
     let row = rows
         .iter()
         .find(|r| r.shape_id == shape_id && (r.aoa_deg - aoa).abs() < 1e-6)

@@ -15,8 +15,8 @@ use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result};
-use glidewright_cfd::dataset::{read_failures, read_rows_if_present};
 use glidewright_cfd::runner::{Front, Manifest, ShapeJob};
+use glidewright_cfd::table::{read_failures, read_rows_if_present};
 use glidewright_design::{optimize, DesignRecord, Objective};
 
 use crate::optimize::{design_file, search, SearchArgs};
@@ -127,7 +127,7 @@ fn report(a: &RefineArgs, rounds: &[usize]) -> Result<(String, bool, Vec<Verifie
             let (predicted, spread) = d.predicted.map_or((f64::NAN, f64::NAN), |p| (p.ld, p.ld_std));
             let id = job_id(round, aoa);
             let row = rows.iter().find(|r| r.shape_id == id && (r.aoa_deg - aoa).abs() < 1e-6);
-            let failed = failures.iter().find(|f| f.0 == id && (f.1 - aoa).abs() < 1e-6);
+            let failed = failures.iter().find(|f| f.shape_id == id && (f.aoa_deg - aoa).abs() < 1e-6);
             let cells = match (row, failed) {
                 (Some(r), _) => {
                     let cfd = r.cl / r.cd;
@@ -152,7 +152,7 @@ fn report(a: &RefineArgs, rounds: &[usize]) -> Result<(String, bool, Vec<Verifie
                         Baselines::at(&rows, &holders, aoa).cells(cfd),
                     )
                 }
-                (None, Some(f)) => format!("failed: {} | | | |", f.2),
+                (None, Some(f)) => format!("failed: {} | | | |", f.stage),
                 (None, None) => {
                     done = false;
                     "pending (the campaign runs it first) | | | |".into()

@@ -4,7 +4,7 @@ use std::io::{BufRead as _, Write as _};
 use std::path::{Path, PathBuf};
 
 use anyhow::{bail, Context, Result};
-use glidewright_cfd::dataset;
+use glidewright_cfd::table;
 use glidewright_design::Evaluator;
 use glidewright_surrogate::recipe;
 use glidewright_surrogate::train::{self, Sample, Schedule, TrainOptions};
@@ -201,7 +201,7 @@ impl TrainArgs {
 pub fn samples(data: &Path, rows: Option<usize>) -> Result<(Vec<Sample>, usize, DataSource)> {
     let csv = data.join("cfd.csv");
     let mut bytes = std::fs::read(&csv).with_context(|| format!("reading {}", csv.display()))?;
-    let mut all = dataset::read_rows(&csv)?;
+    let mut all = table::read_rows(&csv)?;
     if let Some(n) = rows {
         if n > all.len() {
             bail!("--rows {n}: {} has only {} rows", csv.display(), all.len());

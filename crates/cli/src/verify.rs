@@ -7,7 +7,7 @@ use std::path::PathBuf;
 
 use anyhow::{bail, Context, Result};
 use glidewright_cfd::campaign::DATASET_LEVEL;
-use glidewright_cfd::dataset::{self, DataRow};
+use glidewright_cfd::table::{self, DataRow};
 use glidewright_cfd::AngleOutcome;
 use glidewright_design::{tube_violation, Tube};
 use glidewright_hull::ShapeSpace;
@@ -131,7 +131,7 @@ fn ratio_to(cfd: f64, base: &Option<(f64, String)>, named: bool) -> String {
 
 pub fn run(a: &VerifyArgs) -> Result<()> {
     let level = parse_level(&a.level)?;
-    let rows = dataset::read_rows_if_present(&a.data.join("cfd.csv"))?;
+    let rows = table::read_rows_if_present(&a.data.join("cfd.csv"))?;
     let space = ShapeSpace::default();
     let holders = tube_holders(&rows);
     let mut table = String::from(
