@@ -157,7 +157,7 @@ pub fn run(a: &AcquireArgs) -> Result<()> {
         .collect();
     manifest.queue_front(picked, Front::AfterDesigns);
     manifest.check()?;
-    crate::refine::write_whole(&manifest_path, serde_json::to_string_pretty(&manifest)?.as_bytes())?;
+    glidewright_lab::refine::write_whole(&manifest_path, serde_json::to_string_pretty(&manifest)?.as_bytes())?;
     eprintln!(
         "acquire: {} hulls queued at the front of {} (restart the campaign to run them: it does so itself)",
         picks.len(),

@@ -597,7 +597,7 @@ pub fn run(cmd: CfdCommand) -> Result<()> {
             };
             let mut m = campaign::dataset_manifest(&Library::shipped()?, &ShapeSpace::default(), &opts);
             if let Some(path) = optima {
-                let optima = crate::refine::read_optima(&path)?.into_iter().map(|o| runner::ShapeJob {
+                let optima = glidewright_lab::refine::read_optima(&path)?.into_iter().map(|o| runner::ShapeJob {
                     id: optimum_id(o.aoa_deg),
                     source: "design".into(),
                     params: Some(campaign::stored(o.params)),
@@ -786,8 +786,11 @@ fn plate(turbulence: &str, tu: &str, re: f64, iterations: usize, workers: usize,
     let table = plate::table(&results);
     println!("{table}");
     if let Some(path) = out {
-        crate::refine::write_whole(path, table.as_bytes())?;
-        crate::refine::write_whole(&path.with_extension("json"), serde_json::to_string(&results)?.as_bytes())?;
+        glidewright_lab::refine::write_whole(path, table.as_bytes())?;
+        glidewright_lab::refine::write_whole(
+            &path.with_extension("json"),
+            serde_json::to_string(&results)?.as_bytes(),
+        )?;
     }
     Ok(())
 }
@@ -805,7 +808,7 @@ fn study_hull(name: &str, lib: &Library, space: &ShapeSpace) -> Result<TriMesh> 
         lib.hull().sample(1, 1.0, seed).remove(0).0
     } else if let Some(deg) = name.strip_prefix("optimum:") {
         let deg: f64 = deg.parse().with_context(|| format!("'{name}': the angle must be a number"))?;
-        let optima = crate::refine::read_optima(Path::new("models/optima.json"))?;
+        let optima = glidewright_lab::refine::read_optima(Path::new("models/optima.json"))?;
         optima
             .into_iter()
             .find(|o| (o.aoa_deg - deg).abs() < 1e-9)
@@ -864,7 +867,7 @@ fn transition_study(
         study.run(&|line| eprintln!("{line}"))?;
     }
     let records = transition::read_records(out)?;
-    crate::refine::write_whole(table, transition::table(&records).as_bytes())?;
+    glidewright_lab::refine::write_whole(table, transition::table(&records).as_bytes())?;
     eprintln!("{}: {} records", table.display(), records.len());
     Ok(())
 }

@@ -121,7 +121,7 @@ fn main() {
             shapes::design(&file, stl.as_deref(), obj.as_deref(), &units, json)
         }
         Command::Serve { dir, models, port } => serve::serve(&dir, &models, port),
-        Command::Train(args) => surrogate::train(&args).map(|report| print!("{report}")),
+        Command::Train(args) => surrogate::train(&args).map(|training| print!("{training}")),
         Command::Recipe(args) => surrogate::recipe_study(&args).map(|table| print!("{table}")),
         Command::Acquire(args) => acquire::run(&args),
         Command::Eval { model, hull_features } => surrogate::eval(&model, hull_features),

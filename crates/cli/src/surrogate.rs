@@ -4,11 +4,11 @@ use std::io::{BufRead as _, Write as _};
 use std::path::{Path, PathBuf};
 
 use anyhow::{bail, Context, Result};
-use glidewright_cfd::table;
 use glidewright_design::Evaluator;
+use glidewright_lab::training::{self, load_model, training_set, TrainJob, Training, TrainingSet};
 use glidewright_surrogate::recipe;
-use glidewright_surrogate::train::{self, Sample, Schedule, TrainOptions};
-use glidewright_surrogate::{fnv64, DataPhysics, DataSource, Surrogate};
+use glidewright_surrogate::train::{self, Schedule, TrainOptions};
+use glidewright_surrogate::{fnv64, Surrogate};
 use serde_json::json;
 
 /// After the warm-up.
@@ -176,11 +176,6 @@ pub struct TrainArgs {
     pub if_grown: Option<f64>,
 }
 
-/// Whether a model that saw `had` converged rows is due for retraining on `now` rows.
-fn grown_enough(had: usize, now: usize, fraction: f64) -> bool {
-    had == 0 || now as f64 >= had as f64 * (1.0 + fraction)
-}
-
 impl TrainArgs {
     /// `glidewright train`'s defaults on `data`, into `out`.
     pub fn defaults(data: &Path, out: &Path) -> TrainArgs {
@@ -195,100 +190,24 @@ impl TrainArgs {
     }
 }
 
-/// The converged rows of `data`'s cfd.csv (its first `rows` only, if given) as training
-/// samples, with the row count, and the FNV-64 hash of the bytes they came from with the
-/// physics the rows share (one data set is one physics; the runner refuses others).
-pub fn samples(data: &Path, rows: Option<usize>) -> Result<(Vec<Sample>, usize, DataSource)> {
-    let csv = data.join("cfd.csv");
-    let mut bytes = std::fs::read(&csv).with_context(|| format!("reading {}", csv.display()))?;
-    let mut all = table::read_rows(&csv)?;
-    if let Some(n) = rows {
-        if n > all.len() {
-            bail!("--rows {n}: {} has only {} rows", csv.display(), all.len());
-        }
-        // cfd.csv only grows at its end, so its first n rows are the data set as it was then,
-        // and the hash of those bytes is the one a model trained on it then recorded.
-        all.truncate(n);
-        let end = bytes.iter().enumerate().filter(|(_, b)| **b == b'\n').nth(n).map_or(bytes.len(), |(i, _)| i + 1);
-        bytes.truncate(end);
-    }
-    // Unsettled rows carry their spread as uncertainty; the surrogate learns from settled ones.
-    let samples = all
-        .iter()
-        .filter(|r| r.converged && r.params.len() == glidewright_hull::PARAMS)
-        .map(|r| Sample {
-            shape_id: r.shape_id.clone(),
-            params: r.params.clone(),
-            aoa_deg: r.aoa_deg,
-            target: [r.cd, r.cl, r.cm],
-            base: r.source == "base",
-        })
-        .collect();
-    let mut physics =
-        all.iter().map(|r| DataPhysics { mesh_level: r.mesh_level.clone(), turbulence: r.turbulence.clone() });
-    let first = physics.next();
-    if let Some(other) = physics.find(|p| Some(p) != first.as_ref()) {
-        bail!(
-            "{} mixes physics ({} at {} and {} at {}): train on one data set of one physics",
-            csv.display(),
-            first.as_ref().map_or("", |p| p.turbulence.as_str()),
-            first.as_ref().map_or("", |p| p.mesh_level.as_str()),
-            other.turbulence,
-            other.mesh_level
-        );
-    }
-    Ok((samples, all.len(), DataSource { fnv64: fnv64(&bytes), physics: first }))
-}
-
-/// Trains, writes the model and its report into `a.out`, and returns the report.
-pub fn train(a: &TrainArgs) -> Result<String> {
+/// Trains, writes the model and its report into `a.out` (or keeps the model there, with
+/// `--if-grown`), and says which.
+pub fn train(a: &TrainArgs) -> Result<Training> {
     let opts = a.recipe.options()?;
-    let (samples, rows, source) = samples(&a.data, a.rows)?;
-    if let Some(fraction) = a.if_grown {
-        if !(fraction.is_finite() && fraction >= 0.0) {
-            bail!("--if-grown must be a fraction >= 0, not {fraction}");
-        }
-        let had = load(&a.out).map(|m| m.meta.dataset_rows).unwrap_or(0);
-        if !grown_enough(had, samples.len(), fraction) {
-            return Ok(format!(
-                "the model in {} saw {had} converged rows; the data set has {} (+{:.1} %), under the +{:.0} % that calls \
-                 for retraining: kept\n",
-                a.out.display(),
-                samples.len(),
-                100.0 * (samples.len() as f64 / had as f64 - 1.0),
-                100.0 * fraction
-            ));
-        }
-    }
-    eprintln!(
-        "training on the {} settled rows outside the lockbox, of {rows} ...",
-        train::outside_lockbox(&samples).len()
-    );
-    let t = train::train(&samples, &opts, &source)?;
-    std::fs::create_dir_all(&a.out)?;
-    std::fs::write(a.out.join("surrogate.safetensors"), &t.safetensors)?;
-    std::fs::write(a.out.join("surrogate.json"), &t.json)?;
-    let cv = match a.folds {
-        0 => None,
-        folds => {
-            eprintln!("cross-validating over {folds} folds ...");
-            Some(train::cross_validate(&samples, &opts, folds)?)
-        }
-    };
     let mut command = format!("glidewright train {} --folds {}", a.recipe.flags(), a.folds);
     if let Some(n) = a.rows {
         command += &format!(" --rows {n}");
     }
-    let report = train::report(&t, &opts, rows, &command, cv.as_ref());
-    std::fs::write(a.out.join("surrogate-report.md"), &report)?;
-    let figures = a.out.join("cross-validation.json");
-    match &cv {
-        Some(cv) => std::fs::write(&figures, serde_json::to_string_pretty(cv)?)?,
-        // Figures of an earlier training would pass for this one's.
-        None if figures.exists() => std::fs::remove_file(&figures)?,
-        None => {}
-    }
-    Ok(report)
+    let job = TrainJob {
+        data: &a.data,
+        rows: a.rows,
+        options: &opts,
+        folds: a.folds,
+        out: &a.out,
+        command: &command,
+        if_grown: a.if_grown,
+    };
+    Ok(training::train(&job, &|line| eprintln!("{line}"))?)
 }
 
 /// `glidewright recipe`: the recipe study.
@@ -321,7 +240,7 @@ pub struct RecipeStudyArgs {
 /// Runs the study's variants not yet in the cache, then writes the table of all; returns it.
 pub fn recipe_study(a: &RecipeStudyArgs) -> Result<String> {
     let default = a.recipe.options()?;
-    let (samples, rows, source) = samples(&a.data, a.rows)?;
+    let TrainingSet { samples, rows, source } = training_set(&a.data, a.rows)?;
     let hash = source.fnv64;
     let variants = recipe::variants(&default);
     if let Some(only) = &a.only {
@@ -376,13 +295,7 @@ pub fn recipe_study(a: &RecipeStudyArgs) -> Result<String> {
 
 /// Loads `surrogate.json` and `surrogate.safetensors` from the folder `model`.
 pub fn load(model: &Path) -> Result<Surrogate> {
-    let json_path = model.join("surrogate.json");
-    let json = std::fs::read_to_string(&json_path)
-        .with_context(|| format!("reading {} (train one with `glidewright train`)", json_path.display()))?;
-    let weights_path = model.join("surrogate.safetensors");
-    let weights = std::fs::read(&weights_path).with_context(|| format!("reading {}", weights_path.display()))?;
-    Surrogate::from_bytes(&json, &weights)
-        .with_context(|| format!("the surrogate model in {} is unusable", model.display()))
+    Ok(load_model(model)?)
 }
 
 /// JSON lines in, JSON lines out; a bad line gets an error line and the stream goes on.
@@ -413,10 +326,7 @@ mod tests {
     use super::*;
 
     #[test]
-    fn a_model_is_due_once_the_data_grew_by_the_fraction() {
-        assert!(!grown_enough(1000, 1099, 0.1));
-        assert!(grown_enough(1000, 1100, 0.1));
-        assert!(grown_enough(0, 10, 0.1), "a model from before the count is always due");
+    fn the_default_recipe_is_the_papers_with_a_cosine_schedule_and_ln_cd() {
         assert!(
             RecipeArgs::default().options().unwrap()
                 == TrainOptions { schedule: Schedule::Cosine, log_cd: true, ..TrainOptions::paper() }

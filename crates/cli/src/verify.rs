@@ -1,16 +1,15 @@
 //! `glidewright verify`: optimal designs back through OpenFOAM, the paper's Table I done with
 //! CFD instead of a wind tunnel.
 
-use std::collections::BTreeSet;
 use std::fmt::Write as _;
 use std::path::PathBuf;
 
 use anyhow::{bail, Context, Result};
 use glidewright_cfd::campaign::DATASET_LEVEL;
-use glidewright_cfd::table::{self, DataRow};
+use glidewright_cfd::table;
 use glidewright_cfd::AngleOutcome;
-use glidewright_design::{tube_violation, Tube};
 use glidewright_hull::ShapeSpace;
+use glidewright_lab::baselines::{tube_holders, Baselines};
 
 use crate::cfd::{parse_level, KeepArgs, PhysicsArgs};
 
@@ -62,71 +61,6 @@ struct VerifiedDesign {
     best_tube_base: Option<String>,
     /// Wall time of the run (s).
     seconds: f64,
-}
-
-/// The best L/D by CFD among the converged base-shape rows at `aoa` that `keep` accepts, with
-/// the shape's name (a rising glide's best below zero AoA is its most negative).
-pub(crate) fn best_base_ld(rows: &[DataRow], aoa: f64, keep: impl Fn(&DataRow) -> bool) -> Option<(f64, String)> {
-    let sign = if aoa < 0.0 { -1.0 } else { 1.0 };
-    rows.iter()
-        .filter(|r| r.source == "base" && r.converged && (r.aoa_deg - aoa).abs() < 1e-6 && keep(r))
-        .map(|r| (r.cl / r.cd, r.shape_id.trim_start_matches("base-").to_string()))
-        .max_by(|a, b| (sign * a.0).total_cmp(&(sign * b.0)))
-}
-
-/// The base shapes among `rows` whose hulls hold the default hardware tube, as every optimum
-/// must: the fair base shapes to beat. Most do not (the winged ones are too thin).
-pub(crate) fn tube_holders(rows: &[DataRow]) -> BTreeSet<String> {
-    let space = ShapeSpace::default();
-    let mut seen = BTreeSet::new();
-    let mut holders = BTreeSet::new();
-    for r in rows.iter().filter(|r| r.source == "base") {
-        if seen.insert(r.shape_id.as_str())
-            && tube_violation(space.deform_unchecked(&r.params).positions.as_flattened(), &Tube::default()) == 0.0
-        {
-            holders.insert(r.shape_id.clone());
-        }
-    }
-    holders
-}
-
-/// What an optimum at one angle is held against: the torpedo, the best base shape, and the
-/// best base shape that holds the tube, each by CFD L/D with its name.
-pub(crate) struct Baselines {
-    torpedo: Option<(f64, String)>,
-    best: Option<(f64, String)>,
-    best_holding_tube: Option<(f64, String)>,
-}
-
-impl Baselines {
-    /// The baselines at `aoa` among `rows`; `holders` from [`tube_holders`].
-    pub(crate) fn at(rows: &[DataRow], holders: &BTreeSet<String>, aoa: f64) -> Baselines {
-        Baselines {
-            torpedo: best_base_ld(rows, aoa, |r| r.shape_id == "base-myring_torpedo"),
-            best: best_base_ld(rows, aoa, |_| true),
-            best_holding_tube: best_base_ld(rows, aoa, |r| holders.contains(&r.shape_id)),
-        }
-    }
-
-    /// The table cells `torpedo | best | best holding the tube` for an optimum of CFD L/D `cfd`.
-    pub(crate) fn cells(&self, cfd: f64) -> String {
-        format!(
-            "{} | {} | {}",
-            ratio_to(cfd, &self.torpedo, false),
-            ratio_to(cfd, &self.best, true),
-            ratio_to(cfd, &self.best_holding_tube, true)
-        )
-    }
-}
-
-/// A ratio of CFD L/D to a baseline's, or why there is none (at zero lift a ratio says nothing).
-fn ratio_to(cfd: f64, base: &Option<(f64, String)>, named: bool) -> String {
-    match base {
-        None => "no CFD row at this angle".into(),
-        Some((b, n)) if b.abs() < 0.1 => format!("{n} L/D {b:.3}"),
-        Some((b, n)) if named => format!("{:.2}x ({n})", cfd / b),
-        Some((b, _)) => format!("{:.2}x", cfd / b),
-    }
 }
 
 pub fn run(a: &VerifyArgs) -> Result<()> {
