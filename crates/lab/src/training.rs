@@ -97,7 +97,7 @@ pub struct TrainJob<'a> {
     pub if_grown: Option<f64>,
 }
 
-/// What a [`train`] did.
+/// What a [`train()`] did.
 pub enum Training {
     /// The model in `out` was kept: the data set has not grown enough.
     Kept {
