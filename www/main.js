@@ -331,19 +331,45 @@ async function main() {
   };
   let glideTimer = 0;
   const shareLink = $('share-link');
+  // A link that could not be opened keeps its address until the design changes, so its
+  // recipient can see (and send back) what arrived.
+  let keepAddress = false;
   const designChanged = () => {
     showPrediction(designer);
     showMeasures(designer);
     const fragment = designer.share_fragment();
-    history.replaceState(null, '', `#${fragment}`);
-    shareLink.value = location.href;
+    const address = `${location.origin}${location.pathname}${location.search}#${fragment}`;
+    if (keepAddress) keepAddress = false; else history.replaceState(null, '', address);
+    shareLink.value = address;
     aoaInput.value = aoaRange.value = designer.aoa();
+    // Every label reads the one answer to "what is on show".
+    const show = designer.on_show();
+    picker.value = show.base ?? '';
+    status.textContent = show.label;
+    morph.disabled = !show.base;
+    morph.title = show.base ? '' : 'Pick a base shape to morph from';
+    if (show.origin.kind === 'morph') { morphTo.value = show.origin.to; morph.value = show.origin.t; } else morph.value = 0;
+    $('undo').disabled = !show.can_undo;
     drawCurve(designer);
     for (const b of gallery.children) b.setAttribute('aria-pressed', String(b.dataset.shape === picker.value));
     dirty = true;
     clearTimeout(glideTimer);
     glideTimer = setTimeout(() => updateGlide(designer), 150);
   };
+
+  // Opens a share link's fragment, framed. A damaged one says what was wrong and what is shown
+  // (`otherwise`), and its address stays as it came.
+  const openLink = (fragment, otherwise) => {
+    try { designer.open_link(fragment); designer.reframe(); showError(''); }
+    catch (e) { showError(`${e} ${otherwise}; the address above is the link as it came.`); keepAddress = true; }
+  };
+  // The first steps stay up until one is taken (once per browser).
+  const firstSteps = $('first-steps');
+  const stepTaken = () => {
+    firstSteps.hidden = true;
+    try { localStorage.setItem('glidewright-first-steps', 'taken'); } catch { /* storage off: it shows again next time */ }
+  };
+  try { firstSteps.hidden = localStorage.getItem('glidewright-first-steps') === 'taken'; } catch { /* shown */ }
 
   for (const name of designer.shape_names()) {
     const o = document.createElement('option');
@@ -363,7 +389,6 @@ async function main() {
     drawSilhouette(c, o);
     b.addEventListener('click', () => { picker.value = o.name; picker.dispatchEvent(new Event('change')); });
   }
-  picker.value = designer.selected();
   picker.disabled = false;
   const morphTo = $('morph-to'), morph = $('morph');
   for (const name of designer.shape_names()) {
@@ -378,22 +403,23 @@ async function main() {
     catch (e) { showError(String(e)); }
     designChanged();
   };
-  morph.addEventListener('input', applyMorph);
+  morph.addEventListener('input', () => { stepTaken(); applyMorph(); });
   morphTo.addEventListener('change', applyMorph);
   picker.addEventListener('change', () => {
-    morph.value = 0;
-    try { designer.select_shape(picker.value); showMeasures(designer); status.textContent = picker.value.replaceAll('_', ' '); }
-    catch (e) { fail(String(e)); }
+    stepTaken();
+    try { designer.select_shape(picker.value); } catch (e) { fail(String(e)); }
     dirty = true;
     designChanged();
   });
 
   const setAoa = (value, from) => {
     try {
-      designer.set_aoa(Number(value));
+      // An empty box is no angle, not 0.
+      designer.set_aoa(String(value).trim() === '' ? NaN : Number(value));
       showError('');
     } catch (e) {
-      showError(String(e));
+      showError(`${e}; it stays at ${designer.aoa()}°.`);
+      aoaInput.value = aoaRange.value = designer.aoa();
       return;
     }
     if (from !== aoaInput) aoaInput.value = value;
@@ -417,6 +443,7 @@ async function main() {
   const failRun = (message) => { showError(message); optimizeStatus.textContent = 'failed'; stopWorker(); };
   optimizeButton.addEventListener('click', () => {
     if (!model || worker) return;
+    stepTaken();
     // The address's query goes along, so the worker loads the page's wasm build.
     worker = new Worker(new URL(`worker.js${location.search}`, import.meta.url), { type: 'module' });
     optimizeButton.disabled = true; cancelButton.hidden = false;
@@ -429,11 +456,12 @@ async function main() {
         optimizeStatus.textContent = `run ${g.run + 1}, generation ${g.generation}: best cautious L/D ${g.best_ld.toFixed(3)} after ${g.evals} evaluations`;
       } else if (data.type === 'done') {
         const r = data.result;
-        designer.set_weights(r.weights);
+        designer.set_optimised(r.weights);
         designer.reframe();
-        status.textContent = `optimised at ${designer.aoa()}°`;
         designChanged();
-        optimizeStatus.textContent = `done: L/D ${r.prediction.ld.toFixed(3)} (from ${startLd?.toFixed(3)}) in ${r.evals} evaluations, ${(data.ms / 1000).toFixed(2)} s`;
+        // An STL on show had no prediction to start from.
+        const from = Number.isFinite(startLd) ? ` (from ${startLd.toFixed(3)})` : '';
+        optimizeStatus.textContent = `done: L/D ${r.prediction.ld.toFixed(3)}${from} in ${r.evals} evaluations, ${(data.ms / 1000).toFixed(2)} s`;
         window.glidewrightLastOptimisation = { ms: data.ms, ld: r.prediction.ld, start: startLd, evals: r.evals };
         stopWorker();
       } else {
@@ -471,7 +499,7 @@ async function main() {
   });
   window.addEventListener('hashchange', () => {
     if (location.hash.slice(1) === designer.share_fragment()) return;
-    try { designer.open_link(location.hash); showError(''); } catch (e) { showError(String(e)); }
+    openLink(location.hash, 'The design on show stays');
     designChanged();
   });
 
@@ -505,10 +533,9 @@ async function main() {
   });
   const endDrag = () => {
     if (drag?.handle !== undefined) {
+      stepTaken();
       if (dragTo) { try { designer.drag_to(...dragTo); } catch (err) { showError(String(err)); } dragTo = null; }
       designer.end_drag();
-      picker.value = '';
-      status.textContent = 'your design (handles dragged)';
       designChanged();
     }
     drag = null;
@@ -520,15 +547,9 @@ async function main() {
   // --- Open a design file or an STL: the file picker, or a drop on the viewer -----------------
   const openFile = async (file) => {
     try {
-      if (/\.stl$/i.test(file.name)) {
-        const line = designer.view_stl(file.name, new Uint8Array(await file.arrayBuffer()));
-        status.textContent = line;
-      } else {
-        designer.open_design_file(await file.text());
-        status.textContent = `${file.name}: design opened`;
-      }
+      if (/\.stl$/i.test(file.name)) designer.view_stl(file.name, new Uint8Array(await file.arrayBuffer()));
+      else designer.open_design_file(file.name, await file.text());
       showError('');
-      picker.value = '';
     } catch (e) {
       showError(String(e));
     }
@@ -544,14 +565,12 @@ async function main() {
     const o = optima[i];
     try {
       // A verified optimum is its design vector (the refine round's design file has no weights).
-      designer.set_params(o.params);
+      designer.set_params(o.params, `optimum for ${o.aoa_deg}° (refine round ${o.round})`);
       designer.set_aoa(o.aoa_deg);
       showError('');
     } catch (e) { showError(String(e)); return; }
-    picker.value = '';
     curveFocus = i;
     designer.reframe();
-    status.textContent = `optimum for ${o.aoa_deg}° (refine round ${o.round})`;
     $('curve-status').textContent = `Loaded the optimum for ${o.aoa_deg}°: L/D ${o.now.ld.toFixed(2)} by this model${cfdNote(o)}.`;
     designChanged();
   };
@@ -576,7 +595,15 @@ async function main() {
   });
   new ResizeObserver(() => drawCurve(designer)).observe(curve);
   canvas.addEventListener('contextmenu', (e) => e.preventDefault());
-  canvas.addEventListener('wheel', (e) => { e.preventDefault(); designer.zoom(-e.deltaY); dirty = true; }, { passive: false });
+  // The wheel zooms only once the viewer is engaged (a click into it, until the pointer
+  // leaves) or with Ctrl; otherwise it scrolls the page past the viewer as everywhere else.
+  let viewerEngaged = false;
+  canvas.addEventListener('pointerdown', () => { viewerEngaged = true; });
+  canvas.addEventListener('pointerleave', () => { viewerEngaged = false; });
+  canvas.addEventListener('wheel', (e) => {
+    if (!viewerEngaged && !e.ctrlKey) return;
+    e.preventDefault(); designer.zoom(-e.deltaY); dirty = true;
+  }, { passive: false });
   canvas.addEventListener('keydown', (e) => {
     const step = 20;
     const keys = { ArrowLeft: [-step, 0], ArrowRight: [step, 0], ArrowUp: [0, -step], ArrowDown: [0, step] };
@@ -588,18 +615,14 @@ async function main() {
   });
 
   showMeasures(designer);
-  status.textContent = designer.selected().replaceAll('_', ' ');
   window.glidewright = designer;
   requestAnimationFrame(frame);
   window.glidewrightReady = true;
   await loadModel(designer);
   if (designer.has_model()) await loadOptima(designer);
   optimizeButton.disabled = !model;
-  if (location.hash.length > 1) {
-    // A shared design: open it, or say why not and keep the default design.
-    try { designer.open_link(location.hash); picker.value = ''; }
-    catch (e) { showError(`${e} The default design is shown instead.`); }
-  }
+  // A shared design: open it, or say why not and keep the default design.
+  if (location.hash.length > 1) openLink(location.hash, 'The default design is shown instead');
   designChanged();
   window.glidewrightModelReady = designer.has_model();
   // Offline once loaded: a service worker keeps the page, the wasm and the model.

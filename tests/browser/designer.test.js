@@ -108,9 +108,22 @@ test('the page loads and the canvas shows a shaded hull', async () => {
   assert.equal(await page.locator('#shape option').count(), 20);
 });
 
+test('the first screen is a glider that glides, says what to do first, and has nothing to undo', async () => {
+  await page.waitForFunction(() => window.glidewrightModelReady === true, null, { timeout: 30000 });
+  assert.equal(await page.getByTestId('shape-picker').inputValue(), 'seaglider');
+  assert.equal(await page.getByTestId('on-show').innerText(), 'seaglider');
+  assert.equal(await page.getByTestId('undo').isDisabled(), true, 'Undo with nothing to undo');
+  assert.match(await page.getByTestId('first-steps').innerText(), /Pick a shape, drag one of its handles, then press Optimise/);
+  await page.waitForFunction(() => /^Trim:/.test(document.querySelector('[data-testid=glide-summary]').textContent), null, { timeout: 10000 });
+  const ld = Number(await page.getByTestId('ld-value').innerText());
+  assert.ok(ld > 2, `the first design's L/D is ${ld}`);
+});
+
 test('picking another base shape redraws a different hull', async () => {
   const a = await canvasStats();
   await frameAfter(() => page.selectOption('#shape', 'manta_ray'));
+  assert.equal(await page.getByTestId('first-steps').isHidden(), true, 'the first steps stay after one was taken');
+  assert.equal(await page.getByTestId('undo').isDisabled(), false);
   const b = await canvasStats();
   assert.notEqual(Math.round(a.covered * 1000), Math.round(b.covered * 1000), 'the canvas did not change');
   assert.match(await page.locator('#measures').innerText(), /Span\s+2\.\d+ m/, 'the manta ray spans over 2 m');
@@ -142,6 +155,41 @@ test('dragging orbits the view', async () => {
   assert.ok(!a.png.data.equals(b.png.data), 'orbiting did not change the picture');
 });
 
+test('the wheel scrolls the page over the viewer until the viewer is clicked, then zooms', async () => {
+  await page.evaluate(() => window.scrollTo(0, 0));
+  const box = await page.locator('#view').boundingBox();
+  // The pointer leaves the view (the orbit test left it engaged), then comes back over it.
+  await page.mouse.move(box.x + box.width / 2, box.y + box.height + 40);
+  await page.mouse.move(box.x + box.width / 2, box.y + box.height / 2, { steps: 4 });
+  await page.mouse.wheel(0, 400);
+  await page.waitForFunction(() => window.scrollY > 0, null, { timeout: 5000 });
+  await page.evaluate(() => window.scrollTo(0, 0));
+  const view = await page.locator('#view').boundingBox();
+  // A click into a corner of the view (no handle there) engages it.
+  await page.mouse.click(view.x + 8, view.y + 8);
+  await frameAfter(() => page.mouse.wheel(0, -200));
+  assert.equal(await page.evaluate(() => window.scrollY), 0, 'the engaged viewer let the page scroll');
+  await page.mouse.move(view.x + view.width / 2, view.y + view.height + 40);
+  await page.mouse.wheel(0, 200);
+  await page.waitForFunction(() => window.scrollY > 0, null, { timeout: 5000 });
+  await page.evaluate(() => window.scrollTo(0, 0));
+});
+
+test('every label says what is on show, after Undo too', async () => {
+  await page.selectOption('#shape', 'manta_ray');
+  await page.selectOption('#shape', 'myring_torpedo');
+  await page.getByTestId('undo').click();
+  assert.equal(await page.getByTestId('shape-picker').inputValue(), 'manta_ray');
+  assert.equal(await page.getByTestId('on-show').innerText(), 'manta ray');
+  await page.selectOption('#morph-to', 'seaglider');
+  await page.getByTestId('morph-slider').fill('0.25');
+  assert.equal(await page.getByTestId('on-show').innerText(), 'manta ray 25 % of the way to seaglider');
+  await page.selectOption('#shape', 'dolphin');
+  await page.getByTestId('undo').click();
+  assert.equal(await page.getByTestId('morph-slider').inputValue(), '0.25', 'undo brings the morph back');
+  assert.equal(await page.locator('#morph-to').inputValue(), 'seaglider');
+});
+
 test('the shipped model predicts, and a new angle of attack changes the prediction', async () => {
   await page.waitForFunction(() => window.glidewrightModelReady === true, null, { timeout: 30000 });
   const ld = page.getByTestId('ld-value');
@@ -161,9 +209,16 @@ test('an angle outside the trained range is refused with a message and changes n
   const before = await page.getByTestId('ld-value').innerText();
   await page.getByTestId('aoa-input').fill('75');
   await page.getByTestId('aoa-input').dispatchEvent('change');
-  assert.match(await page.getByTestId('error-banner').innerText(), /from -30 to 30 degrees/);
+  assert.match(await page.getByTestId('error-banner').innerText(), /from -30 to 30 degrees; it stays at 12°/);
   assert.equal(await page.getByTestId('ld-value').innerText(), before);
   assert.equal(await page.evaluate(() => window.glidewright.aoa()), 12);
+  assert.equal(await page.getByTestId('aoa-input').inputValue(), '12', 'the refused angle stayed in the box');
+  // An empty box is no angle, not 0.
+  await page.getByTestId('aoa-input').fill('');
+  await page.getByTestId('aoa-input').dispatchEvent('change');
+  assert.equal(await page.evaluate(() => window.glidewright.aoa()), 12);
+  assert.equal(await page.getByTestId('aoa-input').inputValue(), '12');
+  assert.match(await page.getByTestId('error-banner').innerText(), /must be a number/);
 });
 
 test('the glide from rest is simulated and plotted', async () => {
@@ -222,6 +277,9 @@ test('Optimise runs in a worker, its latest generation drawn every frame, and ra
     assert.ok(Date.now() - t0 < 60000, `the optimisation did not finish in 60 s: ${s}`);
     await new Promise((resolve) => setTimeout(resolve, 50));
   }
+  assert.equal(await page.getByTestId('on-show').innerText(), 'optimised at 9°');
+  assert.equal(await page.getByTestId('shape-picker').inputValue(), '', 'the picker still names the shape optimised from');
+  assert.doesNotMatch(await page.getByTestId('optimize-status').innerText(), /undefined/);
   const r = await page.evaluate(() => window.glidewrightLastOptimisation);
   console.log(`optimisation in the browser: ${r.ms.toFixed(0)} ms, ${r.evals} evaluations, L/D ${r.start.toFixed(3)} -> ${r.ld.toFixed(3)}; slowest main-thread answer meanwhile ${slowest} ms`);
   assert.ok(r.ld > r.start, `L/D did not rise: ${r.start} -> ${r.ld}`);
@@ -236,11 +294,20 @@ test('the share link reproduces the design exactly; a damaged one says so and sh
   await other.waitForFunction(() => window.glidewrightModelReady !== undefined, null, { timeout: 30000 });
   assert.deepEqual(await other.evaluate(() => window.glidewright.params()), params);
   assert.equal(await other.evaluate(() => window.glidewright.aoa()), 9);
+  assert.equal(await other.getByTestId('on-show').innerText(), 'a shared design');
+  assert.equal(await other.getByTestId('shape-picker').inputValue(), '');
+  // Opened framed: framing it again changes nothing on screen.
+  const shot = async () => PNG.sync.read(await other.locator('#view').screenshot()).data;
+  await other.waitForFunction(() => window.glidewrightFrames > 0, null, { timeout: 10000 });
+  const opened = await shot();
+  await other.evaluate(() => { window.glidewright.reframe(); window.glidewright.render(); });
+  assert.ok(opened.equals(await shot()), 'the shared design opened cropped: reframing it changed the view');
   const damaged = link.slice(0, -6) + (link.at(-6) === 'A' ? 'B' : 'A') + link.slice(-5);
   await other.goto('about:blank');
   await other.goto(damaged);
   await other.waitForFunction(() => window.glidewrightModelReady !== undefined, null, { timeout: 30000 });
-  assert.match(await other.getByTestId('error-banner').innerText(), /damaged.*default design/s);
+  assert.match(await other.getByTestId('error-banner').innerText(), /damaged.*default design.*the link as it came/s);
+  assert.equal(other.url(), damaged, 'the damaged link\'s address was overwritten');
   assert.notDeepEqual(await other.evaluate(() => window.glidewright.params()), params);
   await other.close();
 });
@@ -327,7 +394,10 @@ test('dragging a cage handle reshapes the hull (mirrored), the prediction follow
   assert.ok(lds.size >= 2, `the prediction did not update during the drag: ${[...lds]}`);
   assert.ok(f.length >= 5, `only ${f.length} drag frames`);
   assert.equal(await page.getByTestId('validity').isHidden(), true, await page.getByTestId('validity').innerText());
+  assert.equal(await page.getByTestId('on-show').innerText(), 'your design (handles dragged)');
+  assert.equal(await page.getByTestId('morph-slider').isDisabled(), true, 'the morph slider offered to morph a dragged design');
   await page.locator('#undo').click();
+  assert.equal(await page.getByTestId('on-show').innerText(), 'dolphin');
   assert.deepEqual(await page.evaluate(() => window.glidewright.params()), before.params, 'undo did not return to before the drag');
 });
 

@@ -16,7 +16,6 @@ pub const AOA_RANGE: (f64, f64) = glidewright_surrogate::AOA_RANGE_DEG;
 pub struct App {
     design_space: DesignSpace,
     library: Library,
-    selected: usize,
     design: Design,
     mesh: TriMesh,
     aoa_deg: f64,
@@ -30,18 +29,77 @@ pub struct App {
     invalid: Option<String>,
     /// The cage's edges (handle index pairs), for drawing.
     cage_edges: Vec<[u32; 2]>,
-    /// A dropped STL is on show instead of the design (its name): it has no design vector,
-    /// so there is no prediction until a design is picked again.
-    stl_on_show: Option<String>,
+    /// A dropped STL is on show instead of the design (its name, and the line that said what
+    /// was read): it has no design vector, so there is no prediction until a design is picked
+    /// again.
+    stl_on_show: Option<(String, String)>,
 }
 
-/// The current design: its vector, and its weights over the base shapes when it is a hull
-/// point (then share links carry the 20 weights instead of the 95 parameters).
+/// The current design: its vector, its weights over the base shapes when it is a hull point
+/// (then share links carry the 20 weights instead of the 95 parameters), and where it came
+/// from (undo brings that back with it).
 #[derive(Clone, Debug, PartialEq)]
 struct Design {
     params: Vec<f64>,
     weights: Option<Vec<f64>>,
+    origin: Origin,
 }
+
+/// Where the design on show came from: what the page labels it with, and whether the morph
+/// slider applies to it (a morph starts from a base shape).
+#[derive(Clone, Debug, PartialEq, Serialize)]
+#[serde(tag = "kind", rename_all = "snake_case")]
+pub enum Origin {
+    /// A base shape of the library.
+    Base {
+        /// Its name.
+        name: String,
+    },
+    /// A morph between two base shapes.
+    Morph {
+        /// The base shape it starts from.
+        from: String,
+        /// The one it blends toward.
+        to: String,
+        /// How far (0..1).
+        t: f64,
+    },
+    /// Cage handles dragged from what was on show.
+    Dragged,
+    /// The optimiser's design (its result, or its best so far while it runs).
+    Optimised {
+        /// The angle it was optimised for (deg).
+        aoa_deg: f64,
+    },
+    /// A share link.
+    Link,
+    /// A design vector from elsewhere, with the page's words for it (a design file, an
+    /// optimum of the efficiency curve).
+    Given {
+        /// What to call it.
+        label: String,
+    },
+}
+
+/// What is on show, as the page labels it: one answer every control reads after every action.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct OnShow {
+    /// Where the design came from.
+    pub origin: Origin,
+    /// The base shape the picker shows and the morph slider starts from, when the design is a
+    /// base shape or a morph from one (else none: the picker shows no shape).
+    pub base: Option<String>,
+    /// Plain words for the status line.
+    pub label: String,
+    /// The STL on show instead of the design, if one is.
+    pub stl: Option<String>,
+    /// Whether Undo has a design to go back to.
+    pub can_undo: bool,
+}
+
+/// The base shape the designer opens on: a glider that glides at the default angle (the
+/// torpedo the library starts with has almost no lift).
+pub const FIRST_SHAPE: &str = "seaglider";
 
 /// How many designs undo remembers.
 const HISTORY: usize = 50;
@@ -104,19 +162,22 @@ pub struct GlideView {
 }
 
 impl App {
-    /// The designer on the shipped library, showing its first shape at 9 degrees (the paper's
-    /// two-wing optimum), with no model until [`App::load_model`].
+    /// The designer on the shipped library, showing [`FIRST_SHAPE`] at 9 degrees (the angle
+    /// of the paper's two-wing optimum), with no model until [`App::load_model`].
     pub fn new() -> Result<App, LibraryError> {
         let library = Library::shipped()?;
         let design_space = DesignSpace::new(ShapeSpace::default(), &library);
-        let design =
-            Design { params: library.shapes[0].params.clone(), weights: Some(one_hot(0, library.shapes.len())) };
+        let first = library.shapes.iter().position(|s| s.name == FIRST_SHAPE).unwrap_or(0);
+        let design = Design {
+            params: library.shapes[first].params.clone(),
+            weights: Some(one_hot(first, library.shapes.len())),
+            origin: Origin::Base { name: library.shapes[first].name.clone() },
+        };
         let mesh = design_space.shape_space().deform_unchecked(&design.params);
         let cage_edges = edges(&design_space.shape_space().cage.triangles);
         Ok(App {
             design_space,
             library,
-            selected: 0,
             design,
             mesh,
             aoa_deg: 9.0,
@@ -138,7 +199,9 @@ impl App {
     fn show(&mut self, design: Design) -> Result<(), String> {
         let mesh = self.space().deform(&design.params).map_err(|e| e.to_string())?;
         let before = std::mem::replace(&mut self.design, design);
-        if before != self.design && !std::mem::take(&mut self.previewing) {
+        // The same hull under another name (a morph at 0 of the shape on show) is no step back.
+        let moved = (&before.params, &before.weights) != (&self.design.params, &self.design.weights);
+        if moved && !std::mem::take(&mut self.previewing) {
             self.remember(before);
         }
         self.mesh = mesh;
@@ -167,7 +230,7 @@ impl App {
     pub fn preview_params(&mut self, params: Vec<f64>) -> Result<(), String> {
         let mesh = self.space().deform(&params).map_err(|e| e.to_string())?;
         self.begin_preview();
-        self.design = Design { params, weights: None };
+        self.design = Design { params, weights: None, origin: Origin::Optimised { aoa_deg: self.aoa_deg } };
         self.mesh = mesh;
         self.invalid = None;
         Ok(())
@@ -254,7 +317,7 @@ impl App {
         let space = self.design_space.shape_space();
         let mesh = space.deform_unchecked(&params);
         self.invalid = fold_reason(&mesh);
-        self.design = Design { params, weights: None };
+        self.design = Design { params, weights: None, origin: Origin::Dragged };
         self.mesh = mesh;
         Ok(())
     }
@@ -275,18 +338,24 @@ impl App {
         self.previewing = false;
     }
 
-    /// Shows the design vector `params`.
-    pub fn set_params(&mut self, params: Vec<f64>) -> Result<(), String> {
-        self.show(Design { params, weights: None })
+    /// Shows the design vector `params`, called `label` (a design file's name, an optimum).
+    pub fn set_params(&mut self, params: Vec<f64>, label: &str) -> Result<(), String> {
+        self.show(Design { params, weights: None, origin: Origin::Given { label: label.to_string() } })
     }
 
-    /// Shows the hull point with barycentric `weights` over the base shapes.
-    pub fn set_weights(&mut self, weights: Vec<f64>) -> Result<(), String> {
+    /// Shows the optimiser's result: the hull point with barycentric `weights` over the base
+    /// shapes, optimised at the AoA on show.
+    pub fn set_optimised(&mut self, weights: Vec<f64>) -> Result<(), String> {
+        self.set_weights(weights, Origin::Optimised { aoa_deg: self.aoa_deg })
+    }
+
+    /// Shows the hull point with barycentric `weights` over the base shapes, from `origin`.
+    fn set_weights(&mut self, weights: Vec<f64>, origin: Origin) -> Result<(), String> {
         if !ConvexHull::are_weights(&weights, self.library.shapes.len()) {
             return Err(format!("a design needs {} non-negative weights", self.library.shapes.len()));
         }
         let params = self.design_space.params(&weights);
-        self.show(Design { params, weights: Some(weights) })
+        self.show(Design { params, weights: Some(weights), origin })
     }
 
     /// The morph `t` (0..1) between base shapes `a` and `b`.
@@ -301,13 +370,14 @@ impl App {
         let mut w = vec![0.0; self.library.shapes.len()];
         w[ia] += 1.0 - t;
         w[ib] += t;
-        self.set_weights(w)
+        self.set_weights(w, Origin::Morph { from: a.to_string(), to: b.to_string(), t })
     }
 
     /// Back to the design (and AoA) before the last change; false when there is none.
     pub fn undo(&mut self) -> bool {
         self.previewing = false;
         let Some((design, aoa)) = self.history.pop() else { return false };
+        self.stl_on_show = None;
         self.mesh = self.space().deform_unchecked(&design.params);
         self.invalid = fold_reason(&self.mesh);
         self.design = design;
@@ -338,8 +408,16 @@ impl App {
             return Err(format!("this design link's angle of attack {} is outside {lo} to {hi} degrees", link.aoa_deg));
         }
         match link.design {
-            LinkedDesign::Weights(w) => self.set_weights(w)?,
-            LinkedDesign::Params(p) => self.set_params(p)?,
+            // A link to a base shape opens as that shape (the picker shows it, morphs start there).
+            LinkedDesign::Weights(w) => {
+                let origin =
+                    match w.iter().position(|&x| x == 1.0).filter(|_| w.iter().filter(|&&x| x != 0.0).count() == 1) {
+                        Some(i) => Origin::Base { name: self.library.shapes[i].name.clone() },
+                        None => Origin::Link,
+                    };
+                self.set_weights(w, origin)?
+            }
+            LinkedDesign::Params(params) => self.show(Design { params, weights: None, origin: Origin::Link })?,
         }
         self.aoa_deg = link.aoa_deg;
         Ok(())
@@ -376,9 +454,35 @@ impl App {
         self.library.shapes.iter().map(|s| s.name.clone()).collect()
     }
 
-    /// Name of the shape on show.
-    pub fn selected(&self) -> &str {
-        &self.library.shapes[self.selected].name
+    /// What is on show: where the design came from, the base shape it starts from, the words
+    /// for it, the STL instead of it, and whether Undo can go back.
+    pub fn on_show(&self) -> OnShow {
+        let spaced = |name: &str| name.replace('_', " ");
+        let origin = self.design.origin.clone();
+        let base = match &origin {
+            Origin::Base { name } | Origin::Morph { from: name, .. } => Some(name.clone()),
+            _ => None,
+        };
+        let label = match (&self.stl_on_show, &origin) {
+            (Some((_, line)), _) => line.clone(),
+            (None, Origin::Base { name }) => spaced(name),
+            (None, Origin::Morph { from, t, .. }) if *t == 0.0 => spaced(from),
+            (None, Origin::Morph { to, t, .. }) if *t == 1.0 => spaced(to),
+            (None, Origin::Morph { from, to, t }) => {
+                format!("{} {:.0} % of the way to {}", spaced(from), 100.0 * t, spaced(to))
+            }
+            (None, Origin::Dragged) => "your design (handles dragged)".into(),
+            (None, Origin::Optimised { aoa_deg }) => format!("optimised at {aoa_deg}°"),
+            (None, Origin::Link) => "a shared design".into(),
+            (None, Origin::Given { label }) => label.clone(),
+        };
+        OnShow {
+            origin,
+            base,
+            label,
+            stl: self.stl_on_show.as_ref().map(|(name, _)| name.clone()),
+            can_undo: !self.history.is_empty(),
+        }
     }
 
     /// Shows the base shape called `name`.
@@ -388,9 +492,8 @@ impl App {
         self.show(Design {
             params: self.library.shapes[i].params.clone(),
             weights: Some(one_hot(i, self.library.shapes.len())),
-        })?;
-        self.selected = i;
-        Ok(())
+            origin: Origin::Base { name: name.to_string() },
+        })
     }
 
     /// The AoA (deg).
@@ -440,9 +543,10 @@ impl App {
         Ok(predictions.iter().zip(designs).zip(valid).map(|((p, (_, a)), valid)| view(*a, valid, p)).collect())
     }
 
-    /// Opens a design file (as written by the CLI or [`App::design_file`]): its vector, and
-    /// its AoA when it has one in range. A bad file is an error with the reason, and no change.
-    pub fn open_design_file(&mut self, text: &str) -> Result<(), String> {
+    /// Opens a design file called `name` (as written by the CLI or [`App::design_file`]): its
+    /// vector, and its AoA when it has one in range. A bad file is an error with the reason,
+    /// and no change.
+    pub fn open_design_file(&mut self, name: &str, text: &str) -> Result<(), String> {
         let file = DesignRecord::from_json(text).map_err(|e| format!("this design file cannot be opened: {e}"))?;
         let aoa = file.aoa_deg;
         let (lo, hi) = AOA_RANGE;
@@ -451,7 +555,8 @@ impl App {
                 return Err(format!("this design file's angle of attack {a} is outside {lo} to {hi} degrees"));
             }
         }
-        self.set_params(file.params).map_err(|e| format!("this design file's hull cannot be shown: {e}"))?;
+        self.set_params(file.params, &format!("{name}: design opened"))
+            .map_err(|e| format!("this design file's hull cannot be shown: {e}"))?;
         if let Some(a) = aoa {
             self.aoa_deg = a;
         }
@@ -488,20 +593,20 @@ impl App {
             if self.invalid.is_some() { "" } else { ", a closed valid hull" }
         );
         self.mesh = mesh;
-        self.stl_on_show = Some(name.to_string());
+        self.stl_on_show = Some((name.to_string(), line.clone()));
         Ok(line)
     }
 
     /// The name of the dropped STL on show, if one is.
     pub fn stl_on_show(&self) -> Option<&str> {
-        self.stl_on_show.as_deref()
+        self.stl_on_show.as_ref().map(|(name, _)| name.as_str())
     }
 
     /// Flies the current design from rest at the current AoA for `duration` s with net
     /// weight `net_weight` kg, trimmed by the dynamics, sampled every second.
     pub fn glide(&self, net_weight: f64, duration: f64) -> Result<GlideView, String> {
         let surrogate = self.surrogate.as_ref().ok_or("no model is loaded")?;
-        if let Some(name) = &self.stl_on_show {
+        if let Some((name, _)) = &self.stl_on_show {
             return Err(format!("{name} is an STL, not a design: it has no design vector to predict from"));
         }
         let fly =
@@ -613,7 +718,7 @@ mod tests {
         assert_eq!(app.shape_names().len(), 20);
         let before = app.measures();
         app.select("manta_ray").unwrap();
-        assert_eq!(app.selected(), "manta_ray");
+        assert_eq!(app.on_show().base.as_deref(), Some("manta_ray"));
         assert!(app.measures().span > before.span);
         assert!(app.select("unicorn").unwrap_err().contains("unicorn"));
         let d = app.draw_mesh();
@@ -661,6 +766,7 @@ mod tests {
         // A folded hull (the drag that folds the first design, as in the drag test): the
         // numbers still show, marked as outside what the model covers.
         let mut folded = App::new().unwrap();
+        folded.select("myring_torpedo").unwrap();
         folded.load_model(&json, &weights).unwrap();
         let top = glidewright_hull::cage::ring_handle(3, 0);
         let mut to = folded.cage_handles()[top];
@@ -685,7 +791,7 @@ mod tests {
         // A raw design vector (not a hull point) travels too.
         let mut p = a.params().to_vec();
         p[3] += 0.001;
-        a.set_params(p.clone()).unwrap();
+        a.set_params(p.clone(), "a nudged design").unwrap();
         b.open_link(&a.share_fragment()).unwrap();
         assert_eq!(b.params(), &p[..]);
         let before = b.params().to_vec();
@@ -693,6 +799,49 @@ mod tests {
             assert!(b.open_link(bad).is_err(), "{bad}");
             assert_eq!(b.params(), &before[..]);
         }
+    }
+
+    #[test]
+    fn what_is_on_show_follows_every_action_and_undo_brings_it_back() {
+        let mut app = App::new().unwrap();
+        let first = app.on_show();
+        assert_eq!(
+            (first.base.as_deref(), first.label.as_str(), first.can_undo),
+            (Some(FIRST_SHAPE), "seaglider", false)
+        );
+        app.select("manta_ray").unwrap();
+        app.select("myring_torpedo").unwrap();
+        assert!(app.undo());
+        let back = app.on_show();
+        assert_eq!((back.base.as_deref(), back.label.as_str()), (Some("manta_ray"), "manta ray"));
+        app.morph("manta_ray", "seaglider", 0.25).unwrap();
+        let morph = app.on_show();
+        assert_eq!(morph.label, "manta ray 25 % of the way to seaglider");
+        assert_eq!(morph.origin, Origin::Morph { from: "manta_ray".into(), to: "seaglider".into(), t: 0.25 });
+        app.set_aoa(6.0).unwrap();
+        app.set_optimised(one_hot(3, 20)).unwrap();
+        let optimised = app.on_show();
+        assert_eq!((optimised.base, optimised.label.as_str()), (None, "optimised at 6°"));
+        let link = app.share_fragment();
+        // A link to a hull point opens as a shared design; to a base shape, as that shape.
+        let mut other = App::new().unwrap();
+        app.morph("manta_ray", "seaglider", 0.5).unwrap();
+        other.open_link(&app.share_fragment()).unwrap();
+        assert_eq!((other.on_show().base, other.on_show().label.as_str()), (None, "a shared design"));
+        other.open_link(&link).unwrap();
+        assert_eq!(other.on_show().base.as_deref(), Some(app.shape_names()[3].as_str()));
+        let top = glidewright_hull::cage::ring_handle(3, 0);
+        let mut to = app.cage_handles()[top];
+        to[2] += 0.01;
+        app.drag_handle(top, to).unwrap();
+        app.end_drag();
+        assert_eq!(app.on_show().label, "your design (handles dragged)");
+        let stl = app.stl();
+        app.view_stl("hull.stl", &stl).unwrap();
+        assert!(app.on_show().label.starts_with("hull.stl: ") && app.on_show().stl.as_deref() == Some("hull.stl"));
+        assert!(app.undo());
+        let morph_again = app.on_show();
+        assert_eq!((morph_again.stl, morph_again.base.as_deref()), (None, Some("manta_ray")), "undo leaves the STL");
     }
 
     #[test]
@@ -714,10 +863,10 @@ mod tests {
             p[0] += 0.001 * k as f64;
             app.preview_params(p).unwrap();
         }
-        app.set_weights(vec![1.0; 20]).unwrap();
+        app.set_optimised(vec![1.0; 20]).unwrap();
         assert!(app.undo());
         assert_eq!(app.params(), &before[..]);
-        assert!(app.set_weights(vec![1.0; 3]).is_err());
+        assert!(app.set_optimised(vec![1.0; 3]).is_err());
         assert!(app.stl().len() == 84 + 50 * app.mesh().triangles.len());
         assert!(app.design_file().contains("\"aoa_deg\""));
     }
@@ -778,11 +927,11 @@ mod tests {
         let file = a.design_file();
         let stl = a.stl();
         let mut b = App::new().unwrap();
-        b.open_design_file(&file).unwrap();
+        b.open_design_file("a.json", &file).unwrap();
         assert_eq!(b.params(), a.params());
         assert_eq!(b.aoa(), 6.5);
         for bad in ["", "{\"version\": 1}", &file.replace("\"version\": 1", "\"version\": 7")] {
-            let e = b.open_design_file(bad).unwrap_err();
+            let e = b.open_design_file("bad.json", bad).unwrap_err();
             assert!(e.contains("cannot be opened"), "{e}");
             assert_eq!(b.params(), a.params());
         }

@@ -196,9 +196,10 @@ impl Designer {
         self.app.shape_names()
     }
 
-    /// The shape on show.
-    pub fn selected(&self) -> String {
-        self.app.selected().to_string()
+    /// What is on show (`app::OnShow`, as a plain object): where the design came from, the base
+    /// shape the picker and the morph start from, the words for it, whether Undo can go back.
+    pub fn on_show(&self) -> Result<JsValue, JsValue> {
+        serde_wasm_bindgen::to_value(&self.app.on_show()).map_err(js_err)
     }
 
     /// Shows a base shape.
@@ -363,9 +364,10 @@ impl Designer {
         self.app.invalid().map(str::to_string)
     }
 
-    /// Opens a design file's text (see the App); a bad file is an error and changes nothing.
-    pub fn open_design_file(&mut self, text: &str) -> Result<(), JsValue> {
-        self.app.open_design_file(text).map_err(js_err)?;
+    /// Opens the text of the design file `name` (see the App); a bad file is an error and
+    /// changes nothing.
+    pub fn open_design_file(&mut self, name: &str, text: &str) -> Result<(), JsValue> {
+        self.app.open_design_file(name, text).map_err(js_err)?;
         self.redraw_hull();
         frame(&mut self.camera, &self.app);
         Ok(())
@@ -401,9 +403,9 @@ impl Designer {
         serde_json::to_string(&self.app.predict_designs(&designs).map_err(js_err)?).map_err(js_err)
     }
 
-    /// Shows a design vector (the optimiser's best so far, say).
-    pub fn set_params(&mut self, params: Vec<f64>) -> Result<(), JsValue> {
-        self.app.set_params(params).map_err(js_err)?;
+    /// Shows a design vector called `label` (an optimum of the efficiency curve, say).
+    pub fn set_params(&mut self, params: Vec<f64>, label: &str) -> Result<(), JsValue> {
+        self.app.set_params(params, label).map_err(js_err)?;
         self.redraw_hull();
         Ok(())
     }
@@ -420,9 +422,9 @@ impl Designer {
         self.app.end_preview();
     }
 
-    /// Shows the hull point with these weights over the base shapes.
-    pub fn set_weights(&mut self, weights: Vec<f64>) -> Result<(), JsValue> {
-        self.app.set_weights(weights).map_err(js_err)?;
+    /// Shows the optimiser's result: the hull point with these weights over the base shapes.
+    pub fn set_optimised(&mut self, weights: Vec<f64>) -> Result<(), JsValue> {
+        self.app.set_optimised(weights).map_err(js_err)?;
         self.redraw_hull();
         Ok(())
     }
