@@ -324,6 +324,10 @@ pub fn table(records: &[Record]) -> String {
     for hull in &hulls {
         for &aoa in &angles {
             let [sst, lm, lm1, lam] = ["sst", "sstlm", "sstlm-tu1", "laminar"].map(|p| find(hull, p, aoa));
+            // Hulls run at angles of their own (an optimum at its design angle) leave gaps.
+            if [sst, lm, lm1, lam].iter().all(Option::is_none) {
+                continue;
+            }
             let y = lm.and_then(|r| r.result.as_ref()).and_then(|a| a.y_plus).map_or("-".into(), |y| {
                 let under = y.under_one.map_or(String::new(), |f| format!(" ({:.0} %)", 100.0 * f));
                 format!("{:.1} / {:.2}{under}", y.max, y.mean)
