@@ -1,8 +1,19 @@
-//! `glidewright serve`: a static file server for the browser designer. A few lines over
-//! tiny_http instead of a Python one-liner, so MIME types (application/wasm above all) are
-//! exactly right and the models folder is served beside the page.
+//! `glidewright serve`: a static file server for the browser designer on this machine, so MIME
+//! types (application/wasm above all) are exactly right and the models folder is served beside
+//! the page.
+//!
+//! Written on `std::net` rather than a crate: it answers GETs of files, one request per
+//! connection, and that is all it must do. It was tiny_http 0.12, whose worker pool can lose a
+//! wake-up when connections arrive together and then holds a new connection's requests until
+//! some other keep-alive connection closes (it cannot send `Connection: close`): a second
+//! browser tab then waited minutes for a script, and the browser tests timed out on it now and
+//! then. The servers that do keep-alive right (hyper and those on it) bring an async runtime
+//! into the lab's binary for a page served on localhost.
 
+use std::io::{BufRead as _, BufReader, Read as _, Write as _};
+use std::net::{TcpListener, TcpStream};
 use std::path::{Component, Path, PathBuf};
+use std::time::Duration;
 
 use anyhow::{anyhow, Result};
 
@@ -47,24 +58,58 @@ pub fn serve(www: &Path, models: &Path, port: u16) -> Result<()> {
         return Err(anyhow!("{} has no index.html", www.display()));
     }
     let addr = format!("127.0.0.1:{port}");
-    let server = tiny_http::Server::http(&addr).map_err(|e| anyhow!("cannot listen on {addr}: {e}"))?;
+    let listener = TcpListener::bind(&addr).map_err(|e| anyhow!("cannot listen on {addr}: {e}"))?;
     println!("Glidewright designer: http://{addr}/");
-    for request in server.incoming_requests() {
-        let file = resolve(request.url(), www, models).filter(|p| p.is_file());
-        let response = match file.and_then(|p| std::fs::read(&p).ok().map(|b| (p, b))) {
-            Some((p, bytes)) => tiny_http::Response::from_data(bytes)
-                .with_header(tiny_http::Header::from_bytes("Content-Type", mime(&p)).expect("valid header"))
-                .with_header(tiny_http::Header::from_bytes("Cache-Control", "no-cache").expect("valid header")),
-            None => tiny_http::Response::from_string("not found").with_status_code(404),
-        };
-        // Written on a thread of its own: a client that stops reading (a tab in the background
-        // stalls its downloads) blocks only its own response, never the next tab's.
-        std::thread::spawn(move || {
-            let _ = request.respond(response);
-        });
-    }
+    serve_on(&listener, www, models);
     Ok(())
 }
+
+/// Answers every connection to `listener`, each on a thread of its own.
+fn serve_on(listener: &TcpListener, www: &Path, models: &Path) {
+    for stream in listener.incoming() {
+        let Ok(stream) = stream else { continue };
+        let (www, models) = (www.to_path_buf(), models.to_path_buf());
+        // A thread per connection: a client that stops reading (a tab in the background
+        // stalls its downloads) holds up only its own.
+        std::thread::spawn(move || {
+            let _ = answer(stream, &www, &models);
+        });
+    }
+}
+
+/// Answers one request on `stream` and closes it. One request per connection, on purpose: the
+/// browser opens a connection per file it fetches at once, and none ever waits behind another.
+fn answer(mut stream: TcpStream, www: &Path, models: &Path) -> std::io::Result<()> {
+    stream.set_read_timeout(Some(Duration::from_secs(30)))?;
+    let mut reader = BufReader::new(stream.try_clone()?).take(MAX_HEAD);
+    let mut request_line = String::new();
+    reader.read_line(&mut request_line)?;
+    // The headers are read (and ignored) so the client sees its request taken whole.
+    let mut header = String::new();
+    while reader.read_line(&mut header)? > 0 && header.trim_end().len() > 0 {
+        header.clear();
+    }
+    let mut words = request_line.split_whitespace();
+    let (method, target) = (words.next().unwrap_or(""), words.next().unwrap_or(""));
+    let file = resolve(target, www, models).filter(|p| p.is_file());
+    let (status, mime, body) = match (method, file.and_then(|p| std::fs::read(&p).ok().map(|b| (p, b)))) {
+        ("GET" | "HEAD", Some((p, bytes))) => ("200 OK", mime(&p), bytes),
+        ("GET" | "HEAD", None) => ("404 Not Found", "text/plain; charset=utf-8", b"not found".to_vec()),
+        _ => ("405 Method Not Allowed", "text/plain; charset=utf-8", b"GET or HEAD only".to_vec()),
+    };
+    let head = format!(
+        "HTTP/1.1 {status}\r\nContent-Type: {mime}\r\nContent-Length: {}\r\nCache-Control: no-cache\r\nConnection: close\r\n\r\n",
+        body.len()
+    );
+    stream.write_all(head.as_bytes())?;
+    if method != "HEAD" {
+        stream.write_all(&body)?;
+    }
+    stream.flush()
+}
+
+/// The most a request's line and headers may take: the page's requests take under 1 kB.
+const MAX_HEAD: u64 = 64 * 1024;
 
 #[cfg(test)]
 mod tests {
@@ -79,5 +124,34 @@ mod tests {
         assert_eq!(resolve("/../etc/passwd", w, m), None);
         assert_eq!(resolve("/models/../../etc/passwd", w, m), None);
         assert_eq!(mime(Path::new("a.wasm")), "application/wasm");
+    }
+
+    fn get(port: u16, request: &str) -> String {
+        let mut s = TcpStream::connect(("127.0.0.1", port)).unwrap();
+        s.write_all(request.as_bytes()).unwrap();
+        let mut out = String::new();
+        s.read_to_string(&mut out).unwrap();
+        out
+    }
+
+    #[test]
+    fn every_connection_is_answered_even_beside_idle_ones() {
+        let dir = tempfile::tempdir().unwrap();
+        std::fs::write(dir.path().join("index.html"), "<p>hi</p>").unwrap();
+        std::fs::write(dir.path().join("app.wasm"), [0u8, 97, 115, 109]).unwrap();
+        let listener = TcpListener::bind("127.0.0.1:0").unwrap();
+        let port = listener.local_addr().unwrap().port();
+        let (www, models) = (dir.path().to_path_buf(), dir.path().join("models"));
+        std::thread::spawn(move || serve_on(&listener, &www, &models));
+        // Connections a browser keeps open and idle, as tiny_http once queued new ones behind.
+        let idle: Vec<TcpStream> = (0..8).map(|_| TcpStream::connect(("127.0.0.1", port)).unwrap()).collect();
+        let page = get(port, "GET / HTTP/1.1\r\nHost: x\r\nConnection: keep-alive\r\n\r\n");
+        assert!(page.starts_with("HTTP/1.1 200 OK\r\n") && page.ends_with("\r\n\r\n<p>hi</p>"), "{page}");
+        assert!(page.contains("Content-Length: 9\r\n") && page.contains("Connection: close\r\n"));
+        let wasm = get(port, "HEAD /app.wasm?v=2 HTTP/1.1\r\n\r\n");
+        assert!(wasm.contains("Content-Type: application/wasm\r\n") && wasm.ends_with("\r\n\r\n"), "{wasm}");
+        assert!(get(port, "GET /../secret HTTP/1.1\r\n\r\n").starts_with("HTTP/1.1 404 "));
+        assert!(get(port, "POST / HTTP/1.1\r\n\r\n").starts_with("HTTP/1.1 405 "));
+        drop(idle);
     }
 }
