@@ -163,6 +163,7 @@ function drawSilhouette(c, o) {
 // --- The glide plots -----------------------------------------------------------------------
 
 let glide = null;
+let glideFailure = ''; // why the last glide could not be flown
 let glideStart = 0;
 
 function drawGlide() {
@@ -175,7 +176,9 @@ function drawGlide() {
   const left = narrow ? [0, 0, w, h / 2] : [0, 0, w / 2, h];
   const rightTop = narrow ? [0, h / 2, w / 2, h / 2] : [w / 2, 0, w / 2, h / 2];
   const rightBottom = narrow ? [w / 2, h / 2, w / 2, h / 2] : [w / 2, h / 2, w / 2, h / 2];
-  const traj = plotPanel(ctx, left, glide.x, glide.depth, { title: 'Trajectory (depth down)', xlabel: 'x (m)', ylabel: 'm deep', invertY: true, upto });
+  // Drawn to scale (a metre across is a metre down), so the glide angle is the one on screen.
+  const traj = plotPanel(ctx, left, glide.x, glide.depth, { title: 'Trajectory (depth down, to scale)', xlabel: 'x (m)', ylabel: 'm deep', invertY: true, upto, equalScale: true });
+  window.glidewrightTrajectoryScale = traj?.unitsPerPixel;
   plotPanel(ctx, rightTop, glide.t, glide.depth, { title: 'Depth', xlabel: 't (s)', ylabel: 'm', invertY: true, upto });
   plotPanel(ctx, rightBottom, glide.t, glide.pitch_deg, { title: 'Pitch', xlabel: 't (s)', ylabel: 'deg', upto });
   // The glider itself: a short stroke at its pitch, at its place on the trajectory.
@@ -204,45 +207,67 @@ function arrow(ctx, x, y, dx, dy, colour, label) {
   ctx.fillText(label, x + dx + 8 * ux + 4, y + dy + 8 * uy + 5);
 }
 
+// Says in the force diagram's place why there is none, in plain words.
+function noDiagram(c, captions, why) {
+  const { ctx, w, h } = canvas2d(c);
+  ctx.fillStyle = '#c9d6e2'; ctx.font = '20px system-ui, sans-serif';
+  ctx.fillText('No steady glide to draw', 16, h / 2);
+  captions.replaceChildren(Object.assign(document.createElement('li'), { textContent: why }));
+  window.glidewrightForces = null;
+}
+
 function drawForces(designer) {
   const c = $('forces');
-  const { ctx, w, h } = canvas2d(c);
   const captions = $('captions');
   const p = JSON.parse(designer.prediction_json());
-  if (!glide || !p) { captions.replaceChildren(); return; }
+  if (!p) { noDiagram(c, captions, 'The design on show has no prediction (an STL, or no model): pick a base shape or open a design.'); return; }
+  if (!glide) { noDiagram(c, captions, `No steady glide at this angle and net weight: ${glideFailure || 'the trim has no solution'}.`); return; }
   const t = glide.trim;
-  const path = t.glide_angle_deg * Math.PI / 180; // negative: descending
+  const sink = t.net_weight > 0 ? 1 : -1;
+  // A glider lighter than the water rises; at a positive angle of attack it would have to fly
+  // tail first to do it (and heavier at a negative one), which the force balance allows and no
+  // glider does.
+  if (Math.abs(t.glide_angle_deg) > 90) {
+    noDiagram(c, captions, sink > 0
+      ? `A glider heavier than the water sinks, and at ${t.aoa_deg}° it would do so tail first. Sinking glides take a positive angle of attack: try ${Math.abs(t.aoa_deg)}°.`
+      : `A glider lighter than the water rises, and at ${t.aoa_deg}° it would do so tail first. Rising glides take a negative angle of attack: try ${-Math.abs(t.aoa_deg)}°.`);
+    return;
+  }
+  const { ctx, w, h } = canvas2d(c);
+  const path = t.glide_angle_deg * Math.PI / 180; // below zero: descending
   const pitch = t.pitch_deg * Math.PI / 180;
   const [cx, cy] = [w / 2, h / 2];
   // The hull, pitched; screen y grows downward, so angles flip sign.
   ctx.save(); ctx.translate(cx, cy); ctx.rotate(-pitch);
   ctx.fillStyle = 'rgba(240, 170, 40, 0.45)'; ctx.beginPath(); ctx.ellipse(0, 0, 70, 14, 0, 0, 2 * Math.PI); ctx.fill();
   ctx.restore();
-  // The path it glides along, and the glide angle below the horizontal.
+  // The path it glides along, and the glide angle from the horizontal.
   ctx.setLineDash([6, 6]); ctx.strokeStyle = '#8fb3d0'; ctx.lineWidth = 2;
   ctx.beginPath(); ctx.moveTo(cx - 200 * Math.cos(path), cy + 200 * Math.sin(path)); ctx.lineTo(cx + 200 * Math.cos(path), cy - 200 * Math.sin(path)); ctx.stroke();
   ctx.beginPath(); ctx.moveTo(cx, cy); ctx.lineTo(cx + 200, cy); ctx.stroke();
   ctx.setLineDash([]);
   ctx.beginPath(); ctx.arc(cx, cy, 120, 0, -path, path > 0); ctx.stroke();
+  const theta = Math.abs(t.glide_angle_deg);
+  const side = path < 0 ? 'below' : 'above';
   ctx.fillStyle = '#8fb3d0'; ctx.font = '16px system-ui, sans-serif';
-  ctx.fillText(`θ = ${Math.abs(t.glide_angle_deg).toFixed(1)}°`, cx + 128, cy + 24 * Math.sign(-path || 1));
+  ctx.fillText(`θ = ${theta.toFixed(1)}°`, cx + 128, cy + 24 * Math.sign(-path || 1));
   // Forces in newtons, scaled so the net weight is 110 px. Lift is normal to the path, drag
-  // against it, net weight straight down; in the steady glide they cancel.
+  // against it, net weight straight down (up when lighter); in the steady glide they cancel.
   const weight = Math.abs(t.net_weight) * 9.81;
   const scale = 110 / weight;
   const lift = weight * Math.cos(path), drag = weight * Math.abs(Math.sin(path));
   const [vx, vy] = [Math.cos(path), -Math.sin(path)]; // along the motion, screen axes
-  const sink = t.net_weight > 0 ? 1 : -1;
   // Lift is the motion turned a right angle upward when sinking (downward when rising).
   arrow(ctx, cx, cy, sink * vy * lift * scale, -sink * vx * lift * scale, '#7ee081', `lift ${lift.toFixed(2)} N`);
   arrow(ctx, cx, cy, -vx * drag * scale, -vy * drag * scale, '#ff8a80', `drag ${drag.toFixed(2)} N`);
   arrow(ctx, cx, cy, 0, sink * weight * scale, '#c9a0ff', `${sink > 0 ? 'weight' : 'buoyancy'} beyond the water's ${weight.toFixed(2)} N`);
+  window.glidewrightForces = { lift, drag, weight, theta, side };
   const ld = Math.abs(p.cl / p.cd);
   const km = glide.steady.energy_per_km_j;
   const lines = [
     `The glider is ${(1000 * Math.abs(t.net_weight)).toFixed(0)} g ${sink > 0 ? 'heavier' : 'lighter'} than the water it pushes aside: that difference (purple) is the only thing that drives it.`,
     'Lift (green) pushes at right angles to the way it moves; drag (red) pushes straight against it. In a steady glide the three arrows cancel out.',
-    `It glides at θ = ${Math.abs(t.glide_angle_deg).toFixed(1)}° below the horizontal, because tan θ = drag / lift = Cd / Cl = ${(1 / ld).toFixed(3)}. A hull with a higher lift-to-drag ratio (here ${ld.toFixed(2)}) glides flatter and goes farther on each dive.`,
+    `It glides at θ = ${theta.toFixed(1)}° ${side} the horizontal, because tan θ = drag / lift = Cd / Cl = ${(1 / ld).toFixed(3)}. A hull with a higher lift-to-drag ratio (here ${ld.toFixed(2)}) glides flatter and goes farther on each dive.`,
     `Pumping water out at depth costs energy; per kilometre travelled that is about ${km.toFixed(0)} J here (the paper's appendix: weight difference × g × Cd/Cl ÷ pump efficiency).`,
   ];
   captions.replaceChildren(...lines.map((l) => { const li = document.createElement('li'); li.textContent = l; return li; }));
@@ -266,8 +291,11 @@ function updateGlide(designer) {
     if (!$('classroom-panel').hidden) drawForces(designer);
   } catch (e) {
     glide = null;
+    glideFailure = String(e);
     summary.textContent = `No steady glide at this angle: ${e}`;
     summary.classList.add('warn');
+    // The diagram of the glide before would stand for this one.
+    if (!$('classroom-panel').hidden) drawForces(designer);
   }
   glideStart = performance.now();
   requestAnimationFrame(animateGlide);

@@ -14,9 +14,11 @@ export function canvas2d(c) {
 
 /**
  * One framed line plot of ys against xs in box [x0, y0, w, h], the first `upto + 1` points
- * drawn (all by default). Returns the data-to-pixel maps, or null when there is no line yet.
+ * drawn (all by default); with `equalScale`, a unit is as long across as up (the wider range
+ * fills its axis, the other is centred). Returns the data-to-pixel maps and the data units per
+ * pixel on each axis, or null when there is no line yet.
  */
-export function plotPanel(ctx, [x0, y0, w, h], xs, ys, { title, xlabel, ylabel, invertY = false, upto = xs.length - 1 }) {
+export function plotPanel(ctx, [x0, y0, w, h], xs, ys, { title, xlabel, ylabel, invertY = false, upto = xs.length - 1, equalScale = false }) {
   const pad = { l: 46, r: 10, t: 18, b: 26 };
   ctx.strokeStyle = '#35506a'; ctx.lineWidth = 1;
   ctx.strokeRect(x0 + pad.l, y0 + pad.t, w - pad.l - pad.r, h - pad.t - pad.b);
@@ -26,6 +28,13 @@ export function plotPanel(ctx, [x0, y0, w, h], xs, ys, { title, xlabel, ylabel, 
   let [xmin, xmax, ymin, ymax] = [Math.min(...xs), Math.max(...xs), Math.min(...ys), Math.max(...ys)];
   if (xmax - xmin < 1e-9) xmax = xmin + 1;
   if (ymax - ymin < 1e-9) { ymin -= 0.5; ymax += 0.5; }
+  const [pw, ph] = [w - pad.l - pad.r, h - pad.t - pad.b];
+  if (equalScale) {
+    const perPixel = Math.max((xmax - xmin) / pw, (ymax - ymin) / ph);
+    const grow = (lo, hi, pixels) => { const c = (lo + hi) / 2, half = perPixel * pixels / 2; return [c - half, c + half]; };
+    [xmin, xmax] = grow(xmin, xmax, pw);
+    [ymin, ymax] = grow(ymin, ymax, ph);
+  }
   const px = (x) => x0 + pad.l + (x - xmin) / (xmax - xmin) * (w - pad.l - pad.r);
   const py = (y) => {
     const f = (y - ymin) / (ymax - ymin);
@@ -36,5 +45,5 @@ export function plotPanel(ctx, [x0, y0, w, h], xs, ys, { title, xlabel, ylabel, 
   ctx.strokeStyle = '#f0aa28'; ctx.lineWidth = 2; ctx.beginPath();
   for (let i = 0; i <= upto; i++) { if (i) ctx.lineTo(px(xs[i]), py(ys[i])); else ctx.moveTo(px(xs[i]), py(ys[i])); }
   ctx.stroke();
-  return { px, py };
+  return { px, py, unitsPerPixel: [(xmax - xmin) / pw, (ymax - ymin) / ph] };
 }

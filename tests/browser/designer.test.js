@@ -236,6 +236,8 @@ test('the glide from rest is simulated and plotted', async () => {
     if (png.data[i] > 200 && png.data[i + 1] > 140 && png.data[i + 1] < 200 && png.data[i + 2] < 90) orange++;
   }
   assert.ok(orange > 300, `the plot has ${orange} curve pixels`);
+  const [mx, my] = await page.evaluate(() => window.glidewrightTrajectoryScale);
+  assert.ok(Math.abs(mx - my) < 1e-9 * mx, `the trajectory is not to scale: ${mx} m a pixel across, ${my} down`);
 });
 
 test('classroom mode draws the forces and explains them in plain words', async () => {
@@ -255,6 +257,25 @@ test('classroom mode draws the forces and explains them in plain words', async (
   assert.ok(await page.evaluate(() => document.body.classList.contains('classroom')));
   mkdirSync(shots, { recursive: true });
   await page.screenshot({ path: join(shots, 'classroom.png'), fullPage: true });
+  const captions = () => page.getByTestId('classroom-captions').innerText();
+  const setWeight = async (kg) => { await page.locator('#net-weight').fill(String(kg)); await page.locator('#net-weight').dispatchEvent('change'); };
+  const setAoa = async (deg) => { await page.getByTestId('aoa-input').fill(String(deg)); await page.getByTestId('aoa-input').dispatchEvent('change'); };
+  // No glide: the diagram before does not stand for it.
+  await setWeight(0);
+  await page.waitForFunction(() => /No steady glide/.test(document.querySelector('[data-testid=classroom-captions]').textContent), null, { timeout: 10000 });
+  assert.equal(await page.evaluate(() => window.glidewrightForces), null);
+  // Lighter than water at a positive angle: it would rise tail first, and the page says so.
+  await setWeight(-0.05);
+  await page.waitForFunction(() => /tail first/.test(document.querySelector('[data-testid=classroom-captions]').textContent), null, { timeout: 10000 });
+  assert.match(await captions(), /Rising glides take a negative angle of attack: try -10°/);
+  await setAoa(-10);
+  await page.waitForFunction(() => window.glidewrightForces?.side === 'above', null, { timeout: 10000 });
+  const f = await page.evaluate(() => window.glidewrightForces);
+  assert.ok(f.lift > 0 && f.theta < 90, JSON.stringify(f));
+  assert.match(await captions(), /lighter than the water[\s\S]*above the horizontal/);
+  await setWeight(0.05);
+  await setAoa(10);
+  await page.waitForFunction(() => window.glidewrightForces?.side === 'below', null, { timeout: 10000 });
   await page.getByTestId('classroom-toggle').uncheck();
 });
 
