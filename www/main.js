@@ -378,6 +378,10 @@ async function main() {
     morph.title = show.base ? '' : 'Pick a base shape to morph from';
     if (show.origin.kind === 'morph') { morphTo.value = show.origin.to; morph.value = show.origin.t; } else morph.value = 0;
     $('undo').disabled = !show.can_undo;
+    $('tube-status').textContent = show.holds_tube
+      ? 'The tube fits inside the design on show.'
+      : 'The tube does not fit inside the design on show (drawn red): a glider built from it needs a fuller hull.';
+    $('tube-status').classList.toggle('warn', !show.holds_tube);
     drawCurve(designer);
     for (const b of gallery.children) b.setAttribute('aria-pressed', String(b.dataset.shape === picker.value));
     dirty = true;
@@ -461,7 +465,15 @@ async function main() {
 
   // --- Optimise in a Web Worker ------------------------------------------------------------
   const optimizeButton = $('optimize'), cancelButton = $('cancel'), optimizeStatus = $('optimize-status');
+  const resultButton = $('show-result');
   let worker = null;
+  let lastResult = null; // an optimum worse than the design on show, kept back
+  resultButton.addEventListener('click', () => {
+    if (!lastResult) return;
+    try { designer.set_optimised(lastResult.weights); designer.reframe(); } catch (e) { showError(String(e)); }
+    resultButton.hidden = true; lastResult = null;
+    designChanged();
+  });
   // A generation not drawn yet goes with its worker; the designs it previewed become one undo step.
   const stopWorker = () => {
     worker?.terminate(); worker = null; previewParams = null;
@@ -476,7 +488,11 @@ async function main() {
     worker = new Worker(new URL(`worker.js${location.search}`, import.meta.url), { type: 'module' });
     optimizeButton.disabled = true; cancelButton.hidden = false;
     optimizeStatus.textContent = `optimising at ${designer.aoa()}°…`;
+    resultButton.hidden = true;
     const startLd = JSON.parse(designer.prediction_json())?.ld;
+    const withTube = $('with-tube').checked;
+    const startHoldsTube = designer.on_show().holds_tube;
+    const startParams = JSON.stringify(designer.params());
     worker.onmessage = ({ data }) => {
       if (data.type === 'generation') {
         const g = data.generation;
@@ -484,13 +500,31 @@ async function main() {
         optimizeStatus.textContent = `run ${g.run + 1}, generation ${g.generation}: best cautious L/D ${g.best_ld.toFixed(3)} after ${g.evals} evaluations`;
       } else if (data.type === 'done') {
         const r = data.result;
+        const took = `${r.evals} evaluations, ${(data.ms / 1000).toFixed(2)} s`;
+        window.glidewrightLastOptimisation = { ms: data.ms, ld: r.prediction.ld, start: startLd, evals: r.evals, kept: false };
+        if (Number.isFinite(startLd) && r.prediction.ld < startLd) {
+          // Never silently worse: keep the design on show, and say what the constraint cost.
+          // Back to the design before the run's previews (one undo step), if any were drawn.
+          previewParams = null;
+          designer.end_preview();
+          if (JSON.stringify(designer.params()) !== startParams) designer.undo();
+          designChanged();
+          const why = withTube && !startHoldsTube
+            ? ` The design on show cannot hold the tube; keeping the tube inside costs ${(startLd - r.prediction.ld).toFixed(2)} of L/D here (untick "Optimise around the hardware tube" to optimise without it).`
+            : '';
+          optimizeStatus.textContent = `The best design found has L/D ${r.prediction.ld.toFixed(3)}, below the ${startLd.toFixed(3)} of the design on show, which is kept.${why} (${took})`;
+          resultButton.hidden = false;
+          lastResult = r;
+          window.glidewrightLastOptimisation.kept = true;
+          stopWorker();
+          return;
+        }
         designer.set_optimised(r.weights);
         designer.reframe();
         designChanged();
         // An STL on show had no prediction to start from.
         const from = Number.isFinite(startLd) ? ` (from ${startLd.toFixed(3)})` : '';
-        optimizeStatus.textContent = `done: L/D ${r.prediction.ld.toFixed(3)}${from} in ${r.evals} evaluations, ${(data.ms / 1000).toFixed(2)} s`;
-        window.glidewrightLastOptimisation = { ms: data.ms, ld: r.prediction.ld, start: startLd, evals: r.evals };
+        optimizeStatus.textContent = `done: L/D ${r.prediction.ld.toFixed(3)}${from}${withTube ? ', the tube inside' : ', without the tube'} in ${took}`;
         stopWorker();
       } else {
         failRun(`The optimisation failed: ${data.message}`);
@@ -498,7 +532,7 @@ async function main() {
     };
     // A worker that fails to load or crashes mid-run.
     worker.onerror = (e) => failRun(`The optimiser stopped: ${e.message}`);
-    worker.postMessage({ json: model.json, weights: model.weights, aoa: designer.aoa(), seed: 1 });
+    worker.postMessage({ json: model.json, weights: model.weights, aoa: designer.aoa(), seed: 1, withTube });
   });
   cancelButton.addEventListener('click', () => {
     // The best design so far is kept, drawn or not.
@@ -571,6 +605,7 @@ async function main() {
   canvas.addEventListener('pointerup', endDrag);
   canvas.addEventListener('pointercancel', endDrag);
   $('show-cage').addEventListener('change', (e) => { designer.set_show_cage(e.target.checked); dirty = true; });
+  $('show-tube').addEventListener('change', (e) => { designer.set_show_tube(e.target.checked); dirty = true; });
 
   // --- Open a design file or an STL: the file picker, or a drop on the viewer -----------------
   const openFile = async (file) => {

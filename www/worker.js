@@ -9,7 +9,7 @@ self.onmessage = async ({ data }) => {
   await ready;
   try {
     const t0 = performance.now();
-    const job = new OptimizeJob(data.json, data.weights, data.aoa, BigInt(data.seed));
+    const job = new OptimizeJob(data.json, data.weights, data.aoa, BigInt(data.seed), data.withTube);
     for (;;) {
       const g = job.step();
       if (g === undefined) break;

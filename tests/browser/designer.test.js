@@ -339,6 +339,36 @@ test('Undo returns to the design before the optimisation', async () => {
   assert.notDeepEqual(await page.evaluate(() => window.glidewright.params()), optimised);
 });
 
+test('the tube is drawn through the hull, and Optimise never silently makes the design worse', async () => {
+  await page.selectOption('#shape', 'flying_wing');
+  await page.getByTestId('aoa-input').fill('9');
+  await page.getByTestId('aoa-input').dispatchEvent('change');
+  assert.match(await page.getByTestId('tube-status').innerText(), /does not fit inside the design on show/);
+  // Drawn red where the wing cuts into it: the pixels the tube changes are red.
+  const shown = await canvasStats();
+  await frameAfter(() => page.getByTestId('show-tube').uncheck());
+  const hidden = await canvasStats();
+  await frameAfter(() => page.getByTestId('show-tube').check());
+  let differ = 0, redder = 0;
+  for (let i = 0; i < shown.png.data.length; i += 4) {
+    const [r, g] = [shown.png.data[i], shown.png.data[i + 1]];
+    if (Math.abs(r - hidden.png.data[i]) + Math.abs(g - hidden.png.data[i + 1]) > 20) { differ++; redder += r - g; }
+  }
+  assert.ok(differ > 300 && redder / differ > 60, `the tube changed ${differ} pixels, red by ${redder / differ}`);
+  // The flying wing out-glides every design that holds the tube: Optimise keeps it and says why.
+  const params = await page.evaluate(() => window.glidewright.params());
+  await page.getByTestId('optimize-button').click();
+  await page.waitForFunction(() => /which is kept/.test(document.querySelector('[data-testid=optimize-status]').textContent), null, { timeout: 90000 });
+  const said = await page.getByTestId('optimize-status').innerText();
+  console.log(said);
+  assert.match(said, /cannot hold the tube; keeping the tube inside costs \d+\.\d\d of L\/D/);
+  assert.deepEqual(await page.evaluate(() => window.glidewright.params()), params, 'the better design was replaced');
+  assert.equal(await page.getByTestId('on-show').innerText(), 'flying wing');
+  await page.getByTestId('show-result').click();
+  assert.equal(await page.getByTestId('on-show').innerText(), 'optimised at 9°');
+  assert.match(await page.getByTestId('tube-status').innerText(), /The tube fits/);
+});
+
 test('a worker that crashes mid-run says so, and the design it previewed stays one undo step', async () => {
   // A stand-in Worker that previews one design and then crashes when the test says.
   const other = await secondPage(url, () => {

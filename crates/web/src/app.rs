@@ -1,7 +1,8 @@
 //! The designer's state, independent of the browser.
 
 use glidewright_design::{
-    decode_link, encode_link, glider_for_design, DesignLink, DesignRecord, DesignSpace, LinkedDesign, Predicted,
+    decode_link, encode_link, glider_for_design, tube_violation, DesignLink, DesignRecord, DesignSpace, LinkedDesign,
+    Predicted, Tube,
 };
 use glidewright_dynamics::{glide_from_rest, Hardware, SimOptions, Steady, Trim, SEAWATER_DENSITY};
 use glidewright_hull::space::MAX_OFFSET;
@@ -95,6 +96,23 @@ pub struct OnShow {
     pub stl: Option<String>,
     /// Whether Undo has a design to go back to.
     pub can_undo: bool,
+    /// Whether the paper's hardware tube (0.8 m x 0.11 m, [`Tube::default`]) fits inside the
+    /// hull on show, as the optimiser requires of its designs.
+    pub holds_tube: bool,
+}
+
+/// The hardware tube where it sits in the hull on show (centred on its bounding box, along its
+/// length), in the viewer's frame, for drawing.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct TubeView {
+    /// The ends of its axis.
+    pub from: [f32; 3],
+    /// See `from`.
+    pub to: [f32; 3],
+    /// Its radius (m).
+    pub radius: f32,
+    /// Whether the hull cuts into it (with the shell's clearance).
+    pub cut: bool,
 }
 
 /// The base shape the designer opens on: a glider that glides at the default angle (the
@@ -482,7 +500,22 @@ impl App {
             label,
             stl: self.stl_on_show.as_ref().map(|(name, _)| name.clone()),
             can_undo: !self.history.is_empty(),
+            holds_tube: self.tube().is_some_and(|t| !t.cut),
         }
+    }
+
+    /// The hardware tube in the hull on show, or `None` for an empty mesh.
+    pub fn tube(&self) -> Option<TubeView> {
+        let tube = Tube::default();
+        let (lo, hi) = self.mesh.bounds()?;
+        let c: [f32; 3] = std::array::from_fn(|k| 0.5 * (lo[k] + hi[k]));
+        let half = 0.5 * tube.length as f32;
+        Some(TubeView {
+            from: to_view([c[0] - half, c[1], c[2]]),
+            to: to_view([c[0] + half, c[1], c[2]]),
+            radius: 0.5 * tube.diameter as f32,
+            cut: tube_violation(self.mesh.positions.as_flattened(), &tube) > 0.0,
+        })
     }
 
     /// Shows the base shape called `name`.
@@ -842,6 +875,17 @@ mod tests {
         assert!(app.undo());
         let morph_again = app.on_show();
         assert_eq!((morph_again.stl, morph_again.base.as_deref()), (None, Some("manta_ray")), "undo leaves the STL");
+    }
+
+    #[test]
+    fn the_tube_sits_along_the_hull_and_thin_hulls_cut_it() {
+        let mut app = App::new().unwrap();
+        app.select("sea_turtle").unwrap();
+        let t = app.tube().unwrap();
+        assert!((t.to[0] - t.from[0] - 0.8).abs() < 1e-6 && t.from[1] == t.to[1] && (t.radius - 0.055).abs() < 1e-6);
+        assert!(!t.cut && app.on_show().holds_tube, "the sea turtle holds the tube (verify's baselines)");
+        app.select("flying_wing").unwrap();
+        assert!(app.tube().unwrap().cut && !app.on_show().holds_tube, "a thin wing cannot hold a 0.11 m tube");
     }
 
     #[test]

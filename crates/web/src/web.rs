@@ -31,7 +31,10 @@ pub struct Designer {
     cage_handles: Gm<InstancedMesh, PhysicalMaterial>,
     /// Arrows upstream of the hull along the flow at the current AoA.
     flow: Gm<InstancedMesh, PhysicalMaterial>,
+    /// The hardware tube, seen through the hull (one instance of a unit cylinder).
+    tube: Gm<InstancedMesh, PhysicalMaterial>,
     show_cage: bool,
+    show_tube: bool,
     drag: Option<Drag>,
     lights: (AmbientLight, DirectionalLight, DirectionalLight),
     width: u32,
@@ -129,6 +132,25 @@ fn flow_instances(app: &App) -> Instances {
     }
 }
 
+const TUBE_COLOUR: Srgba = Srgba::new(170, 215, 255, 110);
+const TUBE_CUT_COLOUR: Srgba = Srgba::new(255, 70, 60, 170);
+
+/// The tube's instance (none for an empty mesh).
+fn tube_instances(app: &App) -> Instances {
+    let transformations = app.tube().map(|t| segment(v3(t.from), v3(t.to), t.radius)).into_iter().collect();
+    Instances { transformations, ..Default::default() }
+}
+
+/// The tube is drawn over the hull (no depth test), translucent: it sits inside it.
+fn tube_material(context: &Context) -> PhysicalMaterial {
+    let mut m = PhysicalMaterial::new_transparent(
+        context,
+        &CpuMaterial { albedo: TUBE_COLOUR, roughness: 0.6, metallic: 0.0, ..Default::default() },
+    );
+    m.render_states.depth_test = DepthTest::Always;
+    m
+}
+
 /// Points the camera at the hull from the front-left, far enough to see all of it.
 fn frame(camera: &mut Camera, app: &App) {
     let r = app.radius().max(0.1);
@@ -170,6 +192,10 @@ impl Designer {
             InstancedMesh::new(&context, &flow_instances(&app), &CpuMesh::arrow(0.75, 0.45, 12)),
             material(&context, Srgba::new(90, 200, 255, 255)),
         );
+        let tube = Gm::new(
+            InstancedMesh::new(&context, &tube_instances(&app), &CpuMesh::cylinder(24)),
+            tube_material(&context),
+        );
         let lights = (
             AmbientLight::new(&context, 0.35, Srgba::WHITE),
             DirectionalLight::new(&context, 2.2, Srgba::WHITE, vec3(-0.5, -1.0, -0.6)),
@@ -183,7 +209,9 @@ impl Designer {
             cage_edges,
             cage_handles,
             flow,
+            tube,
             show_cage: true,
+            show_tube: true,
             drag: None,
             lights,
             width,
@@ -266,11 +294,19 @@ impl Designer {
         self.cage_edges.geometry.set_instances(&edges);
         self.cage_handles.geometry.set_instances(&handles);
         self.flow.geometry.set_instances(&flow_instances(&self.app));
+        self.tube.geometry.set_instances(&tube_instances(&self.app));
+        let cut = self.app.tube().is_some_and(|t| t.cut);
+        self.tube.material.albedo = if cut { TUBE_CUT_COLOUR } else { TUBE_COLOUR };
     }
 
     /// Points the camera at the hull on show from the default direction, all of it in view.
     pub fn reframe(&mut self) {
         frame(&mut self.camera, &self.app);
+    }
+
+    /// Shows or hides the hardware tube inside the hull.
+    pub fn set_show_tube(&mut self, show: bool) {
+        self.show_tube = show;
     }
 
     /// Shows or hides the cage and its handles.
@@ -521,6 +557,9 @@ impl Designer {
                     &lights,
                 );
             }
+            if self.show_tube {
+                target.render(&self.camera, &self.tube, &lights);
+            }
         }
     }
 }
@@ -553,9 +592,10 @@ pub struct OptimizeJob {
 #[wasm_bindgen]
 impl OptimizeJob {
     /// Maximises L/D at `aoa_deg` from the mean shape with `seed`, on the model in
-    /// (`json`, `weights`) (the first job of a worker loads it).
+    /// (`json`, `weights`) (the first job of a worker loads it), keeping the hardware tube
+    /// inside the hull when `with_tube` (as the paper's glider needs), else free of it.
     #[wasm_bindgen(constructor)]
-    pub fn new(json: &str, weights: &[u8], aoa_deg: f64, seed: u64) -> Result<OptimizeJob, JsValue> {
+    pub fn new(json: &str, weights: &[u8], aoa_deg: f64, seed: u64, with_tube: bool) -> Result<OptimizeJob, JsValue> {
         let engine = ENGINE.with(|cell| -> Result<&'static Engine, JsValue> {
             if let Some(e) = cell.get() {
                 return Ok(*e);
@@ -564,7 +604,8 @@ impl OptimizeJob {
             let _ = cell.set(e);
             Ok(e)
         })?;
-        let options = OptimizeOptions { seed, ..OptimizeOptions::default() };
+        let defaults = OptimizeOptions::default();
+        let options = OptimizeOptions { seed, tube: defaults.tube.filter(|_| with_tube), ..defaults };
         let optimizer =
             Optimizer::new(&engine.design, &engine.surrogate, Objective::Aoa(aoa_deg), options).map_err(js_err)?;
         Ok(OptimizeJob { optimizer })
