@@ -53,6 +53,7 @@ function showPrediction(designer) {
   const p = JSON.parse(designer.prediction_json());
   if (!p) {
     for (const id of ['ld', 'cd', 'cl', 'cm']) $(id).textContent = '–';
+    $('references').textContent = '';
     $('ld-std').textContent = '';
     const stl = designer.stl_on_show();
     $('confidence').textContent = stl
@@ -60,6 +61,8 @@ function showPrediction(designer) {
       : 'No surrogate model is loaded: predictions are off.';
     return;
   }
+  // Coefficients mean nothing without what they are relative to (a Cl of 2.7 on a small area).
+  $('references').textContent = `Coefficients on the reference area ${designer.reference_area().toFixed(4)} m² (the hull's volume to the power 2/3, as in the CFD rows); the moment about the centre of its bounding box, nose up positive.`;
   $('ld').textContent = p.ld.toFixed(2);
   $('ld-std').textContent = `± ${p.ld_std.toFixed(2)}`;
   $('cd').textContent = p.cd.toFixed(4);
@@ -106,7 +109,7 @@ function drawCurve(designer) {
   const values = [...mine.map((p) => p.ld), ...optima.map((o) => o.now.ld)].filter(Number.isFinite);
   // Extrapolating members can send L/D far off: the axis stops at +-60 and dots beyond sit on its edge.
   const ymax = Math.min(60, Math.max(5, ...values.map(Math.abs)) * 1.1);
-  const pad = { l: 44, r: 12, t: 12, b: 28 };
+  const pad = { l: 44, r: 12, t: 22, b: 28 };
   const px = (a) => pad.l + (a - lo) / (hi - lo) * (w - pad.l - pad.r);
   const py = (ld) => pad.t + (1 - (Math.max(-ymax, Math.min(ymax, ld)) + ymax) / (2 * ymax)) * (h - pad.t - pad.b);
   ctx.strokeStyle = '#35506a'; ctx.lineWidth = 1; ctx.fillStyle = '#c9d6e2'; ctx.font = '12px system-ui, sans-serif';
@@ -114,7 +117,7 @@ function drawCurve(designer) {
   for (const a of [lo, lo / 2, 0, hi / 2, hi]) { ctx.fillText(`${a}°`, px(a) - 10, h - 10); }
   for (const v of [-ymax, 0, ymax]) { ctx.fillText(v.toFixed(0), 4, py(v) + 4); }
   ctx.beginPath(); ctx.moveTo(pad.l, py(0)); ctx.lineTo(w - pad.r, py(0)); ctx.stroke();
-  ctx.fillText('L/D', 4, pad.t + 10);
+  ctx.fillText('L/D', 4, pad.t - 2);
   // The design on show: a line over all angles, and a dot at its AoA.
   ctx.strokeStyle = '#f0aa28'; ctx.lineWidth = 2; ctx.beginPath();
   mine.forEach((p, i) => (i ? ctx.lineTo(px(p.aoa_deg), py(p.ld)) : ctx.moveTo(px(p.aoa_deg), py(p.ld))));
@@ -133,7 +136,7 @@ function drawCurve(designer) {
     if (i === curveFocus) { ctx.strokeStyle = '#ffffff'; ctx.lineWidth = 2; ctx.beginPath(); ctx.arc(x, y, 8, 0, 2 * Math.PI); ctx.stroke(); }
   });
   ctx.fillStyle = '#c9d6e2';
-  ctx.fillText('— design on show   ● optimum for that angle', pad.l + 8, pad.t + 14);
+  ctx.fillText('— design on show   ● optimum for that angle (darker: the ensemble disagrees there)', pad.l + 8, pad.t + 14);
   window.glidewrightCurveDots = optimaDots;
 }
 
@@ -359,6 +362,7 @@ async function main() {
   };
   let glideTimer = 0;
   const shareLink = $('share-link');
+  let optimiserSpoke = false; // the next designChanged follows the optimiser's own message
   // A link that could not be opened keeps its address until the design changes, so its
   // recipient can see (and send back) what arrived.
   let keepAddress = false;
@@ -382,6 +386,13 @@ async function main() {
       ? 'The tube fits inside the design on show.'
       : 'The tube does not fit inside the design on show (drawn red): a glider built from it needs a fuller hull.';
     $('tube-status').classList.toggle('warn', !show.holds_tube);
+    // Downloads named after what is on show and its angle, so two of them do not collide.
+    const slug = show.label.toLowerCase().replace(/[^a-z0-9]+/g, '-').replace(/^-|-$/g, '').slice(0, 48) || 'design';
+    $('download-stl').download = `glidewright-${slug}-${designer.aoa()}deg.stl`;
+    $('download-design').download = `glidewright-${slug}-${designer.aoa()}deg.json`;
+    // The optimiser's last word stands until the design changes for another reason.
+    if (optimiserSpoke) optimiserSpoke = false;
+    else { optimizeStatus.textContent = ''; resultButton.hidden = true; lastResult = null; }
     drawCurve(designer);
     for (const b of gallery.children) b.setAttribute('aria-pressed', String(b.dataset.shape === picker.value));
     dirty = true;
@@ -508,6 +519,7 @@ async function main() {
           previewParams = null;
           designer.end_preview();
           if (JSON.stringify(designer.params()) !== startParams) designer.undo();
+          optimiserSpoke = true;
           designChanged();
           const why = withTube && !startHoldsTube
             ? ` The design on show cannot hold the tube; keeping the tube inside costs ${(startLd - r.prediction.ld).toFixed(2)} of L/D here (untick "Optimise around the hardware tube" to optimise without it).`
@@ -521,6 +533,7 @@ async function main() {
         }
         designer.set_optimised(r.weights);
         designer.reframe();
+        optimiserSpoke = true;
         designChanged();
         // An STL on show had no prediction to start from.
         const from = Number.isFinite(startLd) ? ` (from ${startLd.toFixed(3)})` : '';
@@ -538,6 +551,7 @@ async function main() {
     // The best design so far is kept, drawn or not.
     drawPreview();
     stopWorker();
+    optimiserSpoke = true;
     designChanged();
     optimizeStatus.textContent = 'cancelled: the best design so far is kept (Undo goes back)';
   });

@@ -19,7 +19,7 @@ export function canvas2d(c) {
  * pixel on each axis, or null when there is no line yet.
  */
 export function plotPanel(ctx, [x0, y0, w, h], xs, ys, { title, xlabel, ylabel, invertY = false, upto = xs.length - 1, equalScale = false }) {
-  const pad = { l: 46, r: 10, t: 18, b: 26 };
+  const pad = { l: 46, r: 10, t: 18, b: 30 };
   ctx.strokeStyle = '#35506a'; ctx.lineWidth = 1;
   ctx.strokeRect(x0 + pad.l, y0 + pad.t, w - pad.l - pad.r, h - pad.t - pad.b);
   ctx.fillStyle = '#c9d6e2'; ctx.font = '12px system-ui, sans-serif';
@@ -40,8 +40,29 @@ export function plotPanel(ctx, [x0, y0, w, h], xs, ys, { title, xlabel, ylabel, 
     const f = (y - ymin) / (ymax - ymin);
     return y0 + pad.t + (invertY ? f : 1 - f) * (h - pad.t - pad.b);
   };
-  ctx.fillText(xlabel, x0 + w - pad.r - ctx.measureText(xlabel).width, y0 + h - 6);
-  ctx.fillText(`${ymin.toFixed(1)}…${ymax.toFixed(1)} ${ylabel}`, x0 + 2, y0 + h - 6);
+  // Ticks at round steps (1, 2 or 5 times a power of ten), four or so to an axis.
+  const ticks = (lo, hi) => {
+    const raw = (hi - lo) / 4, p = 10 ** Math.floor(Math.log10(raw));
+    const step = [1, 2, 5, 10].map((m) => m * p).find((s) => s >= raw);
+    const out = [];
+    for (let v = Math.ceil(lo / step) * step; v <= hi + 1e-9 * step; v += step) out.push(Math.abs(v) < 1e-9 * step ? 0 : v);
+    return { values: out, digits: Math.max(0, -Math.floor(Math.log10(step))) };
+  };
+  ctx.strokeStyle = '#35506a'; ctx.fillStyle = '#8fa5b8'; ctx.font = '10px system-ui, sans-serif';
+  const xt = ticks(xmin, xmax), yt = ticks(ymin, ymax);
+  for (const v of xt.values) {
+    const x = px(v);
+    ctx.beginPath(); ctx.moveTo(x, y0 + h - pad.b); ctx.lineTo(x, y0 + h - pad.b + 4); ctx.stroke();
+    ctx.fillText(v.toFixed(xt.digits), x - 6, y0 + h - pad.b + 13);
+  }
+  for (const v of yt.values) {
+    const y = py(v);
+    ctx.beginPath(); ctx.moveTo(x0 + pad.l - 4, y); ctx.lineTo(x0 + pad.l, y); ctx.stroke();
+    ctx.fillText(v.toFixed(yt.digits), x0 + 4, y + 3);
+  }
+  ctx.fillStyle = '#c9d6e2'; ctx.font = '12px system-ui, sans-serif';
+  ctx.fillText(`${xlabel}`, x0 + w - pad.r - ctx.measureText(xlabel).width, y0 + h - 2);
+  ctx.fillText(ylabel, x0 + pad.l + 4, y0 + pad.t + 12);
   ctx.strokeStyle = '#f0aa28'; ctx.lineWidth = 2; ctx.beginPath();
   for (let i = 0; i <= upto; i++) { if (i) ctx.lineTo(px(xs[i]), py(ys[i])); else ctx.moveTo(px(xs[i]), py(ys[i])); }
   ctx.stroke();

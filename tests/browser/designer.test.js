@@ -201,6 +201,7 @@ test('the shipped model predicts, and a new angle of attack changes the predicti
   const at12 = await ld.innerText();
   console.log(`L/D at 0 deg ${at0}, at 12 deg ${at12}`);
   assert.match(at0, /^-?\d+\.\d\d$/);
+  assert.match(await page.getByTestId('references').innerText(), /reference area 0\.\d{4} m² \(the hull's volume to the power 2\/3/);
   assert.notEqual(at0, at12);
   assert.equal(await page.getByTestId('error-banner').isHidden(), true);
 });
@@ -367,6 +368,10 @@ test('the tube is drawn through the hull, and Optimise never silently makes the 
   await page.getByTestId('show-result').click();
   assert.equal(await page.getByTestId('on-show').innerText(), 'optimised at 9°');
   assert.match(await page.getByTestId('tube-status').innerText(), /The tube fits/);
+  // The optimiser's word does not outlive the design it was about.
+  await page.selectOption('#shape', 'seaglider');
+  assert.equal(await page.getByTestId('optimize-status').innerText(), '');
+  assert.equal(await page.getByTestId('show-result').isHidden(), true);
 });
 
 test('a worker that crashes mid-run says so, and the design it previewed stays one undo step', async () => {
@@ -403,6 +408,9 @@ test('a worker that crashes mid-run says so, and the design it previewed stays o
 
 test('the STL download is a binary STL of the hull in millimetres', async () => {
   const [download] = await Promise.all([page.waitForEvent('download'), page.getByTestId('download-stl').click()]);
+  // Named after what is on show and its angle.
+  const label = (await page.getByTestId('on-show').innerText()).toLowerCase().replace(/[^a-z0-9]+/g, '-').replace(/^-|-$/g, '');
+  assert.equal(download.suggestedFilename(), `glidewright-${label.slice(0, 48)}-${await page.evaluate(() => window.glidewright.aoa())}deg.stl`);
   const chunks = [];
   for await (const c of await download.createReadStream()) chunks.push(c);
   const stl = Buffer.concat(chunks);

@@ -6,7 +6,9 @@ use glidewright_design::{
 };
 use glidewright_dynamics::{glide_from_rest, Hardware, SimOptions, Steady, Trim, SEAWATER_DENSITY};
 use glidewright_hull::space::MAX_OFFSET;
-use glidewright_hull::{formats, validity, ConvexHull, Library, LibraryError, Measures, ShapeSpace, TriMesh};
+use glidewright_hull::{
+    formats, validity, ConvexHull, Library, LibraryError, Measures, References, ShapeSpace, TriMesh,
+};
 use glidewright_surrogate::Surrogate;
 use serde::Serialize;
 
@@ -668,6 +670,12 @@ impl App {
     /// Its measures.
     pub fn measures(&self) -> Measures {
         self.mesh.measures()
+    }
+
+    /// What the coefficients on show are relative to: the references every CFD row of the
+    /// data set used (`References::for_hull`: volume^(2/3), the length, the bounding-box centre).
+    pub fn references(&self) -> References {
+        References::for_hull(&self.mesh)
     }
 
     /// The hull as GPU arrays, in the viewer's frame (y up: hull z becomes view y).

@@ -508,6 +508,11 @@ impl Designer {
         self.app.design_file()
     }
 
+    /// The coefficients' reference area (m^2: volume^(2/3)), as the CFD rows took it.
+    pub fn reference_area(&self) -> f64 {
+        self.app.references().area
+    }
+
     /// Measures of the shown hull as a JSON string.
     pub fn measures_json(&self) -> String {
         serde_json::to_string(&self.app.measures()).unwrap_or_default()
