@@ -362,6 +362,21 @@ async function main() {
   };
   let glideTimer = 0;
   const shareLink = $('share-link');
+  // Where links point: this page, or the public address it was told (a page on localhost
+  // copies links that work elsewhere). Kept in this browser.
+  const publicAddress = $('public-address');
+  try { publicAddress.value = localStorage.getItem('glidewright-public-address') ?? ''; } catch { /* not kept */ }
+  const shareAddress = (fragment) => {
+    const base = publicAddress.value.trim();
+    if (!base) return null;
+    try { const u = new URL(base); u.hash = fragment; return u.href; } catch { return null; }
+  };
+  publicAddress.addEventListener('change', () => {
+    const ok = !publicAddress.value.trim() || shareAddress('x') !== null;
+    showError(ok ? '' : `"${publicAddress.value}" is not an address (https://...): links keep this page's.`);
+    try { localStorage.setItem('glidewright-public-address', ok ? publicAddress.value.trim() : ''); } catch { /* not kept */ }
+    designChanged();
+  });
   let optimiserSpoke = false; // the next designChanged follows the optimiser's own message
   // A link that could not be opened keeps its address until the design changes, so its
   // recipient can see (and send back) what arrived.
@@ -372,7 +387,7 @@ async function main() {
     const fragment = designer.share_fragment();
     const address = `${location.origin}${location.pathname}${location.search}#${fragment}`;
     if (keepAddress) keepAddress = false; else history.replaceState(null, '', address);
-    shareLink.value = address;
+    shareLink.value = shareAddress(fragment) ?? address;
     aoaInput.value = aoaRange.value = designer.aoa();
     // Every label reads the one answer to "what is on show".
     const show = designer.on_show();
@@ -570,7 +585,7 @@ async function main() {
   $('download-stl').addEventListener('click', (e) => download(e.currentTarget, designer.stl(), 'model/stl'));
   $('download-design').addEventListener('click', (e) => download(e.currentTarget, designer.design_file(), 'application/json'));
   $('copy-link').addEventListener('click', async () => {
-    try { await navigator.clipboard.writeText(location.href); optimizeStatus.textContent = 'link copied'; }
+    try { await navigator.clipboard.writeText(shareLink.value); optimizeStatus.textContent = 'link copied'; }
     catch { shareLink.select(); optimizeStatus.textContent = 'select the link below and copy it'; }
   });
   window.addEventListener('hashchange', () => {

@@ -1,9 +1,10 @@
 // The service worker: the designer works offline once it has loaded. Network first, so an
 // online page always gets the current files (a retrained model, a new build); the cache
 // answers only when the network does not.
-const CACHE = 'glidewright-3';
+const CACHE = 'glidewright-4';
 const SHELL = [
   './', 'index.html', 'main.js', 'plot.js', 'simd.js', 'worker.js', 'serial.js', 'style.css',
+  'manifest.webmanifest', 'icon.svg',
   'pkg/glidewright_web.js', 'pkg/glidewright_web_bg.wasm', 'pkg/glidewright_web_relaxed_bg.wasm',
   'models/surrogate.json', 'models/surrogate.safetensors', 'models/optima.json',
 ];

@@ -28,6 +28,7 @@ pub fn mime(path: &Path) -> &'static str {
         "md" => "text/markdown; charset=utf-8",
         "csv" => "text/csv; charset=utf-8",
         "svg" => "image/svg+xml",
+        "webmanifest" => "application/manifest+json",
         "png" => "image/png",
         "ico" => "image/x-icon",
         "safetensors" | "stl" => "application/octet-stream",
@@ -86,7 +87,7 @@ fn answer(mut stream: TcpStream, www: &Path, models: &Path) -> std::io::Result<(
     reader.read_line(&mut request_line)?;
     // The headers are read (and ignored) so the client sees its request taken whole.
     let mut header = String::new();
-    while reader.read_line(&mut header)? > 0 && header.trim_end().len() > 0 {
+    while reader.read_line(&mut header)? > 0 && !header.trim_end().is_empty() {
         header.clear();
     }
     let mut words = request_line.split_whitespace();
