@@ -180,10 +180,11 @@ function drawGlide() {
   const rightTop = narrow ? [0, h / 2, w / 2, h / 2] : [w / 2, 0, w / 2, h / 2];
   const rightBottom = narrow ? [w / 2, h / 2, w / 2, h / 2] : [w / 2, h / 2, w / 2, h / 2];
   // Drawn to scale (a metre across is a metre down), so the glide angle is the one on screen.
-  const traj = plotPanel(ctx, left, glide.x, glide.depth, { title: 'Trajectory (depth down, to scale)', xlabel: 'x (m)', ylabel: 'm deep', invertY: true, upto, equalScale: true });
+  const font = document.body.classList.contains('classroom') ? 28 : 12;
+  const traj = plotPanel(ctx, left, glide.x, glide.depth, { title: 'Trajectory (depth down, to scale)', xlabel: 'x (m)', ylabel: 'm deep', invertY: true, upto, equalScale: true, font });
   window.glidewrightTrajectoryScale = traj?.unitsPerPixel;
-  plotPanel(ctx, rightTop, glide.t, glide.depth, { title: 'Depth', xlabel: 't (s)', ylabel: 'm', invertY: true, upto });
-  plotPanel(ctx, rightBottom, glide.t, glide.pitch_deg, { title: 'Pitch', xlabel: 't (s)', ylabel: 'deg', upto });
+  plotPanel(ctx, rightTop, glide.t, glide.depth, { title: 'Depth', xlabel: 't (s)', ylabel: 'm', invertY: true, upto, font });
+  plotPanel(ctx, rightBottom, glide.t, glide.pitch_deg, { title: 'Pitch', xlabel: 't (s)', ylabel: 'deg', upto, font });
   // The glider itself: a short stroke at its pitch, at its place on the trajectory.
   const [gx, gy] = [traj.px(glide.x[upto]), traj.py(glide.depth[upto])];
   const a = glide.pitch_deg[upto] * Math.PI / 180;
@@ -195,7 +196,9 @@ function drawGlide() {
 
 // --- Classroom mode: the steady glide's forces, drawn and said in plain words -------------------
 
-function arrow(ctx, x, y, dx, dy, colour, label) {
+// An arrow from (x, y) by (dx, dy), its label `px` high beyond its tip and at least `clear` px
+// from (x, y) (clear of the hull drawn there).
+function arrow(ctx, x, y, dx, dy, colour, label, px = 16, clear = 0) {
   const len = Math.hypot(dx, dy);
   if (len < 1) return;
   ctx.strokeStyle = ctx.fillStyle = colour; ctx.lineWidth = 4;
@@ -206,8 +209,11 @@ function arrow(ctx, x, y, dx, dy, colour, label) {
   ctx.lineTo(x + dx - 14 * ux + 7 * uy, y + dy - 14 * uy - 7 * ux);
   ctx.lineTo(x + dx - 14 * ux - 7 * uy, y + dy - 14 * uy + 7 * ux);
   ctx.fill();
-  ctx.font = '16px system-ui, sans-serif';
-  ctx.fillText(label, x + dx + 8 * ux + 4, y + dy + 8 * uy + 5);
+  ctx.font = `${px}px system-ui, sans-serif`;
+  const at = Math.max(len, clear) + 0.5 * px;
+  const tx = x + ux * at, ty = y + uy * at;
+  // Left of the point when the arrow points left, so the text runs away from the hull.
+  ctx.fillText(label, ux < -0.3 ? tx - ctx.measureText(label).width : tx + 4, ty + 0.35 * px);
 }
 
 // Says in the force diagram's place why there is none, in plain words.
@@ -237,41 +243,48 @@ function drawForces(designer) {
     return;
   }
   const { ctx, w, h } = canvas2d(c);
+  // On a projector the labels are 28 px.
+  const px = document.body.classList.contains('classroom') ? 28 : 16;
+  const k = Math.min(px / 16, (h - 40) / 320); // the drawing grows with its labels, within the canvas
   const path = t.glide_angle_deg * Math.PI / 180; // below zero: descending
   const pitch = t.pitch_deg * Math.PI / 180;
   const [cx, cy] = [w / 2, h / 2];
   // The hull, pitched; screen y grows downward, so angles flip sign.
   ctx.save(); ctx.translate(cx, cy); ctx.rotate(-pitch);
-  ctx.fillStyle = 'rgba(240, 170, 40, 0.45)'; ctx.beginPath(); ctx.ellipse(0, 0, 70, 14, 0, 0, 2 * Math.PI); ctx.fill();
+  ctx.fillStyle = 'rgba(240, 170, 40, 0.45)'; ctx.beginPath(); ctx.ellipse(0, 0, 70 * k, 14 * k, 0, 0, 2 * Math.PI); ctx.fill();
   ctx.restore();
   // The path it glides along, and the glide angle from the horizontal.
   ctx.setLineDash([6, 6]); ctx.strokeStyle = '#8fb3d0'; ctx.lineWidth = 2;
-  ctx.beginPath(); ctx.moveTo(cx - 200 * Math.cos(path), cy + 200 * Math.sin(path)); ctx.lineTo(cx + 200 * Math.cos(path), cy - 200 * Math.sin(path)); ctx.stroke();
-  ctx.beginPath(); ctx.moveTo(cx, cy); ctx.lineTo(cx + 200, cy); ctx.stroke();
+  const L = 200 * k;
+  ctx.beginPath(); ctx.moveTo(cx - L * Math.cos(path), cy + L * Math.sin(path)); ctx.lineTo(cx + L * Math.cos(path), cy - L * Math.sin(path)); ctx.stroke();
+  ctx.beginPath(); ctx.moveTo(cx, cy); ctx.lineTo(cx + L, cy); ctx.stroke();
   ctx.setLineDash([]);
-  ctx.beginPath(); ctx.arc(cx, cy, 120, 0, -path, path > 0); ctx.stroke();
+  ctx.beginPath(); ctx.arc(cx, cy, 120 * k, 0, -path, path > 0); ctx.stroke();
   const theta = Math.abs(t.glide_angle_deg);
   const side = path < 0 ? 'below' : 'above';
-  ctx.fillStyle = '#8fb3d0'; ctx.font = '16px system-ui, sans-serif';
-  ctx.fillText(`θ = ${theta.toFixed(1)}°`, cx + 128, cy + 24 * Math.sign(-path || 1));
+  ctx.fillStyle = '#8fb3d0'; ctx.font = `${px}px system-ui, sans-serif`;
+  // At the middle of its arc, between the horizontal and the path, clear of both lines.
+  const mid = path / 2, r = 120 * k + 0.6 * px;
+  ctx.fillText(`θ = ${theta.toFixed(1)}°`, cx + r * Math.cos(mid), cy - r * Math.sin(mid) + 0.35 * px);
   // Forces in newtons, scaled so the net weight is 110 px. Lift is normal to the path, drag
   // against it, net weight straight down (up when lighter); in the steady glide they cancel.
   const weight = Math.abs(t.net_weight) * 9.81;
-  const scale = 110 / weight;
+  const scale = 110 * k / weight;
   const lift = weight * Math.cos(path), drag = weight * Math.abs(Math.sin(path));
   const [vx, vy] = [Math.cos(path), -Math.sin(path)]; // along the motion, screen axes
   // Lift is the motion turned a right angle upward when sinking (downward when rising).
-  arrow(ctx, cx, cy, sink * vy * lift * scale, -sink * vx * lift * scale, '#7ee081', `lift ${lift.toFixed(2)} N`);
-  arrow(ctx, cx, cy, -vx * drag * scale, -vy * drag * scale, '#ff8a80', `drag ${drag.toFixed(2)} N`);
-  arrow(ctx, cx, cy, 0, sink * weight * scale, '#c9a0ff', `${sink > 0 ? 'weight' : 'buoyancy'} beyond the water's ${weight.toFixed(2)} N`);
-  window.glidewrightForces = { lift, drag, weight, theta, side };
+  // The hull drawn is 70 k px long each way: labels start beyond it.
+  arrow(ctx, cx, cy, sink * vy * lift * scale, -sink * vx * lift * scale, '#7ee081', `lift ${lift.toFixed(2)} N`, px, 40 * k);
+  arrow(ctx, cx, cy, -vx * drag * scale, -vy * drag * scale, '#ff8a80', `drag ${drag.toFixed(2)} N`, px, 90 * k);
+  arrow(ctx, cx, cy, 0, sink * weight * scale, '#c9a0ff', `${sink > 0 ? 'extra weight' : 'extra buoyancy'} ${weight.toFixed(2)} N`, px, 40 * k);
+  window.glidewrightForces = { lift, drag, weight, theta, side, px };
   const ld = Math.abs(p.cl / p.cd);
   const km = glide.steady.energy_per_km_j;
   const lines = [
-    `The glider is ${(1000 * Math.abs(t.net_weight)).toFixed(0)} g ${sink > 0 ? 'heavier' : 'lighter'} than the water it pushes aside: that difference (purple) is the only thing that drives it.`,
+    `The glider is ${(1000 * Math.abs(t.net_weight)).toFixed(0)} g ${sink > 0 ? 'heavier' : 'lighter'} than the water it pushes aside: that difference (purple) is the only thing that drives it. It has no propeller.`,
     'Lift (green) pushes at right angles to the way it moves; drag (red) pushes straight against it. In a steady glide the three arrows cancel out.',
-    `It glides at θ = ${theta.toFixed(1)}° ${side} the horizontal, because tan θ = drag / lift = Cd / Cl = ${(1 / ld).toFixed(3)}. A hull with a higher lift-to-drag ratio (here ${ld.toFixed(2)}) glides flatter and goes farther on each dive.`,
-    `Pumping water out at depth costs energy; per kilometre travelled that is about ${km.toFixed(0)} J here (the paper's appendix: weight difference × g × Cd/Cl ÷ pump efficiency).`,
+    `It glides ${theta.toFixed(1)}° ${side} the horizontal. How steep is drag divided by lift: here ${(1 / ld).toFixed(3)}, so it travels ${ld.toFixed(1)} m forward for every metre it ${sink > 0 ? 'sinks' : 'rises'}. A hull with more lift for its drag glides flatter and goes farther on each dive.`,
+    `At the bottom of each dive it pumps water out to become lighter and rise again. That costs energy: about ${km.toFixed(0)} J for every kilometre it travels here, less for a hull that glides flatter.`,
   ];
   captions.replaceChildren(...lines.map((l) => { const li = document.createElement('li'); li.textContent = l; return li; }));
 }
@@ -571,11 +584,20 @@ async function main() {
     optimizeStatus.textContent = 'cancelled: the best design so far is kept (Undo goes back)';
   });
   $('undo').addEventListener('click', () => { if (designer.undo()) designChanged(); });
-  $('classroom').addEventListener('change', (e) => {
-    document.body.classList.toggle('classroom', e.target.checked);
-    $('classroom-panel').hidden = !e.target.checked;
-    if (e.target.checked) drawForces(designer);
-  });
+  // The classroom view is in the address (?classroom), so a teacher can hand it out.
+  const setClassroom = (on) => {
+    $('classroom').checked = on;
+    document.body.classList.toggle('classroom', on);
+    $('classroom-panel').hidden = !on;
+    const u = new URL(location.href);
+    if (on) u.searchParams.set('classroom', ''); else u.searchParams.delete('classroom');
+    history.replaceState(null, '', u.href.replace('classroom=&', 'classroom&').replace(/classroom=(#|$)/, 'classroom$1'));
+    shareLink.value = shareAddress(designer.share_fragment()) ?? location.href;
+    drawGlide();
+    if (on) { drawForces(designer); document.querySelector('.glide').scrollIntoView(); }
+  };
+  $('classroom').addEventListener('change', (e) => setClassroom(e.target.checked));
+  if (new URLSearchParams(location.search).has('classroom')) setClassroom(true);
 
   // --- Share and build -----------------------------------------------------------------------
   const download = (anchor, bytes, type) => {

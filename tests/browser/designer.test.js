@@ -245,8 +245,10 @@ test('classroom mode draws the forces and explains them in plain words', async (
   await page.getByTestId('classroom-toggle').check();
   await page.waitForFunction(() => document.querySelectorAll('[data-testid=classroom-captions] li').length === 4, null, { timeout: 10000 });
   const text = await page.getByTestId('classroom-captions').innerText();
-  assert.match(text, /tan θ = drag \/ lift = Cd \/ Cl/);
-  assert.match(text, /J here/);
+  assert.match(text, /How steep is drag divided by lift: here 0\.\d{3}, so it travels \d+\.\d m forward for every metre it sinks/);
+  assert.match(text, /J for every kilometre it travels here/);
+  assert.doesNotMatch(text, /tan θ|Cd \/ Cl|appendix/, 'the classroom speaks plain words');
+  assert.match(page.url(), /[?&]classroom(#|&|$)/, 'the classroom view is not in the address');
   const png = PNG.sync.read(await page.getByTestId('force-diagram').screenshot());
   const colours = { lift: 0, drag: 0 };
   for (let i = 0; i < png.data.length; i += 4) {
@@ -278,6 +280,28 @@ test('classroom mode draws the forces and explains them in plain words', async (
   await setAoa(10);
   await page.waitForFunction(() => window.glidewrightForces?.side === 'below', null, { timeout: 10000 });
   await page.getByTestId('classroom-toggle').uncheck();
+  assert.doesNotMatch(page.url(), /classroom/);
+});
+
+test('the classroom view opens from its address, large enough to project, at 1280 and 1024 wide', async () => {
+  for (const [width, height] of [[1280, 800], [1024, 768]]) {
+    const room = await secondPage(`${url}?classroom#`, null);
+    await room.setViewportSize({ width, height });
+    assert.equal(await room.getByTestId('classroom-toggle').isChecked(), true);
+    await room.waitForFunction(() => window.glidewrightForces?.lift > 0, null, { timeout: 20000 });
+    const sizes = await room.evaluate(() => ({
+      captions: parseFloat(getComputedStyle(document.querySelector('[data-testid=classroom-captions]')).fontSize),
+      labels: window.glidewrightForces.px,
+      workbench: getComputedStyle(document.querySelector('.workbench')).display,
+    }));
+    assert.ok(sizes.captions >= 28 && sizes.labels >= 28, JSON.stringify(sizes));
+    assert.equal(sizes.workbench, 'none', 'the workbench is not put away in the classroom');
+    mkdirSync(shots, { recursive: true });
+    await room.locator('.glide').scrollIntoViewIfNeeded();
+    await room.waitForTimeout(6500); // the glide replays in 6 s
+    await room.screenshot({ path: join(shots, `classroom-${width}.png`) });
+    await room.close();
+  }
 });
 
 test('Optimise runs in a worker, its latest generation drawn every frame, and raises L/D', async () => {
