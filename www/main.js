@@ -541,7 +541,9 @@ async function main() {
         const r = data.result;
         const took = `${r.evals} evaluations, ${(data.ms / 1000).toFixed(2)} s`;
         window.glidewrightLastOptimisation = { ms: data.ms, ld: r.prediction.ld, start: startLd, evals: r.evals, kept: false };
-        if (Number.isFinite(startLd) && r.prediction.ld < startLd) {
+        // Below zero AoA a rising glide's L/D is negative: the better design is the more negative.
+        const sign = designer.aoa() < 0 ? -1 : 1;
+        if (Number.isFinite(startLd) && sign * r.prediction.ld < sign * startLd) {
           // Never silently worse: keep the design on show, and say what the constraint cost.
           // Back to the design before the run's previews (one undo step), if any were drawn.
           previewParams = null;
@@ -550,9 +552,9 @@ async function main() {
           optimiserSpoke = true;
           designChanged();
           const why = withTube && !startHoldsTube
-            ? ` The design on show cannot hold the tube; keeping the tube inside costs ${(startLd - r.prediction.ld).toFixed(2)} of L/D here (untick "Optimise around the hardware tube" to optimise without it).`
+            ? ` The design on show cannot hold the tube; keeping the tube inside costs ${Math.abs(startLd - r.prediction.ld).toFixed(2)} of L/D here (untick "Optimise around the hardware tube" to optimise without it).`
             : '';
-          optimizeStatus.textContent = `The best design found has L/D ${r.prediction.ld.toFixed(3)}, below the ${startLd.toFixed(3)} of the design on show, which is kept.${why} (${took})`;
+          optimizeStatus.textContent = `The best design found has L/D ${r.prediction.ld.toFixed(3)}, ${sign > 0 ? 'below' : 'above'} the ${startLd.toFixed(3)} of the design on show, which is kept.${why} (${took})`;
           resultButton.hidden = false;
           lastResult = r;
           window.glidewrightLastOptimisation.kept = true;
