@@ -34,7 +34,7 @@ function fillList(dl, rows) {
 }
 
 function showMeasures(designer) {
-  const m = JSON.parse(designer.measures_json());
+  const m = designer.measures();
   fillList($('measures'), [
     ['Length', `${m.length.toFixed(3)} m`],
     ['Span', `${m.span.toFixed(3)} m`],
@@ -50,7 +50,7 @@ function showPrediction(designer) {
   const validity = $('validity');
   validity.hidden = !invalid;
   validity.textContent = invalid ? `${invalid}. It is drawn in red: Undo, or drag the handle back.` : '';
-  const p = JSON.parse(designer.prediction_json());
+  const p = designer.prediction();
   if (!p) {
     for (const id of ['ld', 'cd', 'cl', 'cm']) $(id).textContent = '–';
     $('references').textContent = '';
@@ -88,7 +88,7 @@ async function loadOptima(designer) {
     const r = await fetch('models/optima.json');
     if (!r.ok) throw new Error(`HTTP ${r.status}`);
     const doc = await r.json();
-    const now = JSON.parse(designer.predict_designs_json(JSON.stringify(doc.optima.map((o) => ({ params: o.params, aoa_deg: o.aoa_deg })))));
+    const now = designer.predict_designs(doc.optima.map((o) => ({ params: o.params, aoa_deg: o.aoa_deg })));
     optima = doc.optima.map((o, i) => ({ ...o, now: now[i] }));
   } catch (e) {
     optima = [];
@@ -105,7 +105,7 @@ function drawCurve(designer) {
   optimaDots = [];
   if (!designer.has_model()) return;
   const [lo, hi] = [aoaMin(), aoaMax()];
-  const mine = designer.stl_on_show() ? [] : JSON.parse(designer.curve_json(lo, hi, 1));
+  const mine = designer.stl_on_show() ? [] : designer.curve(lo, hi, 1);
   const values = [...mine.map((p) => p.ld), ...optima.map((o) => o.now.ld)].filter(Number.isFinite);
   // Extrapolating members can send L/D far off: the axis stops at +-60 and dots beyond sit on its edge.
   const ymax = Math.min(60, Math.max(5, ...values.map(Math.abs)) * 1.1);
@@ -126,7 +126,7 @@ function drawCurve(designer) {
   ctx.setLineDash([4, 4]); ctx.strokeStyle = '#8fb3d0'; ctx.lineWidth = 1;
   ctx.beginPath(); ctx.moveTo(px(designer.aoa()), pad.t); ctx.lineTo(px(designer.aoa()), h - pad.b); ctx.stroke();
   ctx.setLineDash([]);
-  if (at) { ctx.fillStyle = '#f0aa28'; ctx.beginPath(); ctx.arc(px(designer.aoa()), py(JSON.parse(designer.prediction_json())?.ld ?? at.ld), 5, 0, 2 * Math.PI); ctx.fill(); }
+  if (at) { ctx.fillStyle = '#f0aa28'; ctx.beginPath(); ctx.arc(px(designer.aoa()), py(designer.prediction()?.ld ?? at.ld), 5, 0, 2 * Math.PI); ctx.fill(); }
   // The optima: one dot per angle.
   optima.forEach((o, i) => {
     const [x, y] = [px(o.aoa_deg), py(o.now.ld)];
@@ -228,7 +228,7 @@ function noDiagram(c, captions, why) {
 function drawForces(designer) {
   const c = $('forces');
   const captions = $('captions');
-  const p = JSON.parse(designer.prediction_json());
+  const p = designer.prediction();
   if (!p) { noDiagram(c, captions, 'The design on show has no prediction (an STL, or no model): pick a base shape or open a design.'); return; }
   if (!glide) { noDiagram(c, captions, `No steady glide at this angle and net weight: ${glideFailure || 'the trim has no solution'}.`); return; }
   const t = glide.trim;
@@ -448,7 +448,7 @@ async function main() {
     picker.append(o);
   }
   const gallery = $('gallery');
-  for (const o of JSON.parse(designer.silhouettes_json(32))) {
+  for (const o of designer.silhouettes(32)) {
     const b = document.createElement('button');
     b.type = 'button'; b.dataset.shape = o.name; b.title = o.name.replaceAll('_', ' ');
     const c = document.createElement('canvas');
@@ -528,7 +528,7 @@ async function main() {
     optimizeButton.disabled = true; cancelButton.hidden = false;
     optimizeStatus.textContent = `optimising at ${designer.aoa()}°…`;
     resultButton.hidden = true;
-    const startLd = JSON.parse(designer.prediction_json())?.ld;
+    const startLd = designer.prediction()?.ld;
     const withTube = $('with-tube').checked;
     const startHoldsTube = designer.on_show().holds_tube;
     const startParams = JSON.stringify(designer.params());

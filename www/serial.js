@@ -398,7 +398,7 @@ function setUp(designer, wasm) {
     const out = $('serial-glide');
     if (!link) return;
     const byHand = $('serial-hspeed').value;
-    const prediction = (() => { try { return JSON.parse(designer.prediction_json()); } catch { return null; } })();
+    const prediction = (() => { try { return designer.prediction() ?? null; } catch { return null; } })();
     let m;
     try {
       m = JSON.parse(link.measured_glide_json(designer.aoa(), byHand === '' ? undefined : Number(byHand), prediction?.ld ?? undefined));

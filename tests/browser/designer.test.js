@@ -450,7 +450,7 @@ test('dragging a cage handle reshapes the hull (mirrored), the prediction follow
   await page.selectOption('#shape', 'dolphin');
   await page.getByTestId('aoa-input').fill('9');
   await page.getByTestId('aoa-input').dispatchEvent('change');
-  const before = await page.evaluate(() => ({ params: window.glidewright.params(), ld: document.querySelector('[data-testid=ld-value]').textContent, span: window.glidewright.measures_json() }));
+  const before = await page.evaluate(() => ({ params: window.glidewright.params(), ld: document.querySelector('[data-testid=ld-value]').textContent, span: JSON.stringify(window.glidewright.measures()) }));
   // Handle 30: the middle ring's port-side handle (ring vertex 6 of station 3), facing the camera.
   const [hx, hy] = await page.evaluate(() => { const p = window.glidewright.handle_pixels(); return [p[60], p[61]]; });
   const box = await page.locator('#view').boundingBox();
@@ -464,10 +464,10 @@ test('dragging a cage handle reshapes the hull (mirrored), the prediction follow
     await page.mouse.move(x - 0.5 * k, y - k);
     // The model's L/D at full precision: the page shows two decimals, which a 10-pixel step of
     // this handle need not change.
-    if (k % 10 === 0) { await page.waitForTimeout(50); lds.add(JSON.parse(await page.evaluate(() => window.glidewright.prediction_json())).ld); }
+    if (k % 10 === 0) { await page.waitForTimeout(50); lds.add((await page.evaluate(() => window.glidewright.prediction())).ld); }
   }
   await page.mouse.up();
-  const after = await page.evaluate(() => ({ params: window.glidewright.params(), ld: document.querySelector('[data-testid=ld-value]').textContent, span: window.glidewright.measures_json(), frames: window.glidewrightDragFrames }));
+  const after = await page.evaluate(() => ({ params: window.glidewright.params(), ld: document.querySelector('[data-testid=ld-value]').textContent, span: JSON.stringify(window.glidewright.measures()), frames: window.glidewrightDragFrames }));
   const changed = after.params.filter((v, i) => v !== before.params[i]).length;
   const f = [...after.frames].sort((a, b) => a - b);
   const q = (p) => f[Math.min(f.length - 1, Math.floor(p * f.length))];

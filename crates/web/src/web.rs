@@ -13,6 +13,12 @@ fn js_err(e: impl std::fmt::Display) -> JsValue {
     JsValue::from_str(&e.to_string())
 }
 
+/// A typed value as the plain JS object (or array) its serde form describes: what crosses to the
+/// page instead of JSON text it would read back by key.
+fn to_js(value: &impl serde::Serialize) -> Result<JsValue, JsValue> {
+    value.serialize(&serde_wasm_bindgen::Serializer::json_compatible()).map_err(js_err)
+}
+
 /// Installs the panic hook so a Rust panic reaches the console with its message.
 #[wasm_bindgen(start)]
 pub fn start() {
@@ -227,7 +233,7 @@ impl Designer {
     /// What is on show (`app::OnShow`, as a plain object): where the design came from, the base
     /// shape the picker and the morph start from, the words for it, whether Undo can go back.
     pub fn on_show(&self) -> Result<JsValue, JsValue> {
-        serde_wasm_bindgen::to_value(&self.app.on_show()).map_err(js_err)
+        to_js(&self.app.on_show())
     }
 
     /// Shows a base shape.
@@ -260,11 +266,12 @@ impl Designer {
         Ok(())
     }
 
-    /// The prediction for the current design and AoA as JSON (`null` without a model).
-    pub fn prediction_json(&self) -> Result<String, JsValue> {
+    /// The prediction for the current design and AoA (`app::PredictionView` as a plain object;
+    /// `undefined` without a model or with an STL on show).
+    pub fn prediction(&self) -> Result<JsValue, JsValue> {
         match self.app.prediction() {
-            None => Ok("null".into()),
-            Some(p) => serde_json::to_string(&p.map_err(js_err)?).map_err(js_err),
+            None => Ok(JsValue::UNDEFINED),
+            Some(p) => to_js(&p.map_err(js_err)?),
         }
     }
 
@@ -355,9 +362,9 @@ impl Designer {
             .collect()
     }
 
-    /// The gallery's outlines of the base shapes (see the App), as JSON.
-    pub fn silhouettes_json(&self, stations: usize) -> String {
-        serde_json::to_string(&self.app.silhouettes(stations)).unwrap_or_default()
+    /// The gallery's outlines of the base shapes (`app::Silhouette`s, see the App).
+    pub fn silhouettes(&self, stations: usize) -> Result<JsValue, JsValue> {
+        to_js(&self.app.silhouettes(stations))
     }
 
     /// Starts dragging handle `handle` (from [`Designer::pick_handle`]).
@@ -422,21 +429,23 @@ impl Designer {
         self.app.stl_on_show().map(str::to_string)
     }
 
-    /// The efficiency curve of the design on show from `min` to `max` deg every `step`, as JSON.
-    pub fn curve_json(&self, min: f64, max: f64, step: f64) -> Result<String, JsValue> {
+    /// The efficiency curve of the design on show from `min` to `max` deg every `step`
+    /// (`app::PredictionView`s).
+    pub fn curve(&self, min: f64, max: f64, step: f64) -> Result<JsValue, JsValue> {
         if !(step > 0.0 && min <= max && min.is_finite() && max.is_finite()) {
             return Err(js_err("the curve needs min <= max and a positive step"));
         }
         let n = ((max - min) / step + 1e-9).floor() as usize;
         let aoas: Vec<f64> = (0..=n).map(|k| min + k as f64 * step).collect();
-        serde_json::to_string(&self.app.curve(&aoas).map_err(js_err)?).map_err(js_err)
+        to_js(&self.app.curve(&aoas).map_err(js_err)?)
     }
 
-    /// Predictions for JSON `[{"params": [...], "aoa_deg": x}, ...]` (a sweep's optima), as JSON.
-    pub fn predict_designs_json(&self, designs: &str) -> Result<String, JsValue> {
-        let inputs: Vec<DesignAtAngle> = serde_json::from_str(designs).map_err(js_err)?;
+    /// Predictions (`app::PredictionView`s) for `[{params: [...], aoa_deg: x}, ...]` (the
+    /// efficiency curve's optima); a malformed list is an error saying where.
+    pub fn predict_designs(&self, designs: JsValue) -> Result<JsValue, JsValue> {
+        let inputs: Vec<DesignAtAngle> = serde_wasm_bindgen::from_value(designs).map_err(js_err)?;
         let designs: Vec<(Vec<f64>, f64)> = inputs.into_iter().map(|i| (i.params, i.aoa_deg)).collect();
-        serde_json::to_string(&self.app.predict_designs(&designs).map_err(js_err)?).map_err(js_err)
+        to_js(&self.app.predict_designs(&designs).map_err(js_err)?)
     }
 
     /// Shows a design vector called `label` (an optimum of the efficiency curve, say).
@@ -513,9 +522,9 @@ impl Designer {
         self.app.references().area
     }
 
-    /// Measures of the shown hull as a JSON string.
-    pub fn measures_json(&self) -> String {
-        serde_json::to_string(&self.app.measures()).unwrap_or_default()
+    /// Measures of the shown hull (`hull::Measures`).
+    pub fn measures(&self) -> Result<JsValue, JsValue> {
+        to_js(&self.app.measures())
     }
 
     /// Orbits the camera by a pointer drag of (dx, dy) pixels.
