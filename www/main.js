@@ -733,6 +733,8 @@ async function main() {
   showMeasures(designer);
   window.glidewright = designer;
   requestAnimationFrame(frame);
+  // The legend describes arrows that exist from the first frame on.
+  $('flow-legend').hidden = false;
   window.glidewrightReady = true;
   await loadModel(designer);
   if (designer.has_model()) await loadOptima(designer);

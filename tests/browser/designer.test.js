@@ -116,7 +116,8 @@ test('the first screen is a glider that glides, says what to do first, and has n
   assert.match(await page.getByTestId('first-steps').innerText(), /Pick a shape, drag one of its handles, then press Optimise/);
   await page.waitForFunction(() => /^Trim:/.test(document.querySelector('[data-testid=glide-summary]').textContent), null, { timeout: 10000 });
   const ld = Number(await page.getByTestId('ld-value').innerText());
-  assert.ok(ld > 2, `the first design's L/D is ${ld}`);
+  assert.ok(ld > 2, `the first design's L/D is ${ld}`);  mkdirSync(shots, { recursive: true });
+  await page.screenshot({ path: join(shots, 'first-screen.png') });
 });
 
 test('picking another base shape redraws a different hull', async () => {
@@ -348,6 +349,7 @@ test('the share link reproduces the design exactly; a damaged one says so and sh
   const opened = await shot();
   await other.evaluate(() => { window.glidewright.reframe(); window.glidewright.render(); });
   assert.ok(opened.equals(await shot()), 'the shared design opened cropped: reframing it changed the view');
+  await other.screenshot({ path: join(shots, 'shared-link.png') });
   const damaged = link.slice(0, -6) + (link.at(-6) === 'A' ? 'B' : 'A') + link.slice(-5);
   await other.goto('about:blank');
   await other.goto(damaged);

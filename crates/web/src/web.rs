@@ -147,11 +147,20 @@ fn tube_instances(app: &App) -> Instances {
     Instances { transformations, ..Default::default() }
 }
 
+/// The tube's colour: red where the hull cuts into it.
+fn tube_colour(app: &App) -> Srgba {
+    if app.tube().is_some_and(|t| t.cut) {
+        TUBE_CUT_COLOUR
+    } else {
+        TUBE_COLOUR
+    }
+}
+
 /// The tube is drawn over the hull (no depth test), translucent: it sits inside it.
-fn tube_material(context: &Context) -> PhysicalMaterial {
+fn tube_material(context: &Context, app: &App) -> PhysicalMaterial {
     let mut m = PhysicalMaterial::new_transparent(
         context,
-        &CpuMaterial { albedo: TUBE_COLOUR, roughness: 0.6, metallic: 0.0, ..Default::default() },
+        &CpuMaterial { albedo: tube_colour(app), roughness: 0.6, metallic: 0.0, ..Default::default() },
     );
     m.render_states.depth_test = DepthTest::Always;
     m
@@ -200,7 +209,7 @@ impl Designer {
         );
         let tube = Gm::new(
             InstancedMesh::new(&context, &tube_instances(&app), &CpuMesh::cylinder(24)),
-            tube_material(&context),
+            tube_material(&context, &app),
         );
         let lights = (
             AmbientLight::new(&context, 0.35, Srgba::WHITE),
@@ -302,8 +311,7 @@ impl Designer {
         self.cage_handles.geometry.set_instances(&handles);
         self.flow.geometry.set_instances(&flow_instances(&self.app));
         self.tube.geometry.set_instances(&tube_instances(&self.app));
-        let cut = self.app.tube().is_some_and(|t| t.cut);
-        self.tube.material.albedo = if cut { TUBE_CUT_COLOUR } else { TUBE_COLOUR };
+        self.tube.material.albedo = tube_colour(&self.app);
     }
 
     /// Points the camera at the hull on show from the default direction, all of it in view.
