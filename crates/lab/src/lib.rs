@@ -2,8 +2,9 @@
 //! on a data set ([`training`]: its settled rows as samples, the model and report written
 //! together, retraining when the set has grown), the optimise-verify-retrain loop's
 //! bookkeeping ([`refine`]: rounds of design files, their manifest jobs, the report against
-//! their CFD rows, the verified optima the page shows) and what an optimum is held against
-//! ([`baselines`]: the base shapes' CFD rows at its angle, those that hold the tube apart).
+//! their CFD rows, the verified optima the page shows), optimal designs back through OpenFOAM
+//! ([`verify`]) and what an optimum is held against ([`baselines`]: the base shapes' CFD rows at
+//! its angle, those that hold the tube apart).
 //!
 //! It joins `glidewright-cfd` (the data set's rows and manifest), `glidewright-design` (design
 //! files, the tube) and `glidewright-surrogate` (training); nothing below depends on it.
@@ -15,6 +16,7 @@
 pub mod baselines;
 pub mod refine;
 pub mod training;
+pub mod verify;
 
 use std::path::{Path, PathBuf};
 
@@ -32,6 +34,9 @@ pub enum LabError {
     /// The data set's files or manifest.
     #[error(transparent)]
     Data(#[from] glidewright_cfd::runner::RunnerError),
+    /// OpenFOAM could not be run (the machine, not a case).
+    #[error(transparent)]
+    Cfd(#[from] glidewright_cfd::run::CfdError),
     /// A design file that is not one.
     #[error("{path} is not a usable design: {source}")]
     Design {
