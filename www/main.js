@@ -333,7 +333,10 @@ async function loadModel(designer) {
 }
 
 async function main() {
+  // Where the first frame's time goes (the browser test prints these marks).
+  performance.mark('glidewright-start');
   await init({ module_or_path: wasmUrl() });
+  performance.mark('glidewright-wasm');
   window.glidewrightWasmBuild = wasmBuild();
   // The angles the model covers, from the one place that knows them.
   for (const input of [aoaInput, aoaRange]) { input.min = aoaMin(); input.max = aoaMax(); }
@@ -344,6 +347,7 @@ async function main() {
   };
   fit();
   const designer = new Designer(canvas);
+  performance.mark('glidewright-designer');
   let dirty = true;
   // A handle drag moves the hull once per frame, to the pointer's latest position: the frame's
   // work (deform, prediction, draw calls) is timed for the drag-frame benchmark.
@@ -370,7 +374,11 @@ async function main() {
       times.push(performance.now() - t0);
       if (times.length > 1000) times.shift();
       dirty = false; window.glidewrightFrames = (window.glidewrightFrames || 0) + 1;
-    } else if (drawPreview() || dirty) { designer.render(); dirty = false; window.glidewrightFrames = (window.glidewrightFrames || 0) + 1; }
+    } else if (drawPreview() || dirty) {
+      designer.render(); dirty = false;
+      if (!window.glidewrightFrames) performance.mark('glidewright-first-frame');
+      window.glidewrightFrames = (window.glidewrightFrames || 0) + 1;
+    }
     requestAnimationFrame(frame);
   };
   let glideTimer = 0;

@@ -101,6 +101,8 @@ test('the page loads and the canvas shows a shaded hull', async () => {
   await page.goto(url);
   await page.waitForFunction(() => window.glidewrightReady && window.glidewrightFrames > 0, null, { timeout: 30000 });
   console.log(`first frame after ${Date.now() - t0} ms`);
+  const marks = await page.evaluate(() => Object.fromEntries(performance.getEntriesByType('mark').filter((m) => m.name.startsWith('glidewright-')).map((m) => [m.name.slice(12), Math.round(m.startTime)])));
+  console.log(`  of which (ms since navigation): ${JSON.stringify(marks)}`);
   const s = await canvasStats();
   console.log(`hull covers ${(100 * s.covered).toFixed(1)}% of the canvas in ${s.shades} shades`);
   assert.ok(s.covered > 0.02, `canvas is blank: ${s.covered}`);
