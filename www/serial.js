@@ -65,6 +65,11 @@ function setUp(designer, wasm) {
   let writing = Promise.resolve();
   let plotDirty = false;
   let lastTrim = null;
+  // What this connection has done that a dive wants first (commands accepted: zero-depth,
+  // home-shifter), and the design whose trim went to the glider (the measured glide is held
+  // against it, not against whatever the designer shows by then).
+  const done = new Set();
+  let sentDesign = null;
   let spare = null; // a Link that never connects: the table and its checks before any session
   const table = () => link ?? (spare ??= new Link());
 
@@ -192,6 +197,7 @@ function setUp(designer, wasm) {
         break;
       case 'command-acked':
         say(event.message, event.result === 'accepted' ? 'ok' : 'warn');
+        if (event.result === 'accepted') done.add(event.command);
         break;
       case 'command-failed':
         say(event.message, 'error');
@@ -255,6 +261,9 @@ function setUp(designer, wasm) {
     connected.hidden = false;
     $('serial-trim-send').disabled = !on || !lastTrim?.sendable;
     for (const b of document.querySelectorAll('[data-command]')) b.disabled = !on;
+    $('serial-start-dive').disabled = !on;
+    // A new connection may be another glider: what was done and sent was done to this one.
+    if (!on) { done.clear(); sentDesign = null; $('serial-dive-check').hidden = true; }
     for (const { write, input } of rows.values()) write.disabled = !on || input.disabled;
   };
 
@@ -328,6 +337,22 @@ function setUp(designer, wasm) {
   };
   for (const b of document.querySelectorAll('[data-command]')) b.addEventListener('click', () => command(b.dataset.command));
   abortButton.addEventListener('click', () => command('abort'));
+  // A dive starts after a look at what is ready: one click never sends the glider down.
+  const diveCheck = $('serial-dive-check');
+  $('serial-start-dive').addEventListener('click', () => {
+    if (!link || !port) return;
+    const checks = [
+      [$('serial-params').dataset.complete === 'true', 'every parameter read from the glider (Read all parameters)'],
+      [done.has('zero-depth'), 'depth zeroed at the surface (Zero depth)'],
+      [done.has('home-shifter'), 'the shifter homed (Home shifter)'],
+      [sentDesign !== null, sentDesign ? `the trim of ${sentDesign.label} at ${sentDesign.aoa}° sent` : 'a design\'s trim sent (Trim, below)'],
+      [true, 'Abort is at the top of this panel, and surfaces the glider'],
+    ];
+    $('serial-dive-checklist').replaceChildren(...checks.map(([ok, what]) => el('li', { className: ok ? 'ok' : 'pending' }, `${ok ? '✓' : '–'} ${what}`)));
+    diveCheck.hidden = false;
+  });
+  $('serial-dive-cancel').addEventListener('click', () => { diveCheck.hidden = true; });
+  $('serial-dive-ok').addEventListener('click', () => { diveCheck.hidden = true; command('start-dive'); });
 
   // --- Recording -----------------------------------------------------------------------------
   recordButton.addEventListener('click', () => {
@@ -389,6 +414,8 @@ function setUp(designer, wasm) {
     trimConfirm.hidden = true;
     if (!lastTrim || !link || !port) { say('Connect to a glider first.', 'warn'); return; }
     const sent = lastTrim.setpoints.filter((p) => setParam(p.name, p.value)).length;
+    const show = designer.on_show();
+    sentDesign = { label: show.label, aoa: designer.aoa(), ld: designer.prediction()?.ld };
     tick();
     say(`${sent} setpoint${sent === 1 ? '' : 's'} of the design's trim sent; the table shows their acks.`);
   });
@@ -398,10 +425,12 @@ function setUp(designer, wasm) {
     const out = $('serial-glide');
     if (!link) return;
     const byHand = $('serial-hspeed').value;
-    const prediction = (() => { try { return designer.prediction() ?? null; } catch { return null; } })();
+    // The design whose trim the glider flies, if one was sent; else the one on show, said so.
+    const shown = (() => { try { return { label: designer.on_show().label, aoa: designer.aoa(), ld: designer.prediction()?.ld }; } catch { return null; } })();
+    const against = sentDesign ?? shown;
     let m;
     try {
-      m = JSON.parse(link.measured_glide_json(designer.aoa(), byHand === '' ? undefined : Number(byHand), prediction?.ld ?? undefined));
+      m = JSON.parse(link.measured_glide_json(against?.aoa ?? designer.aoa(), byHand === '' ? undefined : Number(byHand), against?.ld ?? undefined));
     } catch (e) {
       out.replaceChildren(el('p', { className: 'note error' }, String(e)));
       return;
@@ -420,7 +449,7 @@ function setUp(designer, wasm) {
           el('td', { className: 'num', dataset: { testid: 'serial-effective-ld' } }, fmt(l.effective_ld)),
           el('td', { className: l.steady ? 'note' : 'note warn' }, l.note ?? ''))))),
       el('p', { className: 'note', dataset: { testid: 'serial-ld-compare' } },
-        `Effective L/D ${fmt(m.mean_effective_ld)} measured; ${fmt(m.predicted_ld)} predicted by the surrogate for this design at ${fmt(designer.aoa(), 1)}°.`),
+        `Effective L/D ${fmt(m.mean_effective_ld)} measured; ${fmt(m.predicted_ld)} predicted by the surrogate for ${sentDesign ? `the design sent to the glider (${sentDesign.label})` : `the design on show (${shown?.label ?? 'none'}; no trim was sent)`} at ${fmt(against?.aoa ?? designer.aoa(), 1)}°.`),
     );
   });
 

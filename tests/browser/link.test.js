@@ -152,7 +152,16 @@ test('an out-of-range value is refused with a message and nothing is sent', asyn
 test('a recorded dive is plotted, downloads as CSV and gives its measured glide', async () => {
   await testid('serial-record').click();
   assert.equal(await text('serial-record'), 'Stop recording');
+  // One click shows what is ready and sends nothing; the dive starts on the confirmation.
+  const before = await page.evaluate(() => window.fakeSerial.written);
   await testid('serial-start-dive').click();
+  assert.equal(await testid('serial-dive-check').isVisible(), true);
+  const checklist = await text('serial-dive-checklist');
+  assert.match(checklist, /every parameter read from the glider/);
+  assert.match(checklist, /– depth zeroed at the surface/, 'depth was never zeroed here');
+  await page.waitForTimeout(300);
+  assert.equal(await page.evaluate(() => window.fakeSerial.written), before, 'a byte went to the glider before the confirmation');
+  await testid('serial-dive-ok').click();
   await waitFor(() => /start-dive: accepted/.test(document.querySelector('[data-testid=serial-message]').textContent));
   // Down to 2.5 m and back at ten times real time.
   await waitFor(() => document.querySelector('[data-testid=serial-state]').textContent === 'descending');
@@ -196,6 +205,8 @@ test('a recorded dive is plotted, downloads as CSV and gives its measured glide'
   assert.match(glide, /descent 1/);
   assert.match(glide, /by hand/);
   assert.match(await text('serial-ld-compare'), /Effective L\/D \d+\.\d\d measured/);
+  // No trim was sent on this connection: the page says which design it holds the dive against.
+  assert.match(await text('serial-ld-compare'), /for the design on show \(.+; no trim was sent\)/);
   // Without a speed by hand, the model's angle of attack turns pitch into the glide path.
   await testid('serial-hspeed').fill('');
   await testid('serial-measure').click();
