@@ -233,6 +233,9 @@ test('the glide from rest is simulated and plotted', async () => {
   const summary = await page.getByTestId('glide-summary').innerText();
   console.log(summary);
   assert.match(summary, /Trim: shifter -?\d+\.\d mm/);
+  // The designer's shifter and the glider's are one, on two scales, both shown.
+  const [, fromCentre, onGlider] = summary.match(/shifter (-?\d+\.\d) mm (?:aft of|forward of) the stroke's centre \((\d+\.\d) mm on the glider's 0–160 mm scale\)/);
+  assert.ok(Math.abs(Number(onGlider) - (80 + Number(fromCentre))) <= 0.11, `${fromCentre} from the centre is not ${onGlider} on the glider`);
   await page.waitForTimeout(6500); // the replay runs 6 s
   const png = PNG.sync.read(await page.getByTestId('glide-plot').screenshot());
   let orange = 0;
