@@ -140,9 +140,9 @@ test('an out-of-range value is refused with a message and nothing is sent', asyn
   await page.waitForTimeout(800);
   const before = await page.evaluate(() => window.fakeSerial.written);
   await testid('param-input-shifter_mm').fill('500');
-  assert.match(await text('param-status-shifter_mm'), /outside 0..=160/, 'flagged while typing');
+  assert.match(await text('param-status-shifter_mm'), /must be from 0 to 160/, 'flagged while typing');
   await testid('param-write-shifter_mm').click();
-  assert.match(await text('param-status-shifter_mm'), /shifter_mm = 500 mm refused, nothing sent: the value lies outside 0..=160/);
+  assert.match(await text('param-status-shifter_mm'), /shifter_mm = 500 mm refused, nothing sent: it must be from 0 to 160/);
   assert.match(await text('serial-message'), /refused, nothing sent/);
   await page.waitForTimeout(800);
   assert.equal(await page.evaluate(() => window.fakeSerial.written), before, 'no byte went to the glider');

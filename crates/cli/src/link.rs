@@ -312,7 +312,7 @@ fn command(session: &mut Session, name: CommandKind, json: bool) -> Result<()> {
     match result {
         CommandResult::Accepted => {}
         CommandResult::Rejected => {
-            bail!("the glider rejected {}: not in its present state (a dive running?)", name.name())
+            bail!("the glider refused {}: {}", name.name(), name.when_taken())
         }
         CommandResult::Unsupported => bail!("the glider has no hardware for {}", name.name()),
     }
@@ -367,7 +367,7 @@ mod tests {
     #[test]
     fn bad_sets_are_refused_before_anything_is_sent() {
         let error = check_set("shifter_mm", 500.0).unwrap_err().to_string();
-        assert!(error.contains("shifter_mm = 500 refused, nothing sent") && error.contains("0..=160"), "{error}");
+        assert!(error.contains("shifter_mm = 500 refused, nothing sent") && error.contains("from 0 to 160"), "{error}");
         assert!(check_set("shifter_mm", f32::NAN).is_err());
         assert!(check_set("dive_cycles", 2.5).unwrap_err().to_string().contains("whole numbers"));
         assert!(check_set("firmware_version", 1.0).unwrap_err().to_string().contains("read-only"));

@@ -111,7 +111,7 @@ fn a_dive_in_the_simulator_shows_in_the_telemetry() {
     assert_eq!(stdout(&dive).trim(), "start-dive: accepted");
     let again = sim.link(&["command", "start-dive"]);
     assert!(!again.status.success(), "one dive at a time");
-    assert!(stderr(&again).contains("rejected start-dive"), "{}", stderr(&again));
+    assert!(stderr(&again).contains("refused start-dive: a dive starts only from rest"), "{}", stderr(&again));
 
     let watch = sim.link(&["monitor", "--seconds", "3", "--json"]);
     assert!(watch.status.success(), "{}", stderr(&watch));

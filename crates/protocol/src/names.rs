@@ -73,6 +73,19 @@ macro_rules! words {
 
 words!(CommandKind, "command", [StartDive => "start-dive", Abort => "abort", HomeShifter => "home-shifter", ZeroDepth => "zero-depth"]);
 words!(CommandResult, "command result", [Accepted => "accepted", Rejected => "rejected", Unsupported => "unsupported"]);
+
+impl CommandKind {
+    /// When a glider takes the command, in words for a person: what a [`CommandResult::Rejected`]
+    /// means (docs/protocol.md, "Commands").
+    pub fn when_taken(self) -> &'static str {
+        match self {
+            CommandKind::StartDive => "a dive starts only from rest at the surface: idle, or surfaced after an abort, not while homing or diving",
+            CommandKind::Abort => "an abort is always taken",
+            CommandKind::HomeShifter => "the shifter is homed only from rest at the surface (or while it is homing already)",
+            CommandKind::ZeroDepth => "depth is zeroed only when no dive runs (at the surface)",
+        }
+    }
+}
 words!(ParamResult, "set result", [
     Accepted => "accepted",
     OutOfRange => "out-of-range",

@@ -56,9 +56,9 @@ pub enum ParamError {
 impl fmt::Display for ParamError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {
-            ParamError::NotANumber => write!(f, "the value is not a number"),
-            ParamError::OutOfRange { min, max } => write!(f, "the value lies outside {min}..={max}"),
-            ParamError::NotInteger => write!(f, "the parameter takes whole numbers only"),
+            ParamError::NotANumber => write!(f, "it is not a number"),
+            ParamError::OutOfRange { min, max } => write!(f, "it must be from {min} to {max}"),
+            ParamError::NotInteger => write!(f, "it takes whole numbers only"),
         }
     }
 }

@@ -417,7 +417,7 @@ mod tests {
         let heavy = Trim { net_weight: 0.2, ..down };
         let s = trim_setpoints(&heavy, glider.shifter_range);
         assert!(!s.sendable);
-        assert!(s.setpoints[1].refused.as_deref().unwrap().contains("outside -150..=150"), "{s:?}");
+        assert!(s.setpoints[1].refused.as_deref().unwrap().contains("it must be from -150 to 150"), "{s:?}");
     }
 
     #[test]

@@ -411,7 +411,7 @@ impl Link {
                         "type": "command-acked", "request_id": request_id, "command": kind.name(), "result": result.name(),
                         "message": match result {
                             CommandResult::Accepted => format!("{kind}: accepted"),
-                            CommandResult::Rejected => format!("{kind}: rejected by the glider (not in its present state)"),
+                            CommandResult::Rejected => format!("{kind}: refused by the glider: {}", kind.when_taken()),
                             CommandResult::Unsupported => format!("{kind}: this glider cannot do it"),
                         },
                     })
@@ -499,7 +499,7 @@ mod tests {
 
         // Out of range: refused here, nothing written.
         let error = link.set_param("shifter_mm", 500.0).unwrap_err();
-        assert_eq!(error, "shifter_mm = 500 mm refused, nothing sent: the value lies outside 0..=160");
+        assert_eq!(error, "shifter_mm = 500 mm refused, nothing sent: it must be from 0 to 160");
         link.poll(f64::from(clock));
         assert!(link.take_outgoing().is_empty());
         assert!(link.check_param("dive_cycles", 2.5).unwrap_err().contains("whole numbers"));
