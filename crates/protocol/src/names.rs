@@ -76,7 +76,7 @@ words!(CommandResult, "command result", [Accepted => "accepted", Rejected => "re
 
 impl CommandKind {
     /// When a glider takes the command, in words for a person: what a [`CommandResult::Rejected`]
-    /// means (docs/protocol.md, "Commands").
+    /// means (docs/protocol.md, "Command").
     pub fn when_taken(self) -> &'static str {
         match self {
             CommandKind::StartDive => "a dive starts only from rest at the surface: idle, or surfaced after an abort, not while homing or diving",
