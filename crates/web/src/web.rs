@@ -6,7 +6,7 @@ use three_d::*;
 use wasm_bindgen::prelude::*;
 use web_sys::{HtmlCanvasElement, WebGl2RenderingContext};
 
-use crate::app::{App, Engine};
+use crate::app::{App, Engine, TubeView};
 use glidewright_design::{Objective, OptimizeOptions, Optimizer};
 
 fn js_err(e: impl std::fmt::Display) -> JsValue {
@@ -142,14 +142,14 @@ const TUBE_COLOUR: Srgba = Srgba::new(170, 215, 255, 110);
 const TUBE_CUT_COLOUR: Srgba = Srgba::new(255, 70, 60, 170);
 
 /// The tube's instance (none for an empty mesh).
-fn tube_instances(app: &App) -> Instances {
-    let transformations = app.tube().map(|t| segment(v3(t.from), v3(t.to), t.radius)).into_iter().collect();
+fn tube_instances(tube: Option<TubeView>) -> Instances {
+    let transformations = tube.map(|t| segment(v3(t.from), v3(t.to), t.radius)).into_iter().collect();
     Instances { transformations, ..Default::default() }
 }
 
 /// The tube's colour: red where the hull cuts into it.
-fn tube_colour(app: &App) -> Srgba {
-    if app.tube().is_some_and(|t| t.cut) {
+fn tube_colour(tube: Option<TubeView>) -> Srgba {
+    if tube.is_some_and(|t| t.cut) {
         TUBE_CUT_COLOUR
     } else {
         TUBE_COLOUR
@@ -157,10 +157,10 @@ fn tube_colour(app: &App) -> Srgba {
 }
 
 /// The tube is drawn over the hull (no depth test), translucent: it sits inside it.
-fn tube_material(context: &Context, app: &App) -> PhysicalMaterial {
+fn tube_material(context: &Context, tube: Option<TubeView>) -> PhysicalMaterial {
     let mut m = PhysicalMaterial::new_transparent(
         context,
-        &CpuMaterial { albedo: tube_colour(app), roughness: 0.6, metallic: 0.0, ..Default::default() },
+        &CpuMaterial { albedo: tube_colour(tube), roughness: 0.6, metallic: 0.0, ..Default::default() },
     );
     m.render_states.depth_test = DepthTest::Always;
     m
@@ -207,9 +207,10 @@ impl Designer {
             InstancedMesh::new(&context, &flow_instances(&app), &CpuMesh::arrow(0.75, 0.45, 12)),
             material(&context, Srgba::new(90, 200, 255, 255)),
         );
+        let tube_now = app.tube();
         let tube = Gm::new(
-            InstancedMesh::new(&context, &tube_instances(&app), &CpuMesh::cylinder(24)),
-            tube_material(&context, &app),
+            InstancedMesh::new(&context, &tube_instances(tube_now), &CpuMesh::cylinder(24)),
+            tube_material(&context, tube_now),
         );
         let lights = (
             AmbientLight::new(&context, 0.35, Srgba::WHITE),
@@ -310,8 +311,10 @@ impl Designer {
         self.cage_edges.geometry.set_instances(&edges);
         self.cage_handles.geometry.set_instances(&handles);
         self.flow.geometry.set_instances(&flow_instances(&self.app));
-        self.tube.geometry.set_instances(&tube_instances(&self.app));
-        self.tube.material.albedo = tube_colour(&self.app);
+        // One look at the tube a redraw (every drag frame): its place and whether the hull cuts it.
+        let tube = self.app.tube();
+        self.tube.geometry.set_instances(&tube_instances(tube));
+        self.tube.material.albedo = tube_colour(tube);
     }
 
     /// Points the camera at the hull on show from the default direction, all of it in view.
