@@ -73,15 +73,35 @@ function showPrediction(designer) {
     ? `Outside what the model covers (a valid hull at ${aoaMin()} to ${aoaMax()} degrees): these numbers are an extrapolation.`
     : p.confident
       ? 'The five networks of the ensemble agree here.'
-      : 'The ensemble disagrees here: the model is extrapolating, trust CFD over it.';
+      : 'The ensemble disagrees here: its L/D may be off by more than a tenth; trust CFD over it.';
   c.classList.toggle('warn', !p.confident || !p.in_range);
+}
+
+// How far the ensemble's warning can be trusted: the model's own calibration, in its figures.
+function describeFlag(designer) {
+  const f = designer.has_model() ? designer.flag_calibration() : null;
+  const pc = (x) => `${Math.round(100 * x)} %`;
+  $('flag-calibration').textContent = !designer.has_model()
+    ? ''
+    : f
+      ? `How the warning is set: it shows where the networks' spread of L/D, times ${f.spread_scale}, is more than a tenth of L/D; the factor was chosen on ${f.chosen_on_rows} OpenFOAM rows of shapes held out in cross-validation. On ${f.lockbox_rows} rows of shapes this model never saw (its lockbox), ${pc(f.lockbox_precision)} of the predictions it warns about are more than a tenth off OpenFOAM's L/D, and it warns about ${pc(f.lockbox_recall)} of those that are; it shows on ${pc(f.base_flagged)} of the base shapes' rows, which the model trained on (${pc(f.base_far_off)} of them are more than a tenth off).`
+      : 'This model was trained without cross-validation, so its warning is the unscaled spread, not calibrated.';
 }
 
 // --- The efficiency curve: L/D against AoA, the optima and the design on show ---------------
 
 let optima = []; // the loop's CFD-verified optima (models/optima.json), each with `now`: its prediction by the loaded model
-let optimaDots = []; // where they were drawn, for clicks
-let curveFocus = -1; // the optimum picked with the keyboard
+// This model's optima without the hardware tube, found in a worker once the curve is in view:
+// { aoa_deg, params, ld, confident }. The verified optima all hold the tube.
+let freeOptima = [];
+let freeOptimaState = 'not started'; // 'running', 'done' or the error
+let curveDots = []; // where the points were drawn, for clicks: { x, y, point }
+let curveFocus = -1; // the point picked with the keyboard
+// The curve's points, in order: the verified optima (tube inside), then the tube-free ones.
+const curvePoints = () => [
+  ...optima.map((o) => ({ free: false, aoa_deg: o.aoa_deg, ld: o.now.ld, confident: o.now.confident, o })),
+  ...freeOptima.map((o) => ({ free: true, aoa_deg: o.aoa_deg, ld: o.ld, confident: o.confident, o })),
+];
 
 async function loadOptima(designer) {
   try {
@@ -96,20 +116,67 @@ async function loadOptima(designer) {
   }
 }
 
+// The angles of the tube-free family: the verified optima's, for the tube's cost there, and a
+// few beyond them for the curve's shape.
+const freeAngles = () => [...new Set([0, ...optima.map((o) => o.aoa_deg), 2, 12, 15])].sort((a, b) => a - b);
+
+// Runs the optimiser without the tube at each of freeAngles() in a worker of its own, one
+// angle after another, redrawing the curve as each lands.
+function findFreeOptima(designer) {
+  if (freeOptimaState !== 'not started' || !model) return;
+  freeOptimaState = 'running';
+  const angles = freeAngles();
+  const note = $('curve-free');
+  const worker = new Worker(new URL(`worker.js${location.search}`, import.meta.url), { type: 'module' });
+  const ask = () => {
+    note.textContent = `Finding this model's optima without the tube: ${freeOptima.length} of ${angles.length} angles…`;
+    worker.postMessage({ json: model.json, weights: model.weights, aoa: angles[freeOptima.length], seed: 1, withTube: false });
+  };
+  const fail = (message) => { worker.terminate(); freeOptimaState = message; note.textContent = `The optima without the tube could not be found: ${message}`; };
+  worker.onmessage = ({ data }) => {
+    if (data.type === 'error') return fail(data.message);
+    if (data.type !== 'done') return;
+    const r = data.result;
+    freeOptima.push({ aoa_deg: r.aoa_deg, params: r.params, ld: r.prediction.ld, confident: r.confident });
+    drawCurve(designer);
+    if (freeOptima.length < angles.length) return ask();
+    worker.terminate();
+    freeOptimaState = 'done';
+    note.textContent = tubeCostNote();
+  };
+  worker.onerror = (e) => fail(e.message || 'the worker did not load');
+  ask();
+}
+
+// What the tube costs, by this model, at each angle that has a verified optimum.
+function tubeCostNote() {
+  const costs = optima.map((o) => {
+    const f = freeOptima.find((p) => p.aoa_deg === o.aoa_deg);
+    return f ? `${o.aoa_deg}°: ${f.ld.toFixed(2)} without, ${o.now.ld.toFixed(2)} with` : null;
+  }).filter(Boolean);
+  return `Rings: this model's optima without the hardware tube (not checked in OpenFOAM). L/D by this model, the best without the tube against the verified optimum that holds it: ${costs.join('; ')}.`;
+}
+
 // What OpenFOAM said of an optimum, where the file has it.
 const cfdNote = (o) => (Number.isFinite(o.cfd_ld) ? `, ${o.cfd_ld.toFixed(2)} in OpenFOAM (refine round ${o.round})` : '');
+// A curve point in words.
+const pointNote = (p) => (p.free
+  ? `this model's optimum without the tube for ${p.aoa_deg}°: L/D ${p.ld.toFixed(2)} (not checked in OpenFOAM)`
+  : `the verified optimum for ${p.aoa_deg}° (tube inside): L/D ${p.ld.toFixed(2)} by this model${cfdNote(p.o)}`);
 
 function drawCurve(designer) {
   const c = $('curve');
   const { ctx, w, h } = canvas2d(c);
-  optimaDots = [];
+  curveDots = [];
   if (!designer.has_model()) return;
   const [lo, hi] = [aoaMin(), aoaMax()];
   const mine = designer.stl_on_show() ? [] : designer.curve(lo, hi, 1);
-  const values = [...mine.map((p) => p.ld), ...optima.map((o) => o.now.ld)].filter(Number.isFinite);
+  const points = curvePoints();
+  const values = [...mine.map((p) => p.ld), ...points.map((p) => p.ld)].filter(Number.isFinite);
   // Extrapolating members can send L/D far off: the axis stops at +-60 and dots beyond sit on its edge.
   const ymax = Math.min(60, Math.max(5, ...values.map(Math.abs)) * 1.1);
-  const pad = { l: 44, r: 12, t: 22, b: 28 };
+  // The axis title sits above the top tick's label, clear of it.
+  const pad = { l: 44, r: 12, t: 30, b: 28 };
   const px = (a) => pad.l + (a - lo) / (hi - lo) * (w - pad.l - pad.r);
   const py = (ld) => pad.t + (1 - (Math.max(-ymax, Math.min(ymax, ld)) + ymax) / (2 * ymax)) * (h - pad.t - pad.b);
   ctx.strokeStyle = '#35506a'; ctx.lineWidth = 1; ctx.fillStyle = '#c9d6e2'; ctx.font = '12px system-ui, sans-serif';
@@ -117,7 +184,7 @@ function drawCurve(designer) {
   for (const a of [lo, lo / 2, 0, hi / 2, hi]) { ctx.fillText(`${a}°`, px(a) - 10, h - 10); }
   for (const v of [-ymax, 0, ymax]) { ctx.fillText(v.toFixed(0), 4, py(v) + 4); }
   ctx.beginPath(); ctx.moveTo(pad.l, py(0)); ctx.lineTo(w - pad.r, py(0)); ctx.stroke();
-  ctx.fillText('L/D', 4, pad.t - 2);
+  ctx.fillText('L/D', 4, 12);
   // The design on show: a line over all angles, and a dot at its AoA.
   ctx.strokeStyle = '#f0aa28'; ctx.lineWidth = 2; ctx.beginPath();
   mine.forEach((p, i) => (i ? ctx.lineTo(px(p.aoa_deg), py(p.ld)) : ctx.moveTo(px(p.aoa_deg), py(p.ld))));
@@ -127,17 +194,19 @@ function drawCurve(designer) {
   ctx.beginPath(); ctx.moveTo(px(designer.aoa()), pad.t); ctx.lineTo(px(designer.aoa()), h - pad.b); ctx.stroke();
   ctx.setLineDash([]);
   if (at) { ctx.fillStyle = '#f0aa28'; ctx.beginPath(); ctx.arc(px(designer.aoa()), py(designer.prediction()?.ld ?? at.ld), 5, 0, 2 * Math.PI); ctx.fill(); }
-  // The optima: one dot per angle.
-  optima.forEach((o, i) => {
-    const [x, y] = [px(o.aoa_deg), py(o.now.ld)];
-    optimaDots.push([x, y]);
-    ctx.fillStyle = o.now.confident ? '#5ec8ff' : '#2f7fb0';
-    ctx.beginPath(); ctx.arc(x, y, 5, 0, 2 * Math.PI); ctx.fill();
+  // The optima: a dot per verified one, a ring per tube-free one.
+  points.forEach((p, i) => {
+    const [x, y] = [px(p.aoa_deg), py(p.ld)];
+    curveDots.push({ x, y, point: p });
+    const colour = p.confident ? '#5ec8ff' : '#2f7fb0';
+    ctx.beginPath(); ctx.arc(x, y, 5, 0, 2 * Math.PI);
+    if (p.free) { ctx.strokeStyle = p.confident ? '#9be58a' : '#4f8a45'; ctx.lineWidth = 2; ctx.stroke(); }
+    else { ctx.fillStyle = colour; ctx.fill(); }
     if (i === curveFocus) { ctx.strokeStyle = '#ffffff'; ctx.lineWidth = 2; ctx.beginPath(); ctx.arc(x, y, 8, 0, 2 * Math.PI); ctx.stroke(); }
   });
   ctx.fillStyle = '#c9d6e2';
-  ctx.fillText('— design on show   ● optimum for that angle (darker: the ensemble disagrees there)', pad.l + 8, pad.t + 14);
-  window.glidewrightCurveDots = optimaDots;
+  ctx.fillText('— design on show   ● verified optimum, tube inside   ○ optimum without the tube (darker: the ensemble disagrees)', pad.l + 8, pad.t + 14);
+  window.glidewrightCurveDots = curveDots.map(({ x, y, point }) => ({ x, y, free: point.free, aoa_deg: point.aoa_deg, ld: point.ld }));
 }
 
 // --- The gallery: each base shape's planform (top) and side view, drawn from the wasm's outlines
@@ -690,38 +759,44 @@ async function main() {
 
   // --- The efficiency curve: click an optimum (or pick it with the keyboard) to load it -------
   const curve = $('curve');
-  const loadOptimum = (i) => {
-    const o = optima[i];
+  const loadPoint = (i) => {
+    const p = curvePoints()[i];
+    if (!p) return;
     try {
       // A verified optimum is its design vector (the refine round's design file has no weights).
-      designer.set_params(o.params, `optimum for ${o.aoa_deg}° (refine round ${o.round})`);
-      designer.set_aoa(o.aoa_deg);
+      designer.set_params(p.o.params, p.free ? `optimum without the tube for ${p.aoa_deg}°` : `optimum for ${p.aoa_deg}° (refine round ${p.o.round})`);
+      designer.set_aoa(p.aoa_deg);
       showError('');
     } catch (e) { showError(String(e)); return; }
     curveFocus = i;
     designer.reframe();
-    $('curve-status').textContent = `Loaded the optimum for ${o.aoa_deg}°: L/D ${o.now.ld.toFixed(2)} by this model${cfdNote(o)}.`;
+    $('curve-status').textContent = `Loaded ${pointNote(p)}.`;
     designChanged();
   };
   curve.addEventListener('click', (e) => {
     const r = curve.getBoundingClientRect();
     const [x, y] = [e.clientX - r.left, e.clientY - r.top];
     let best = -1, bestD = 14;
-    optimaDots.forEach(([dx, dy], i) => { const d = Math.hypot(dx - x, dy - y); if (d < bestD) { best = i; bestD = d; } });
-    if (best >= 0) loadOptimum(best);
+    curveDots.forEach((d, i) => { const dist = Math.hypot(d.x - x, d.y - y); if (dist < bestD) { best = i; bestD = dist; } });
+    if (best >= 0) loadPoint(best);
   });
   curve.addEventListener('keydown', (e) => {
-    if (!optima.length) return;
+    const points = curvePoints();
+    if (!points.length) return;
     if (e.key === 'ArrowRight' || e.key === 'ArrowLeft') {
-      curveFocus = Math.max(0, Math.min(optima.length - 1, curveFocus + (e.key === 'ArrowRight' ? 1 : -1)));
-      const o = optima[curveFocus];
-      $('curve-status').textContent = `Optimum for ${o.aoa_deg}°: L/D ${o.now.ld.toFixed(2)}${cfdNote(o)}; Enter loads it.`;
+      curveFocus = Math.max(0, Math.min(points.length - 1, curveFocus + (e.key === 'ArrowRight' ? 1 : -1)));
+      const p = points[curveFocus];
+      $('curve-status').textContent = `${pointNote(p)}; Enter loads it.`.replace(/^./, (c) => c.toUpperCase());
       drawCurve(designer);
     } else if (e.key === 'Enter' && curveFocus >= 0) {
-      loadOptimum(curveFocus);
+      loadPoint(curveFocus);
     } else return;
     e.preventDefault();
   });
+  // The tube-free family costs a few seconds of a core: found once the curve comes into view.
+  new IntersectionObserver((entries, observer) => {
+    if (entries.some((e) => e.isIntersecting) && model) { observer.disconnect(); findFreeOptima(designer); }
+  }).observe(curve);
   new ResizeObserver(() => drawCurve(designer)).observe(curve);
   canvas.addEventListener('contextmenu', (e) => e.preventDefault());
   // The wheel zooms only once the viewer is engaged (a click into it, until the pointer
@@ -751,6 +826,7 @@ async function main() {
   window.glidewrightReady = true;
   await loadModel(designer);
   if (designer.has_model()) await loadOptima(designer);
+  describeFlag(designer);
   optimizeButton.disabled = !model;
   // A shared design: open it, or say why not and keep the default design.
   if (location.hash.length > 1) openLink(location.hash, 'The default design is shown instead');

@@ -2,6 +2,7 @@
 // ('glidewright-first-frame', ms since navigation), over five fresh loads in headless Chromium,
 // each in a new browser context (nothing cached). Run with nothing else on the machine:
 //   node tests/browser/bench-first-frame.js [LOADS]
+// GLIDEWRIGHT_WWW serves another page folder (an earlier commit's: scripts/first-frame-against).
 import { spawn } from 'node:child_process';
 import { join, dirname } from 'node:path';
 import { fileURLToPath } from 'node:url';
@@ -13,7 +14,8 @@ const loads = Number(process.argv[2] || 5);
 const port = 20000 + Math.floor(Math.random() * 1000);
 const url = `http://127.0.0.1:${port}/`;
 const bin = process.env.GLIDEWRIGHT_BIN || join(root, 'target', 'release', 'glidewright');
-const server = spawn(bin, ['serve', '--dir', join(root, 'www'), '--models', join(root, 'models'), '--port', String(port)], { stdio: 'ignore' });
+const www = process.env.GLIDEWRIGHT_WWW || join(root, 'www');
+const server = spawn(bin, ['serve', '--dir', www, '--models', join(root, 'models'), '--port', String(port)], { stdio: 'ignore' });
 try {
   await waitForServer(url);
   const browser = await chromium.launch({ executablePath: '/usr/bin/chromium', args: ['--headless', '--no-sandbox', '--disable-gpu', '--no-first-run'] });

@@ -209,6 +209,19 @@ test('the shipped model predicts, and a new angle of attack changes the predicti
   assert.equal(await page.getByTestId('error-banner').isHidden(), true);
 });
 
+test('the page says how its "ensemble disagrees" warning was calibrated, in the model\'s own figures', async () => {
+  const flag = JSON.parse(readFileSync(join(root, 'models', 'surrogate.json'), 'utf8')).flag;
+  assert.ok(flag, 'the shipped model carries no flag calibration');
+  const text = await page.getByTestId('flag-calibration').innerText();
+  const pc = (a, b) => `${Math.round(100 * a / b)} %`;
+  assert.match(text, new RegExp(`times ${flag.spread_scale}\\b`));
+  assert.match(text, new RegExp(`chosen on ${flag.cross_validation.rows} OpenFOAM rows of shapes held out in cross-validation`));
+  assert.match(text, new RegExp(`On ${flag.lockbox.rows} rows of shapes this model never saw`));
+  assert.ok(text.includes(`${pc(flag.lockbox.flagged_far_off, flag.lockbox.flagged)} of the predictions it warns about`), text);
+  assert.ok(text.includes(`${pc(flag.lockbox.flagged_far_off, flag.lockbox.far_off)} of those that are`), text);
+  assert.ok(text.includes(`${pc(flag.base_shapes.flagged, flag.base_shapes.rows)} of the base shapes' rows`), text);
+});
+
 test('an angle outside the trained range is refused with a message and changes nothing', async () => {
   const before = await page.getByTestId('ld-value').innerText();
   await page.getByTestId('aoa-input').fill('75');
@@ -491,22 +504,37 @@ test('dragging a cage handle reshapes the hull (mirrored), the prediction follow
   assert.deepEqual(await page.evaluate(() => window.glidewright.params()), before.params, 'undo did not return to before the drag');
 });
 
-test('the efficiency curve plots the optima; clicking one loads that design', async () => {
+test('the efficiency curve plots both families of optima; clicking one loads that design', async () => {
   const optima = JSON.parse(readFileSync(join(root, 'models', 'optima.json'), 'utf8')).optima;
   await page.locator('#curve').scrollIntoViewIfNeeded();
-  await page.waitForFunction((n) => (window.glidewrightCurveDots || []).length === n, optima.length, { timeout: 10000 });
+  // The verified optima (the tube inside) at once, the tube-free family once the worker is done.
+  await page.waitForFunction(() => /^Rings:/.test(document.querySelector('[data-testid=curve-free]').textContent), null, { timeout: 120000 });
+  const dots = await page.evaluate(() => window.glidewrightCurveDots);
+  const verified = dots.filter((d) => !d.free), free = dots.filter((d) => d.free);
+  assert.deepEqual(verified.map((d) => d.aoa_deg), optima.map((o) => o.aoa_deg), 'the verified optima come first, in the file\'s order');
+  for (const o of optima) assert.ok(free.some((f) => f.aoa_deg === o.aoa_deg), `no tube-free optimum at ${o.aoa_deg}°`);
+  assert.ok(free.every((f) => Number.isFinite(f.ld)), JSON.stringify(free));
+  // The note sets the two families side by side at each verified angle.
+  const note = await page.getByTestId('curve-free').innerText();
+  for (const o of optima) assert.match(note, new RegExp(`${o.aoa_deg}°: [-0-9.]+ without, [-0-9.]+ with`));
   const png = PNG.sync.read(await page.getByTestId('efficiency-curve').screenshot());
-  let blue = 0, orange = 0;
+  let blue = 0, orange = 0, green = 0;
   for (let i = 0; i < png.data.length; i += 4) {
     const [r, g, b] = [png.data[i], png.data[i + 1], png.data[i + 2]];
-    if (b > 150 && r < 120) blue++;
+    if (b > 150 && r < 120 && g < 210) blue++;
     if (r > 200 && g > 140 && g < 200 && b < 90) orange++;
+    if (g > 120 && r < 170 && b < 150 && g > r + 30 && g > b + 30) green++;
   }
-  assert.ok(blue > 100 && orange > 100, `optima ${blue} px, current design ${orange} px`);
-  const i = optima.findIndex((o) => o.aoa_deg === 9);
-  const [dx, dy] = await page.evaluate((i) => window.glidewrightCurveDots[i], i);
+  assert.ok(blue > 100 && orange > 100 && green > 50, `optima ${blue} px, tube-free ${green} px, current design ${orange} px`);
   const box = await page.locator('#curve').boundingBox();
-  await page.mouse.click(box.x + dx, box.y + dy);
+  // A ring loads the tube-free design, and says so.
+  const ring = free.find((f) => f.aoa_deg === 9);
+  await page.mouse.click(box.x + ring.x, box.y + ring.y);
+  assert.equal(await page.evaluate(() => window.glidewright.aoa()), 9);
+  assert.match(await page.getByTestId('curve-status').innerText(), /optimum without the tube for 9°.*not checked in OpenFOAM/);
+  assert.equal(await page.getByTestId('on-show').innerText(), 'optimum without the tube for 9°');
+  const i = optima.findIndex((o) => o.aoa_deg === 9);
+  await page.mouse.click(box.x + verified[i].x, box.y + verified[i].y);
   assert.equal(await page.evaluate(() => window.glidewright.aoa()), 9);
   const loaded = await page.evaluate(() => window.glidewright.params());
   const worst = Math.max(...loaded.map((v, k) => Math.abs(v - optima[i].params[k])));

@@ -155,12 +155,7 @@ pub fn train(job: &TrainJob, progress: &dyn Fn(&str)) -> Result<Training, LabErr
         train::outside_lockbox(&set.samples).len(),
         set.rows
     ));
-    let t = train::train(&set.samples, job.options, &set.source)?;
-    let out = job.out;
-    std::fs::create_dir_all(out).map_err(io(out))?;
-    let write = |name: &str, bytes: &[u8]| std::fs::write(out.join(name), bytes).map_err(io(&out.join(name)));
-    write("surrogate.safetensors", &t.safetensors)?;
-    write("surrogate.json", t.json.as_bytes())?;
+    let mut t = train::train(&set.samples, job.options, &set.source)?;
     let cross_validation = match job.folds {
         0 => None,
         folds => {
@@ -168,6 +163,15 @@ pub fn train(job: &TrainJob, progress: &dyn Fn(&str)) -> Result<Training, LabErr
             Some(train::cross_validate(&set.samples, job.options, folds)?)
         }
     };
+    // The flag is calibrated on the folds' held-out rows; without folds it keeps scale 1.
+    if let Some((scale, score)) = cross_validation.as_ref().and_then(|cv| cv.flag_choice()) {
+        t.calibrate_flag(scale, score);
+    }
+    let out = job.out;
+    std::fs::create_dir_all(out).map_err(io(out))?;
+    let write = |name: &str, bytes: &[u8]| std::fs::write(out.join(name), bytes).map_err(io(&out.join(name)));
+    write("surrogate.safetensors", &t.safetensors)?;
+    write("surrogate.json", t.json().as_bytes())?;
     let report = train::report(&t, job.options, set.rows, job.command, cross_validation.as_ref());
     write("surrogate-report.md", report.as_bytes())?;
     let figures = out.join("cross-validation.json");

@@ -3,7 +3,8 @@
 //!
 //! Owns the model files (`models/surrogate.safetensors` + `models/surrogate.json`), batched
 //! inference, the gradient of L/D with respect to the design vector and the angle (candle's
-//! autodiff), and the ensemble spread that flags extrapolation. Each member is the paper's
+//! autodiff), and the ensemble spread that flags where a prediction may be far off (its scale
+//! calibrated in training on held-out rows: [`FlagCalibration`]). Each member is the paper's
 //! 4-layer MLP (three hidden layers with batch normalisation and tanh, one linear output layer);
 //! batch norm is folded into the linear layers when a model is saved, so inference is
 //! `tanh(W x + b)` three times and one `W x + b`. Training lives behind the native-only
@@ -117,6 +118,101 @@ pub struct Metadata {
     pub test_shapes: Vec<String>,
     /// FNV-1a 64 of the safetensors file, hex: a corrupted weights file is refused.
     pub weights_fnv64: String,
+    /// How the "ensemble disagrees" flag was calibrated, and how well it marks the rows where
+    /// the model is far off. None in files from before it: the flag's scale is then 1.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub flag: Option<FlagCalibration>,
+}
+
+/// A prediction is "far off" where its L/D misses CFD's by more than this share of |L/D| (of 1
+/// near zero): the error the flag is meant to warn of.
+pub const FAR_OFF: f64 = 0.1;
+
+/// A tenth of |L/D|, of 1 near zero: the band of [`FAR_OFF`] around an L/D.
+fn ld_band(ld: f64) -> f64 {
+    FAR_OFF * ld.abs().max(1.0)
+}
+
+/// Whether a predicted L/D is far off CFD's ([`FAR_OFF`]).
+pub fn far_off(predicted_ld: f64, cfd_ld: f64) -> bool {
+    !((predicted_ld - cfd_ld).abs() <= ld_band(cfd_ld))
+}
+
+/// How the flag of [`Prediction::ensemble_agrees`] was calibrated: the members' spread is
+/// scaled by `spread_scale`, chosen on the cross-validation's held-out rows (shapes the fold's
+/// model never saw) as the scale that best separates far-off rows from the rest (the largest
+/// F1 of "flagged" against "far off"); the lockbox then scores the shipped model's flag once.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct FlagCalibration {
+    /// A prediction is flagged where `spread_scale * ld_std > 0.1 * max(|ld|, 1)`.
+    pub spread_scale: f64,
+    /// The flag at that scale on the cross-validation's held-out rows (where it was chosen).
+    pub cross_validation: FlagScore,
+    /// The shipped model's flag on the lockbox's rows (never trained on, nor chosen on).
+    pub lockbox: FlagScore,
+    /// The shipped model's flag on the base shapes' rows, which it trained on.
+    pub base_shapes: FlagScore,
+}
+
+/// How a flag did on some rows: how many were far off ([`FAR_OFF`]), flagged, and both.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct FlagScore {
+    /// Rows scored.
+    pub rows: usize,
+    /// Rows whose prediction was far off CFD.
+    pub far_off: usize,
+    /// Rows flagged.
+    pub flagged: usize,
+    /// Rows flagged and far off.
+    pub flagged_far_off: usize,
+}
+
+impl FlagScore {
+    /// Scores `rows` of (prediction, CFD L/D) under the flag of `spread_scale`.
+    pub fn of(rows: impl IntoIterator<Item = (Prediction, f64)>, spread_scale: f64) -> FlagScore {
+        let mut s = FlagScore::default();
+        for (p, cfd_ld) in rows {
+            let (far, flagged) = (far_off(p.ld, cfd_ld), !p.agrees_at(spread_scale));
+            s.rows += 1;
+            s.far_off += far as usize;
+            s.flagged += flagged as usize;
+            s.flagged_far_off += (far && flagged) as usize;
+        }
+        s
+    }
+
+    /// Of the rows flagged, the share far off (1 where none is flagged).
+    pub fn precision(&self) -> f64 {
+        if self.flagged == 0 {
+            1.0
+        } else {
+            self.flagged_far_off as f64 / self.flagged as f64
+        }
+    }
+
+    /// Of the rows far off, the share flagged (1 where none is far off).
+    pub fn recall(&self) -> f64 {
+        if self.far_off == 0 {
+            1.0
+        } else {
+            self.flagged_far_off as f64 / self.far_off as f64
+        }
+    }
+
+    /// The share of the rows flagged.
+    pub fn flagged_share(&self) -> f64 {
+        self.flagged as f64 / self.rows.max(1) as f64
+    }
+
+    /// F1, the harmonic mean of precision and recall (0 where nothing is flagged right).
+    pub fn f1(&self) -> f64 {
+        let (p, r) = (self.precision(), self.recall());
+        if self.flagged_far_off == 0 {
+            0.0
+        } else {
+            2.0 * p * r / (p + r)
+        }
+    }
 }
 
 /// How a model was trained, as `glidewright train` records it. (Fields in alphabetical order:
@@ -261,13 +357,22 @@ pub struct Prediction {
     pub cd_std: f64,
     /// Spread of Cl over the members.
     pub cl_std: f64,
+    /// Whether the ensemble agrees here: [`Prediction::agrees_at`] the model's calibrated
+    /// spread scale ([`FlagCalibration`]).
+    pub agrees: bool,
 }
 
 impl Prediction {
-    /// Whether the ensemble agrees here: its L/D spread is at most a tenth of |L/D| (of 1, for
-    /// an L/D near zero). The optimiser's "confident" and the page's badge are this test.
+    /// Whether the ensemble agrees here (its calibrated flag is not raised). The optimiser's
+    /// "confident" and the page's badge are this test.
     pub fn ensemble_agrees(&self) -> bool {
-        self.ld_std <= 0.1 * self.ld.abs().max(1.0)
+        self.agrees
+    }
+
+    /// Whether the L/D spread, scaled by `spread_scale`, is at most a tenth of |L/D| (of 1 for
+    /// an L/D near zero).
+    pub fn agrees_at(&self, spread_scale: f64) -> bool {
+        spread_scale * self.ld_std <= ld_band(self.ld)
     }
 }
 
@@ -292,7 +397,12 @@ pub struct Surrogate {
 
 /// Ensemble statistics of `rows` predictions from each member's outputs `out(member, row, k)`
 /// (k: Cd, Cl, Cm), in f64.
-fn summarise(members: usize, rows: usize, out: impl Fn(usize, usize, usize) -> f64) -> Vec<Prediction> {
+fn summarise(
+    members: usize,
+    rows: usize,
+    spread_scale: f64,
+    out: impl Fn(usize, usize, usize) -> f64,
+) -> Vec<Prediction> {
     let m = members as f64;
     (0..rows)
         .map(|i| {
@@ -302,7 +412,8 @@ fn summarise(members: usize, rows: usize, out: impl Fn(usize, usize, usize) -> f
             let std = |k: usize, mu: f64| ((0..members).map(|j| (o(j, k) - mu).powi(2)).sum::<f64>() / m).sqrt();
             let ld = cl / cd;
             let ld_std = ((0..members).map(|j| (o(j, 1) / o(j, 0) - ld).powi(2)).sum::<f64>() / m).sqrt();
-            Prediction { cd, cl, cm, ld, ld_std, cd_std: std(0, cd), cl_std: std(1, cl) }
+            let p = Prediction { cd, cl, cm, ld, ld_std, cd_std: std(0, cd), cl_std: std(1, cl), agrees: false };
+            Prediction { agrees: p.agrees_at(spread_scale), ..p }
         })
         .collect()
 }
@@ -533,6 +644,11 @@ impl Surrogate {
         (p.cd + caution * p.cd_std).max(floor)
     }
 
+    /// The flag's spread scale ([`FlagCalibration::spread_scale`]; 1 for a model from before it).
+    pub fn flag_scale(&self) -> f64 {
+        self.meta.flag.as_ref().map_or(1.0, |f| f.spread_scale)
+    }
+
     /// Predictions for a batch of (design vector, AoA in degrees), by the fused f32 kernel
     /// (batched, no tensors; see the crate doc).
     pub fn predict(&self, batch: &[(&[f64], f64)]) -> Result<Vec<Prediction>, SurrogateError> {
@@ -542,7 +658,9 @@ impl Surrogate {
         let x = self.input_rows(batch)?;
         let rows = batch.len();
         let outs = self.fused.run(&x, rows);
-        Ok(summarise(self.meta.members, rows, |m, i, k| self.coefficient(k, outs[(m * rows + i) * 3 + k] as f64)))
+        Ok(summarise(self.meta.members, rows, self.flag_scale(), |m, i, k| {
+            self.coefficient(k, outs[(m * rows + i) * 3 + k] as f64)
+        }))
     }
 
     /// The same predictions through candle's tensor ops (the forward pass [`Surrogate::ld_gradient`]
@@ -555,7 +673,7 @@ impl Surrogate {
         let x = self.input_tensor(batch)?;
         let outs: Vec<Vec<Vec<f32>>> =
             self.forward(&x)?.iter().map(|t| t.to_vec2::<f32>()).collect::<Result<_, _>>()?;
-        Ok(summarise(outs.len(), batch.len(), |m, i, k| outs[m][i][k] as f64))
+        Ok(summarise(outs.len(), batch.len(), self.flag_scale(), |m, i, k| outs[m][i][k] as f64))
     }
 
     /// L/D (as [`Prediction::ld`]: ratio of the ensemble means) and its gradient with respect
@@ -681,7 +799,16 @@ mod tests {
     #[test]
     fn the_objective_has_a_slope_where_the_spread_outweighs_the_lift() {
         let s = shipped();
-        let p = |cl: f64| Prediction { cd: 0.2, cl, cm: 0.0, ld: cl / 0.2, ld_std: 0.0, cd_std: 0.01, cl_std: 0.1 };
+        let p = |cl: f64| Prediction {
+            cd: 0.2,
+            cl,
+            cm: 0.0,
+            ld: cl / 0.2,
+            ld_std: 0.0,
+            cd_std: 0.01,
+            cl_std: 0.1,
+            agrees: true,
+        };
         // Confident lift: lift shrunk and drag grown by two spreads, in either wanted direction.
         let confident = (0.5 - 2.0 * 0.1) / (0.2 + 2.0 * 0.01);
         assert!((s.cautious_ld_toward(&p(0.5), 2.0, 1.0) - confident).abs() < 1e-12);
@@ -731,8 +858,8 @@ mod tests {
         let n = s.members.len();
         let candle_coefficient = |m: usize, i: usize, k: usize| s.coefficient(k, candle[(m * rows + i) * 3 + k]);
         let (pf, pc) = (
-            summarise(n, rows, |m, i, k| s.coefficient(k, fused[(m * rows + i) * 3 + k] as f64)),
-            summarise(n, rows, candle_coefficient),
+            summarise(n, rows, 1.0, |m, i, k| s.coefficient(k, fused[(m * rows + i) * 3 + k] as f64)),
+            summarise(n, rows, 1.0, candle_coefficient),
         );
         for (i, (p, q)) in pf.iter().zip(&pc).enumerate() {
             let cond = |cd: f64, cl: f64| (cl.abs().max(1.0) + (cl / cd).abs() * cd.abs().max(1.0)) / cd.abs();

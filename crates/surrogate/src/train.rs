@@ -16,8 +16,8 @@ use rand::{seq::SliceRandom as _, Rng as _, SeedableRng as _};
 use rand_chacha::ChaCha8Rng;
 
 use crate::{
-    fnv1a, fnv64, tensor_name, DataSource, HeldOutScores, Metadata, Surrogate, SurrogateError, Training, FORMAT,
-    OUTPUTS,
+    fnv1a, fnv64, tensor_name, DataSource, FlagCalibration, FlagScore, HeldOutScores, Metadata, Prediction, Surrogate,
+    SurrogateError, Training, FORMAT, OUTPUTS,
 };
 use glidewright_hull::{FeatureSpace, FEATURE_NAMES, LAYOUT_VERSION, PARAMS};
 
@@ -543,14 +543,18 @@ pub fn cross_validate_with(
 
 /// A trained ensemble: the two files and what training saw.
 pub struct Trained {
-    /// `surrogate.json`.
-    pub json: String,
+    /// What `surrogate.json` holds ([`Trained::json`]).
+    pub meta: Metadata,
     /// `surrogate.safetensors`.
     pub safetensors: Vec<u8>,
     /// Held-out scores of the network and the baselines: ("network" | "knn" | "ridge", scores).
     pub scores: Vec<(String, Scores)>,
     /// The held-out rows and each model's predictions of them, in the order of `scores`.
     pub held_out: (Vec<Sample>, Vec<Vec<[f64; 3]>>),
+    /// The network's predictions of the held-out rows (its spread included), each with CFD's L/D.
+    pub held_out_flagged: Vec<(Prediction, f64)>,
+    /// The same for the base shapes' rows, which it trained on.
+    pub base_flagged: Vec<(Prediction, f64)>,
     /// Member 0's learning curves.
     pub curve: Curve,
     /// Rows used for training and held out.
@@ -559,6 +563,34 @@ pub struct Trained {
     pub test_shapes: BTreeSet<String>,
     /// Training wall time (s).
     pub seconds: f64,
+}
+
+impl Trained {
+    /// `surrogate.json`.
+    pub fn json(&self) -> String {
+        serde_json::to_string_pretty(&self.meta).expect("serialisable")
+    }
+
+    /// Calibrates the model's "ensemble disagrees" flag: its spread scale is the one the
+    /// cross-validation chose ([`CrossValidation::flag_choice`]); the lockbox and the base
+    /// shapes score it here, once.
+    pub fn calibrate_flag(&mut self, spread_scale: f64, cross_validation: FlagScore) {
+        self.meta.flag = Some(FlagCalibration {
+            spread_scale,
+            cross_validation,
+            lockbox: FlagScore::of(self.held_out_flagged.iter().copied(), spread_scale),
+            base_shapes: FlagScore::of(self.base_flagged.iter().copied(), spread_scale),
+        });
+    }
+}
+
+/// The spread scales the flag's calibration tries ([`CrossValidation::flag`]): a factor of
+/// sqrt 2 apart, from a flag four times as eager as the unscaled one to four times as shy.
+pub const FLAG_SCALES: [f64; 9] = [0.25, 0.35, 0.5, 0.7, 1.0, 1.4, 2.0, 2.8, 4.0];
+
+/// CFD's L/D of a sample.
+fn cfd_ld(s: &Sample) -> f64 {
+    s.target[1] / s.target[0]
 }
 
 /// Trains the ensemble on every sample outside the lockbox (rows of a data set whose hash is
@@ -671,11 +703,17 @@ fn train_holding_out(
         training: Training::default(),
         test_shapes: test_shapes.iter().cloned().collect(),
         weights_fnv64: fnv64(&safetensors),
+        flag: None,
     };
     // Score the saved files, not the training graph: what ships is what is measured.
     let model = Surrogate::from_bytes(&serde_json::to_string(&meta).expect("serialisable"), &safetensors)?;
     let inputs: Vec<(&[f64], f64)> = test.iter().map(|s| (s.params.as_slice(), s.aoa_deg)).collect();
-    let net_pred: Vec<[f64; 3]> = model.predict(&inputs)?.iter().map(|p| [p.cd, p.cl, p.cm]).collect();
+    let net_full = model.predict(&inputs)?;
+    let net_pred: Vec<[f64; 3]> = net_full.iter().map(|p| [p.cd, p.cl, p.cm]).collect();
+    let held_out_flagged = net_full.into_iter().zip(test.iter().map(|s| cfd_ld(s))).collect();
+    let base: Vec<&&Sample> = trainset.iter().filter(|s| s.base).collect();
+    let base_inputs: Vec<(&[f64], f64)> = base.iter().map(|s| (s.params.as_slice(), s.aoa_deg)).collect();
+    let base_flagged = model.predict(&base_inputs)?.into_iter().zip(base.iter().map(|s| cfd_ld(s))).collect();
     let knn: Vec<[f64; 3]> = test.iter().map(|s| knn_predict(&trainset, s, 5)).collect();
     let ridge = Ridge::fit(&trainset);
     let lin: Vec<[f64; 3]> = test.iter().map(|s| ridge.predict(s)).collect();
@@ -711,8 +749,18 @@ fn train_holding_out(
         // Only when on, so models trained before the option existed rebuild byte for byte.
         members_resample: o.resample_shapes.then(|| "bootstrap of the non-base shapes".into()),
     };
-    let json = serde_json::to_string_pretty(&meta).expect("serialisable");
-    Ok(Trained { json, safetensors, scores, held_out, curve, rows: (trainset.len(), test.len()), test_shapes, seconds })
+    Ok(Trained {
+        meta,
+        safetensors,
+        scores,
+        held_out,
+        held_out_flagged,
+        base_flagged,
+        curve,
+        rows: (trainset.len(), test.len()),
+        test_shapes,
+        seconds,
+    })
 }
 
 /// Cross-validated accuracy: every non-base shape held out once (`train` writes it as
@@ -729,8 +777,23 @@ pub struct CrossValidation {
     pub trained_on: BTreeSet<String>,
     /// Scores of the pooled held-out predictions, as in [`Trained::scores`].
     pub scores: Vec<(String, Scores)>,
+    /// The network's "ensemble disagrees" flag on the pooled held-out rows at each spread scale
+    /// of [`FLAG_SCALES`] (empty in files from before it).
+    #[serde(default)]
+    pub flag: Vec<(f64, FlagScore)>,
     /// Wall time of all folds (s).
     pub seconds: f64,
+}
+
+impl CrossValidation {
+    /// The flag's calibration: of [`CrossValidation::flag`], the scale that best separates the
+    /// far-off rows from the rest (the largest F1; the smaller scale of a tie), with its score.
+    pub fn flag_choice(&self) -> Option<(f64, FlagScore)> {
+        self.flag.iter().copied().fold(None, |best, (k, s)| match best {
+            Some((_, b)) if b.f1() >= s.f1() => best,
+            _ => Some((k, s)),
+        })
+    }
 }
 
 /// Trains once per fold of [`fold_shapes`] over the samples outside the lockbox, each time
@@ -748,10 +811,12 @@ pub fn cross_validate(samples: &[Sample], o: &TrainOptions, folds: usize) -> Res
     let mut rows: Vec<Sample> = Vec::new();
     let mut predictions: Vec<Vec<[f64; 3]>> = Vec::new();
     let mut names: Vec<String> = Vec::new();
+    let mut flagged: Vec<(Prediction, f64)> = Vec::new();
     let mut trained_on = BTreeSet::new();
     for test_shapes in splits {
         trained_on.extend(pool.iter().filter(|s| !test_shapes.contains(&s.shape_id)).map(|s| s.shape_id.clone()));
         let t = train_holding_out(&pool, o, test_shapes, &DataSource::default())?;
+        flagged.extend(t.held_out_flagged);
         rows.extend(t.held_out.0);
         predictions.resize(t.held_out.1.len(), Vec::new());
         for (all, fold) in predictions.iter_mut().zip(t.held_out.1) {
@@ -766,6 +831,7 @@ pub fn cross_validate(samples: &[Sample], o: &TrainOptions, folds: usize) -> Res
         shapes,
         trained_on,
         scores: names.into_iter().zip(&predictions).map(|(n, p)| (n, score(&refs, p))).collect(),
+        flag: FLAG_SCALES.iter().map(|&k| (k, FlagScore::of(flagged.iter().copied(), k))).collect(),
         seconds: start.elapsed().as_secs_f64(),
     })
 }
@@ -813,12 +879,59 @@ pub fn report(
     }
     let _ = writeln!(s, "\n## Lockbox accuracy (the shipped model)\n");
     scores_tables(&mut s, &t.scores, "lockbox rows", "Lockbox L/D error per angle");
+    if let (Some(cv), Some(f)) = (cv, &t.meta.flag) {
+        flag_section(&mut s, cv, f);
+    }
     let _ = writeln!(s, "\n## Learning curve (member 0, MSE of the normalised outputs it learns)\n\n| epoch | train | held out |\n|---|---|---|");
     let n = t.curve.train.len();
     for e in (0..n).filter(|e| e % 10 == 9 || *e == 0 || *e + 1 == n) {
         let _ = writeln!(s, "| {} | {:.5} | {:.5} |", e + 1, t.curve.train[e], t.curve.test[e]);
     }
     s
+}
+
+/// How the "ensemble disagrees" flag was calibrated, and how it does on the lockbox.
+fn flag_section(s: &mut String, cv: &CrossValidation, f: &FlagCalibration) {
+    let _ = writeln!(
+        s,
+        "\n## The ensemble's flag\n\nThe page and the optimiser flag a prediction where the members' L/D spread, \
+         times a scale, exceeds a tenth of |L/D| (of 1 near zero); a row is far off where the ensemble's L/D misses \
+         CFD's by more than that. The scale is chosen on the cross-validation's {} held-out rows (each fold's model \
+         never saw them) as the one of the largest F1; the lockbox scores it once.\n\n\
+         | spread scale | flagged | flagged and far off | precision | recall | F1 |\n|---|---|---|---|---|---|",
+        cv.rows
+    );
+    for (k, sc) in &cv.flag {
+        let chosen = if *k == f.spread_scale { " (chosen)" } else { "" };
+        let _ = writeln!(
+            s,
+            "| {k}{chosen} | {} of {} | {} of {} far off | {:.0} % | {:.0} % | {:.2} |",
+            sc.flagged,
+            sc.rows,
+            sc.flagged_far_off,
+            sc.far_off,
+            100.0 * sc.precision(),
+            100.0 * sc.recall(),
+            sc.f1()
+        );
+    }
+    let _ = writeln!(s, "\n| rows (shipped model, scale {}) | rows | far off | flagged | precision | recall |\n|---|---|---|---|---|---|", f.spread_scale);
+    for (name, sc) in [
+        ("cross-validation (held out, chosen on)", &f.cross_validation),
+        ("lockbox (held out)", &f.lockbox),
+        ("base shapes (trained on)", &f.base_shapes),
+    ] {
+        let _ = writeln!(
+            s,
+            "| {name} | {} | {} | {} ({:.0} %) | {:.0} % | {:.0} % |",
+            sc.rows,
+            sc.far_off,
+            sc.flagged,
+            100.0 * sc.flagged_share(),
+            100.0 * sc.precision(),
+            100.0 * sc.recall()
+        );
+    }
 }
 
 /// The accuracy table of `scores` and its per-angle L/D table.

@@ -43,7 +43,7 @@ fn training_learns_a_smooth_function_and_the_files_round_trip() {
     assert!(net.r2[1] > 0.9, "R^2 of Cl {:?}", net.r2);
     assert!(net.r2[0] > 0.7, "R^2 of Cd {:?}", net.r2);
     // The held-out shapes were not trained on, and the saved metadata says which they are.
-    let model = Surrogate::from_bytes(&t.json, &t.safetensors).unwrap();
+    let model = Surrogate::from_bytes(&t.json(), &t.safetensors).unwrap();
     assert_eq!(model.meta.test_shapes.len(), t.test_shapes.len());
     assert!(t.rows.0 + t.rows.1 == samples.len());
     // Deterministic for a seed.
@@ -56,6 +56,36 @@ fn training_learns_a_smooth_function_and_the_files_round_trip() {
         let one = model.predict(&[*b]).unwrap()[0];
         assert!((one.ld - all[i].ld).abs() < 1e-5 * (1.0 + one.ld.abs()));
     }
+}
+
+#[test]
+fn the_flag_is_calibrated_on_held_out_rows_and_travels_with_the_model() {
+    let samples = synthetic();
+    let o = TrainOptions { epochs: 40, ..options() };
+    let cv = train::cross_validate(&samples, &o, 3).unwrap();
+    // Every scale tried, each over the same held-out rows; a larger scale flags at least as much.
+    assert_eq!(cv.flag.len(), train::FLAG_SCALES.len());
+    assert!(cv.flag.iter().all(|(_, s)| s.rows == cv.rows));
+    assert!(cv.flag.windows(2).all(|w| w[1].1.flagged >= w[0].1.flagged), "{:?}", cv.flag);
+    let (scale, chosen) = cv.flag_choice().unwrap();
+    assert!(cv.flag.iter().all(|(_, s)| s.f1() <= chosen.f1()), "not the best F1: {scale}");
+    // The shipped model carries it, the lockbox scored at that scale, and predicts by it.
+    let mut t = train::train(&samples, &o, &glidewright_surrogate::DataSource::default()).unwrap();
+    assert!(t.meta.flag.is_none());
+    t.calibrate_flag(scale, chosen);
+    let model = Surrogate::from_bytes(&t.json(), &t.safetensors).unwrap();
+    let flag = model.meta.flag.clone().unwrap();
+    assert_eq!((flag.spread_scale, flag.cross_validation), (scale, chosen));
+    assert_eq!(flag.lockbox.rows, t.rows.1);
+    let batch: Vec<(&[f64], f64)> = samples.iter().map(|s| (s.params.as_slice(), s.aoa_deg)).collect();
+    for p in model.predict(&batch).unwrap() {
+        assert_eq!(p.ensemble_agrees(), p.agrees_at(scale));
+    }
+    // A model from before the calibration keeps the unscaled flag.
+    t.meta.flag = None;
+    let before = Surrogate::from_bytes(&t.json(), &t.safetensors).unwrap();
+    assert!(!t.json().contains("\"flag\""), "a model without it writes no flag field");
+    assert_eq!(before.flag_scale(), 1.0);
 }
 
 /// Asserts that `(value, grad, grad_aoa)` at `(params, aoa)` are `f` there and match its
@@ -90,7 +120,7 @@ fn the_gradient_of_ld_matches_finite_differences() {
             &glidewright_surrogate::DataSource::default(),
         )
         .unwrap();
-        let model = Surrogate::from_bytes(&t.json, &t.safetensors).unwrap();
+        let model = Surrogate::from_bytes(&t.json(), &t.safetensors).unwrap();
         assert_eq!(model.meta.output_log, [log_cd, false, false]);
         let (params, aoa) = (&samples[0].params, 4.0);
         let ld_at = |p: &[f64], a: f64| model.predict(&[(p, a)]).unwrap()[0].ld;
@@ -108,7 +138,7 @@ fn a_network_of_ln_cd_predicts_positive_drag_and_its_candle_path_agrees() {
     )
     .unwrap();
     assert!(t.scores[0].1.r2[0] > 0.7, "R^2 of Cd {:?}", t.scores[0].1.r2);
-    let model = Surrogate::from_bytes(&t.json, &t.safetensors).unwrap();
+    let model = Surrogate::from_bytes(&t.json(), &t.safetensors).unwrap();
     // Far outside the data, where a linear output would happily go below zero.
     let far: Vec<Vec<f64>> = (0..20).map(|i| vec![(i as f64 - 10.0) * 0.05; glidewright_hull::PARAMS]).collect();
     let batch: Vec<(&[f64], f64)> = far.iter().map(|p| (p.as_slice(), 40.0)).collect();
@@ -121,8 +151,8 @@ fn a_network_of_ln_cd_predicts_positive_drag_and_its_candle_path_agrees() {
         );
     }
     // A metadata file with the wrong number of entries is refused.
-    let bad = t.json.replace("\"output_log\": [\n    true,", "\"output_log\": [\n    true,\n    true,");
-    assert_ne!(bad, t.json);
+    let bad = t.json().replace("\"output_log\": [\n    true,", "\"output_log\": [\n    true,\n    true,");
+    assert_ne!(bad, t.json());
     assert!(matches!(Surrogate::from_bytes(&bad, &t.safetensors), Err(SurrogateError::Metadata(_))));
 }
 
@@ -135,7 +165,7 @@ fn the_gradient_of_the_cautious_ld_matches_finite_differences() {
         &glidewright_surrogate::DataSource::default(),
     )
     .unwrap();
-    let model = Surrogate::from_bytes(&t.json, &t.safetensors).unwrap();
+    let model = Surrogate::from_bytes(&t.json(), &t.safetensors).unwrap();
     let (params, aoa, caution) = (&samples[5].params, 6.0, 1.0);
     let cautious_at = |p: &[f64], a: f64| model.cautious_ld_toward(&model.predict(&[(p, a)]).unwrap()[0], caution, 1.0);
     let gradient = model.cautious_ld_gradient(params, aoa, caution, 1.0).unwrap();
@@ -157,12 +187,12 @@ fn bad_files_and_inputs_are_refused() {
     let mut corrupted = t.safetensors.clone();
     let n = corrupted.len();
     corrupted[n - 10] ^= 0x40;
-    assert!(matches!(Surrogate::from_bytes(&t.json, &corrupted), Err(SurrogateError::Weights(_))));
+    assert!(matches!(Surrogate::from_bytes(&t.json(), &corrupted), Err(SurrogateError::Weights(_))));
     // Another design-vector layout.
-    let other = t.json.replace("\"layout_version\": 1", "\"layout_version\": 2");
+    let other = t.json().replace("\"layout_version\": 1", "\"layout_version\": 2");
     assert!(matches!(Surrogate::from_bytes(&other, &t.safetensors), Err(SurrogateError::Layout(2))));
     assert!(matches!(Surrogate::from_bytes("{", &t.safetensors), Err(SurrogateError::Metadata(_))));
-    let model = Surrogate::from_bytes(&t.json, &t.safetensors).unwrap();
+    let model = Surrogate::from_bytes(&t.json(), &t.safetensors).unwrap();
     let short = vec![0.0; 10];
     assert!(model.predict(&[(&short, 0.0)]).is_err());
     let nan = vec![f64::NAN; PARAMS];
@@ -220,7 +250,7 @@ fn the_lockbox_is_in_no_training_set_and_cross_validation_holds_out_every_other_
     let t = train::train(&samples, &o, &glidewright_surrogate::DataSource::default()).unwrap();
     assert_eq!(t.test_shapes, lockbox);
     assert_eq!(t.rows, (samples.len() - 5 * lockbox.len(), 5 * lockbox.len()));
-    let model = Surrogate::from_bytes(&t.json, &t.safetensors).unwrap();
+    let model = Surrogate::from_bytes(&t.json(), &t.safetensors).unwrap();
     assert_eq!(model.meta.test_shapes, lockbox.iter().cloned().collect::<Vec<_>>());
 }
 
@@ -234,7 +264,7 @@ fn a_model_of_the_hull_features_loads_predicts_and_a_file_without_them_is_refuse
         &glidewright_surrogate::DataSource::default(),
     )
     .unwrap();
-    let model = Surrogate::from_bytes(&t.json, &t.safetensors).unwrap();
+    let model = Surrogate::from_bytes(&t.json(), &t.safetensors).unwrap();
     assert_eq!(model.meta.input_features, glidewright_hull::FEATURE_NAMES);
     assert_eq!(model.inputs(), glidewright_surrogate::INPUTS + glidewright_hull::FEATURES);
     // Rows of one design share a deformation; each row's own angle still reaches its features.
@@ -244,7 +274,7 @@ fn a_model_of_the_hull_features_loads_predicts_and_a_file_without_them_is_refuse
     assert_eq!(shared[1], alone[0]);
     assert_ne!(shared[0], shared[1]);
     // The same weights with the features' names dropped: the inputs no longer add up.
-    let mut meta: serde_json::Value = serde_json::from_str(&t.json).unwrap();
+    let mut meta: serde_json::Value = serde_json::from_str(&t.json()).unwrap();
     meta.as_object_mut().unwrap().remove("input_features");
     let Err(SurrogateError::Metadata(why)) = Surrogate::from_bytes(&meta.to_string(), &t.safetensors) else {
         panic!("loaded")

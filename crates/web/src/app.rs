@@ -149,6 +149,30 @@ pub struct PredictionView {
     pub predicted: Predicted,
 }
 
+/// How the loaded model's "the ensemble disagrees" flag was calibrated, in the figures the
+/// page states (see `glidewright_surrogate::FlagCalibration`).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct FlagView {
+    /// The spread's scale: flagged where scale x L/D spread > a tenth of |L/D| (of 1 near zero).
+    pub spread_scale: f64,
+    /// Cross-validation rows it was chosen on (shapes each fold's model never saw).
+    pub chosen_on_rows: usize,
+    /// Lockbox rows (shapes the shipped model never saw) it was scored on.
+    pub lockbox_rows: usize,
+    /// Of the lockbox rows flagged, the share whose L/D is off by more than a tenth.
+    pub lockbox_precision: f64,
+    /// Of the lockbox rows that far off, the share flagged.
+    pub lockbox_recall: f64,
+    /// The share of the lockbox rows flagged.
+    pub lockbox_flagged: f64,
+    /// Base-shape rows (trained on).
+    pub base_rows: usize,
+    /// The share of them flagged.
+    pub base_flagged: f64,
+    /// The share of them off by more than a tenth all the same.
+    pub base_far_off: f64,
+}
+
 /// A base shape's outline for the gallery (see [`App::silhouettes`]).
 #[derive(Clone, Debug, Serialize)]
 pub struct Silhouette {
@@ -467,6 +491,24 @@ impl App {
     /// Whether a model is loaded.
     pub fn has_model(&self) -> bool {
         self.surrogate.is_some()
+    }
+
+    /// How the loaded model's flag was calibrated (`None` without a model, or for a model
+    /// trained before the calibration, whose flag is the unscaled spread).
+    pub fn flag(&self) -> Option<FlagView> {
+        let f = self.surrogate.as_ref()?.meta.flag.as_ref()?;
+        let (l, b) = (&f.lockbox, &f.base_shapes);
+        Some(FlagView {
+            spread_scale: f.spread_scale,
+            chosen_on_rows: f.cross_validation.rows,
+            lockbox_rows: l.rows,
+            lockbox_precision: l.precision(),
+            lockbox_recall: l.recall(),
+            lockbox_flagged: l.flagged_share(),
+            base_rows: b.rows,
+            base_flagged: b.flagged_share(),
+            base_far_off: b.far_off as f64 / b.rows.max(1) as f64,
+        })
     }
 
     /// Names of the base shapes, in library order.

@@ -533,6 +533,12 @@ impl Designer {
         self.app.references().area
     }
 
+    /// How the loaded model's "ensemble disagrees" flag was calibrated (`app::FlagView`), or
+    /// null for a model without a calibration.
+    pub fn flag_calibration(&self) -> Result<JsValue, JsValue> {
+        to_js(&self.app.flag())
+    }
+
     /// Measures of the shown hull (`hull::Measures`).
     pub fn measures(&self) -> Result<JsValue, JsValue> {
         to_js(&self.app.measures())
