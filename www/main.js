@@ -1,6 +1,6 @@
 // Page glue only: events in, frames and plots out. State, geometry, the surrogate and the
 // glide dynamics live in the wasm module; this file draws what it returns.
-import init, { Designer, aoa_min as aoaMin, aoa_max as aoaMax, trim_setpoints_json as trimSetpoints } from './pkg/glidewright_web.js';
+import init, { Designer, aoa_min as aoaMin, aoa_max as aoaMax } from './pkg/glidewright_web.js';
 import { canvas2d, plotPanel } from './plot.js';
 import { wasmBuild, wasmUrl } from './simd.js';
 
@@ -366,13 +366,11 @@ function updateGlide(designer) {
   const summary = $('glide-summary');
   if (!designer.has_model()) { glide = null; summary.textContent = ''; drawGlide(); return; }
   try {
-    const flown = designer.glide_json(Number(netWeight.value), 300);
-    glide = JSON.parse(flown);
+    glide = designer.glide(Number(netWeight.value), 300);
     const s = glide.steady, t = glide.trim;
     // One shifter, two scales: the model's (from the centre of the stroke) and the glider's own
     // (mm from the aft end stop, what the serial panel sends), mapped by the sim crate.
-    const onGlider = (() => { try { return JSON.parse(trimSetpoints(flown)).shifter_mm; } catch { return null; } })();
-    const glider = onGlider === null ? '' : ` (${onGlider.toFixed(1)} mm on the glider's 0–160 mm scale)`;
+    const glider = ` (${glide.glider.shifter_mm.toFixed(1)} mm on the glider's 0–160 mm scale)`;
     summary.textContent = `Trim: shifter ${(1000 * t.shifter).toFixed(1)} mm ${t.shifter < 0 ? 'aft of' : 'forward of'} the stroke's centre${glider}, net weight ${t.net_weight.toFixed(3)} kg. `
       + `After 300 s: glide ${s.glide_angle_deg.toFixed(1)}° at ${s.speed.toFixed(3)} m/s, AoA ${s.aoa_deg.toFixed(1)}°, `
       + `${s.energy_per_km_j.toFixed(0)} J per km${s.settled ? '' : ' (still settling)'}.`;

@@ -41,7 +41,7 @@ function drawPlots(canvas, series) {
 /**
  * Wires the panel in `section.link` of index.html. `designer` is the page's wasm `Designer`
  * (for the design's trim, AoA and predicted L/D); `wasm` the initialised wasm module (for
- * `Link` and `trim_setpoints_json`). Never throws: what goes wrong is shown in the panel.
+ * `Link`). Never throws: what goes wrong is shown in the panel.
  */
 export function initSerialPanel(designer, wasm) {
   try {
@@ -53,7 +53,7 @@ export function initSerialPanel(designer, wasm) {
 }
 
 function setUp(designer, wasm) {
-  const { Link, trim_setpoints_json: trimSetpoints } = wasm;
+  const { Link } = wasm;
   const status = $('serial-status'), message = $('serial-message');
   const connectButton = $('serial-connect'), disconnectButton = $('serial-disconnect'), abortButton = $('serial-abort');
   const baud = $('serial-baud'), connected = $('serial-connected');
@@ -73,6 +73,8 @@ function setUp(designer, wasm) {
   let spare = null; // a Link that never connects: the table and its checks before any session
   const table = () => link ?? (spare ??= new Link());
 
+  // The Link's refusals are Errors (JsError); their message is the sentence to show.
+  const why = (e) => e?.message ?? String(e);
   const say = (text, kind = 'info') => {
     message.textContent = text;
     message.hidden = !text;
@@ -90,7 +92,7 @@ function setUp(designer, wasm) {
   // The parameter table, one row a parameter, from the protocol's table.
   const rows = new Map();
   const fillTable = () => {
-    const params = JSON.parse(table().params_json());
+    const params = table().params();
     paramsBody.replaceChildren(...params.map((p) => {
       const input = el('input', { type: 'number', step: p.integer ? '1' : 'any', disabled: p.read_only, 'aria-label': `New value of ${p.name}`, dataset: { testid: `param-input-${p.name}` } });
       const write = el('button', { type: 'button', textContent: 'Write', disabled: p.read_only, dataset: { testid: `param-write-${p.name}` } });
@@ -103,7 +105,7 @@ function setUp(designer, wasm) {
       const check = () => {
         if (input.value === '') { input.setCustomValidity(''); state.textContent = ''; state.className = 'state'; return true; }
         try { table().check_param(p.name, Number(input.value)); input.setCustomValidity(''); state.textContent = ''; state.className = 'state'; return true; }
-        catch (e) { input.setCustomValidity(String(e)); state.textContent = String(e); state.className = 'state error'; return false; }
+        catch (e) { input.setCustomValidity(why(e)); state.textContent = why(e); state.className = 'state error'; return false; }
       };
       input.addEventListener('input', check);
       const send = () => {
@@ -130,14 +132,14 @@ function setUp(designer, wasm) {
       setState(name, 'pending…', 'pending');
       return true;
     } catch (e) {
-      setState(name, String(e), 'error');
-      say(String(e), 'error');
+      setState(name, why(e), 'error');
+      say(why(e), 'error');
       return false;
     }
   };
 
   const showDevice = (d) => {
-    const s = JSON.parse(link.status_json());
+    const s = link.status();
     const t = s.telemetry;
     const rowsOf = [
       ['Firmware', s.device ? `${s.device.firmware}${s.device.simulated ? ' (simulated)' : ''}` : '–'],
@@ -172,7 +174,7 @@ function setUp(designer, wasm) {
         status.className = 'ok';
         plotDirty = true;
         say('');
-        try { link.request_all_params(); } catch (e) { say(String(e), 'error'); }
+        try { link.request_all_params(); } catch (e) { say(why(e), 'error'); }
         break;
       case 'incompatible': case 'connect-timeout': case 'table-mismatch': case 'params-incomplete':
         say(event.message, 'error');
@@ -219,7 +221,7 @@ function setUp(designer, wasm) {
   const drain = () => {
     if (!link) return;
     let events;
-    try { events = JSON.parse(link.events_json()); } catch { return; }
+    try { events = link.events(); } catch { return; }
     for (const e of events) handle(e);
     showLog();
   };
@@ -329,11 +331,11 @@ function setUp(designer, wasm) {
   $('serial-read').addEventListener('click', () => {
     if (!link) return;
     delete $('serial-params').dataset.complete;
-    try { link.request_all_params(); say('Reading every parameter…'); } catch (e) { say(String(e), 'error'); }
+    try { link.request_all_params(); say('Reading every parameter…'); } catch (e) { say(why(e), 'error'); }
   });
   const command = (kind) => {
     if (!link || !port) return;
-    try { link.command(kind); tick(); say(`${kind} sent…`); } catch (e) { say(String(e), 'error'); }
+    try { link.command(kind); tick(); say(`${kind} sent…`); } catch (e) { say(why(e), 'error'); }
   };
   for (const b of document.querySelectorAll('[data-command]')) b.addEventListener('click', () => command(b.dataset.command));
   abortButton.addEventListener('click', () => command('abort'));
@@ -369,14 +371,14 @@ function setUp(designer, wasm) {
   const frame = () => {
     if (plotDirty && link) {
       plotDirty = false;
-      drawPlots(plots, JSON.parse(link.plot_json()));
+      drawPlots(plots, link.plot());
       showDevice($('serial-device'));
-      plots.dataset.samples = String(JSON.parse(link.status_json()).frames_received);
+      plots.dataset.samples = String(link.status().frames_received);
     }
     requestAnimationFrame(frame);
   };
   requestAnimationFrame(frame);
-  new ResizeObserver(() => { if (link) drawPlots(plots, JSON.parse(link.plot_json())); else drawPlots(plots, null); }).observe(plots);
+  new ResizeObserver(() => { if (link) drawPlots(plots, link.plot()); else drawPlots(plots, null); }).observe(plots);
 
   // --- Trim from design ----------------------------------------------------------------------
   const trimResult = $('serial-trim-result'), trimSend = $('serial-trim-send'), trimConfirm = $('serial-trim-confirm');
@@ -387,7 +389,7 @@ function setUp(designer, wasm) {
     let s;
     try {
       const net = Number($('serial-trim-net').value);
-      s = JSON.parse(trimSetpoints(designer.glide_json(net, 30)));
+      s = designer.glide(net, 30).glider;
     } catch (e) {
       trimResult.replaceChildren(el('p', { className: 'note error' }, `No trim for this design: ${e}`));
       return;
@@ -430,9 +432,9 @@ function setUp(designer, wasm) {
     const against = sentDesign ?? shown;
     let m;
     try {
-      m = JSON.parse(link.measured_glide_json(against?.aoa ?? designer.aoa(), byHand === '' ? undefined : Number(byHand), against?.ld ?? undefined));
+      m = link.measured_glide(against?.aoa ?? designer.aoa(), byHand === '' ? undefined : Number(byHand), against?.ld ?? undefined);
     } catch (e) {
-      out.replaceChildren(el('p', { className: 'note error' }, String(e)));
+      out.replaceChildren(el('p', { className: 'note error' }, why(e)));
       return;
     }
     const head = ['Leg', 'Window', 'Vertical speed', 'Pitch (IMU)', 'Horizontal speed', 'Glide angle', 'Effective L/D', ''];

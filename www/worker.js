@@ -13,9 +13,9 @@ self.onmessage = async ({ data }) => {
     for (;;) {
       const g = job.step();
       if (g === undefined) break;
-      self.postMessage({ type: 'generation', generation: JSON.parse(g) });
+      self.postMessage({ type: 'generation', generation: g });
     }
-    const result = JSON.parse(job.finish());
+    const result = job.finish();
     self.postMessage({ type: 'done', result, ms: performance.now() - t0 });
   } catch (e) {
     self.postMessage({ type: 'error', message: String(e) });

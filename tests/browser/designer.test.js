@@ -622,7 +622,7 @@ test('both wasm builds agree with native to 1e-6, and their speed', async () => 
       const wasm = await import(`./pkg/glidewright_web.js?build=${build}`);
       await wasm.default({ module_or_path: wasmUrl(build) });
       const model = new wasm.Model(json, new Uint8Array(weights));
-      const predictions = JSON.parse(model.predict_json(JSON.stringify(inputs)));
+      const predictions = model.predict(inputs);
       // Best of five rounds, as the native benchmark does, so a busy machine's pauses count less.
       const speed = (batch, repeats) => {
         // A whole round first, so the engine has tiered the module up before the timing.
@@ -665,7 +665,7 @@ test('the hull features a model may take come out the same in wasm as natively',
     const { wasmUrl } = await import('./simd.js');
     const glue = await import('./pkg/glidewright_web.js?build=features');
     await glue.default({ module_or_path: wasmUrl(window.glidewrightWasmBuild || 'relaxed') });
-    return JSON.parse(glue.hull_features_json(JSON.stringify(inputs)));
+    return glue.hull_features(inputs);
   }, inputs);
   assert.equal(wasm.length, inputs.length);
   let worst = 0;

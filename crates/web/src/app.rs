@@ -191,6 +191,9 @@ pub struct Silhouette {
 pub struct GlideView {
     /// The trim for the current AoA.
     pub trim: Trim,
+    /// The trim as the glider's parameters (the paper's hardware's stroke mapped onto the
+    /// glider's 0-160 mm scale), what the serial panel sends.
+    pub glider: glidewright_sim::TrimSetpoints,
     /// The steady glide the run ended in.
     pub steady: Steady,
     /// Time (s), horizontal position (m), depth (m), pitch (deg), speed (m/s) per sample.
@@ -693,7 +696,9 @@ impl App {
         let (t, run) = glide_from_rest(&fly.glider, &fly.table, self.aoa_deg, net_weight, 0.0, &options)
             .map_err(|e| e.to_string())?;
         let column = |f: fn(&glidewright_dynamics::Sample) -> f64| run.samples.iter().map(f).collect();
+        let stroke = Hardware::default().stroke;
         Ok(GlideView {
+            glider: glidewright_sim::trim_setpoints(&t, (-0.5 * stroke, 0.5 * stroke)),
             trim: t,
             steady: run.steady,
             t: column(|s| s.t),
@@ -845,6 +850,12 @@ mod tests {
         let g = app.glide(0.05, 60.0).unwrap();
         assert_eq!(g.t.len(), 61);
         assert!(g.depth.last().unwrap() > &0.5, "{:?}", g.steady);
+        // The trim as the glider's parameters: a sinking trim is the descent leg's setpoints,
+        // the shifter on the glider's 0-160 mm scale (the model's centre at 80 mm).
+        assert_eq!(g.glider.leg, glidewright_sim::Leg::Descent);
+        assert!((g.glider.shifter_mm as f64 - (80.0 + 1000.0 * g.trim.shifter)).abs() < 0.06, "{:?}", g.glider);
+        assert_eq!(g.glider.setpoints.len(), 4);
+        assert!(g.glider.sendable, "{:?}", g.glider.setpoints);
         assert!(app.prediction().unwrap().unwrap().in_range);
         // A folded hull (the drag that folds the first design, as in the drag test): the
         // numbers still show, marked as outside what the model covers.

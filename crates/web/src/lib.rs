@@ -21,3 +21,12 @@ pub mod app;
 pub mod link;
 #[cfg(target_arch = "wasm32")]
 pub mod web;
+
+/// A typed value as the plain JS object (or array) its serde form describes: what crosses to the
+/// page instead of JSON text it would read back by key.
+#[cfg(target_arch = "wasm32")]
+fn to_js(value: &impl serde::Serialize) -> Result<wasm_bindgen::JsValue, wasm_bindgen::JsError> {
+    value
+        .serialize(&serde_wasm_bindgen::Serializer::json_compatible())
+        .map_err(|e| wasm_bindgen::JsError::new(&e.to_string()))
+}

@@ -5,21 +5,20 @@
 //! its measured glide, and the trim-to-parameter mapping all run here (in `glidewright-protocol`
 //! and `glidewright-sim`).
 //!
-//! Everything that crosses to JavaScript is JSON text (events, the parameter table, status),
-//! and every refusal is an error string that says what was refused and why.
-//!
-//! Target-independent (the `wasm_bindgen` attributes apply on wasm32 only), so it is tested
-//! natively against the simulated glider.
+//! What crosses to JavaScript is typed: [`LinkEvent`]s, [`ParamRow`]s, the [`LinkStatus`], the
+//! [`PlotColumns`] and the measured glide, as plain objects (serde-wasm-bindgen), and every
+//! refusal is an error that says what was refused and why. The typed methods are native too,
+//! so the whole session is tested natively against the simulated glider; the wasm32-only
+//! wrappers only convert.
 
 use std::collections::VecDeque;
 
-use glidewright_dynamics::{Hardware, Trim};
 use glidewright_protocol::{
     Capabilities, CommandKind, CommandResult, DropReason, Hello, Host, HostConfig, HostError, HostEvent, HostRequest,
     Telemetry, PARAMS,
 };
-use glidewright_sim::{trim_setpoints, DiveLog, MeasureOptions};
-use serde_json::{json, Value};
+use glidewright_sim::{DiveLog, MeasureOptions, MeasuredGlide};
+use serde::Serialize;
 #[cfg(target_arch = "wasm32")]
 use wasm_bindgen::prelude::*;
 
@@ -47,30 +46,13 @@ fn capability_names(c: Capabilities) -> Vec<&'static str> {
     .collect()
 }
 
-fn hello_json(hello: &Hello) -> Value {
-    json!({
-        "firmware": hello.firmware_version,
-        "protocol_version": hello.protocol_version,
-        "capabilities": capability_names(hello.capabilities),
-        "simulated": hello.capabilities.contains(Capabilities::SIMULATED),
-    })
-}
-
-fn telemetry_json(t: &Telemetry) -> Value {
-    let mut v = serde_json::to_value(t).unwrap_or(Value::Null);
-    if let Some(map) = v.as_object_mut() {
-        map.insert("state".into(), json!(t.state.name()));
-    }
-    v
-}
-
-/// An `f32` as the JSON number of its shortest decimal form (6.6, not 6.599999904632568, which
-/// `json!` would give by widening it to `f64`); `null` when not finite.
-fn num(v: f32) -> Value {
+/// An `f32` as the `f64` of its shortest decimal form (6.6, not 6.599999904632568, which
+/// widening it would give); `None` when not finite.
+fn num(v: f32) -> Option<f64> {
     if v.is_finite() {
-        v.to_string().parse::<f64>().map_or(Value::Null, |x| json!(x))
+        v.to_string().parse::<f64>().ok()
     } else {
-        Value::Null
+        None
     }
 }
 
@@ -83,12 +65,260 @@ fn ms(now_ms: f64) -> u32 {
     }
 }
 
-/// The host end of one session with a glider: bytes in, bytes out, events as JSON.
+/// The glider that answered: its Hello, in words.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct DeviceView {
+    /// Firmware version string.
+    pub firmware: String,
+    /// Protocol version it speaks.
+    pub protocol_version: u16,
+    /// What it has ("mass shifter", "IMU", ...).
+    pub capabilities: Vec<&'static str>,
+    /// Whether it is a simulated glider.
+    pub simulated: bool,
+}
+
+impl From<&Hello> for DeviceView {
+    fn from(hello: &Hello) -> DeviceView {
+        DeviceView {
+            firmware: hello.firmware_version.to_string(),
+            protocol_version: hello.protocol_version.into(),
+            capabilities: capability_names(hello.capabilities),
+            simulated: hello.capabilities.contains(Capabilities::SIMULATED),
+        }
+    }
+}
+
+/// One telemetry sample, its state by name.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct TelemetryView {
+    /// Milliseconds since the glider started.
+    pub time_ms: u32,
+    /// Depth, m (positive down).
+    pub depth_m: f32,
+    /// Pitch, degrees, nose up positive.
+    pub pitch_deg: f32,
+    /// Roll, degrees.
+    pub roll_deg: f32,
+    /// Heading, degrees.
+    pub heading_deg: f32,
+    /// Mass shifter, mm from the home end stop.
+    pub shifter_mm: f32,
+    /// Buoyancy engine, ml from neutral.
+    pub pump_ml: f32,
+    /// Battery, V.
+    pub battery_v: f32,
+    /// What the glider is doing (`descending`, ...).
+    pub state: &'static str,
+}
+
+impl From<&Telemetry> for TelemetryView {
+    fn from(t: &Telemetry) -> TelemetryView {
+        TelemetryView {
+            time_ms: t.time_ms,
+            depth_m: t.depth_m,
+            pitch_deg: t.pitch_deg,
+            roll_deg: t.roll_deg,
+            heading_deg: t.heading_deg,
+            shifter_mm: t.shifter_mm,
+            pump_ml: t.pump_ml,
+            battery_v: t.battery_v,
+            state: t.state.name(),
+        }
+    }
+}
+
+/// What happened on the link, oldest first from [`Link::take_events`]; in JavaScript an object
+/// whose `type` is the variant's name in kebab case (`set-acked`).
+#[derive(Clone, Debug, PartialEq, Serialize)]
+#[serde(tag = "type", rename_all = "kebab-case")]
+pub enum LinkEvent {
+    /// The glider answered the Hello.
+    Connected {
+        /// Who answered.
+        #[serde(flatten)]
+        device: DeviceView,
+    },
+    /// The glider speaks another protocol version.
+    Incompatible {
+        /// Who answered.
+        #[serde(flatten)]
+        device: DeviceView,
+        /// What to do.
+        message: String,
+    },
+    /// Nobody answered the Hello.
+    ConnectTimeout {
+        /// What to check.
+        message: &'static str,
+    },
+    /// A parameter's value, read.
+    Param {
+        /// Its index in the table.
+        index: u16,
+        /// Its name.
+        name: &'static str,
+        /// Its value (`null` if not finite).
+        value: Option<f64>,
+        /// Its unit.
+        unit: &'static str,
+    },
+    /// Every parameter has been read.
+    ParamsComplete,
+    /// Some parameters never arrived.
+    ParamsIncomplete {
+        /// Their names.
+        missing: Vec<&'static str>,
+        /// In words.
+        message: String,
+    },
+    /// The glider's table differs from the page's.
+    TableMismatch {
+        /// Where.
+        index: u16,
+        /// The glider's name there.
+        name: String,
+        /// The glider's table size.
+        count: u16,
+        /// In words.
+        message: String,
+    },
+    /// A set was acknowledged.
+    SetAcked {
+        /// The set's request id.
+        request_id: u16,
+        /// The parameter.
+        name: &'static str,
+        /// The value the glider holds now.
+        value: Option<f64>,
+        /// Its unit.
+        unit: &'static str,
+    },
+    /// A set was refused, timed out, dropped or replaced.
+    SetFailed {
+        /// The set's request id.
+        request_id: u16,
+        /// The parameter.
+        name: &'static str,
+        /// The value that was asked for, where known.
+        #[serde(skip_serializing_if = "Option::is_none")]
+        value: Option<f64>,
+        /// Its unit.
+        unit: &'static str,
+        /// Whether a newer set of the same parameter replaced it.
+        superseded: bool,
+        /// Why, in words.
+        message: String,
+    },
+    /// A command was answered.
+    CommandAcked {
+        /// The command's request id.
+        request_id: u16,
+        /// The command (`start-dive`, ...).
+        command: &'static str,
+        /// `accepted`, `rejected` or `unsupported`.
+        result: &'static str,
+        /// In words.
+        message: String,
+    },
+    /// A command timed out or was dropped.
+    CommandFailed {
+        /// The command's request id.
+        request_id: u16,
+        /// The command.
+        command: &'static str,
+        /// Why, in words.
+        message: String,
+    },
+    /// A telemetry sample.
+    Telemetry {
+        /// The sample.
+        #[serde(flatten)]
+        telemetry: TelemetryView,
+    },
+    /// Damaged frames were dropped.
+    Garbled {
+        /// Since the last report.
+        count: u32,
+        /// In all.
+        total: u32,
+        /// In words.
+        message: String,
+    },
+    /// The port closed.
+    Disconnected {
+        /// Why, in words.
+        message: String,
+    },
+}
+
+/// One row of the parameter table, with the glider's value where known.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct ParamRow {
+    /// Index in the table.
+    pub index: usize,
+    /// Name.
+    pub name: &'static str,
+    /// Unit.
+    pub unit: &'static str,
+    /// Smallest value allowed.
+    pub min: Option<f64>,
+    /// Largest value allowed.
+    pub max: Option<f64>,
+    /// Default.
+    pub default: Option<f64>,
+    /// Whole numbers only.
+    pub integer: bool,
+    /// The glider's own, never set.
+    pub read_only: bool,
+    /// What it does.
+    pub description: &'static str,
+    /// The glider's value (`null` until read).
+    pub value: Option<f64>,
+}
+
+/// The session: who answered, the latest telemetry, the link's counters and the recording.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct LinkStatus {
+    /// The glider's Hello (`null` until it answers).
+    pub device: Option<DeviceView>,
+    /// The latest telemetry.
+    pub telemetry: Option<TelemetryView>,
+    /// Frames received.
+    pub frames_received: u32,
+    /// Damaged frames dropped.
+    pub frame_errors: u32,
+    /// Requests sent again.
+    pub resends: u32,
+    /// Requests waiting for an answer.
+    pub pending: usize,
+    /// Milliseconds since the last frame (`null` before the first).
+    pub silent_ms: Option<u32>,
+    /// Whether telemetry is being recorded.
+    pub recording: bool,
+    /// Samples in the dive log.
+    pub log_samples: usize,
+}
+
+/// The latest telemetry for the live plots, as columns.
+#[derive(Clone, Debug, Default, PartialEq, Serialize)]
+pub struct PlotColumns {
+    /// Seconds from the oldest kept sample.
+    pub t: Vec<f64>,
+    /// Depth, m.
+    pub depth_m: Vec<f32>,
+    /// Pitch, degrees.
+    pub pitch_deg: Vec<f32>,
+    /// Mass shifter, mm.
+    pub shifter_mm: Vec<f32>,
+}
+
+/// The host end of one session with a glider: bytes in, bytes out, typed events.
 #[cfg_attr(target_arch = "wasm32", wasm_bindgen)]
 pub struct Link {
     host: Host,
     outgoing: Vec<u8>,
-    events: VecDeque<Value>,
+    events: VecDeque<LinkEvent>,
     /// Damaged frames already reported.
     frame_errors_reported: u32,
     last_frame_ms: Option<u32>,
@@ -148,12 +378,14 @@ impl Link {
         if errors != self.frame_errors_reported {
             let new = errors.wrapping_sub(self.frame_errors_reported);
             self.frame_errors_reported = errors;
-            self.push(json!({
-                "type": "garbled",
-                "count": new,
-                "total": errors,
-                "message": format!("{new} damaged frame{} from the glider dropped ({errors} in all): a noisy line, the wrong baud rate, or not a glider", if new == 1 { "" } else { "s" }),
-            }));
+            self.push(LinkEvent::Garbled {
+                count: new,
+                total: errors,
+                message: format!(
+                    "{new} damaged frame{} from the glider dropped ({errors} in all): a noisy line, the wrong baud rate, or not a glider",
+                    if new == 1 { "" } else { "s" }
+                ),
+            });
         }
     }
 
@@ -170,115 +402,6 @@ impl Link {
     /// The bytes to write to the port now (and forgets them).
     pub fn take_outgoing(&mut self) -> Vec<u8> {
         std::mem::take(&mut self.outgoing)
-    }
-
-    /// Every event since the last call, oldest first, as a JSON array of objects with a `type`:
-    /// `connected`, `incompatible`, `connect-timeout`, `param`, `params-complete`,
-    /// `params-incomplete`, `table-mismatch`, `set-acked`, `set-failed`, `command-acked`,
-    /// `command-failed`, `telemetry`, `garbled`, `disconnected`.
-    pub fn events_json(&mut self) -> String {
-        let events: Vec<Value> = self.events.drain(..).collect();
-        Value::Array(events).to_string()
-    }
-
-    /// Asks for every parameter.
-    pub fn request_all_params(&mut self) -> Result<(), String> {
-        self.host.request_all().map_err(|e| format!("cannot read the parameters: {e}"))
-    }
-
-    /// Checks a value for a parameter against the protocol's table without sending anything:
-    /// an error says why it would be refused.
-    pub fn check_param(&self, name: &str, value: f64) -> Result<(), String> {
-        let spec = glidewright_protocol::param(name).ok_or_else(|| format!("no parameter is called `{name}`"))?;
-        if spec.read_only {
-            return Err(format!("{name} is read-only"));
-        }
-        spec.check(value as f32).map_err(|e| refusal(name, value, spec.unit, &HostError::Invalid(e)))
-    }
-
-    /// Queues a set of `name` to `value` and returns its request id; refused, with nothing
-    /// sent, when the table does not allow it. A set still waiting on the same parameter is
-    /// replaced (reported as `set-failed`, superseded).
-    pub fn set_param(&mut self, name: &str, value: f64) -> Result<u16, String> {
-        let unit = glidewright_protocol::param(name).map_or("", |spec| spec.unit);
-        let value32 = value as f32;
-        let request_id = self.host.set(name, value32).map_err(|e| match e {
-            HostError::UnknownParam => format!("no parameter is called `{name}`"),
-            e => refusal(name, value, unit, &e),
-        })?;
-        // The set it replaced, if any, is reported now.
-        self.drain_host();
-        Ok(request_id)
-    }
-
-    /// Queues a command (`start-dive`, `abort`, `home-shifter`, `zero-depth`) and returns its
-    /// request id. An abort drops every command still waiting (reported as `command-failed`).
-    pub fn command(&mut self, kind: &str) -> Result<u16, String> {
-        let kind: CommandKind = kind.parse().map_err(|e: glidewright_protocol::UnknownName| e.to_string())?;
-        let request_id = self.host.command(kind).map_err(|e| format!("{kind} not sent: {e}"))?;
-        // The commands an abort dropped, if any, are reported now.
-        self.drain_host();
-        Ok(request_id)
-    }
-
-    /// The port closed (unplugged, or closed by the page): every set and command still waiting
-    /// is reported failed, and recording stops.
-    pub fn disconnected(&mut self, reason: &str) {
-        self.host.disconnect();
-        self.drain_host();
-        self.recording = false;
-        self.outgoing.clear();
-        self.push(json!({ "type": "disconnected", "message": format!("The glider is disconnected: {reason}") }));
-    }
-
-    /// The parameter table (name, unit, range, default, kind, description) with the glider's
-    /// values where known (`null` before they are read), as a JSON array.
-    pub fn params_json(&self) -> String {
-        let rows: Vec<Value> = self
-            .host
-            .values()
-            .enumerate()
-            .map(|(index, (spec, value))| {
-                json!({
-                    "index": index, "name": spec.name, "unit": spec.unit, "min": num(spec.min), "max": num(spec.max),
-                    "default": num(spec.default), "integer": spec.integer, "read_only": spec.read_only,
-                    "description": spec.description, "value": value.map_or(Value::Null, num),
-                })
-            })
-            .collect();
-        Value::Array(rows).to_string()
-    }
-
-    /// The session: the glider's Hello (`null` until it answers), the latest telemetry, link
-    /// counters, what waits for an answer, how long since the last frame, and the recording.
-    pub fn status_json(&self) -> String {
-        let stats = self.host.stats();
-        json!({
-            "device": self.host.device().map(hello_json),
-            "telemetry": self.host.telemetry().map(telemetry_json),
-            "frames_received": stats.frames_received,
-            "frame_errors": stats.frame_errors,
-            "resends": stats.resends,
-            "pending": self.host.waiting().count(),
-            "silent_ms": self.last_frame_ms.map(|t| self.now_ms.wrapping_sub(t)),
-            "recording": self.recording,
-            "log_samples": self.log.len(),
-        })
-        .to_string()
-    }
-
-    /// The latest telemetry for the live plots, as JSON columns: `t` (s, from the oldest kept
-    /// sample), `depth_m`, `pitch_deg`, `shifter_mm`.
-    pub fn plot_json(&self) -> String {
-        let first = self.recent.front().map_or(0, |t| t.time_ms);
-        let column = |f: fn(&Telemetry) -> f32| self.recent.iter().map(f).collect::<Vec<f32>>();
-        json!({
-            "t": self.recent.iter().map(|t| f64::from(t.time_ms.wrapping_sub(first)) / 1000.0).collect::<Vec<f64>>(),
-            "depth_m": column(|t| t.depth_m),
-            "pitch_deg": column(|t| t.pitch_deg),
-            "shifter_mm": column(|t| t.shifter_mm),
-        })
-        .to_string()
     }
 
     /// Starts a new dive log (the previous one is forgotten).
@@ -306,16 +429,123 @@ impl Link {
     pub fn log_csv(&self) -> String {
         self.log.csv()
     }
+}
 
-    /// The measured glide of the recorded dive, as JSON: per descent and ascent, the vertical
-    /// speed from depth, the mean pitch, the horizontal speed (`horizontal_speed` m/s entered by
-    /// hand, else from the model's `aoa_deg`) and the effective L/D, beside `predicted_ld`.
-    pub fn measured_glide_json(
+/// The typed session, natively and for the wasm wrappers below.
+impl Link {
+    /// Every event since the last call, oldest first.
+    pub fn take_events(&mut self) -> Vec<LinkEvent> {
+        self.events.drain(..).collect()
+    }
+
+    /// Asks for every parameter.
+    pub fn request_all_params(&mut self) -> Result<(), String> {
+        self.host.request_all().map_err(|e| format!("cannot read the parameters: {e}"))
+    }
+
+    /// Checks a value for a parameter against the protocol's table without sending anything:
+    /// an error says why it would be refused.
+    pub fn check_param(&self, name: &str, value: f64) -> Result<(), String> {
+        let spec = glidewright_protocol::param(name).ok_or_else(|| format!("no parameter is called `{name}`"))?;
+        if spec.read_only {
+            return Err(format!("{name} is read-only"));
+        }
+        spec.check(value as f32).map_err(|e| refusal(name, value, spec.unit, &HostError::Invalid(e)))
+    }
+
+    /// Queues a set of `name` to `value` and returns its request id; refused, with nothing
+    /// sent, when the table does not allow it. A set still waiting on the same parameter is
+    /// replaced (reported as `set-failed`, superseded).
+    pub fn set_param(&mut self, name: &str, value: f64) -> Result<u16, String> {
+        let unit = glidewright_protocol::param(name).map_or("", |spec| spec.unit);
+        let request_id = self.host.set(name, value as f32).map_err(|e| match e {
+            HostError::UnknownParam => format!("no parameter is called `{name}`"),
+            e => refusal(name, value, unit, &e),
+        })?;
+        // The set it replaced, if any, is reported now.
+        self.drain_host();
+        Ok(request_id)
+    }
+
+    /// Queues a command (`start-dive`, `abort`, `home-shifter`, `zero-depth`) and returns its
+    /// request id. An abort drops every command still waiting (reported as `command-failed`).
+    pub fn command(&mut self, kind: &str) -> Result<u16, String> {
+        let kind: CommandKind = kind.parse().map_err(|e: glidewright_protocol::UnknownName| e.to_string())?;
+        let request_id = self.host.command(kind).map_err(|e| format!("{kind} not sent: {e}"))?;
+        // The commands an abort dropped, if any, are reported now.
+        self.drain_host();
+        Ok(request_id)
+    }
+
+    /// The port closed (unplugged, or closed by the page): every set and command still waiting
+    /// is reported failed, and recording stops.
+    pub fn disconnected(&mut self, reason: &str) {
+        self.host.disconnect();
+        self.drain_host();
+        self.recording = false;
+        self.outgoing.clear();
+        self.push(LinkEvent::Disconnected { message: format!("The glider is disconnected: {reason}") });
+    }
+
+    /// The parameter table (name, unit, range, default, kind, description) with the glider's
+    /// values where known.
+    pub fn param_rows(&self) -> Vec<ParamRow> {
+        self.host
+            .values()
+            .enumerate()
+            .map(|(index, (spec, value))| ParamRow {
+                index,
+                name: spec.name,
+                unit: spec.unit,
+                min: num(spec.min),
+                max: num(spec.max),
+                default: num(spec.default),
+                integer: spec.integer,
+                read_only: spec.read_only,
+                description: spec.description,
+                value: value.and_then(num),
+            })
+            .collect()
+    }
+
+    /// The session: the glider's Hello, the latest telemetry, link counters, what waits for an
+    /// answer, how long since the last frame, and the recording.
+    pub fn status(&self) -> LinkStatus {
+        let stats = self.host.stats();
+        LinkStatus {
+            device: self.host.device().map(DeviceView::from),
+            telemetry: self.host.telemetry().map(TelemetryView::from),
+            frames_received: stats.frames_received,
+            frame_errors: stats.frame_errors,
+            resends: stats.resends,
+            pending: self.host.waiting().count(),
+            silent_ms: self.last_frame_ms.map(|t| self.now_ms.wrapping_sub(t)),
+            recording: self.recording,
+            log_samples: self.log.len(),
+        }
+    }
+
+    /// The latest telemetry for the live plots.
+    pub fn plot(&self) -> PlotColumns {
+        let first = self.recent.front().map_or(0, |t| t.time_ms);
+        let column = |f: fn(&Telemetry) -> f32| self.recent.iter().map(f).collect::<Vec<f32>>();
+        PlotColumns {
+            t: self.recent.iter().map(|t| f64::from(t.time_ms.wrapping_sub(first)) / 1000.0).collect(),
+            depth_m: column(|t| t.depth_m),
+            pitch_deg: column(|t| t.pitch_deg),
+            shifter_mm: column(|t| t.shifter_mm),
+        }
+    }
+
+    /// The measured glide of the recorded dive: per descent and ascent, the vertical speed from
+    /// depth, the mean pitch, the horizontal speed (`horizontal_speed` m/s entered by hand,
+    /// else from the model's `aoa_deg`) and the effective L/D, beside `predicted_ld`.
+    pub fn measured_glide(
         &self,
         aoa_deg: Option<f64>,
         horizontal_speed: Option<f64>,
         predicted_ld: Option<f64>,
-    ) -> Result<String, String> {
+    ) -> Result<MeasuredGlide, String> {
         if self.log.is_empty() {
             return Err("no dive is recorded: start recording, then a dive".into());
         }
@@ -323,21 +553,76 @@ impl Link {
         if measured.legs.is_empty() {
             return Err("the recording holds no descent or ascent: record while a dive runs".into());
         }
-        serde_json::to_string(&measured).map_err(|e| e.to_string())
+        Ok(measured)
     }
 }
 
-/// The glider parameters that hold a design's trim, as JSON (`leg`, `shifter_mm`, `pump_ml`,
-/// `setpoints` with any refusal, `sendable`, `trim`). Takes what `Designer.glide_json` returns
-/// (or its `trim` alone); the designer trims with the paper's hardware, so the shifter maps
-/// over that hardware's stroke.
-#[cfg_attr(target_arch = "wasm32", wasm_bindgen)]
-pub fn trim_setpoints_json(glide_json: &str) -> Result<String, String> {
-    let value: Value = serde_json::from_str(glide_json).map_err(|e| format!("not a glide: {e}"))?;
-    let trim = value.get("trim").cloned().unwrap_or(value);
-    let trim: Trim = serde_json::from_value(trim).map_err(|e| format!("not a trim: {e}"))?;
-    let stroke = Hardware::default().stroke;
-    serde_json::to_string(&trim_setpoints(&trim, (-0.5 * stroke, 0.5 * stroke))).map_err(|e| e.to_string())
+/// The page's names for the typed session: plain objects in, errors as `Error`s.
+#[cfg(target_arch = "wasm32")]
+#[wasm_bindgen]
+impl Link {
+    /// Every event since the last call, oldest first ([`LinkEvent`]s: objects with a `type`).
+    pub fn events(&mut self) -> Result<JsValue, JsError> {
+        crate::to_js(&self.take_events())
+    }
+
+    /// Asks for every parameter.
+    #[wasm_bindgen(js_name = request_all_params)]
+    pub fn request_all_params_js(&mut self) -> Result<(), JsError> {
+        self.request_all_params().map_err(|e| JsError::new(&e))
+    }
+
+    /// Checks a value against the table, sending nothing: an error says why it would be refused.
+    #[wasm_bindgen(js_name = check_param)]
+    pub fn check_param_js(&self, name: &str, value: f64) -> Result<(), JsError> {
+        self.check_param(name, value).map_err(|e| JsError::new(&e))
+    }
+
+    /// Queues a set; its request id, or an error saying why nothing was sent.
+    #[wasm_bindgen(js_name = set_param)]
+    pub fn set_param_js(&mut self, name: &str, value: f64) -> Result<u16, JsError> {
+        self.set_param(name, value).map_err(|e| JsError::new(&e))
+    }
+
+    /// Queues a command; its request id, or an error saying why nothing was sent.
+    #[wasm_bindgen(js_name = command)]
+    pub fn command_js(&mut self, kind: &str) -> Result<u16, JsError> {
+        self.command(kind).map_err(|e| JsError::new(&e))
+    }
+
+    /// The port closed.
+    #[wasm_bindgen(js_name = disconnected)]
+    pub fn disconnected_js(&mut self, reason: &str) {
+        self.disconnected(reason)
+    }
+
+    /// The parameter table ([`ParamRow`]s).
+    pub fn params(&self) -> Result<JsValue, JsError> {
+        crate::to_js(&self.param_rows())
+    }
+
+    /// The session ([`LinkStatus`]).
+    #[wasm_bindgen(js_name = status)]
+    pub fn status_js(&self) -> Result<JsValue, JsError> {
+        crate::to_js(&self.status())
+    }
+
+    /// The live plots' columns ([`PlotColumns`]).
+    #[wasm_bindgen(js_name = plot)]
+    pub fn plot_js(&self) -> Result<JsValue, JsError> {
+        crate::to_js(&self.plot())
+    }
+
+    /// The measured glide of the recorded dive (`glidewright_sim::MeasuredGlide`).
+    #[wasm_bindgen(js_name = measured_glide)]
+    pub fn measured_glide_js(
+        &self,
+        aoa_deg: Option<f64>,
+        horizontal_speed: Option<f64>,
+        predicted_ld: Option<f64>,
+    ) -> Result<JsValue, JsError> {
+        crate::to_js(&self.measured_glide(aoa_deg, horizontal_speed, predicted_ld).map_err(|e| JsError::new(&e))?)
+    }
 }
 
 fn refusal(name: &str, value: f64, unit: &str, error: &HostError) -> String {
@@ -345,7 +630,7 @@ fn refusal(name: &str, value: f64, unit: &str, error: &HostError) -> String {
 }
 
 impl Link {
-    fn push(&mut self, event: Value) {
+    fn push(&mut self, event: LinkEvent) {
         if self.events.len() == MAX_EVENTS {
             self.events.pop_front();
         }
@@ -356,84 +641,91 @@ impl Link {
     fn drain_host(&mut self) {
         while let Some(event) = self.host.next_event() {
             let event = match event {
-                HostEvent::Connected(hello) => {
-                    let mut v = hello_json(&hello);
-                    v["type"] = json!("connected");
-                    v
-                }
-                HostEvent::IncompatibleDevice(hello) => {
-                    let mut v = hello_json(&hello);
-                    v["type"] = json!("incompatible");
-                    v["message"] = json!(format!(
+                HostEvent::Connected(hello) => LinkEvent::Connected { device: DeviceView::from(&hello) },
+                HostEvent::IncompatibleDevice(hello) => LinkEvent::Incompatible {
+                    device: DeviceView::from(&hello),
+                    message: format!(
                         "The glider speaks protocol version {}, this page {}: update the firmware or the page",
                         hello.protocol_version,
                         glidewright_protocol::PROTOCOL_VERSION
-                    ));
-                    v
+                    ),
+                },
+                HostEvent::ConnectTimedOut => LinkEvent::ConnectTimeout {
+                    message: "No glider answered: check the port, the baud rate and that the glider is on",
+                },
+                HostEvent::ParamValue { index, value } => {
+                    LinkEvent::Param { index, name: param_name(index), value: num(value), unit: param_unit(index) }
                 }
-                HostEvent::ConnectTimedOut => json!({
-                    "type": "connect-timeout",
-                    "message": "No glider answered: check the port, the baud rate and that the glider is on",
-                }),
-                HostEvent::ParamValue { index, value } => json!({
-                    "type": "param", "index": index, "name": param_name(index), "value": num(value), "unit": param_unit(index),
-                }),
-                HostEvent::ParamListComplete => json!({ "type": "params-complete" }),
-                HostEvent::ParamListIncomplete { missing } => json!({
-                    "type": "params-incomplete",
-                    "missing": missing.iter().map(|&i| param_name(i)).collect::<Vec<_>>(),
-                    "message": format!("{} parameter{} never arrived", missing.len(), if missing.len() == 1 { "" } else { "s" }),
-                }),
-                HostEvent::TableMismatch { index, name, count } => json!({
-                    "type": "table-mismatch", "index": index, "name": name, "count": count,
-                    "message": format!("The glider's parameter {index} is `{name}` of {count}, this page's `{}` of {}: the two were built from different tables", param_name(index), PARAMS.len()),
-                }),
+                HostEvent::ParamListComplete => LinkEvent::ParamsComplete,
+                HostEvent::ParamListIncomplete { missing } => LinkEvent::ParamsIncomplete {
+                    message: format!("{} parameter{} never arrived", missing.len(), if missing.len() == 1 { "" } else { "s" }),
+                    missing: missing.iter().map(|&i| param_name(i)).collect(),
+                },
+                HostEvent::TableMismatch { index, name, count } => LinkEvent::TableMismatch {
+                    message: format!(
+                        "The glider's parameter {index} is `{name}` of {count}, this page's `{}` of {}: the two were built from different tables",
+                        param_name(index),
+                        PARAMS.len()
+                    ),
+                    index,
+                    name: name.to_string(),
+                    count,
+                },
                 HostEvent::SetAcknowledged { request_id, index, value } => {
-                    json!({
-                        "type": "set-acked", "request_id": request_id, "name": param_name(index), "value": num(value), "unit": param_unit(index),
-                    })
+                    LinkEvent::SetAcked { request_id, name: param_name(index), value: num(value), unit: param_unit(index) }
                 }
-                HostEvent::SetRefused { request_id, index, result } => {
-                    let why = result.name();
-                    json!({
-                        "type": "set-failed", "request_id": request_id, "name": param_name(index), "unit": param_unit(index),
-                        "message": format!("{}: the glider refused the set ({why})", param_name(index)),
-                    })
-                }
-                HostEvent::SetTimedOut { request_id, index, value } => {
-                    json!({
-                        "type": "set-failed", "request_id": request_id, "name": param_name(index), "value": num(value), "unit": param_unit(index),
-                        "message": format!("{} = {value} {}: no answer from the glider after every retry", param_name(index), param_unit(index)),
-                    })
-                }
-                HostEvent::CommandAcknowledged { request_id, kind, result } => {
-                    json!({
-                        "type": "command-acked", "request_id": request_id, "command": kind.name(), "result": result.name(),
-                        "message": match result {
-                            CommandResult::Accepted => format!("{kind}: accepted"),
-                            CommandResult::Rejected => format!("{kind}: refused by the glider: {}", kind.when_taken()),
-                            CommandResult::Unsupported => format!("{kind}: this glider cannot do it"),
-                        },
-                    })
-                }
-                HostEvent::CommandTimedOut { request_id, kind } => {
-                    json!({
-                        "type": "command-failed", "request_id": request_id, "command": kind.name(),
-                        "message": format!("{kind}: no answer from the glider after every retry"),
-                    })
-                }
+                HostEvent::SetRefused { request_id, index, result } => LinkEvent::SetFailed {
+                    request_id,
+                    name: param_name(index),
+                    value: None,
+                    unit: param_unit(index),
+                    superseded: false,
+                    message: format!("{}: the glider refused the set ({})", param_name(index), result.name()),
+                },
+                HostEvent::SetTimedOut { request_id, index, value } => LinkEvent::SetFailed {
+                    request_id,
+                    name: param_name(index),
+                    value: num(value),
+                    unit: param_unit(index),
+                    superseded: false,
+                    message: format!(
+                        "{} = {value} {}: no answer from the glider after every retry",
+                        param_name(index),
+                        param_unit(index)
+                    ),
+                },
+                HostEvent::CommandAcknowledged { request_id, kind, result } => LinkEvent::CommandAcked {
+                    request_id,
+                    command: kind.name(),
+                    result: result.name(),
+                    message: match result {
+                        CommandResult::Accepted => format!("{kind}: accepted"),
+                        CommandResult::Rejected => format!("{kind}: refused by the glider: {}", kind.when_taken()),
+                        CommandResult::Unsupported => format!("{kind}: this glider cannot do it"),
+                    },
+                },
+                HostEvent::CommandTimedOut { request_id, kind } => LinkEvent::CommandFailed {
+                    request_id,
+                    command: kind.name(),
+                    message: format!("{kind}: no answer from the glider after every retry"),
+                },
                 HostEvent::RequestDropped { request_id, request, reason } => {
                     let why = reason.describe();
                     match request {
-                        HostRequest::Set { index, value } => json!({
-                            "type": "set-failed", "request_id": request_id, "name": param_name(index), "value": num(value),
-                            "unit": param_unit(index), "superseded": reason == DropReason::Superseded,
-                            "message": format!("{} = {value} {} {why}", param_name(index), param_unit(index)).replace("  ", " "),
-                        }),
-                        HostRequest::Command(kind) => json!({
-                            "type": "command-failed", "request_id": request_id, "command": kind.name(),
-                            "message": format!("{kind} {why}"),
-                        }),
+                        HostRequest::Set { index, value } => LinkEvent::SetFailed {
+                            request_id,
+                            name: param_name(index),
+                            value: num(value),
+                            unit: param_unit(index),
+                            superseded: reason == DropReason::Superseded,
+                            message: format!("{} = {value} {} {why}", param_name(index), param_unit(index))
+                                .replace("  ", " "),
+                        },
+                        HostRequest::Command(kind) => LinkEvent::CommandFailed {
+                            request_id,
+                            command: kind.name(),
+                            message: format!("{kind} {why}"),
+                        },
                     }
                 }
                 HostEvent::Telemetry(t) => {
@@ -444,9 +736,7 @@ impl Link {
                         self.recent.pop_front();
                     }
                     self.recent.push_back(t);
-                    let mut v = telemetry_json(&t);
-                    v["type"] = json!("telemetry");
-                    v
+                    LinkEvent::Telemetry { telemetry: TelemetryView::from(&t) }
                 }
             };
             self.push(event);
@@ -458,6 +748,13 @@ impl Link {
 mod tests {
     use super::*;
     use glidewright_sim::{SimGlider, SimLink};
+    use serde_json::Value;
+
+    /// What JavaScript reads, as JSON values (serde-wasm-bindgen's json_compatible form is the
+    /// same serde shape).
+    fn json(v: &impl Serialize) -> Value {
+        serde_json::to_value(v).unwrap()
+    }
 
     /// Runs `link` against a simulated glider for `ms` of simulated time in 10 ms turns,
     /// returning every event.
@@ -468,8 +765,7 @@ mod tests {
             link.poll(f64::from(*clock));
             sim.feed(&link.take_outgoing());
             link.push_bytes(&sim.poll(*clock), f64::from(*clock));
-            let batch: Vec<Value> = serde_json::from_str(&link.events_json()).unwrap();
-            events.extend(batch);
+            events.extend(json(&link.take_events()).as_array().unwrap().clone());
         }
         events
     }
@@ -489,7 +785,7 @@ mod tests {
         assert!(connected[0]["firmware"].as_str().unwrap().ends_with("-sim"));
         assert_eq!(connected[0]["simulated"], true);
         assert_eq!(of_type(&events, "params-complete").len(), 1);
-        let params: Vec<Value> = serde_json::from_str(&link.params_json()).unwrap();
+        let params = json(&link.param_rows()).as_array().unwrap().clone();
         assert_eq!(params.len(), PARAMS.len());
         assert!(params.iter().all(|p| p["value"].is_number()), "every value read");
         assert_eq!(params[1]["name"], "shifter_mm");
@@ -524,10 +820,9 @@ mod tests {
         assert!(link.log_len() >= 90, "{} samples in 20 s", link.log_len());
         let csv = link.log_csv();
         assert_eq!(csv.lines().count(), link.log_len() + 1);
-        let plot: Value = serde_json::from_str(&link.plot_json()).unwrap();
+        let plot = json(&link.plot());
         assert_eq!(plot["t"].as_array().unwrap().len(), plot["depth_m"].as_array().unwrap().len());
-        let glide: Value =
-            serde_json::from_str(&link.measured_glide_json(Some(6.0), None, Some(2.5)).unwrap()).unwrap();
+        let glide = json(&link.measured_glide(Some(6.0), None, Some(2.5)).unwrap());
         let descent = &glide["legs"][0];
         assert_eq!(descent["leg"], "descent");
         assert!(descent["vertical_speed"].as_f64().unwrap() > 0.01, "{descent}");
@@ -536,7 +831,7 @@ mod tests {
         // The port goes away with a set in flight: it is reported, not lost.
         link.set_param("roll_deg", 5.0).unwrap();
         link.disconnected("the device was lost");
-        let events: Vec<Value> = serde_json::from_str(&link.events_json()).unwrap();
+        let events = json(&link.take_events()).as_array().unwrap().clone();
         let failed = of_type(&events, "set-failed");
         assert_eq!(failed.len(), 1, "{events:?}");
         assert!(failed[0]["message"].as_str().unwrap().contains("port closed"));
@@ -549,7 +844,7 @@ mod tests {
         let mut link = Link::new();
         link.connect();
         link.push_bytes(b"\x07garbage that is not a frame\x00", 5.0);
-        let events: Vec<Value> = serde_json::from_str(&link.events_json()).unwrap();
+        let events = json(&link.take_events()).as_array().unwrap().clone();
         assert_eq!(events.len(), 1);
         assert_eq!(events[0]["type"], "garbled");
         assert!(events[0]["message"].as_str().unwrap().contains("damaged frame"));
@@ -557,22 +852,9 @@ mod tests {
         for t in (0..5000).step_by(50) {
             link.poll(f64::from(t));
         }
-        let events: Vec<Value> = serde_json::from_str(&link.events_json()).unwrap();
+        let events = json(&link.take_events()).as_array().unwrap().clone();
         assert_eq!(of_type(&events, "connect-timeout").len(), 1, "{events:?}");
         assert!(link.command("explode").unwrap_err().contains("no command"));
-        assert!(link.measured_glide_json(None, None, None).is_err());
-    }
-
-    #[test]
-    fn a_design_trim_becomes_setpoints() {
-        let glide = r#"{"trim": {"aoa_deg": 9.0, "glide_angle_deg": -20.0, "pitch_deg": -11.0, "speed": 0.3,
-            "vx": 0.28, "vz": -0.1, "shifter": 0.012, "ballast": 0.05, "net_weight": 0.05}, "steady": {}}"#;
-        let s: Value = serde_json::from_str(&trim_setpoints_json(glide).unwrap()).unwrap();
-        assert_eq!(s["leg"], "descent");
-        assert!((s["shifter_mm"].as_f64().unwrap() - 92.0).abs() < 1e-4, "{s}");
-        assert!((s["pump_ml"].as_f64().unwrap() + 48.8).abs() < 1e-4, "{s}");
-        assert_eq!(s["sendable"], true);
-        assert_eq!(s["setpoints"].as_array().unwrap().len(), 4);
-        assert!(trim_setpoints_json("{}").unwrap_err().contains("not a trim"));
+        assert!(link.measured_glide(None, None, None).is_err());
     }
 }

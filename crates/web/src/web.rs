@@ -13,10 +13,9 @@ fn js_err(e: impl std::fmt::Display) -> JsValue {
     JsValue::from_str(&e.to_string())
 }
 
-/// A typed value as the plain JS object (or array) its serde form describes: what crosses to the
-/// page instead of JSON text it would read back by key.
+/// [`crate::to_js`], its error as the page's other errors.
 fn to_js(value: &impl serde::Serialize) -> Result<JsValue, JsValue> {
-    value.serialize(&serde_wasm_bindgen::Serializer::json_compatible()).map_err(js_err)
+    crate::to_js(value).map_err(JsValue::from)
 }
 
 /// Installs the panic hook so a Rust panic reaches the console with its message.
@@ -285,9 +284,10 @@ impl Designer {
         }
     }
 
-    /// A glide from rest at the current AoA, as JSON (trim, steady glide, time series).
-    pub fn glide_json(&self, net_weight: f64, duration: f64) -> Result<String, JsValue> {
-        serde_json::to_string(&self.app.glide(net_weight, duration).map_err(js_err)?).map_err(js_err)
+    /// A glide from rest at the current AoA (`app::GlideView`: the trim, its setpoints on the
+    /// glider, the steady glide, the time series).
+    pub fn glide(&self, net_weight: f64, duration: f64) -> Result<JsValue, JsValue> {
+        to_js(&self.app.glide(net_weight, duration).map_err(js_err)?)
     }
 
     /// Brings the scene up to the design on show: vertex buffers rewritten in place when the
@@ -642,15 +642,18 @@ impl OptimizeJob {
         Ok(OptimizeJob { optimizer })
     }
 
-    /// Runs one generation: its progress as JSON, or `undefined` when the run is over.
-    pub fn step(&mut self) -> Result<Option<String>, JsValue> {
-        let g = self.optimizer.step().map_err(js_err)?;
-        g.map(|g| serde_json::to_string(&g).map_err(js_err)).transpose()
+    /// Runs one generation: its progress (`design::Generation`), or `undefined` when the run
+    /// is over.
+    pub fn step(&mut self) -> Result<JsValue, JsValue> {
+        match self.optimizer.step().map_err(js_err)? {
+            Some(g) => to_js(&g),
+            None => Ok(JsValue::UNDEFINED),
+        }
     }
 
-    /// The optimum as JSON (weights, params, prediction, evaluations).
-    pub fn finish(self) -> Result<String, JsValue> {
-        serde_json::to_string(&self.optimizer.finish().map_err(js_err)?).map_err(js_err)
+    /// The optimum (`design::Optimum`: weights, params, prediction, evaluations).
+    pub fn finish(self) -> Result<JsValue, JsValue> {
+        to_js(&self.optimizer.finish().map_err(js_err)?)
     }
 }
 
@@ -661,19 +664,19 @@ struct DesignAtAngle {
     aoa_deg: f64,
 }
 
-/// The hull features (`glidewright_hull::FeatureSpace`) of JSON `[{"params": [...], "aoa_deg":
-/// x}, ...]`, as JSON arrays: what a model with hull features computes in the page, for the
-/// native/wasm agreement test (`glidewright eval --hull-features` is the native side).
+/// The hull features (`glidewright_hull::FeatureSpace`) of `[{params: [...], aoa_deg: x}, ...]`,
+/// one array each: what a model with hull features computes in the page, for the native/wasm
+/// agreement test (`glidewright eval --hull-features` is the native side).
 #[wasm_bindgen]
-pub fn hull_features_json(inputs: &str) -> Result<String, JsValue> {
-    let inputs: Vec<DesignAtAngle> = serde_json::from_str(inputs).map_err(js_err)?;
+pub fn hull_features(inputs: JsValue) -> Result<JsValue, JsValue> {
+    let inputs: Vec<DesignAtAngle> = serde_wasm_bindgen::from_value(inputs).map_err(js_err)?;
     let space = glidewright_hull::FeatureSpace::default();
     let (mut scratch, mut positions, mut out) = (Vec::new(), Vec::new(), Vec::new());
     for i in &inputs {
         glidewright_hull::space::check_params(&i.params).map_err(js_err)?;
         space.features_into(&i.params, &[i.aoa_deg], &mut scratch, &mut positions, &mut out);
     }
-    serde_json::to_string(&out).map_err(js_err)
+    to_js(&out)
 }
 
 /// The surrogate alone, for the inference benchmark and the native/wasm agreement test.
@@ -690,11 +693,11 @@ impl Model {
         Ok(Model { surrogate: glidewright_surrogate::Surrogate::from_bytes(json, weights).map_err(js_err)? })
     }
 
-    /// Predictions for JSON `[{"params": [...], "aoa_deg": x}, ...]`, as JSON.
-    pub fn predict_json(&self, inputs: &str) -> Result<String, JsValue> {
-        let inputs: Vec<DesignAtAngle> = serde_json::from_str(inputs).map_err(js_err)?;
+    /// Predictions (`surrogate::Prediction`s) for `[{params: [...], aoa_deg: x}, ...]`.
+    pub fn predict(&self, inputs: JsValue) -> Result<JsValue, JsValue> {
+        let inputs: Vec<DesignAtAngle> = serde_wasm_bindgen::from_value(inputs).map_err(js_err)?;
         let batch: Vec<(&[f64], f64)> = inputs.iter().map(|i| (i.params.as_slice(), i.aoa_deg)).collect();
-        serde_json::to_string(&self.surrogate.predict(&batch).map_err(js_err)?).map_err(js_err)
+        to_js(&self.surrogate.predict(&batch).map_err(js_err)?)
     }
 
     /// Runs `repeats` predictions of a batch of `batch` base-shape inputs; the caller times it.
