@@ -1,7 +1,10 @@
 // The service worker: the designer works offline once it has loaded. Network first, so an
 // online page always gets the current files (a retrained model, a new build); the cache
-// answers only when the network does not.
-const CACHE = 'glidewright-4';
+// answers when the network fails, or when it has not answered within NETWORK_WAIT_MS (a weak
+// connection at a lake, where a request may hang rather than fail). The network's answer
+// still lands in the cache for the next load.
+const CACHE = 'glidewright-5';
+const NETWORK_WAIT_MS = 3000;
 const SHELL = [
   './', 'index.html', 'main.js', 'plot.js', 'simd.js', 'worker.js', 'serial.js', 'style.css',
   'manifest.webmanifest', 'icon.svg',
@@ -24,15 +27,19 @@ self.addEventListener('activate', (e) => {
 self.addEventListener('fetch', (e) => {
   const url = new URL(e.request.url);
   if (e.request.method !== 'GET' || url.origin !== location.origin) return;
-  e.respondWith(fetch(e.request)
-    .then((response) => {
-      if (response.ok) {
-        const copy = response.clone();
-        caches.open(CACHE).then((c) => c.put(e.request, copy));
-      }
-      return response;
-    })
-    .catch(() => caches.match(e.request, { ignoreSearch: true })
-      .then((hit) => hit || caches.match(url.pathname.endsWith('/') ? 'index.html' : e.request))
-      .then((hit) => hit || Response.error())));
+  const network = fetch(e.request).then((response) => {
+    if (response.ok) {
+      const copy = response.clone();
+      return caches.open(CACHE).then((c) => c.put(e.request, copy)).then(() => response, () => response);
+    }
+    return response;
+  });
+  // However the race goes, the network's answer is waited for (it refreshes the cache).
+  e.waitUntil(network.catch(() => undefined));
+  const cached = () => caches.match(e.request, { ignoreSearch: true })
+    .then((hit) => hit || caches.match(url.pathname.endsWith('/') ? 'index.html' : e.request));
+  const late = new Promise((resolve) => { setTimeout(resolve, NETWORK_WAIT_MS, 'late'); });
+  e.respondWith(Promise.race([network, late])
+    .then((first) => (first !== 'late' ? first : cached().then((hit) => hit || network)))
+    .catch(() => cached().then((hit) => hit || Response.error())));
 });

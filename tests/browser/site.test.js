@@ -67,3 +67,22 @@ test('the site works at a sub-path: model, optima, manifest, service worker and 
   assert.deepEqual(errors, []);
   await page.close();
 });
+
+test('on a network that does not answer, the service worker answers from its cache after a short wait', async () => {
+  const page = await browser.newPage();
+  await page.goto(url);
+  await page.waitForFunction(() => window.glidewrightModelReady === true && window.glidewrightFrames > 0, null, { timeout: 60000 });
+  await page.evaluate(() => navigator.serviceWorker.ready);
+  await page.waitForFunction(() => navigator.serviceWorker.controller !== null, null, { timeout: 10000 });
+  // A stopped server still accepts connections (the kernel does) but never answers: a request
+  // hangs instead of failing, as on a weak connection.
+  server.kill('SIGSTOP');
+  try {
+    await page.reload({ waitUntil: 'commit', timeout: 30000 });
+    await page.waitForFunction(() => window.glidewrightModelReady === true && window.glidewrightFrames > 0, null, { timeout: 60000 });
+    assert.match(await page.getByTestId('ld-value').innerText(), /^-?\d+\.\d\d$/);
+  } finally {
+    server.kill('SIGCONT');
+  }
+  await page.close();
+});
