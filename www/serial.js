@@ -6,6 +6,11 @@
 import { canvas2d, plotPanel } from './plot.js';
 
 const BAUDS = [115200, 9600, 57600, 230400, 460800, 921600];
+// The boards the firmware runs on, as the port chooser's USB filters: PJRC's vendor id (every
+// Teensy, whose USB serial is the glider's link). "show all ports" drops them, for an adapter
+// or a board of another maker.
+const BOARDS = [{ usbVendorId: 0x16c0 }];
+const BAUD_KEY = 'glidewright-serial-baud';
 const TICK_MS = 20;
 
 const $ = (id) => document.getElementById(id);
@@ -82,7 +87,25 @@ function setUp(designer, wasm) {
   };
 
   for (const b of BAUDS) baud.append(el('option', { value: String(b), textContent: `${b} baud` }));
-  baud.value = '115200';
+  // The rate that last connected, remembered with the browser's grant of the port.
+  const remembered = (() => { try { return localStorage.getItem(BAUD_KEY); } catch { return null; } })();
+  baud.value = BAUDS.map(String).includes(remembered) ? remembered : '115200';
+  const reconnectButton = $('serial-reconnect');
+  // A port this page was allowed before (`getPorts`), of a board it knows: offered again
+  // without the chooser, and taken back at once when it returns after an unplug mid-session.
+  let granted = null;
+  let unplugged = null; // the port lost by an unplug while connected
+  const isBoard = (p) => BOARDS.some((f) => p.getInfo?.().usbVendorId === f.usbVendorId);
+  const offerGranted = async () => {
+    if (!('serial' in navigator) || port) return;
+    let ports = [];
+    try { ports = await navigator.serial.getPorts(); } catch { return; }
+    granted = ports.find(isBoard) ?? null;
+    reconnectButton.hidden = !granted || !!port;
+    // Said after what the status says already (why the last session ended, say).
+    const offer = `The glider's port this page was allowed before is plugged in: Reconnect opens it at ${baud.value} baud.`;
+    if (granted && !port && !status.textContent.includes(offer)) status.textContent = `${status.textContent.replace(/Not connected:.*$/, '')} ${offer}`.trim();
+  };
 
   if (!('serial' in navigator)) {
     connectButton.disabled = true;
@@ -284,17 +307,10 @@ function setUp(designer, wasm) {
     try { w?.releaseLock(); } catch { /* already gone */ }
     try { await p?.close(); } catch { /* already gone */ }
   };
-  const lost = (why) => { if (port) close(why); };
+  const lost = (why) => { if (port) { unplugged = port; close(why).then(offerGranted); } };
 
-  connectButton.addEventListener('click', async () => {
-    say('');
-    let chosen;
-    try {
-      chosen = await navigator.serial.requestPort();
-    } catch (e) {
-      say(e?.name === 'NotFoundError' ? 'No port was chosen.' : `No port: ${e?.message ?? e}`, e?.name === 'NotFoundError' ? 'info' : 'error');
-      return;
-    }
+  // Opens `chosen` at the chosen rate and starts a session on it.
+  const openPort = async (chosen) => {
     const baudRate = Number(baud.value);
     status.textContent = `Opening the port at ${baudRate} baud…`;
     try {
@@ -304,7 +320,10 @@ function setUp(designer, wasm) {
       say(`The port would not open at ${baudRate} baud: ${e?.message ?? e} (is another program using it?)`, 'error');
       return;
     }
+    try { localStorage.setItem(BAUD_KEY, String(baudRate)); } catch { /* private mode: not remembered */ }
     port = chosen;
+    unplugged = null;
+    reconnectButton.hidden = true;
     link = new Link();
     fillTable();
     delete $('serial-params').dataset.complete;
@@ -322,10 +341,32 @@ function setUp(designer, wasm) {
     readLoop(reader);
     timer = setInterval(tick, TICK_MS);
     tick();
+  };
+
+  connectButton.addEventListener('click', async () => {
+    say('');
+    let chosen;
+    const all = $('serial-all-ports').checked;
+    try {
+      chosen = await navigator.serial.requestPort(all ? {} : { filters: BOARDS });
+    } catch (e) {
+      const none = e?.name === 'NotFoundError';
+      say(none ? `No port was chosen.${all ? '' : ' The chooser lists Teensy boards only: tick "show all ports" for another adapter.'}` : `No port: ${e?.message ?? e}`, none ? 'info' : 'error');
+      return;
+    }
+    await openPort(chosen);
   });
-  disconnectButton.addEventListener('click', () => close(null));
+  reconnectButton.addEventListener('click', () => { say(''); if (granted && !port) openPort(granted); });
+  disconnectButton.addEventListener('click', () => close(null).then(offerGranted));
   if ('serial' in navigator) {
-    navigator.serial.addEventListener('disconnect', (e) => { if (port && e.target === port) lost('the glider was unplugged'); });
+    navigator.serial.addEventListener('disconnect', (e) => {
+      if (port && e.target === port) { unplugged = port; lost('the glider was unplugged'); }
+    });
+    // A replug: the port lost mid-session is taken back; any other granted board is offered.
+    navigator.serial.addEventListener('connect', (e) => {
+      if (port) return;
+      if (unplugged && e.target === unplugged) { say('The glider is back: reconnecting…'); openPort(unplugged); } else offerGranted();
+    });
   }
 
   $('serial-read').addEventListener('click', () => {
@@ -457,6 +498,7 @@ function setUp(designer, wasm) {
 
   fillTable();
   showConnected(false);
+  offerGranted();
   connected.hidden = false;
   drawPlots(plots, null);
   window.glidewrightSerialReady = true;

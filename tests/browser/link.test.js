@@ -42,7 +42,7 @@ function startSimulator() {
  * garbage, and pull the plug.
  */
 function fakeSerial(wsUrl) {
-  const state = { written: 0, writes: 0, baudRate: null, unplug: null, inject: null };
+  const state = { written: 0, writes: 0, baudRate: null, unplug: null, inject: null, requests: 0, requestOptions: null, replug: null };
   class FakeSerialPort extends EventTarget {
     constructor() { super(); this.readable = null; this.writable = null; }
     getInfo() { return { usbVendorId: 0x16c0, usbProductId: 0x0483 }; } // a Teensy
@@ -73,14 +73,22 @@ function fakeSerial(wsUrl) {
         },
       });
       state.inject = (bytes) => controller.enqueue(new Uint8Array(bytes));
-      state.unplug = () => ws.close();
+      state.unplug = () => { state.unplugged = true; ws.close(); };
     }
     async close() { this.readable = null; this.writable = null; }
   }
   const port = new FakeSerialPort();
   const serial = new EventTarget();
-  serial.requestPort = async () => port;
-  serial.getPorts = async () => [port];
+  serial.requestPort = async (options) => { state.requests++; state.requestOptions = options; return port; };
+  // An unplugged port is not among the granted ones until it is back.
+  serial.getPorts = async () => (state.unplugged ? [] : [port]);
+  // The port plugged back in: Web Serial fires `connect` at the port, bubbling to navigator.serial.
+  state.replug = () => {
+    state.unplugged = false;
+    const e = new Event('connect');
+    Object.defineProperty(e, 'target', { value: port });
+    serial.dispatchEvent(e);
+  };
   Object.defineProperty(Navigator.prototype, 'serial', { configurable: true, get: () => serial });
   window.fakeSerial = state;
 }
@@ -245,6 +253,32 @@ test('garbled bytes and a lost port are said plainly', async () => {
   assert.match(await text('serial-message'), /The glider is disconnected/);
   assert.equal(await testid('serial-abort').isHidden(), true);
   assert.equal(await testid('serial-connect').isVisible(), true);
+});
+
+test('the chooser lists Teensy boards; a granted port comes back after a replug and a reload, without the chooser', async () => {
+  const connected = () => /Connected to .*-sim/.test(document.querySelector('[data-testid=serial-status]').textContent);
+  assert.deepEqual(await page.evaluate(() => window.fakeSerial.requestOptions), { filters: [{ usbVendorId: 0x16c0 }] });
+  // The glider unplugged mid-session (the test before) is taken back when it returns.
+  await page.evaluate(() => window.fakeSerial.replug());
+  await waitFor(connected);
+  assert.equal(await page.evaluate(() => window.fakeSerial.requests), 1, 'the replug opened the chooser');
+  // After a reload the granted port is offered again, at the rate that last connected.
+  await page.reload();
+  await waitFor(() => window.glidewrightSerialReady === true, null, 30000);
+  await waitFor(() => !document.querySelector('[data-testid=serial-reconnect]').hidden);
+  assert.equal(await page.inputValue('[data-testid=serial-baud]'), '57600');
+  assert.match(await text('serial-status'), /allowed before is plugged in/);
+  await testid('serial-reconnect').click();
+  await waitFor(connected);
+  assert.equal(await page.evaluate(() => window.fakeSerial.requests), 0, 'the reconnect opened the chooser');
+  assert.equal(await page.evaluate(() => window.fakeSerial.baudRate), 57600);
+  // "show all ports" asks the chooser without the filter.
+  await testid('serial-disconnect').click();
+  await waitFor(() => !document.querySelector('[data-testid=serial-reconnect]').hidden);
+  await testid('serial-all-ports').check();
+  await testid('serial-connect').click();
+  await waitFor(connected);
+  assert.deepEqual(await page.evaluate(() => window.fakeSerial.requestOptions), {});
 });
 
 test('no errors in the console', () => {
