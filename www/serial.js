@@ -374,6 +374,54 @@ function setUp(designer, wasm) {
     delete $('serial-params').dataset.complete;
     try { link.request_all_params(); say('Reading every parameter…'); } catch (e) { say(why(e), 'error'); }
   });
+  // --- Backup and restore ------------------------------------------------------------------
+  // The file is the Link's; a restore shows its plan (every line, what is sent and what is not,
+  // and why) and sends only the changes, only after Send.
+  const backup = $('serial-backup');
+  backup.addEventListener('click', (e) => {
+    let text;
+    try { text = (link ?? table()).backup_file(); } catch (err) { e.preventDefault(); say(why(err), 'warn'); return; }
+    URL.revokeObjectURL(backup.href);
+    backup.href = URL.createObjectURL(new Blob([text], { type: 'application/json' }));
+  });
+  const restore = $('serial-restore');
+  let restoreSends = [];
+  $('serial-restore-file').addEventListener('change', async (e) => {
+    const file = e.target.files[0];
+    e.target.value = '';
+    if (!file) return;
+    restore.hidden = true;
+    restoreSends = [];
+    let plan;
+    try { plan = (link ?? table()).restore_plan(await file.text()); } catch (err) { say(`${file.name}: ${why(err)}`, 'error'); return; }
+    const value = (v, unit) => (v === null || v === undefined ? '–' : `${v} ${unit}`.trim());
+    $('serial-restore-plan').replaceChildren(
+      el('thead', {}, el('tr', {}, ...['Parameter', 'On the glider', 'In the file', ''].map((h) => el('th', {}, h)))),
+      el('tbody', {}, ...plan.lines.map((l) => el('tr', { className: `restore-${l.status.kind}`, dataset: { testid: `restore-${l.name}` } },
+        el('td', {}, el('code', {}, l.name)), el('td', { className: 'num' }, value(l.current, l.unit)),
+        el('td', { className: 'num' }, value(l.restored, l.unit)),
+        el('td', { className: l.reason && l.status.kind !== 'not-in-file' ? 'error' : 'note' },
+          l.status.kind === 'change' ? 'will be sent' : l.status.kind === 'same' ? 'no change' : l.reason)))),
+    );
+    restoreSends = plan.lines.filter((l) => l.status.kind === 'change');
+    const problems = plan.lines.filter((l) => ['unknown', 'read-only', 'refused'].includes(l.status.kind)).length;
+    $('serial-restore-summary').textContent = `${file.name} (from ${plan.firmware}): ${restoreSends.length} change${restoreSends.length === 1 ? '' : 's'} to send`
+      + `${problems ? `; ${problems} line${problems === 1 ? '' : 's'} the glider would refuse, not sent` : ''}.`;
+    const send = $('serial-restore-send');
+    send.textContent = `Send ${restoreSends.length} change${restoreSends.length === 1 ? '' : 's'}`;
+    send.disabled = !restoreSends.length || !port;
+    restore.hidden = false;
+  });
+  $('serial-restore-cancel').addEventListener('click', () => { restore.hidden = true; restoreSends = []; });
+  $('serial-restore-send').addEventListener('click', () => {
+    restore.hidden = true;
+    if (!link || !port) { say('Connect to a glider first.', 'warn'); return; }
+    const sent = restoreSends.filter((l) => setParam(l.name, l.restored)).length;
+    restoreSends = [];
+    tick();
+    say(`${sent} parameter${sent === 1 ? '' : 's'} of the backup sent; the table shows their acks.`);
+  });
+
   const command = (kind) => {
     if (!link || !port) return;
     try { link.command(kind); tick(); say(`${kind} sent…`); } catch (e) { say(why(e), 'error'); }

@@ -6,6 +6,7 @@
 // clearly when the line is garbled or the port goes away. The console stays clean throughout.
 import { test, before, after } from 'node:test';
 import assert from 'node:assert/strict';
+import { readFileSync } from 'node:fs';
 import { spawn } from 'node:child_process';
 import { createInterface } from 'node:readline';
 import { join, dirname } from 'node:path';
@@ -141,6 +142,33 @@ test('a parameter is written and acknowledged', async () => {
   await testid('param-write-dive_depth_m').click();
   await waitFor(() => /acked: 2.5 m/.test(document.querySelector('[data-testid=param-status-dive_depth_m]').textContent));
   assert.equal(await text('param-value-dive_depth_m'), '2.5');
+});
+
+test('the parameters back up to a file and restore from one, the plan shown first, nothing refused sent', async () => {
+  const [download] = await Promise.all([page.waitForEvent('download'), testid('serial-backup').click()]);
+  const backup = JSON.parse(readFileSync(await download.path(), 'utf8'));
+  assert.equal(backup.format, 'glidewright-params/1');
+  assert.equal(backup.params.dive_depth_m, 2.5, 'the backup holds the value written before');
+  assert.equal(backup.params.firmware_version, undefined, 'a read-only parameter in the backup');
+  // An edited file: one change, one value out of range, one name of another firmware.
+  const edited = { ...backup, params: { ...backup.params, dive_depth_m: 3.5, shifter_mm: 500, warp_drive: 1 } };
+  const writes = await page.evaluate(() => window.fakeSerial.writes);
+  await testid('serial-restore-file').setInputFiles({ name: 'edited.json', mimeType: 'application/json', buffer: Buffer.from(JSON.stringify(edited)) });
+  await waitFor(() => !document.querySelector('[data-testid=serial-restore]').hidden);
+  assert.match(await text('serial-restore-summary'), /edited\.json .*1 change to send; 2 lines the glider would refuse, not sent/);
+  assert.match(await text('restore-dive_depth_m'), /2\.5 m\s+3\.5 m\s+will be sent/);
+  assert.match(await text('restore-shifter_mm'), /not sent: it must be from 0 to 160/);
+  assert.match(await text('restore-warp_drive'), /no such parameter/);
+  assert.match(await text('restore-roll_deg'), /no change/);
+  await page.waitForTimeout(300);
+  assert.equal(await page.evaluate(() => window.fakeSerial.writes), writes, 'something was sent before Send');
+  await testid('serial-restore-send').click();
+  await waitFor(() => /acked: 3.5 m/.test(document.querySelector('[data-testid=param-status-dive_depth_m]').textContent));
+  assert.equal(await text('param-value-shifter_mm'), '80', 'the refused value reached the glider');
+  // A file that is not a backup: said, nothing planned.
+  await testid('serial-restore-file').setInputFiles({ name: 'notes.json', mimeType: 'application/json', buffer: Buffer.from('{"hello": 1}') });
+  await waitFor(() => /notes\.json: this file is not a parameter backup/.test(document.querySelector('[data-testid=serial-message]').textContent));
+  assert.equal(await testid('serial-restore').isHidden(), true);
 });
 
 test('an out-of-range value is refused with a message and nothing is sent', async () => {

@@ -39,6 +39,7 @@
 
 extern crate alloc;
 
+mod backup;
 mod device;
 mod frame;
 mod host;
@@ -46,6 +47,7 @@ mod message;
 mod names;
 mod params;
 
+pub use backup::{plan_restore, NotABackup, ParamBackup, RestoreLine, RestorePlan, RestoreStatus, BACKUP_FORMAT};
 pub use device::{Device, DeviceStats, DivePlan, GliderHardware, TelemetrySource};
 pub use frame::{
     decode_frame, encode_frame, Decoder, Frame, FrameError, CRC, CRC_LEN, HEADER_LEN, MAX_BODY_LEN, MAX_ENCODED_LEN,

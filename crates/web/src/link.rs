@@ -14,8 +14,8 @@
 use std::collections::VecDeque;
 
 use glidewright_protocol::{
-    Capabilities, CommandKind, CommandResult, DropReason, Hello, Host, HostConfig, HostError, HostEvent, HostRequest,
-    Telemetry, PARAMS,
+    plan_restore, Capabilities, CommandKind, CommandResult, DropReason, Hello, Host, HostConfig, HostError, HostEvent,
+    HostRequest, ParamBackup, RestorePlan, Telemetry, PARAMS,
 };
 use glidewright_sim::{DiveLog, MeasureOptions, MeasuredGlide};
 use serde::Serialize;
@@ -525,6 +525,29 @@ impl Link {
         }
     }
 
+    /// The glider's writable parameters as a backup file's text (`glidewright-params/1`, JSON):
+    /// refused until the glider has answered and every parameter has been read.
+    pub fn backup_file(&self) -> Result<String, String> {
+        let device = self.host.device().ok_or("connect to a glider first")?;
+        if self.host.values().any(|(spec, v)| !spec.read_only && v.is_none()) {
+            return Err("read every parameter first (Read all)".into());
+        }
+        let backup = ParamBackup::of(&device.firmware_version, self.host.values());
+        serde_json::to_string_pretty(&backup).map_err(|e| e.to_string())
+    }
+
+    /// What restoring the backup file `text` onto the glider would do, line by line; nothing is
+    /// sent ([`Link::set_param`] each of [`RestorePlan::sends`] once the user agrees).
+    pub fn restore_plan(&self, text: &str) -> Result<RestorePlan, String> {
+        // A backup of 15 parameters is well under 1 kB: a large file is not one.
+        if text.len() > 64 * 1024 {
+            return Err(format!("a {} kB file is not a parameter backup", text.len() / 1024));
+        }
+        let backup: ParamBackup =
+            serde_json::from_str(text).map_err(|e| format!("this file is not a parameter backup: {e}"))?;
+        plan_restore(&backup, self.host.values()).map_err(|e| e.to_string())
+    }
+
     /// The latest telemetry for the live plots.
     pub fn plot(&self) -> PlotColumns {
         let first = self.recent.front().map_or(0, |t| t.time_ms);
@@ -605,6 +628,18 @@ impl Link {
     #[wasm_bindgen(js_name = status)]
     pub fn status_js(&self) -> Result<JsValue, JsError> {
         crate::to_js(&self.status())
+    }
+
+    /// The parameters as a backup file's text.
+    #[wasm_bindgen(js_name = backup_file)]
+    pub fn backup_file_js(&self) -> Result<String, JsError> {
+        self.backup_file().map_err(|e| JsError::new(&e))
+    }
+
+    /// What restoring a backup file's text would do (`protocol::RestorePlan`); nothing is sent.
+    #[wasm_bindgen(js_name = restore_plan)]
+    pub fn restore_plan_js(&self, text: &str) -> Result<JsValue, JsError> {
+        crate::to_js(&self.restore_plan(text).map_err(|e| JsError::new(&e))?)
     }
 
     /// The live plots' columns ([`PlotColumns`]).
@@ -792,6 +827,15 @@ mod tests {
         assert_eq!(params[1]["unit"], "mm");
         assert_eq!(params[1]["max"], 160.0);
         assert_eq!(params[14]["value"], 6.6, "f32 values as their shortest decimals");
+
+        // A backup of this glider restores onto it as no change; an edited one plans the edit.
+        let file = link.backup_file().unwrap();
+        assert!(link.restore_plan(&file).unwrap().sends().next().is_none());
+        let edited = file.replace("\"dive_depth_m\": 2.0", "\"dive_depth_m\": 4.0");
+        assert_ne!(edited, file, "{file}");
+        assert_eq!(link.restore_plan(&edited).unwrap().sends().collect::<Vec<_>>(), [("dive_depth_m", 4.0)]);
+        assert!(link.restore_plan("{\"params\": 3}").unwrap_err().contains("not a parameter backup"));
+        assert!(Link::new().backup_file().unwrap_err().contains("connect"));
 
         // Out of range: refused here, nothing written.
         let error = link.set_param("shifter_mm", 500.0).unwrap_err();
