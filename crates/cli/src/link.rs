@@ -9,8 +9,8 @@ use anyhow::{anyhow, bail, Context, Result};
 use clap::builder::TypedValueParser as _;
 use clap::{Args, Subcommand};
 use glidewright_protocol::{
-    param, param_index, CommandKind, CommandResult, Host, HostConfig, HostEvent, ParamResult, ParamSpec, Telemetry,
-    PARAMS,
+    param, param_index, plan_restore, CommandKind, CommandResult, Host, HostConfig, HostEvent, ParamBackup,
+    ParamResult, ParamSpec, RestoreStatus, Telemetry, PARAMS,
 };
 use serde_json::json;
 use serialport::{ClearBuffer, SerialPort};
@@ -41,19 +41,33 @@ pub struct LinkArgs {
 #[derive(Subcommand, Debug, Clone)]
 pub enum LinkAction {
     /// Every parameter with its value, unit and allowed range.
-    GetAll,
+    GetAll {
+        /// Also write the writable ones to this backup file (`glidewright-params/1`), for
+        /// `set --from`.
+        #[arg(long)]
+        out: Option<std::path::PathBuf>,
+    },
     /// One parameter's value.
     Get {
         /// The parameter's name (`get-all` lists them).
         name: String,
     },
-    /// Set a parameter; values outside its range are refused here and never sent.
+    /// Set a parameter; values outside its range are refused here and never sent. With
+    /// `--from`, restore a backup file: the plan (each line: change, no change, or why it is
+    /// not sent) is printed, and the changes are sent only with `--yes`.
     Set {
         /// The parameter's name.
-        name: String,
+        #[arg(required_unless_present = "from")]
+        name: Option<String>,
         /// The new value, in the parameter's unit.
-        #[arg(allow_negative_numbers = true)]
-        value: f32,
+        #[arg(allow_negative_numbers = true, required_unless_present = "from")]
+        value: Option<f32>,
+        /// A backup file (`get-all --out`) to restore instead.
+        #[arg(long, conflicts_with_all = ["name", "value"])]
+        from: Option<std::path::PathBuf>,
+        /// Send the restore's changes (without it, `--from` only prints the plan).
+        #[arg(long, requires = "from")]
+        yes: bool,
     },
     /// Run a command on the glider.
     Command {
@@ -83,7 +97,7 @@ pub fn run(args: &LinkArgs) -> Result<()> {
         LinkAction::Get { name } => {
             known(name)?;
         }
-        LinkAction::Set { name, value } => check_set(name, *value)?,
+        LinkAction::Set { name: Some(name), value: Some(value), .. } => check_set(name, *value)?,
         LinkAction::Monitor { seconds: Some(s) } if !(s.is_finite() && (0.0..=MAX_MONITOR_SECONDS).contains(s)) => {
             return Err(crate::usage(format!("--seconds must be 0 to {MAX_MONITOR_SECONDS} (a week), got {s}")))
         }
@@ -91,9 +105,11 @@ pub fn run(args: &LinkArgs) -> Result<()> {
     }
     let mut session = Session::open(&args.port, args.baud)?;
     match &args.action {
-        LinkAction::GetAll => get_all(&mut session, args.json),
+        LinkAction::GetAll { out } => get_all(&mut session, out.as_deref(), args.json),
         LinkAction::Get { name } => get(&mut session, name, args.json),
-        LinkAction::Set { name, value } => set(&mut session, name, *value, args.json),
+        LinkAction::Set { from: Some(file), yes, .. } => restore(&mut session, file, *yes),
+        LinkAction::Set { name: Some(name), value: Some(value), .. } => set(&mut session, name, *value, args.json),
+        LinkAction::Set { .. } => unreachable!("clap requires a name and a value without --from"),
         LinkAction::Command { name } => command(&mut session, *name, args.json),
         LinkAction::Monitor { seconds } => monitor(&mut session, *seconds, args.json),
     }
@@ -200,7 +216,8 @@ fn print_line(line: &str) -> Result<()> {
     }
 }
 
-fn get_all(session: &mut Session, json: bool) -> Result<()> {
+/// Reads every parameter (the table in the host afterwards).
+fn read_all(session: &mut Session) -> Result<()> {
     session.host.request_all()?;
     session.wait("reading every parameter", |event| match event {
         HostEvent::ParamListComplete => Some(Ok(())),
@@ -210,7 +227,17 @@ fn get_all(session: &mut Session, json: bool) -> Result<()> {
         }
         HostEvent::TableMismatch { index, name, count } => Some(Err(table_mismatch(index, &name, count))),
         _ => None,
-    })?;
+    })
+}
+
+fn get_all(session: &mut Session, out: Option<&std::path::Path>, json: bool) -> Result<()> {
+    read_all(session)?;
+    if let Some(out) = out {
+        let firmware = session.host.device().map(|d| d.firmware_version.to_string()).unwrap_or_default();
+        let backup = ParamBackup::of(&firmware, session.host.values());
+        std::fs::write(out, serde_json::to_string_pretty(&backup)? + "\n")
+            .with_context(|| format!("writing {}", out.display()))?;
+    }
     let rows: Vec<(&ParamSpec, f32)> =
         session.host.values().map(|(spec, value)| (spec, value.unwrap_or(f32::NAN))).collect();
     if json {
@@ -228,6 +255,50 @@ fn get_all(session: &mut Session, json: bool) -> Result<()> {
     for (spec, value) in rows {
         let access = if spec.read_only { "  read-only" } else { "" };
         print_line(&format!("{:<17} {:>10} {:<7} {} .. {}{access}", spec.name, value, spec.unit, spec.min, spec.max))?;
+    }
+    Ok(())
+}
+
+/// Restores a backup file: reads the glider's values, prints the plan, and with `yes` sends the
+/// changes one acknowledged set at a time.
+fn restore(session: &mut Session, file: &std::path::Path, yes: bool) -> Result<()> {
+    let text = crate::read_input(file)?;
+    let backup: ParamBackup = serde_json::from_slice(&text)
+        .with_context(|| format!("{} is not a parameter backup (glidewright-params/1)", file.display()))?;
+    read_all(session)?;
+    let plan = plan_restore(&backup, session.host.values()).map_err(|e| anyhow!("{}: {e}", file.display()))?;
+    let shown = |v: Option<f32>| v.map_or("-".to_string(), |v| v.to_string());
+    for l in &plan.lines {
+        let what = match l.status {
+            RestoreStatus::Change => "will be sent".to_string(),
+            RestoreStatus::Same => "no change".to_string(),
+            _ => l.reason.clone().unwrap_or_default(),
+        };
+        print_line(&format!(
+            "{:<17} {:>10} -> {:<10} {:<5} {what}",
+            l.name,
+            shown(l.current),
+            shown(l.restored),
+            l.unit
+        ))?;
+    }
+    let changes: Vec<(String, f32)> = plan.sends().map(|(n, v)| (n.to_string(), v)).collect();
+    let problems = plan.problems();
+    print_line(&format!(
+        "{} change{} to send{}",
+        changes.len(),
+        if changes.len() == 1 { "" } else { "s" },
+        if problems > 0 { format!("; {problems} line(s) the glider would refuse, not sent") } else { String::new() }
+    ))?;
+    if !yes {
+        return print_line(if changes.is_empty() {
+            "nothing to do"
+        } else {
+            "nothing sent: run again with --yes to send them"
+        });
+    }
+    for (name, value) in changes {
+        set(session, &name, value, false)?;
     }
     Ok(())
 }

@@ -52,6 +52,46 @@ fn stderr(output: &Output) -> String {
 }
 
 #[test]
+fn a_backup_restores_only_after_yes_and_never_sends_what_the_table_refuses() {
+    let sim = Simulator::start(1.0);
+    let dir = std::env::temp_dir().join(format!("glidewright-backup-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let file = dir.join("params.json");
+    let all = sim.link(&["get-all", "--out", file.to_str().unwrap()]);
+    assert!(all.status.success(), "{}", stderr(&all));
+    let mut backup: serde_json::Value = serde_json::from_slice(&std::fs::read(&file).unwrap()).unwrap();
+    assert_eq!(backup["format"], "glidewright-params/1");
+    assert_eq!(backup["params"]["dive_depth_m"], 2.0);
+    backup["params"]["dive_depth_m"] = 3.0.into();
+    backup["params"]["shifter_mm"] = 500.0.into();
+    std::fs::write(&file, backup.to_string()).unwrap();
+
+    // Without --yes: the plan, and nothing sent.
+    let plan = sim.link(&["set", "--from", file.to_str().unwrap()]);
+    assert!(plan.status.success(), "{}", stderr(&plan));
+    let out = stdout(&plan);
+    assert!(out.contains("dive_depth_m") && out.contains("will be sent"), "{out}");
+    assert!(out.contains("not sent: it must be from 0 to 160"), "{out}");
+    assert!(out.contains("1 change to send; 1 line(s) the glider would refuse, not sent"), "{out}");
+    assert!(out.contains("nothing sent: run again with --yes"), "{out}");
+    assert!(stdout(&sim.link(&["get", "dive_depth_m"])).contains("dive_depth_m = 2 m"));
+
+    // With --yes: the change, acknowledged; the refused value never reached the glider.
+    let sent = sim.link(&["set", "--from", file.to_str().unwrap(), "--yes"]);
+    assert!(sent.status.success(), "{}", stderr(&sent));
+    assert!(stdout(&sent).contains("dive_depth_m = 3 m (acknowledged)"), "{}", stdout(&sent));
+    assert!(stdout(&sim.link(&["get", "dive_depth_m"])).contains("dive_depth_m = 3 m"));
+    assert!(stdout(&sim.link(&["get", "shifter_mm"])).contains("shifter_mm = 80 mm"));
+
+    // A file that is not a backup: said, nothing read or sent.
+    std::fs::write(&file, "{\"hello\": 1}").unwrap();
+    let bad = sim.link(&["set", "--from", file.to_str().unwrap()]);
+    assert!(!bad.status.success());
+    assert!(stderr(&bad).contains("is not a parameter backup"), "{}", stderr(&bad));
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
 fn link_reads_sets_refuses_and_monitors_the_simulator() {
     let sim = Simulator::start(1.0);
 
