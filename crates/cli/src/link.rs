@@ -453,7 +453,7 @@ mod tests {
             port: "/nonexistent/port".into(),
             baud: 115_200,
             json: false,
-            action: LinkAction::Set { name: "pump_ml".into(), value: 151.0 },
+            action: LinkAction::Set { name: Some("pump_ml".into()), value: Some(151.0), from: None, yes: false },
         };
         let error = run(&args).unwrap_err().to_string();
         assert!(error.contains("refused, nothing sent"), "{error}");

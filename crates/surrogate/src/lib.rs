@@ -133,9 +133,10 @@ fn ld_band(ld: f64) -> f64 {
     FAR_OFF * ld.abs().max(1.0)
 }
 
-/// Whether a predicted L/D is far off CFD's ([`FAR_OFF`]).
+/// Whether a predicted L/D is far off CFD's ([`FAR_OFF`]); a NaN prediction is.
 pub fn far_off(predicted_ld: f64, cfd_ld: f64) -> bool {
-    !((predicted_ld - cfd_ld).abs() <= ld_band(cfd_ld))
+    let miss = (predicted_ld - cfd_ld).abs();
+    miss.is_nan() || miss > ld_band(cfd_ld)
 }
 
 /// How the flag of [`Prediction::ensemble_agrees`] was calibrated: the members' spread is

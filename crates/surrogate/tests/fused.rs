@@ -113,7 +113,7 @@ fn fused_matches_candle_on_a_small_odd_model() {
             ..TrainOptions::paper()
         };
         let t = train::train(&samples, &o, &glidewright_surrogate::DataSource::default()).unwrap();
-        let s = Surrogate::from_bytes(&t.json, &t.safetensors).unwrap();
+        let s = Surrogate::from_bytes(&t.json(), &t.safetensors).unwrap();
         assert_eq!(s.meta.hidden, hidden);
         let d = check(&s, &base);
         eprintln!("hidden {hidden:?}: worst difference {d:.2e}");

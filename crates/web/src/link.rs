@@ -5,8 +5,9 @@
 //! its measured glide, and the trim-to-parameter mapping all run here (in `glidewright-protocol`
 //! and `glidewright-sim`).
 //!
-//! What crosses to JavaScript is typed: [`LinkEvent`]s, [`ParamRow`]s, the [`LinkStatus`], the
-//! [`PlotColumns`] and the measured glide, as plain objects (serde-wasm-bindgen), and every
+//! What crosses to JavaScript is typed: [`LinkEvent`](crate::link::LinkEvent)s,
+//! [`ParamRow`](crate::link::ParamRow)s, the [`LinkStatus`](crate::link::LinkStatus), the
+//! [`PlotColumns`](crate::link::PlotColumns) and the measured glide, as plain objects (serde-wasm-bindgen), and every
 //! refusal is an error that says what was refused and why. The typed methods are native too,
 //! so the whole session is tested natively against the simulated glider; the wasm32-only
 //! wrappers only convert.
