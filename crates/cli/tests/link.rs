@@ -132,7 +132,7 @@ fn link_reads_sets_refuses_and_monitors_the_simulator() {
     // 5 Hz by default (a busy machine may lose a few).
     assert!((4..=12).contains(&samples.len()), "{} samples", samples.len());
     for sample in &samples {
-        assert_eq!(sample["state"], "Idle");
+        assert_eq!(sample["state"], "idle");
         assert!(sample["depth_m"].is_number() && sample["pitch_deg"].is_number());
     }
     // The shifter has reached its new setpoint.
@@ -160,7 +160,7 @@ fn a_dive_in_the_simulator_shows_in_the_telemetry() {
     let depth = |s: &serde_json::Value| s["depth_m"].as_f64().unwrap();
     let deepest = samples.iter().map(depth).fold(0.0, f64::max);
     assert!(deepest > 0.5, "the glider went down: {deepest} m");
-    assert!(samples.iter().any(|s| s["state"] == "Descending"));
+    assert!(samples.iter().any(|s| s["state"] == "descending"));
     assert!(samples.iter().any(|s| s["pitch_deg"].as_f64().unwrap() < -5.0), "nose down");
 
     let abort = sim.link(&["command", "abort"]);

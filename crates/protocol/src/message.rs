@@ -207,9 +207,11 @@ pub enum CommandResult {
     Unsupported = 2,
 }
 
-/// What the glider is doing, as reported in [`Telemetry`].
+/// What the glider is doing, as reported in [`Telemetry`]. Its serde form is its name
+/// (`descending`), the one every person reads.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "serde", serde(rename_all = "lowercase"))]
 pub enum GliderState {
     /// At rest, taking manual setpoints.
     Idle = 0,

@@ -90,45 +90,6 @@ impl From<&Hello> for DeviceView {
     }
 }
 
-/// One telemetry sample, its state by name.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
-pub struct TelemetryView {
-    /// Milliseconds since the glider started.
-    pub time_ms: u32,
-    /// Depth, m (positive down).
-    pub depth_m: f32,
-    /// Pitch, degrees, nose up positive.
-    pub pitch_deg: f32,
-    /// Roll, degrees.
-    pub roll_deg: f32,
-    /// Heading, degrees.
-    pub heading_deg: f32,
-    /// Mass shifter, mm from the home end stop.
-    pub shifter_mm: f32,
-    /// Buoyancy engine, ml from neutral.
-    pub pump_ml: f32,
-    /// Battery, V.
-    pub battery_v: f32,
-    /// What the glider is doing (`descending`, ...).
-    pub state: &'static str,
-}
-
-impl From<&Telemetry> for TelemetryView {
-    fn from(t: &Telemetry) -> TelemetryView {
-        TelemetryView {
-            time_ms: t.time_ms,
-            depth_m: t.depth_m,
-            pitch_deg: t.pitch_deg,
-            roll_deg: t.roll_deg,
-            heading_deg: t.heading_deg,
-            shifter_mm: t.shifter_mm,
-            pump_ml: t.pump_ml,
-            battery_v: t.battery_v,
-            state: t.state.name(),
-        }
-    }
-}
-
 /// What happened on the link, oldest first from [`Link::take_events`]; in JavaScript an object
 /// whose `type` is the variant's name in kebab case (`set-acked`).
 #[derive(Clone, Debug, PartialEq, Serialize)]
@@ -233,9 +194,9 @@ pub enum LinkEvent {
     },
     /// A telemetry sample.
     Telemetry {
-        /// The sample.
+        /// The sample (its state by name).
         #[serde(flatten)]
-        telemetry: TelemetryView,
+        telemetry: Telemetry,
     },
     /// Damaged frames were dropped.
     Garbled {
@@ -284,7 +245,7 @@ pub struct LinkStatus {
     /// The glider's Hello (`null` until it answers).
     pub device: Option<DeviceView>,
     /// The latest telemetry.
-    pub telemetry: Option<TelemetryView>,
+    pub telemetry: Option<Telemetry>,
     /// Frames received.
     pub frames_received: u32,
     /// Damaged frames dropped.
@@ -515,7 +476,7 @@ impl Link {
         let stats = self.host.stats();
         LinkStatus {
             device: self.host.device().map(DeviceView::from),
-            telemetry: self.host.telemetry().map(TelemetryView::from),
+            telemetry: self.host.telemetry().copied(),
             frames_received: stats.frames_received,
             frame_errors: stats.frame_errors,
             resends: stats.resends,
@@ -772,7 +733,7 @@ impl Link {
                         self.recent.pop_front();
                     }
                     self.recent.push_back(t);
-                    LinkEvent::Telemetry { telemetry: TelemetryView::from(&t) }
+                    LinkEvent::Telemetry { telemetry: t }
                 }
             };
             self.push(event);
