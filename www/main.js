@@ -158,7 +158,11 @@ function tubeCostNote() {
 }
 
 // What OpenFOAM said of an optimum, where the file has it.
-const cfdNote = (o) => (Number.isFinite(o.cfd_ld) ? `, ${o.cfd_ld.toFixed(2)} in OpenFOAM (refine round ${o.round})` : '');
+// The file's figures are fully turbulent k-omega SST; at the glider's Reynolds number a
+// transitional flow can differ by tens of percent (docs/cfd.md, "Transition study").
+const cfdNote = (o) => (Number.isFinite(o.cfd_ld)
+  ? `, ${o.cfd_ld.toFixed(2)} in OpenFOAM (refine round ${o.round}) with fully turbulent k-omega SST; a transitional boundary layer can change that by tens of percent`
+  : '');
 // A curve point in words.
 const pointNote = (p) => (p.free
   ? `this model's optimum without the tube for ${p.aoa_deg}°: L/D ${p.ld.toFixed(2)} (not checked in OpenFOAM)`
