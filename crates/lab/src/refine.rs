@@ -33,9 +33,23 @@ pub fn round_designs(dir: &Path) -> Result<Vec<(PathBuf, DesignRecord)>, LabErro
 
 /// A design file.
 pub fn read_design(path: &Path) -> Result<DesignRecord, LabError> {
-    let text = std::fs::read_to_string(path).map_err(io(path))?;
+    use std::io::Read as _;
+    let file = std::fs::File::open(path).map_err(io(path))?;
+    let mut text = String::new();
+    file.take(MAX_DESIGN_BYTES + 1).read_to_string(&mut text).map_err(io(path))?;
+    if text.len() as u64 > MAX_DESIGN_BYTES {
+        return Err(LabError::Refused(format!(
+            "{} holds more than {} kB: not a design file (a few kB)",
+            path.display(),
+            MAX_DESIGN_BYTES >> 10
+        )));
+    }
     DesignRecord::from_json(&text).map_err(|source| LabError::Design { path: path.to_path_buf(), source })
 }
+
+/// A design file is a few kilobytes (95 parameters, 20 weights, a prediction): a larger one is
+/// refused before it is read whole, as the CLI refuses oversized inputs.
+const MAX_DESIGN_BYTES: u64 = 1 << 20;
 
 fn aoa_of(d: &DesignRecord) -> f64 {
     d.aoa_deg.unwrap_or(f64::NAN)
@@ -278,6 +292,15 @@ pub fn write_whole(path: &Path, bytes: &[u8]) -> Result<(), LabError> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn an_oversized_design_file_is_refused_before_it_is_read() {
+        let path = std::env::temp_dir().join(format!("glidewright-big-design-{}.json", std::process::id()));
+        std::fs::write(&path, vec![b' '; (MAX_DESIGN_BYTES + 10) as usize]).unwrap();
+        let error = read_design(&path).unwrap_err().to_string();
+        std::fs::remove_file(&path).unwrap();
+        assert!(error.contains("not a design file"), "{error}");
+    }
 
     #[test]
     fn job_ids_are_manifest_safe_and_distinct() {
