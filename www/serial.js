@@ -403,8 +403,8 @@ function setUp(designer, wasm) {
         el('td', { className: l.reason && l.status.kind !== 'not-in-file' ? 'error' : 'note' },
           l.status.kind === 'change' ? 'will be sent' : l.status.kind === 'same' ? 'no change' : l.reason)))),
     );
-    restoreSends = plan.lines.filter((l) => l.status.kind === 'change');
-    const problems = plan.lines.filter((l) => ['unknown', 'read-only', 'refused'].includes(l.status.kind)).length;
+    restoreSends = plan.sends;
+    const problems = plan.problems;
     $('serial-restore-summary').textContent = `${file.name} (from ${plan.firmware}): ${restoreSends.length} change${restoreSends.length === 1 ? '' : 's'} to send`
       + `${problems ? `; ${problems} line${problems === 1 ? '' : 's'} the glider would refuse, not sent` : ''}.`;
     const send = $('serial-restore-send');
@@ -416,7 +416,7 @@ function setUp(designer, wasm) {
   $('serial-restore-send').addEventListener('click', () => {
     restore.hidden = true;
     if (!link || !port) { say('Connect to a glider first.', 'warn'); return; }
-    const sent = restoreSends.filter((l) => setParam(l.name, l.restored)).length;
+    const sent = restoreSends.filter(([name, value]) => setParam(name, value)).length;
     restoreSends = [];
     tick();
     say(`${sent} parameter${sent === 1 ? '' : 's'} of the backup sent; the table shows their acks.`);

@@ -262,6 +262,26 @@ pub struct LinkStatus {
     pub log_samples: usize,
 }
 
+/// A restore's plan for the page: its lines, and what the plan itself says it sends and refuses
+/// (`RestorePlan::sends`, `RestorePlan::problems`), so the page counts nothing itself.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct RestoreView {
+    /// The plan, every line.
+    #[serde(flatten)]
+    pub plan: RestorePlan,
+    /// The sets a restore makes: (name, value).
+    pub sends: Vec<(String, f32)>,
+    /// Lines that cannot be restored as the file says.
+    pub problems: usize,
+}
+
+impl From<RestorePlan> for RestoreView {
+    fn from(plan: RestorePlan) -> RestoreView {
+        let sends = plan.sends().map(|(n, v)| (n.to_string(), v)).collect();
+        RestoreView { problems: plan.problems(), sends, plan }
+    }
+}
+
 /// The latest telemetry for the live plots, as columns.
 #[derive(Clone, Debug, Default, PartialEq, Serialize)]
 pub struct PlotColumns {
@@ -598,10 +618,10 @@ impl Link {
         self.backup_file().map_err(|e| JsError::new(&e))
     }
 
-    /// What restoring a backup file's text would do (`protocol::RestorePlan`); nothing is sent.
+    /// What restoring a backup file's text would do ([`RestoreView`]); nothing is sent.
     #[wasm_bindgen(js_name = restore_plan)]
     pub fn restore_plan_js(&self, text: &str) -> Result<JsValue, JsError> {
-        crate::to_js(&self.restore_plan(text).map_err(|e| JsError::new(&e))?)
+        crate::to_js(&RestoreView::from(self.restore_plan(text).map_err(|e| JsError::new(&e))?))
     }
 
     /// The live plots' columns ([`PlotColumns`]).
