@@ -41,6 +41,34 @@ function drawPlots(canvas, series) {
   plotPanel(ctx, [2 * third, 0, third, h], t, series?.shifter_mm ?? [], { title: 'Shifter position', xlabel: span, ylabel: 'mm' });
 }
 
+// --- The simulated glider ----------------------------------------------------------------------
+
+// `glider` (the wasm module's SimulatedGlider) as a Web Serial port: the same open, readable,
+// writable and close, so the panel treats it as any port. It is read every TICK_MS.
+function simulatedPort(glider) {
+  let timer = 0;
+  const port = {
+    glider,
+    getInfo: () => ({}),
+    readable: null,
+    writable: null,
+    async open() {
+      port.readable = new ReadableStream({
+        start(controller) {
+          timer = setInterval(() => {
+            const bytes = glider.read(performance.now());
+            if (bytes.length) controller.enqueue(bytes);
+          }, TICK_MS);
+        },
+        cancel() { clearInterval(timer); },
+      });
+      port.writable = new WritableStream({ write(chunk) { glider.write(chunk); } });
+    },
+    async close() { clearInterval(timer); glider.disconnected(); },
+  };
+  return port;
+}
+
 // --- The panel -------------------------------------------------------------------------------
 
 /**
@@ -58,7 +86,7 @@ export function initSerialPanel(designer, wasm) {
 }
 
 function setUp(designer, wasm) {
-  const { Link } = wasm;
+  const { Link, SimulatedGlider } = wasm;
   const status = $('serial-status'), message = $('serial-message');
   const connectButton = $('serial-connect'), disconnectButton = $('serial-disconnect'), abortButton = $('serial-abort');
   const baud = $('serial-baud'), connected = $('serial-connected');
@@ -75,6 +103,7 @@ function setUp(designer, wasm) {
   // against it, not against whatever the designer shows by then).
   const done = new Set();
   let sentDesign = null;
+  let bootNote = ''; // what the simulated glider loaded at its boot, said once it answers
   let spare = null; // a Link that never connects: the table and its checks before any session
   const table = () => link ?? (spare ??= new Link());
 
@@ -177,6 +206,19 @@ function setUp(designer, wasm) {
     ];
     d.replaceChildren(...rowsOf.flatMap(([k, v]) => [el('dt', {}, k), el('dd', {}, v)]));
     $('serial-state').textContent = t ? t.state : '';
+    showUnsaved(s);
+  };
+
+  // What a power cycle would lose, from the Link's count of sets since the last save.
+  const showUnsaved = (s) => {
+    const save = $('serial-save'), note = $('serial-unsaved');
+    save.disabled = !port || !s.can_save;
+    const n = s.unsaved.length;
+    if (!s.device) note.textContent = '';
+    else if (!s.can_save) note.textContent = 'This glider keeps no parameters across a power cycle: what is set here lasts until it is switched off.';
+    else if (n) note.textContent = `${n} change${n === 1 ? '' : 's'} not saved to the glider (${s.unsaved.join(', ')}): switching it off loses ${n === 1 ? 'it' : 'them'}. Save to glider keeps ${n === 1 ? 'it' : 'them'}.`;
+    else note.textContent = 'Every value set here is saved: the glider loads them when it powers up.';
+    note.className = `note${n && s.can_save ? ' warn' : ''}`;
   };
 
   const showLog = () => {
@@ -196,7 +238,8 @@ function setUp(designer, wasm) {
         status.textContent = `Connected to ${event.firmware}${event.simulated ? ' (a simulated glider)' : ''}, protocol ${event.protocol_version}.`;
         status.className = 'ok';
         plotDirty = true;
-        say('');
+        say(bootNote);
+        bootNote = '';
         try { link.request_all_params(); } catch (e) { say(why(e), 'error'); }
         break;
       case 'incompatible': case 'connect-timeout': case 'table-mismatch': case 'params-incomplete':
@@ -214,6 +257,7 @@ function setUp(designer, wasm) {
         const row = rows.get(event.name);
         if (row) { row.value.textContent = String(event.value); row.input.value = ''; }
         setState(event.name, `acked: ${event.value} ${event.unit}`, 'ok');
+        plotDirty = true; // the unsaved note
         break;
       }
       case 'set-failed':
@@ -223,6 +267,7 @@ function setUp(designer, wasm) {
       case 'command-acked':
         say(event.message, event.result === 'accepted' ? 'ok' : 'warn');
         if (event.result === 'accepted') done.add(event.command);
+        plotDirty = true; // the unsaved note, after a save
         break;
       case 'command-failed':
         say(event.message, 'error');
@@ -286,7 +331,11 @@ function setUp(designer, wasm) {
     connected.hidden = false;
     $('serial-trim-send').disabled = !on || !lastTrim?.sendable;
     for (const b of document.querySelectorAll('[data-command]')) b.disabled = !on;
+    $('serial-save').disabled = true; // until the glider says it has a parameter store
     $('serial-start-dive').disabled = !on;
+    $('serial-simulated').hidden = on;
+    $('serial-sim-speed').hidden = on;
+    $('serial-power-cycle').hidden = !on || !port?.glider;
     // A new connection may be another glider: what was done and sent was done to this one.
     if (!on) { done.clear(); sentDesign = null; $('serial-dive-check').hidden = true; }
     for (const { write, input } of rows.values()) write.disabled = !on || input.disabled;
@@ -320,7 +369,7 @@ function setUp(designer, wasm) {
       say(`The port would not open at ${baudRate} baud: ${e?.message ?? e} (is another program using it?)`, 'error');
       return;
     }
-    try { localStorage.setItem(BAUD_KEY, String(baudRate)); } catch { /* private mode: not remembered */ }
+    if (!chosen.glider) try { localStorage.setItem(BAUD_KEY, String(baudRate)); } catch { /* private mode: not remembered */ }
     port = chosen;
     unplugged = null;
     reconnectButton.hidden = true;
@@ -357,6 +406,21 @@ function setUp(designer, wasm) {
     await openPort(chosen);
   });
   reconnectButton.addEventListener('click', () => { say(''); if (granted && !port) openPort(granted); });
+  // The simulated glider: a new one at rest on each click, at the chosen speed.
+  const simSpeed = $('serial-sim-speed');
+  $('serial-simulated').addEventListener('click', () => {
+    say('');
+    if (port) return;
+    openPort(simulatedPort(new SimulatedGlider(Number(simSpeed.value))));
+  });
+  // Off and on: the port goes (as a glider's USB does), the glider boots on what it saved.
+  $('serial-power-cycle').addEventListener('click', async () => {
+    const glider = port?.glider;
+    if (!glider) return;
+    await close('the simulated glider was switched off');
+    bootNote = `${glider.power_cycle()} The table shows what it holds now.`;
+    await openPort(simulatedPort(glider));
+  });
   disconnectButton.addEventListener('click', () => close(null).then(offerGranted));
   if ('serial' in navigator) {
     navigator.serial.addEventListener('disconnect', (e) => {

@@ -309,6 +309,64 @@ test('the chooser lists Teensy boards; a granted port comes back after a replug 
   assert.deepEqual(await page.evaluate(() => window.fakeSerial.requestOptions), {});
 });
 
+test('the glider says what a power cycle would lose, and Save to glider keeps it', async () => {
+  await testid('param-input-surface_wait_s').fill('12');
+  await testid('param-write-surface_wait_s').click();
+  await waitFor(() => /acked: 12 s/.test(document.querySelector('[data-testid=param-status-surface_wait_s]').textContent));
+  await waitFor(() => /not saved to the glider \(surface_wait_s\)/.test(document.querySelector('[data-testid=serial-unsaved]').textContent));
+  assert.equal(await testid('serial-save').isEnabled(), true);
+  await testid('serial-save').click();
+  await waitFor(() => /save: accepted/.test(document.querySelector('[data-testid=serial-message]').textContent));
+  await waitFor(() => /Every value set here is saved/.test(document.querySelector('[data-testid=serial-unsaved]').textContent));
+});
+
+test('the simulated glider in the page flies a whole dive with no native process', async () => {
+  const state = () => document.querySelector('[data-testid=serial-state]').textContent;
+  await testid('serial-disconnect').click();
+  const written = await page.evaluate(() => window.fakeSerial.written);
+  await page.selectOption('[data-testid=serial-sim-speed]', '30');
+  await testid('serial-simulated').click();
+  await waitFor(() => /Connected to .*-sim \(a simulated glider\)/.test(document.querySelector('[data-testid=serial-status]').textContent));
+  await waitFor(() => document.querySelector('[data-testid=serial-params]').dataset.complete === 'true');
+  await testid('param-input-dive_depth_m').fill('2');
+  await testid('param-write-dive_depth_m').click();
+  await waitFor(() => /acked: 2 m/.test(document.querySelector('[data-testid=param-status-dive_depth_m]').textContent));
+  for (const step of ['serial-zero-depth', 'serial-home']) {
+    await testid(step).click();
+    await waitFor(() => /: accepted/.test(document.querySelector('[data-testid=serial-message]').textContent));
+  }
+  await waitFor(() => document.querySelector('[data-testid=serial-state]').textContent === 'idle', null, 30000); // homed
+  await testid('serial-start-dive').click();
+  await testid('serial-dive-ok').click();
+  const seen = [];
+  const deadline = Date.now() + 60000;
+  while (Date.now() < deadline && !(seen.includes('ascending') && seen.at(-1) === 'idle')) {
+    const s = await page.evaluate(state);
+    if (s && seen.at(-1) !== s) seen.push(s);
+    await page.waitForTimeout(50);
+  }
+  console.log(`simulated dive in the page: ${seen.join(' -> ')}`);
+  assert.deepEqual(seen.slice(-4), ['pumping', 'ascending', 'surfaced', 'idle'].slice(seen.includes('surfaced') ? 0 : 1));
+  assert.ok(seen.includes('descending'), seen.join(', '));
+  assert.equal(await page.evaluate(() => window.fakeSerial.written), written, 'no byte went to the native simulator');
+});
+
+test('a power cycle of the simulated glider keeps what was saved and loses what was not', async () => {
+  const value = (name) => page.evaluate((n) => document.querySelector(`[data-testid=param-value-${n}]`).textContent, name);
+  await testid('serial-save').click();
+  await waitFor(() => /save: accepted/.test(document.querySelector('[data-testid=serial-message]').textContent));
+  await testid('param-input-surface_wait_s').fill('30');
+  await testid('param-write-surface_wait_s').click();
+  await waitFor(() => /acked: 30 s/.test(document.querySelector('[data-testid=param-status-surface_wait_s]').textContent));
+  await testid('serial-power-cycle').click();
+  await waitFor(() => /saved parameters loaded from its store/.test(document.querySelector('[data-testid=serial-message]').textContent));
+  await waitFor(() => /Connected to .*\(a simulated glider\)/.test(document.querySelector('[data-testid=serial-status]').textContent));
+  await waitFor(() => document.querySelector('[data-testid=serial-params]').dataset.complete === 'true');
+  assert.equal(await value('dive_depth_m'), '2', 'saved before the power cycle');
+  assert.equal(await value('surface_wait_s'), '10', 'set after the save: back to the default');
+  await testid('serial-disconnect').click();
+});
+
 test('no errors in the console', () => {
   assert.deepEqual(consoleErrors, []);
 });

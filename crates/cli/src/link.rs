@@ -68,6 +68,10 @@ pub enum LinkAction {
         /// Send the restore's changes (without it, `--from` only prints the plan).
         #[arg(long, requires = "from")]
         yes: bool,
+        /// Then save every value to the glider's memory, so a power cycle keeps them (a set
+        /// alone lasts until the glider is switched off; `command save` does the same later).
+        #[arg(long)]
+        save: bool,
     },
     /// Run a command on the glider.
     Command {
@@ -84,7 +88,7 @@ pub enum LinkAction {
 }
 
 /// The glider's commands by their protocol names (`start-dive`, `abort`, `home-shifter`,
-/// `zero-depth`), refused with the list when misspelt.
+/// `zero-depth`, `save`), refused with the list when misspelt.
 fn command_parser() -> impl clap::builder::TypedValueParser<Value = CommandKind> {
     clap::builder::PossibleValuesParser::new(CommandKind::NAMES.iter().copied())
         .map(|name| name.parse::<CommandKind>().expect("a possible value is a command's name"))
@@ -107,8 +111,14 @@ pub fn run(args: &LinkArgs) -> Result<()> {
     match &args.action {
         LinkAction::GetAll { out } => get_all(&mut session, out.as_deref(), args.json),
         LinkAction::Get { name } => get(&mut session, name, args.json),
-        LinkAction::Set { from: Some(file), yes, .. } => restore(&mut session, file, *yes),
-        LinkAction::Set { name: Some(name), value: Some(value), .. } => set(&mut session, name, *value, args.json),
+        LinkAction::Set { from: Some(file), yes, save, .. } => {
+            restore(&mut session, file, *yes)?;
+            save_if(&mut session, *save && *yes, args.json)
+        }
+        LinkAction::Set { name: Some(name), value: Some(value), save, .. } => {
+            set(&mut session, name, *value, args.json)?;
+            save_if(&mut session, *save, args.json)
+        }
         LinkAction::Set { .. } => unreachable!("clap requires a name and a value without --from"),
         LinkAction::Command { name } => command(&mut session, *name, args.json),
         LinkAction::Monitor { seconds } => monitor(&mut session, *seconds, args.json),
@@ -362,6 +372,14 @@ fn set(session: &mut Session, name: &str, value: f32, json: bool) -> Result<()> 
     Ok(())
 }
 
+/// The save command after a set, when asked for.
+fn save_if(session: &mut Session, save: bool, json: bool) -> Result<()> {
+    if save {
+        command(session, CommandKind::SaveParams, json)?;
+    }
+    Ok(())
+}
+
 fn refusal(result: ParamResult) -> &'static str {
     match result {
         ParamResult::Accepted => "accepted",
@@ -453,7 +471,13 @@ mod tests {
             port: "/nonexistent/port".into(),
             baud: 115_200,
             json: false,
-            action: LinkAction::Set { name: Some("pump_ml".into()), value: Some(151.0), from: None, yes: false },
+            action: LinkAction::Set {
+                name: Some("pump_ml".into()),
+                value: Some(151.0),
+                from: None,
+                yes: false,
+                save: false,
+            },
         };
         let error = run(&args).unwrap_err().to_string();
         assert!(error.contains("refused, nothing sent"), "{error}");

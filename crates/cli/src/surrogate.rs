@@ -72,6 +72,10 @@ pub struct RecipeArgs {
     /// Adam's decoupled weight decay (AdamW); 0 is the paper's plain Adam.
     #[arg(long, default_value_t = 0.0)]
     pub weight_decay: f64,
+    /// Weight of the L/D term in the loss (the MSE of the predicted Cl/Cd over its spread,
+    /// beside the outputs' MSE); 0 is the paper's loss.
+    #[arg(long, default_value_t = 0.0)]
+    pub ld_loss: f64,
     /// Give the network the hull's shape features (volume-scaled areas, extents, centroid)
     /// beside the design vector and the angle.
     #[arg(long)]
@@ -118,6 +122,7 @@ impl RecipeArgs {
             log_cd: self.cd_scale == CdScale::Log,
             resample_shapes: self.resample == Resample::Shapes,
             weight_decay: self.weight_decay,
+            ld_loss: self.ld_loss,
             hull_features: self.hull_features,
             ..TrainOptions::paper()
         })
@@ -143,6 +148,9 @@ impl RecipeArgs {
         }
         if self.weight_decay != 0.0 {
             f += &format!(" --weight-decay {}", self.weight_decay);
+        }
+        if self.ld_loss != 0.0 {
+            f += &format!(" --ld-loss {}", self.ld_loss);
         }
         if self.hull_features {
             f += " --hull-features";

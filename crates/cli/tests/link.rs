@@ -110,6 +110,10 @@ fn link_reads_sets_refuses_and_monitors_the_simulator() {
     assert!(set.status.success(), "{}", stderr(&set));
     assert!(stdout(&set).contains("shifter_mm = 90 mm (acknowledged)"), "{}", stdout(&set));
 
+    let saved = sim.link(&["set", "dive_depth_m", "3", "--save"]);
+    assert!(saved.status.success(), "{}", stderr(&saved));
+    assert_eq!(stdout(&saved), "dive_depth_m = 3 m (acknowledged)\nsave: accepted\n");
+
     let refused = sim.link(&["set", "shifter_mm", "500"]);
     assert!(!refused.status.success());
     assert!(stderr(&refused).contains("shifter_mm = 500 refused, nothing sent"), "{}", stderr(&refused));

@@ -11,6 +11,7 @@ use crate::message::{
     FIRMWARE_VERSION_MAX,
 };
 use crate::params::{index, param_index, PARAMS, SHIFTER_TRAVEL_MM};
+use crate::saved::{SavedLoad, SavedParamsError};
 use crate::PROTOCOL_VERSION;
 
 /// What a start-dive command runs, read from the parameters when it arrives. Shifter positions
@@ -61,6 +62,10 @@ pub trait GliderHardware {
     fn home_shifter(&mut self) -> CommandResult;
     /// Take the present pressure as zero depth.
     fn zero_depth(&mut self) -> CommandResult;
+    /// Write `image` ([`Device::saved_image`]) to non-volatile memory, for
+    /// [`Device::load_saved`] at the next boot; [`CommandResult::Unsupported`] without a
+    /// store, [`CommandResult::Rejected`] while a dive runs.
+    fn save_params(&mut self, image: &[u8]) -> CommandResult;
 }
 
 /// The glider's sensors and state, sampled for each telemetry frame.
@@ -104,6 +109,7 @@ const REMEMBERED_COMMANDS: usize = 8;
 /// #     fn abort(&mut self) {}
 /// #     fn home_shifter(&mut self) -> CommandResult { CommandResult::Accepted }
 /// #     fn zero_depth(&mut self) -> CommandResult { CommandResult::Accepted }
+/// #     fn save_params(&mut self, _: &[u8]) -> CommandResult { CommandResult::Unsupported }
 /// # }
 /// # impl TelemetrySource for Bench {
 /// #     fn telemetry(&self) -> Telemetry {
@@ -263,6 +269,7 @@ impl Device {
             }
             CommandKind::HomeShifter => hardware.home_shifter(),
             CommandKind::ZeroDepth => hardware.zero_depth(),
+            CommandKind::SaveParams => hardware.save_params(&self.saved_image()),
         };
         self.stats.commands_executed += 1;
         if self.done_commands.len() == REMEMBERED_COMMANDS {
@@ -312,6 +319,40 @@ impl Device {
     /// The value of parameter `name`.
     pub fn value(&self, name: &str) -> Option<f32> {
         param_index(name).map(|i| self.values[i as usize])
+    }
+
+    /// The bytes that keep every parameter's present value across a power cycle (what a save
+    /// command hands [`GliderHardware::save_params`]); see [`crate::SAVED_MAGIC`] for the layout.
+    pub fn saved_image(&self) -> Vec<u8> {
+        crate::saved::encode(&self.values)
+    }
+
+    /// Takes the values of a saved image (at boot, before the first frame). An image that is
+    /// not whole, or of another table, changes nothing; a value outside today's range keeps its
+    /// default and is reported. The read-only parameters keep what this firmware says.
+    pub fn load_saved(&mut self, image: &[u8]) -> Result<SavedLoad, SavedParamsError> {
+        let values = crate::saved::decode(image)?;
+        let mut load = SavedLoad::default();
+        for (i, (spec, value)) in PARAMS.iter().zip(values).enumerate() {
+            if spec.read_only {
+                continue;
+            }
+            if spec.check(value).is_ok() {
+                self.values[i] = value;
+                load.loaded += 1;
+            } else {
+                load.refused.push(i as u16);
+            }
+        }
+        Ok(load)
+    }
+
+    /// Passes the manual setpoints (shifter with its trim, engine, roll servo) to the
+    /// actuators, as a set of each does: at boot, after [`Device::load_saved`].
+    pub fn drive_setpoints(&self, hardware: &mut impl GliderHardware) {
+        hardware.set_shifter_target(self.trimmed_shifter(index::SHIFTER_MM));
+        hardware.set_pump_target(self.values[index::PUMP_ML as usize]);
+        hardware.set_roll_target(self.values[index::ROLL_DEG as usize]);
     }
 
     /// Every parameter's value, in [`PARAMS`] order.

@@ -51,6 +51,9 @@ pub enum HostError {
         /// The device's protocol version.
         protocol_version: u8,
     },
+    /// A save to a device whose Hello has no [`Capabilities::PARAM_STORAGE`] (or before it said
+    /// hello): it would not understand it.
+    NoParamStorage,
 }
 
 impl fmt::Display for HostError {
@@ -61,6 +64,9 @@ impl fmt::Display for HostError {
             HostError::Invalid(error) => write!(f, "{error}"),
             HostError::IncompatibleDevice { protocol_version } => {
                 write!(f, "the device speaks protocol version {protocol_version}, this host {PROTOCOL_VERSION}")
+            }
+            HostError::NoParamStorage => {
+                write!(f, "the glider does not say it keeps parameters across a power cycle (no parameter store)")
             }
         }
     }
@@ -307,6 +313,8 @@ pub struct Host {
     requests: Vec<Request>,
     list: Option<ListRequest>,
     values: Vec<Option<f32>>,
+    /// Per parameter: set (and acknowledged) in this session since the last accepted save.
+    unsaved: Vec<bool>,
     device: Option<Hello>,
     telemetry: Option<Telemetry>,
     events: VecDeque<HostEvent>,
@@ -328,6 +336,7 @@ impl Host {
             requests: Vec::new(),
             list: None,
             values: vec![None; PARAMS.len()],
+            unsaved: vec![false; PARAMS.len()],
             device: None,
             telemetry: None,
             events: VecDeque::new(),
@@ -346,6 +355,8 @@ impl Host {
     pub fn connect(&mut self) {
         self.decoder.reset();
         self.device = None;
+        // Perhaps another glider: what this host changed was changed on the last one.
+        self.unsaved.fill(false);
         let hello = Message::Hello(Hello {
             protocol_version: PROTOCOL_VERSION,
             firmware_version: String::from(concat!("glidewright-host ", env!("CARGO_PKG_VERSION"))),
@@ -393,6 +404,10 @@ impl Host {
     /// its ack, so that a resent start-dive cannot follow it.
     pub fn command(&mut self, kind: CommandKind) -> Result<u16, HostError> {
         self.check_compatible()?;
+        let stores = self.device.as_ref().is_some_and(|d| d.capabilities.contains(Capabilities::PARAM_STORAGE));
+        if kind == CommandKind::SaveParams && !stores {
+            return Err(HostError::NoParamStorage);
+        }
         if kind == CommandKind::Abort {
             self.drop_requests(|r| matches!(r, HostRequest::Command(_)), DropReason::Aborted);
         }
@@ -523,6 +538,11 @@ impl Host {
                         *slot = Some(value);
                     }
                 }
+                if result == ParamResult::Accepted {
+                    if let Some(unsaved) = self.unsaved.get_mut(index as usize) {
+                        *unsaved = true;
+                    }
+                }
                 self.push_event(if result == ParamResult::Accepted {
                     HostEvent::SetAcknowledged { request_id, index, value }
                 } else {
@@ -538,6 +558,10 @@ impl Host {
                     return;
                 };
                 self.requests.remove(position);
+                // The device answers in order: every set acknowledged before this ack was saved.
+                if kind == CommandKind::SaveParams && result == CommandResult::Accepted {
+                    self.unsaved.fill(false);
+                }
                 self.push_event(HostEvent::CommandAcknowledged { request_id, kind, result });
             }
             Message::Telemetry(telemetry) => {
@@ -581,6 +605,12 @@ impl Host {
     /// Every parameter with the device's value, where known.
     pub fn values(&self) -> impl Iterator<Item = (&'static ParamSpec, Option<f32>)> + '_ {
         PARAMS.iter().zip(self.values.iter().copied())
+    }
+
+    /// The parameters set in this session since the last accepted save (or since
+    /// [`Host::connect`]): what a power cycle would lose.
+    pub fn unsaved(&self) -> impl Iterator<Item = &'static ParamSpec> + '_ {
+        PARAMS.iter().zip(&self.unsaved).filter(|(_, &u)| u).map(|(spec, _)| spec)
     }
 
     /// The latest telemetry sample.

@@ -46,6 +46,7 @@ mod host;
 mod message;
 mod names;
 mod params;
+mod saved;
 
 pub use backup::{plan_restore, NotABackup, ParamBackup, RestoreLine, RestorePlan, RestoreStatus, BACKUP_FORMAT};
 pub use device::{Device, DeviceStats, DivePlan, GliderHardware, TelemetrySource};
@@ -62,6 +63,7 @@ pub use names::UnknownName;
 pub use params::{
     index, param, param_index, ParamError, ParamSpec, PARAMS, PARAM_NAME_MAX, PUMP_REACH_ML, SHIFTER_TRAVEL_MM,
 };
+pub use saved::{SavedLoad, SavedParamsError, SAVED_MAGIC};
 
 /// The protocol version this crate speaks, the first byte of every frame body. A change to any
 /// message layout or meaning, or to the parameter table, bumps it; see `docs/protocol.md`.

@@ -121,8 +121,10 @@ impl Capabilities {
     pub const SD_LOGGING: Capabilities = Capabilities(1 << 5);
     /// The sender is a simulator, not a glider.
     pub const SIMULATED: Capabilities = Capabilities(1 << 6);
-    /// The paper's glider: every piece of hardware above.
-    pub const GLIDER: Capabilities = Capabilities(0b11_1111);
+    /// Parameters kept across a power cycle: the save command is understood.
+    pub const PARAM_STORAGE: Capabilities = Capabilities(1 << 7);
+    /// The paper's glider: every piece of hardware above, and the parameter store.
+    pub const GLIDER: Capabilities = Capabilities(0b1011_1111);
 
     /// No capability.
     pub const fn empty() -> Capabilities {
@@ -193,6 +195,10 @@ pub enum CommandKind {
     HomeShifter = 3,
     /// Take the present pressure as zero depth (at the surface).
     ZeroDepth = 4,
+    /// Write every parameter's present value to the glider's non-volatile memory, loaded at
+    /// the next power-up (sets alone are lost at power-off). Only to a glider with
+    /// [`Capabilities::PARAM_STORAGE`].
+    SaveParams = 5,
 }
 
 /// The outcome of a [`Message::Command`].

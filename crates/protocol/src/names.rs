@@ -71,7 +71,7 @@ macro_rules! words {
     };
 }
 
-words!(CommandKind, "command", [StartDive => "start-dive", Abort => "abort", HomeShifter => "home-shifter", ZeroDepth => "zero-depth"]);
+words!(CommandKind, "command", [StartDive => "start-dive", Abort => "abort", HomeShifter => "home-shifter", ZeroDepth => "zero-depth", SaveParams => "save"]);
 words!(CommandResult, "command result", [Accepted => "accepted", Rejected => "rejected", Unsupported => "unsupported"]);
 
 impl CommandKind {
@@ -83,6 +83,7 @@ impl CommandKind {
             CommandKind::Abort => "an abort is always taken",
             CommandKind::HomeShifter => "the shifter is homed only from rest at the surface (or while it is homing already)",
             CommandKind::ZeroDepth => "depth is zeroed only when no dive runs (at the surface)",
+            CommandKind::SaveParams => "parameters are saved only when no dive runs (a write to the glider's memory would stall its control loop)",
         }
     }
 }
@@ -125,6 +126,6 @@ mod tests {
         }
         assert_eq!(CommandKind::from_code(0), None);
         let e = "home".parse::<CommandKind>().unwrap_err();
-        assert_eq!(e.to_string(), "no command is called `home` (start-dive, abort, home-shifter, zero-depth)");
+        assert_eq!(e.to_string(), "no command is called `home` (start-dive, abort, home-shifter, zero-depth, save)");
     }
 }

@@ -4,8 +4,8 @@ mod common;
 
 use common::BenchGlider;
 use glidewright_protocol::{
-    encode_frame, param, Capabilities, CommandKind, CommandResult, Device, Host, HostConfig, HostError, HostEvent,
-    Message, ParamError, ParamResult, PARAMS,
+    encode_frame, param, param_index, Capabilities, CommandKind, CommandResult, Device, Host, HostConfig, HostError,
+    HostEvent, Message, ParamError, ParamResult, SavedParamsError, CRC, PARAMS,
 };
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -373,4 +373,106 @@ fn a_silent_device_makes_connect_time_out() {
     let sent: usize = (0..100).map(|t| host.poll(t * 10).len()).sum();
     assert_eq!(sent, 4);
     assert_eq!(host.next_event(), Some(HostEvent::ConnectTimedOut));
+}
+
+#[test]
+fn a_save_keeps_what_was_set_before_it_and_the_host_says_what_is_unsaved() {
+    let mut link = Link::new(7);
+    link.host.connect();
+    link.host.set("dive_depth_m", 4.0).unwrap();
+    link.run_until_settled(10_000);
+    let unsaved: Vec<&str> = link.host.unsaved().map(|p| p.name).collect();
+    assert_eq!(unsaved, ["dive_depth_m"]);
+    link.host.command(CommandKind::SaveParams).unwrap();
+    link.run_until_settled(10_000);
+    assert_eq!(link.host.unsaved().count(), 0, "saved");
+    link.host.set("surface_wait_s", 30.0).unwrap();
+    link.run_until_settled(10_000);
+    assert_eq!(link.host.unsaved().map(|p| p.name).collect::<Vec<_>>(), ["surface_wait_s"]);
+
+    // The boot after a power cycle: defaults, then the store.
+    let image = link.glider.saved.clone().expect("the glider stored an image");
+    let mut booted = Device::new("1.0.0-sim", Capabilities::GLIDER);
+    let load = booted.load_saved(&image).unwrap();
+    assert_eq!(load.loaded, PARAMS.iter().filter(|p| !p.read_only).count());
+    assert!(load.refused.is_empty());
+    assert_eq!(booted.value("dive_depth_m"), Some(4.0));
+    assert_eq!(booted.value("surface_wait_s"), Some(param("surface_wait_s").unwrap().default), "set after the save");
+    let mut glider = BenchGlider::default();
+    booted.drive_setpoints(&mut glider);
+    assert_eq!(
+        glider.shifter_mm,
+        Some(param("shifter_mm").unwrap().default + param("shifter_trim_mm").unwrap().default)
+    );
+
+    // No save during a dive.
+    link.glider.diving = true;
+    let id = link.host.command(CommandKind::SaveParams).unwrap();
+    link.run_until_settled(10_000);
+    assert!(link.events.iter().any(|e| matches!(e,
+        HostEvent::CommandAcknowledged { request_id, result: CommandResult::Rejected, .. } if *request_id == id)));
+    assert_eq!(link.host.unsaved().count(), 1, "a refused save saved nothing");
+}
+
+#[test]
+fn a_host_saves_only_to_a_glider_with_a_parameter_store() {
+    let mut host = Host::new(HostConfig::default());
+    assert_eq!(host.command(CommandKind::SaveParams), Err(HostError::NoParamStorage), "before its hello");
+    host.handle(Message::Hello(glidewright_protocol::Hello {
+        protocol_version: glidewright_protocol::PROTOCOL_VERSION,
+        firmware_version: "0.9.0".into(),
+        capabilities: Capabilities::MASS_SHIFTER | Capabilities::IMU,
+    }));
+    assert_eq!(host.command(CommandKind::SaveParams), Err(HostError::NoParamStorage));
+    assert!(host.command(CommandKind::HomeShifter).is_ok());
+}
+
+#[test]
+fn a_saved_image_that_cannot_be_trusted_loads_nothing() {
+    let mut device = Device::new("1.0.0", Capabilities::GLIDER);
+    let mut glider = BenchGlider::default();
+    let index = param_index("dive_depth_m").unwrap();
+    device.handle(Message::ParamSet { request_id: 1, index, value: 7.5 }, &mut glider);
+    let image = device.saved_image();
+    let default = param("dive_depth_m").unwrap().default;
+    let resealed = |mut body: Vec<u8>| {
+        body.truncate(body.len() - 4);
+        let crc = CRC.checksum(&body);
+        body.extend_from_slice(&crc.to_le_bytes());
+        body
+    };
+    let mut flipped = image.clone();
+    flipped[20] ^= 0x10;
+    let mut other_version = image.clone();
+    other_version[4] += 1;
+    let cases = [
+        (Vec::new(), SavedParamsError::NotAnImage),
+        (vec![0xff; 64], SavedParamsError::NotAnImage),
+        (image[..image.len() - 1].to_vec(), SavedParamsError::Damaged),
+        (flipped, SavedParamsError::Damaged),
+        (
+            resealed(other_version),
+            SavedParamsError::OtherTable {
+                protocol_version: glidewright_protocol::PROTOCOL_VERSION + 1,
+                count: PARAMS.len(),
+            },
+        ),
+    ];
+    for (bytes, error) in cases {
+        let mut fresh = Device::new("1.0.0", Capabilities::GLIDER);
+        assert_eq!(fresh.load_saved(&bytes), Err(error));
+        assert_eq!(fresh.value("dive_depth_m"), Some(default), "nothing loaded from {error}");
+    }
+    // A value today's range refuses keeps its default; the rest load.
+    let mut out_of_range = image.clone();
+    let at = 7 + 4 * index as usize;
+    out_of_range[at..at + 4].copy_from_slice(&1.0e6f32.to_le_bytes());
+    let mut fresh = Device::new("1.0.0", Capabilities::GLIDER);
+    let load = fresh.load_saved(&resealed(out_of_range)).unwrap();
+    assert_eq!(load.refused, [index]);
+    assert_eq!(fresh.value("dive_depth_m"), Some(default));
+    // The firmware's own version is never taken from the store.
+    let mut newer = Device::new("2.3.4", Capabilities::GLIDER);
+    newer.load_saved(&image).unwrap();
+    assert_eq!(newer.value("firmware_version"), Some(20304.0));
 }

@@ -119,6 +119,8 @@ pub struct SimGlider {
     abort_shift_mm: f32,
     zero_pressure_pa: f64,
     battery_v: f64,
+    /// The glider's parameter store (its EEPROM): the image of the latest accepted save.
+    saved_params: Option<Vec<u8>>,
 }
 
 impl SimGlider {
@@ -153,6 +155,7 @@ impl SimGlider {
             abort_shift_mm: default(index::ASCENT_SHIFT_MM),
             zero_pressure_pa: ATMOSPHERE_PA,
             battery_v: BATTERY_FULL_V,
+            saved_params: None,
         }
     }
 
@@ -314,6 +317,19 @@ impl SimGlider {
         self.battery_v
     }
 
+    /// The image of the latest accepted save command, as the parameter store holds it.
+    pub fn saved_params(&self) -> Option<&[u8]> {
+        self.saved_params.as_deref()
+    }
+
+    /// Power off and on where it floats: whatever ran stops (idle), and what lived in RAM is
+    /// gone, the zero of the depth sensor with it. The store keeps its image; the caller's
+    /// [`Device`](glidewright_protocol::Device) loads it and drives the setpoints.
+    pub fn power_cycle(&mut self) {
+        self.mode = Mode::Idle;
+        self.zero_pressure_pa = ATMOSPHERE_PA;
+    }
+
     /// Puts the battery at `volts` (to try `battery_min_v` without waiting for a drain).
     pub fn set_battery_v(&mut self, volts: f64) {
         self.battery_v = volts;
@@ -384,6 +400,15 @@ impl GliderHardware for SimGlider {
             return CommandResult::Rejected;
         }
         self.zero_pressure_pa = self.pressure_pa();
+        CommandResult::Accepted
+    }
+
+    fn save_params(&mut self, image: &[u8]) -> CommandResult {
+        // As the firmware: no write to the store while the dive controller runs.
+        if matches!(self.mode, Mode::Diving(_) | Mode::Homing) {
+            return CommandResult::Rejected;
+        }
+        self.saved_params = Some(image.to_vec());
         CommandResult::Accepted
     }
 }

@@ -1,6 +1,6 @@
 //! The simulated glider's end of the wire: the protocol's device and the glider, joined.
 
-use glidewright_protocol::{Capabilities, Device};
+use glidewright_protocol::{Capabilities, Device, SavedLoad, SavedParamsError};
 
 use crate::glider::SimGlider;
 
@@ -38,6 +38,18 @@ impl SimLink {
         }
         self.last_poll_ms = Some(now_ms);
         self.device.poll(now_ms, &self.glider).concat()
+    }
+
+    /// Switches the glider off and on: a new device end on the defaults, which loads the
+    /// parameter store's image (if a save was ever accepted) and drives the setpoints, as the
+    /// firmware boots. Returns what the load took (`None`: nothing was ever saved).
+    pub fn power_cycle(&mut self) -> Option<Result<SavedLoad, SavedParamsError>> {
+        let mut device = Device::new(FIRMWARE_VERSION, self.device.hello().capabilities);
+        let load = self.glider.saved_params().map(|image| device.load_saved(image));
+        self.glider.power_cycle();
+        device.drive_setpoints(&mut self.glider);
+        self.device = device;
+        load
     }
 
     /// The port closed: forget a partial frame.

@@ -371,3 +371,31 @@ fn every_write_is_acknowledged_with_a_tenth_of_frames_corrupted() {
         assert!(bench.host.stats().resends > 0, "seed {seed}: the corruption cost resends");
     }
 }
+
+#[test]
+fn a_save_survives_a_power_cycle_and_a_set_after_it_does_not() {
+    let mut bench = Bench::new();
+    assert!(bench.link.power_cycle().is_none(), "nothing saved yet: the defaults");
+    bench.host.connect();
+    bench.host.set("dive_depth_m", 4.0).unwrap();
+    bench.host.set("shifter_mm", 100.0).unwrap();
+    bench.settle(2_000);
+    assert_eq!(bench.command(CommandKind::SaveParams), CommandResult::Accepted);
+    bench.host.set("surface_wait_s", 30.0).unwrap();
+    bench.settle(2_000);
+    assert_eq!(bench.host.unsaved().map(|p| p.name).collect::<Vec<_>>(), ["surface_wait_s"]);
+
+    let load = bench.link.power_cycle().expect("a save was accepted").unwrap();
+    assert!(load.refused.is_empty());
+    assert_eq!(bench.link.device().value("dive_depth_m"), Some(4.0));
+    assert_eq!(bench.link.device().value("surface_wait_s"), Some(10.0), "set after the save: lost");
+    // The shifter drives to the stored setpoint after the boot.
+    bench.host.connect();
+    bench.run_for(5_000);
+    let last = *bench.telemetry().last().unwrap();
+    assert!((last.shifter_mm - 100.0).abs() < 0.1, "{last:?}");
+
+    // The store is not written while a dive runs.
+    assert_eq!(bench.command(CommandKind::StartDive), CommandResult::Accepted);
+    assert_eq!(bench.command(CommandKind::SaveParams), CommandResult::Rejected);
+}

@@ -71,6 +71,19 @@ pub fn variants(default: &TrainOptions) -> Vec<Variant> {
         net("depth-4", "hidden 64 x 4", TrainOptions { hidden: vec![64; 4], ..d() }),
         net("members-8", "8 members", TrainOptions { members: 8, ..d() }),
         net("epochs-800", "800 epochs", TrainOptions { epochs: 800, ..d() }),
+        net("ld-loss-1", "+ 1 x the MSE of Cl/Cd in the loss", TrainOptions { ld_loss: 1.0, ..d() }),
+        net("ld-loss-0.3", "+ 0.3 x the MSE of Cl/Cd in the loss", TrainOptions { ld_loss: 0.3, ..d() }),
+        net("ld-loss-0.1", "+ 0.1 x the MSE of Cl/Cd in the loss", TrainOptions { ld_loss: 0.1, ..d() }),
+        net(
+            "ld-loss-0.3-epochs-400",
+            "+ 0.3 x the MSE of Cl/Cd in the loss, 400 epochs",
+            TrainOptions { ld_loss: 0.3, epochs: 400, ..d() },
+        ),
+        net(
+            "ld-loss-0.3-members-8",
+            "+ 0.3 x the MSE of Cl/Cd in the loss, 8 members",
+            TrainOptions { ld_loss: 0.3, members: 8, ..d() },
+        ),
     ]
 }
 

@@ -75,6 +75,12 @@ pub struct TrainOptions {
     pub hull_features: bool,
     /// Adam's decoupled weight decay (AdamW; 0: plain Adam, the paper's).
     pub weight_decay: f64,
+    /// Weight of an L/D term in the loss: the mean squared error of the predicted Cl / Cd
+    /// against the CFD's, over the training rows' L/D spread, added to the outputs' MSE (0:
+    /// the paper's loss). The product's figure is L/D, and at small angles a small Cl error is
+    /// a large L/D one, which the outputs' MSE does not weigh. Needs `log_cd` (a Cd the
+    /// network can drive through zero would divide by it).
+    pub ld_loss: f64,
     /// Seed of the folds, the initialisation and the batches (not of the lockbox, which is
     /// fixed: [`lockbox_shapes`]).
     pub seed: u64,
@@ -97,6 +103,7 @@ impl TrainOptions {
             resample_shapes: false,
             hull_features: false,
             weight_decay: 0.0,
+            ld_loss: 0.0,
             seed: 1,
         }
     }
@@ -313,6 +320,42 @@ impl Net {
             }
         }
         Ok(out)
+    }
+}
+
+/// The L/D term of the loss ([`TrainOptions::ld_loss`]): the network's normalised (ln Cd, Cl)
+/// back in coefficients, their ratio against the CFD's L/D, over the training rows' spread.
+struct LdLoss {
+    /// CFD L/D of each training row, over `spread`, as (rows, 1).
+    target: Tensor,
+    /// (1, 2): ln Cd's and Cl's normalisation.
+    mean: Tensor,
+    std: Tensor,
+    spread: f64,
+}
+
+impl LdLoss {
+    fn new(trainset: &[&Sample], y_mean: &[f64], y_std: &[f64]) -> candle_core::Result<LdLoss> {
+        let ld: Vec<f64> = trainset.iter().map(|s| cfd_ld(s)).collect();
+        let n = ld.len().max(1) as f64;
+        let mean = ld.iter().sum::<f64>() / n;
+        let spread = (ld.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / n).sqrt().max(1e-9);
+        let target: Vec<f32> = ld.iter().map(|v| (v / spread) as f32).collect();
+        let pair = |v: &[f64]| Tensor::from_vec(vec![v[0] as f32, v[1] as f32], (1, 2), &Device::Cpu);
+        Ok(LdLoss {
+            target: Tensor::from_vec(target, (ld.len(), 1), &Device::Cpu)?,
+            mean: pair(y_mean)?,
+            std: pair(y_std)?,
+            spread,
+        })
+    }
+
+    /// Mean squared L/D error (in spreads) of the batch `rows` predicted as `predicted`.
+    fn mse(&self, predicted: &Tensor, rows: &Tensor) -> candle_core::Result<Tensor> {
+        let both = predicted.narrow(1, 0, 2)?.broadcast_mul(&self.std)?.broadcast_add(&self.mean)?;
+        let cd = both.narrow(1, 0, 1)?.exp()?;
+        let ld = both.narrow(1, 1, 1)?.div(&cd)?;
+        (ld / self.spread)?.sub(&self.target.index_select(rows, 0)?)?.sqr()?.mean_all()
     }
 }
 
@@ -636,6 +679,10 @@ fn train_holding_out(
     let y_test = to_tensor(&test.iter().map(|s| learned(s)).collect::<Vec<_>>(), &y_mean, &y_std)?;
     let widths: Vec<usize> =
         std::iter::once(x_mean.len()).chain(o.hidden.iter().copied()).chain([OUTPUTS.len()]).collect();
+    if o.ld_loss != 0.0 && !(o.log_cd && o.ld_loss.is_finite() && o.ld_loss > 0.0) {
+        return bad("the L/D loss needs ln Cd and a finite positive weight".into());
+    }
+    let ld_loss = LdLoss::new(&trainset, &y_mean, &y_std)?;
     let mse = |net: &Net, x: &Tensor, y: &Tensor| -> candle_core::Result<f64> {
         net.forward(x, false)?.sub(y)?.sqr()?.mean_all()?.to_scalar::<f32>().map(f64::from)
     };
@@ -660,7 +707,11 @@ fn train_holding_out(
                 }
                 let idx = Tensor::from_vec(chunk.to_vec(), chunk.len(), &Device::Cpu)?;
                 let (xb, yb) = (x_train.index_select(&idx, 0)?, y_train.index_select(&idx, 0)?);
-                let loss = net.forward(&xb, true)?.sub(&yb)?.sqr()?.mean_all()?;
+                let predicted = net.forward(&xb, true)?;
+                let mut loss = predicted.sub(&yb)?.sqr()?.mean_all()?;
+                if o.ld_loss > 0.0 {
+                    loss = (loss + (ld_loss.mse(&predicted, &idx)? * o.ld_loss)?)?;
+                }
                 opt.backward_step(&loss)?;
             }
             if member == 0 {
@@ -731,7 +782,11 @@ fn train_holding_out(
         epochs: o.epochs,
         warmup_epochs: o.warmup,
         schedule: format!("{:?}", o.schedule),
-        loss: if o.log_cd { "MSE on normalised ln Cd, Cl, Cm" } else { "MSE on normalised Cd, Cl, Cm" }.into(),
+        loss: match (o.log_cd, o.ld_loss > 0.0) {
+            (true, false) => "MSE on normalised ln Cd, Cl, Cm".into(),
+            (false, _) => "MSE on normalised Cd, Cl, Cm".into(),
+            (true, true) => format!("MSE on normalised ln Cd, Cl, Cm + {} x MSE of Cl/Cd over its spread", o.ld_loss),
+        },
         seed: o.seed,
         weight_decay: o.weight_decay,
         held_out: "the lockbox (test_shapes)".into(),

@@ -19,6 +19,8 @@ pub mod app;
 /// The glider link's host end for the Web Serial panel (`www/serial.js`); its `wasm_bindgen`
 /// attributes apply on wasm32 only, so it is tested natively too.
 pub mod link;
+/// The simulated glider the panel can connect to instead of a port.
+pub mod simulated;
 #[cfg(target_arch = "wasm32")]
 pub mod web;
 

@@ -40,6 +40,7 @@ fn capability_names(c: Capabilities) -> Vec<&'static str> {
         (Capabilities::PRESSURE_SENSOR, "pressure sensor"),
         (Capabilities::SD_LOGGING, "microSD logging"),
         (Capabilities::SIMULATED, "simulated"),
+        (Capabilities::PARAM_STORAGE, "parameter store"),
     ]
     .into_iter()
     .filter(|(flag, _)| c.contains(*flag))
@@ -260,6 +261,10 @@ pub struct LinkStatus {
     pub recording: bool,
     /// Samples in the dive log.
     pub log_samples: usize,
+    /// Whether the glider keeps saved parameters across a power cycle (the save command).
+    pub can_save: bool,
+    /// Parameters set in this session since the last save: what a power cycle would lose.
+    pub unsaved: Vec<&'static str>,
 }
 
 /// A restore's plan for the page: its lines, and what the plan itself says it sends and refuses
@@ -449,7 +454,7 @@ impl Link {
         Ok(request_id)
     }
 
-    /// Queues a command (`start-dive`, `abort`, `home-shifter`, `zero-depth`) and returns its
+    /// Queues a command (`start-dive`, `abort`, `home-shifter`, `zero-depth`, `save`) and returns its
     /// request id. An abort drops every command still waiting (reported as `command-failed`).
     pub fn command(&mut self, kind: &str) -> Result<u16, String> {
         let kind: CommandKind = kind.parse().map_err(|e: glidewright_protocol::UnknownName| e.to_string())?;
@@ -504,6 +509,8 @@ impl Link {
             silent_ms: self.last_frame_ms.map(|t| self.now_ms.wrapping_sub(t)),
             recording: self.recording,
             log_samples: self.log.len(),
+            can_save: self.host.device().is_some_and(|d| d.capabilities.contains(Capabilities::PARAM_STORAGE)),
+            unsaved: self.host.unsaved().map(|spec| spec.name).collect(),
         }
     }
 
@@ -716,6 +723,9 @@ impl Link {
                     command: kind.name(),
                     result: result.name(),
                     message: match result {
+                        CommandResult::Accepted if kind == CommandKind::SaveParams => {
+                            "save: accepted; the glider loads its present values when it powers up".into()
+                        }
                         CommandResult::Accepted => format!("{kind}: accepted"),
                         CommandResult::Rejected => format!("{kind}: refused by the glider: {}", kind.when_taken()),
                         CommandResult::Unsupported => format!("{kind}: this glider cannot do it"),

@@ -17,6 +17,8 @@ pub struct BenchGlider {
     pub plan: Option<DivePlan>,
     pub diving: bool,
     pub time_ms: u32,
+    /// The parameter store: the latest saved image.
+    pub saved: Option<Vec<u8>>,
 }
 
 impl GliderHardware for BenchGlider {
@@ -54,6 +56,14 @@ impl GliderHardware for BenchGlider {
 
     fn zero_depth(&mut self) -> CommandResult {
         self.zeroings += 1;
+        CommandResult::Accepted
+    }
+
+    fn save_params(&mut self, image: &[u8]) -> CommandResult {
+        if self.diving {
+            return CommandResult::Rejected;
+        }
+        self.saved = Some(image.to_vec());
         CommandResult::Accepted
     }
 }
