@@ -33,8 +33,7 @@ function fillList(dl, rows) {
   }));
 }
 
-function showMeasures(designer) {
-  const m = designer.measures();
+function showMeasures(m) {
   fillList($('measures'), [
     ['Length', `${m.length.toFixed(3)} m`],
     ['Span', `${m.span.toFixed(3)} m`],
@@ -45,24 +44,25 @@ function showMeasures(designer) {
   ]);
 }
 
-function showPrediction(designer) {
-  const invalid = designer.invalid();
+// `v` is the design's `PredictionSnapshot` (crates/web/src/app.rs): one call, one prediction.
+function showPrediction(v) {
   const validity = $('validity');
-  validity.hidden = !invalid;
-  validity.textContent = invalid ? `${invalid}. It is drawn in red: Undo, or drag the handle back.` : '';
-  const p = designer.prediction();
+  validity.hidden = !v.invalid;
+  validity.textContent = v.invalid ? `${v.invalid}. It is drawn in red: Undo, or drag the handle back.` : '';
+  const p = v.prediction;
   if (!p) {
     for (const id of ['ld', 'cd', 'cl', 'cm']) $(id).textContent = '–';
     $('references').textContent = '';
     $('ld-std').textContent = '';
-    const stl = designer.stl_on_show();
-    $('confidence').textContent = stl
-      ? `${stl} is an STL, not a design: it has no design vector to predict from. Pick a base shape or open a design file.`
-      : 'No surrogate model is loaded: predictions are off.';
+    $('confidence').textContent = v.prediction_error
+      ? `The model cannot predict for this design: ${v.prediction_error}.`
+      : v.stl
+        ? `${v.stl} is an STL, not a design: it has no design vector to predict from. Pick a base shape or open a design file.`
+        : 'No surrogate model is loaded: predictions are off.';
     return;
   }
   // Coefficients mean nothing without what they are relative to (a Cl of 2.7 on a small area).
-  $('references').textContent = `Coefficients on the reference area ${designer.reference_area().toFixed(4)} m² (the hull's volume to the power 2/3, as in the CFD rows); the moment about the centre of its bounding box, nose up positive.`;
+  $('references').textContent = `Coefficients on the reference area ${v.reference_area.toFixed(4)} m² (the hull's volume to the power 2/3, as in the CFD rows); the moment about the centre of its bounding box, nose up positive.`;
   $('ld').textContent = p.ld.toFixed(2);
   $('ld-std').textContent = `± ${p.ld_std.toFixed(2)}`;
   $('cd').textContent = p.cd.toFixed(4);
@@ -304,13 +304,11 @@ function drawForces(designer) {
   const p = designer.prediction();
   if (!p) { noDiagram(c, captions, 'The design on show has no prediction (an STL, or no model): pick a base shape or open a design.'); return; }
   if (!glide) { noDiagram(c, captions, `No steady glide at this angle and net weight: ${glideFailure || 'the trim has no solution'}.`); return; }
-  const t = glide.trim;
-  const sink = t.net_weight > 0 ? 1 : -1;
-  // A glider lighter than the water rises; at a positive angle of attack it would have to fly
-  // tail first to do it (and heavier at a negative one), which the force balance allows and no
-  // glider does.
-  if (Math.abs(t.glide_angle_deg) > 90) {
-    noDiagram(c, captions, sink > 0
+  // The balance is the dynamics crate's (`Trim::forces`); this only draws and words it.
+  const t = glide.trim, f = glide.forces;
+  const sink = f.sinks ? 1 : -1;
+  if (f.tail_first) {
+    noDiagram(c, captions, f.sinks
       ? `A glider heavier than the water sinks, and at ${t.aoa_deg}° it would do so tail first. Sinking glides take a positive angle of attack: try ${Math.abs(t.aoa_deg)}°.`
       : `A glider lighter than the water rises, and at ${t.aoa_deg}° it would do so tail first. Rising glides take a negative angle of attack: try ${-Math.abs(t.aoa_deg)}°.`);
     return;
@@ -333,17 +331,16 @@ function drawForces(designer) {
   ctx.beginPath(); ctx.moveTo(cx, cy); ctx.lineTo(cx + L, cy); ctx.stroke();
   ctx.setLineDash([]);
   ctx.beginPath(); ctx.arc(cx, cy, 120 * k, 0, -path, path > 0); ctx.stroke();
-  const theta = Math.abs(t.glide_angle_deg);
-  const side = path < 0 ? 'below' : 'above';
+  const theta = f.glide_angle_deg;
+  const side = f.descends ? 'below' : 'above';
   ctx.fillStyle = '#8fb3d0'; ctx.font = `${px}px system-ui, sans-serif`;
   // At the middle of its arc, between the horizontal and the path, clear of both lines.
   const mid = path / 2, r = 120 * k + 0.6 * px;
   ctx.fillText(`θ = ${theta.toFixed(1)}°`, cx + r * Math.cos(mid), cy - r * Math.sin(mid) + 0.35 * px);
   // Forces in newtons, scaled so the net weight is 110 px. Lift is normal to the path, drag
   // against it, net weight straight down (up when lighter); in the steady glide they cancel.
-  const weight = Math.abs(t.net_weight) * 9.81;
+  const weight = f.net_weight_n, lift = f.lift_n, drag = f.drag_n;
   const scale = 110 * k / weight;
-  const lift = weight * Math.cos(path), drag = weight * Math.abs(Math.sin(path));
   const [vx, vy] = [Math.cos(path), -Math.sin(path)]; // along the motion, screen axes
   // Lift is the motion turned a right angle upward when sinking (downward when rising).
   // The hull drawn is 70 k px long each way: labels start beyond it.
@@ -351,12 +348,12 @@ function drawForces(designer) {
   arrow(ctx, cx, cy, -vx * drag * scale, -vy * drag * scale, '#ff8a80', `drag ${drag.toFixed(2)} N`, px, 90 * k);
   arrow(ctx, cx, cy, 0, sink * weight * scale, '#c9a0ff', `${sink > 0 ? 'extra weight' : 'extra buoyancy'} ${weight.toFixed(2)} N`, px, 40 * k);
   window.glidewrightForces = { lift, drag, weight, theta, side, px };
-  const ld = Math.abs(p.cl / p.cd);
+  const ld = f.lift_over_drag;
   const km = glide.steady.energy_per_km_j;
   const lines = [
     `The glider is ${(1000 * Math.abs(t.net_weight)).toFixed(0)} g ${sink > 0 ? 'heavier' : 'lighter'} than the water it pushes aside: that difference (purple) is the only thing that drives it. It has no propeller.`,
     'Lift (green) pushes at right angles to the way it moves; drag (red) pushes straight against it. In a steady glide the three arrows cancel out.',
-    `It glides ${theta.toFixed(1)}° ${side} the horizontal. How steep is drag divided by lift: here ${(1 / ld).toFixed(3)}, so it travels ${ld.toFixed(1)} m forward for every metre it ${sink > 0 ? 'sinks' : 'rises'}. A hull with more lift for its drag glides flatter and goes farther on each dive.`,
+    `It glides ${theta.toFixed(1)}° ${side} the horizontal. How steep is drag divided by lift: here ${f.drag_over_lift.toFixed(3)}, so it travels ${ld.toFixed(1)} m forward for every metre it ${sink > 0 ? 'sinks' : 'rises'}. A hull with more lift for its drag glides flatter and goes farther on each dive.`,
     `At the bottom of each dive it pumps water out to become lighter and rise again. That costs energy: about ${km.toFixed(0)} J for every kilometre it travels here, less for a hull that glides flatter.`,
   ];
   captions.replaceChildren(...lines.map((l) => { const li = document.createElement('li'); li.textContent = l; return li; }));
@@ -444,7 +441,7 @@ async function main() {
       const t0 = performance.now();
       try { designer.drag_to(...dragTo); } catch (e) { showError(String(e)); }
       dragTo = null;
-      showPrediction(designer);
+      showPrediction(designer.prediction_snapshot());
       designer.render();
       const times = window.glidewrightDragFrames;
       times.push(performance.now() - t0);
@@ -479,15 +476,16 @@ async function main() {
   // recipient can see (and send back) what arrived.
   let keepAddress = false;
   const designChanged = () => {
-    showPrediction(designer);
-    showMeasures(designer);
-    const fragment = designer.share_fragment();
+    const snap = designer.snapshot();
+    showPrediction(snap.predicted);
+    showMeasures(snap.measures);
+    const fragment = snap.share_fragment;
     const address = `${location.origin}${location.pathname}${location.search}#${fragment}`;
     if (keepAddress) keepAddress = false; else history.replaceState(null, '', address);
     shareLink.value = shareAddress(fragment) ?? address;
-    aoaInput.value = aoaRange.value = designer.aoa();
+    aoaInput.value = aoaRange.value = snap.aoa_deg;
     // Every label reads the one answer to "what is on show".
-    const show = designer.on_show();
+    const show = snap.show;
     picker.value = show.base ?? '';
     status.textContent = show.label;
     morph.disabled = !show.base;
@@ -500,8 +498,8 @@ async function main() {
     $('tube-status').classList.toggle('warn', !show.holds_tube);
     // Downloads named after what is on show and its angle, so two of them do not collide.
     const slug = show.label.toLowerCase().replace(/[^a-z0-9]+/g, '-').replace(/^-|-$/g, '').slice(0, 48) || 'design';
-    $('download-stl').download = `glidewright-${slug}-${designer.aoa()}deg.stl`;
-    $('download-design').download = `glidewright-${slug}-${designer.aoa()}deg.json`;
+    $('download-stl').download = `glidewright-${slug}-${snap.aoa_deg}deg.stl`;
+    $('download-design').download = `glidewright-${slug}-${snap.aoa_deg}deg.json`;
     // The optimiser's last word stands until the design changes for another reason.
     if (optimiserSpoke) optimiserSpoke = false;
     else { optimizeStatus.textContent = ''; resultButton.hidden = true; lastResult = null; }
@@ -820,7 +818,7 @@ async function main() {
     e.preventDefault(); dirty = true;
   });
 
-  showMeasures(designer);
+  showMeasures(designer.measures());
   window.glidewright = designer;
   requestAnimationFrame(frame);
   // The legend describes arrows that exist from the first frame on.

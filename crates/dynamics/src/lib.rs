@@ -40,4 +40,4 @@ pub use model::{
     CoefficientTable, Glider, Graver, Hardware, HydroLoads, Hydrodynamics, TableError, G, SEAWATER_DENSITY,
 };
 pub use motion::{simulate, step, Controls, Sample, SimOptions, Simulation, State, Steady};
-pub use trim::{glide_from_rest, trim, Trim, TrimError};
+pub use trim::{glide_from_rest, trim, ForceBalance, Trim, TrimError};

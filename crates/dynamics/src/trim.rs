@@ -29,6 +29,54 @@ pub struct Trim {
     pub net_weight: f64,
 }
 
+/// The steady glide's forces, as the classroom view draws and says them: the net weight (the
+/// only thing that drives a glider with no propeller) against lift, normal to the path, and drag,
+/// along it. In the steady glide they cancel, so lift = W cos(theta) and drag = W sin(theta)
+/// with theta the glide angle: tan(theta) = D / L.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct ForceBalance {
+    /// |net weight| x g (N): down when heavier than the water, up when lighter.
+    pub net_weight_n: f64,
+    /// Lift (N).
+    pub lift_n: f64,
+    /// Drag (N).
+    pub drag_n: f64,
+    /// Glide angle from the horizontal, unsigned (deg).
+    pub glide_angle_deg: f64,
+    /// Heavier than the water: it sinks (else it rises).
+    pub sinks: bool,
+    /// The path points down.
+    pub descends: bool,
+    /// The balance has it flying tail first (the path more than 90 degrees from the nose's way):
+    /// the forces allow it, no glider flies it. A sinking glide needs a positive angle of
+    /// attack, a rising one a negative.
+    pub tail_first: bool,
+    /// Drag over lift: tan of the glide angle, how steep it glides.
+    pub drag_over_lift: f64,
+    /// Distance forward per metre of depth: lift over drag.
+    pub lift_over_drag: f64,
+}
+
+impl Trim {
+    /// The forces of this steady glide.
+    pub fn forces(&self) -> ForceBalance {
+        let weight = self.net_weight.abs() * G;
+        let path = self.glide_angle_deg.to_radians();
+        let (lift, drag) = (weight * path.cos().abs(), weight * path.sin().abs());
+        ForceBalance {
+            net_weight_n: weight,
+            lift_n: lift,
+            drag_n: drag,
+            glide_angle_deg: self.glide_angle_deg.abs(),
+            sinks: self.net_weight > 0.0,
+            descends: self.glide_angle_deg < 0.0,
+            tail_first: self.glide_angle_deg.abs() > 90.0,
+            drag_over_lift: drag / lift,
+            lift_over_drag: lift / drag,
+        }
+    }
+}
+
 /// Why no trim holds the target.
 #[derive(Debug, thiserror::Error, PartialEq)]
 pub enum TrimError {

@@ -98,7 +98,19 @@ fn steady_glides_match_the_appendix_force_balance() {
         assert!((s.aoa_deg - aoa).abs() < 0.1, "{aoa}: {s:?}");
         // Rising glides go up, sinking ones down, both forward.
         assert!(s.vx > 0.0 && s.vz.signum() == -net.signum(), "{s:?}");
+
+        // The classroom's force balance: lift and drag in the ratio of the coefficients at the
+        // trim's angle, together as large as the net weight that drives them.
+        let f = t.forces();
+        let (cd, cl, _) = table.coefficients(t.aoa_deg);
+        assert!((f.drag_over_lift - (cd / cl).abs()).abs() < 1e-9 * f.drag_over_lift, "{aoa}: {f:?}");
+        assert!((f.lift_n.hypot(f.drag_n) - net.abs() * G).abs() < 1e-9, "{aoa}: {f:?}");
+        assert_eq!((f.sinks, f.descends, f.tail_first), (net > 0.0, net > 0.0, false), "{aoa}: {f:?}");
+        assert!((f.lift_over_drag * f.drag_over_lift - 1.0).abs() < 1e-12);
     }
+    // Heavier than the water at a negative angle: the balance flies it tail first.
+    let backwards = trim(&glider, &table, -8.0, 0.04).unwrap().forces();
+    assert!(backwards.tail_first && backwards.sinks, "{backwards:?}");
 }
 
 #[test]

@@ -103,6 +103,37 @@ pub struct OnShow {
     pub holds_tube: bool,
 }
 
+/// What the prediction panel shows, computed once: the page reads it on every drag frame.
+#[derive(Clone, Debug, Serialize)]
+pub struct PredictionSnapshot {
+    /// The surrogate's prediction; none without a model or with an STL on show.
+    pub prediction: Option<PredictionView>,
+    /// Why the model could not predict (a design it refuses), when it could not.
+    pub prediction_error: Option<String>,
+    /// Why the hull is not a valid one, if it is not.
+    pub invalid: Option<String>,
+    /// The coefficients' reference area (m^2: volume^(2/3)), as the CFD rows took it.
+    pub reference_area: f64,
+    /// The STL on show instead of a design, if one is.
+    pub stl: Option<String>,
+}
+
+/// Everything the page shows of the design on show, computed once per change: what the page's
+/// `designChanged` reads instead of a call per field (several of which ran the ensemble again).
+#[derive(Clone, Debug, Serialize)]
+pub struct DesignSnapshot {
+    /// What is on show.
+    pub show: OnShow,
+    /// The angle of attack (deg).
+    pub aoa_deg: f64,
+    /// The prediction panel.
+    pub predicted: PredictionSnapshot,
+    /// The hull's measures.
+    pub measures: Measures,
+    /// The share link's fragment for this design and angle.
+    pub share_fragment: String,
+}
+
 /// The hardware tube where it sits in the hull on show (centred on its bounding box, along its
 /// length), in the viewer's frame, for drawing.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -194,6 +225,8 @@ pub struct GlideView {
     /// The trim as the glider's parameters (the paper's hardware's stroke mapped onto the
     /// glider's 0-160 mm scale), what the serial panel sends.
     pub glider: glidewright_sim::TrimSetpoints,
+    /// The trim's force balance, as the classroom view draws it.
+    pub forces: glidewright_dynamics::ForceBalance,
     /// The steady glide the run ended in.
     pub steady: Steady,
     /// Time (s), horizontal position (m), depth (m), pitch (deg), speed (m/s) per sample.
@@ -604,6 +637,33 @@ impl App {
         )
     }
 
+    /// The prediction panel in one value ([`PredictionSnapshot`]): the ensemble runs once.
+    pub fn prediction_snapshot(&self) -> PredictionSnapshot {
+        let (prediction, prediction_error) = match self.prediction() {
+            None => (None, None),
+            Some(Ok(p)) => (Some(p), None),
+            Some(Err(e)) => (None, Some(e)),
+        };
+        PredictionSnapshot {
+            prediction,
+            prediction_error,
+            invalid: self.invalid().map(str::to_string),
+            reference_area: self.references().area,
+            stl: self.stl_on_show().map(str::to_string),
+        }
+    }
+
+    /// The design on show in one value ([`DesignSnapshot`]).
+    pub fn snapshot(&self) -> DesignSnapshot {
+        DesignSnapshot {
+            show: self.on_show(),
+            aoa_deg: self.aoa_deg,
+            predicted: self.prediction_snapshot(),
+            measures: self.measures(),
+            share_fragment: self.share_fragment(),
+        }
+    }
+
     /// The efficiency curve of the design on show: its prediction at each of `aoas` (deg).
     pub fn curve(&self, aoas: &[f64]) -> Result<Vec<PredictionView>, String> {
         self.predict_designs(&aoas.iter().map(|&a| (self.design.params.clone(), a)).collect::<Vec<_>>())
@@ -699,6 +759,7 @@ impl App {
         let stroke = Hardware::default().stroke;
         Ok(GlideView {
             glider: glidewright_sim::trim_setpoints(&t, (-0.5 * stroke, 0.5 * stroke)),
+            forces: t.forces(),
             trim: t,
             steady: run.steady,
             t: column(|s| s.t),
@@ -857,6 +918,18 @@ mod tests {
         assert_eq!(g.glider.setpoints.len(), 4);
         assert!(g.glider.sendable, "{:?}", g.glider.setpoints);
         assert!(app.prediction().unwrap().unwrap().in_range);
+        // The classroom's forces are the trim's, in the ratio of the prediction at its angle.
+        let p = app.prediction().unwrap().unwrap();
+        assert!(g.forces.sinks && g.forces.descends && !g.forces.tail_first, "{:?}", g.forces);
+        let ld = p.predicted.ld;
+        assert!((g.forces.lift_over_drag - ld.abs()).abs() < 1e-6 * ld.abs(), "{:?} vs {ld}", g.forces);
+        // One snapshot says what the single calls say.
+        let snap = app.snapshot();
+        assert_eq!(snap.predicted.prediction.as_ref().map(|p| p.predicted.ld), Some(ld));
+        assert_eq!(snap.share_fragment, app.share_fragment());
+        assert_eq!(snap.show, app.on_show());
+        assert_eq!(snap.measures, app.measures());
+        assert_eq!((snap.aoa_deg, snap.predicted.invalid.is_none(), snap.predicted.stl.is_none()), (10.0, true, true));
         // A folded hull (the drag that folds the first design, as in the drag test): the
         // numbers still show, marked as outside what the model covers.
         let mut folded = App::new().unwrap();

@@ -10,6 +10,15 @@
 //! curve, share links, design files and STLs in and out, and the glide from rest. The glider
 //! link's host end ([`link`]) serves the Web Serial panel.
 //!
+//! What crosses to the page is typed: serde-wasm-bindgen turns every structured value into a
+//! plain object (`crate::to_js`), errors are `JsError`s, and a change is read as one snapshot
+//! ([`app::DesignSnapshot`]). **Why no gloo:** gloo wraps browser APIs for Rust code that owns
+//! them (timers, event listeners, file reading, workers). Here the page's JavaScript owns those
+//! by design: it forwards events, files and bytes to typed Rust objects (the designer, the
+//! link, the simulated glider, the optimiser), which hold no callbacks, timers or DOM handles. So
+//! the module has none of the glue gloo replaces; moving it into Rust to use gloo would add
+//! closures and web-sys features for no change in behaviour.
+//!
 //! **Invariant:** no logic lives in JavaScript that a Rust crate already has; this crate never
 //! pulls a native-only dependency (it depends on the hull, design, surrogate, dynamics,
 //! protocol and sim crates, serde, and on wasm32 on wasm-bindgen, web-sys and three-d with its

@@ -528,6 +528,17 @@ impl Designer {
         self.app.design_file()
     }
 
+    /// The design on show in one value (`app::DesignSnapshot`: what is on show, the prediction
+    /// panel, the measures, the share fragment), read once per change.
+    pub fn snapshot(&self) -> Result<JsValue, JsValue> {
+        to_js(&self.app.snapshot())
+    }
+
+    /// The prediction panel alone (`app::PredictionSnapshot`), for each frame of a drag.
+    pub fn prediction_snapshot(&self) -> Result<JsValue, JsValue> {
+        to_js(&self.app.prediction_snapshot())
+    }
+
     /// The coefficients' reference area (m^2: volume^(2/3)), as the CFD rows took it.
     pub fn reference_area(&self) -> f64 {
         self.app.references().area
