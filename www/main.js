@@ -157,12 +157,18 @@ function tubeCostNote() {
   return `Rings: this model's optima without the hardware tube (not checked in OpenFOAM). L/D by this model, the best without the tube against the verified optimum that holds it: ${costs.join('; ')}.`;
 }
 
-// What OpenFOAM said of an optimum, where the file has it.
-// The file's figures are fully turbulent k-omega SST; at the glider's Reynolds number a
-// transitional flow can differ by tens of percent (docs/cfd.md, "Transition study").
-const cfdNote = (o) => (Number.isFinite(o.cfd_ld)
-  ? `, ${o.cfd_ld.toFixed(2)} in OpenFOAM (refine round ${o.round}) with fully turbulent k-omega SST; a transitional boundary layer can change that by tens of percent`
-  : '');
+// What OpenFOAM said of an optimum, where the file has it: fully turbulent k-omega SST, and
+// where the transition study ran the design at its angle, the transition model beside it (at
+// the glider's Reynolds number a transitional flow can differ by tens of percent: docs/cfd.md,
+// "Transition study").
+const cfdNote = (o) => {
+  if (!Number.isFinite(o.cfd_ld)) return '';
+  const sst = `, ${o.cfd_ld.toFixed(2)} in OpenFOAM (refine round ${o.round}) with fully turbulent k-omega SST`;
+  const t = o.transitional;
+  if (!t || !Number.isFinite(t.ld)) return `${sst}; a transitional boundary layer can change that by tens of percent (not run for this design yet)`;
+  const change = Math.round(100 * (t.ld - o.cfd_ld) / Math.abs(o.cfd_ld));
+  return `${sst}, ${t.ld.toFixed(2)} with a transitional boundary layer (the k-omega SST-LM transition model on a wall-resolved mesh, ${change > 0 ? '+' : ''}${change} %${t.converged ? '' : ', not settled'})`;
+};
 // A curve point in words.
 const pointNote = (p) => (p.free
   ? `this model's optimum without the tube for ${p.aoa_deg}°: L/D ${p.ld.toFixed(2)} (not checked in OpenFOAM)`

@@ -543,6 +543,10 @@ test('the efficiency curve plots both families of optima; clicking one loads tha
   // Every optimum on the curve is one OpenFOAM verified, and the page says what it measured.
   assert.ok(optima.every((o) => Number.isFinite(o.cfd_ld)), 'an unverified optimum in optima.json');
   assert.match(await page.getByTestId('curve-status').innerText(), new RegExp(`${optima[i].cfd_ld.toFixed(2)} in OpenFOAM \\(refine round ${optima[i].round}\\)`));
+  // Where the transition model ran the design, its L/D stands beside the fully turbulent one.
+  const t = optima[i].transitional;
+  assert.ok(t, 'the 9-degree optimum carries no transition-model figure');
+  assert.match(await page.getByTestId('curve-status').innerText(), new RegExp(`${t.ld.toFixed(2)} with a transitional boundary layer`));
   mkdirSync(shots, { recursive: true });
   await page.getByTestId('efficiency-curve').screenshot({ path: join(shots, 'curve.png') });
   await page.evaluate(() => window.scrollTo(0, 0));

@@ -69,6 +69,10 @@ pub struct Record {
     pub mesh_seconds: f64,
     /// Solving time of this angle (s).
     pub solve_seconds: f64,
+    /// For a hull that is one of `models/optima.json`'s verified optima: the refine round that
+    /// made it, so the record is matched to that design and no later one of the same angle.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub design_round: Option<usize>,
 }
 
 /// A study: hulls, angles, where it writes.
@@ -89,6 +93,8 @@ pub struct Study<'a> {
     pub keep: &'a [String],
     /// Parallel jobs (one core each).
     pub workers: usize,
+    /// Hulls that are verified optima, with the refine round of each ([`Record::design_round`]).
+    pub design_rounds: &'a [(String, usize)],
 }
 
 /// Reads a study file's records. A torn last line (a killed run) is skipped.
@@ -215,6 +221,7 @@ impl Study<'_> {
                 failed,
                 mesh_seconds,
                 solve_seconds: start.elapsed().as_secs_f64(),
+                design_round: self.design_rounds.iter().find(|(n, _)| n == name).map(|(_, r)| *r),
             };
             write(&record)?;
             progress(&progress_line(&record));
@@ -400,6 +407,7 @@ mod tests {
             failed: Some("x".into()),
             mesh_seconds: 1.0,
             solve_seconds: 2.0,
+            design_round: None,
         };
         let line = serde_json::to_string(&r).unwrap();
         std::fs::write(&path, format!("{line}\n{}", &line[..line.len() / 2])).unwrap();
@@ -416,6 +424,7 @@ mod tests {
             work: dir.path(),
             keep: &[],
             workers: 1,
+            design_rounds: &[],
         };
         study.run(&|_| {}).unwrap();
         std::fs::OpenOptions::new()

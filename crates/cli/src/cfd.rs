@@ -13,6 +13,7 @@ use glidewright_cfd::{dataset, mesh_study, run_hull, table, Flow, HullRun, MeshL
 use glidewright_hull::formats;
 use glidewright_hull::TriMesh;
 use glidewright_hull::{ConvexHull, Library, ShapeSpace};
+use glidewright_lab::refine::optimum_id;
 use serde_json::json;
 
 /// What `cfd run --json` prints: the run and the STL it was made from.
@@ -795,29 +796,36 @@ fn plate(turbulence: &str, tu: &str, re: f64, iterations: usize, workers: usize,
     Ok(())
 }
 
-/// The manifest id of the verified optimum at `aoa` (deg): `optimum-9`, `optimum-m4.5`.
-fn optimum_id(aoa: f64) -> String {
-    let sign = if aoa < 0.0 { "m" } else { "" };
-    format!("optimum-{sign}{}", aoa.abs())
+/// The verified optima a transition study reads its `optimum:DEG` hulls from and records its
+/// transition-model runs of them in.
+const OPTIMA: &str = "models/optima.json";
+
+/// A transition-study hull: its record name, its mesh, and for a verified optimum the refine
+/// round that made it.
+struct StudyHull {
+    name: String,
+    mesh: TriMesh,
+    round: Option<usize>,
 }
 
 /// The hull a transition-study name stands for.
-fn study_hull(name: &str, lib: &Library, space: &ShapeSpace) -> Result<TriMesh> {
-    let params = if let Some(seed) = name.strip_prefix("sample:") {
+fn study_hull(name: &str, lib: &Library, space: &ShapeSpace) -> Result<StudyHull> {
+    let (id, params, round) = if let Some(seed) = name.strip_prefix("sample:") {
         let seed: u64 = seed.parse().with_context(|| format!("'{name}': the seed must be a whole number"))?;
-        lib.hull().sample(1, 1.0, seed).remove(0).0
+        (name.replace(':', "-"), lib.hull().sample(1, 1.0, seed).remove(0).0, None)
     } else if let Some(deg) = name.strip_prefix("optimum:") {
         let deg: f64 = deg.parse().with_context(|| format!("'{name}': the angle must be a number"))?;
-        let optima = glidewright_lab::refine::read_optima(Path::new("models/optima.json"))?;
-        optima
+        let optimum = glidewright_lab::refine::read_optima(Path::new(OPTIMA))?
             .into_iter()
             .find(|o| (o.aoa_deg - deg).abs() < 1e-9)
-            .with_context(|| format!("models/optima.json has no verified optimum at {deg} deg"))?
-            .params
+            .with_context(|| format!("{OPTIMA} has no verified optimum at {deg} deg"))?;
+        (optimum_id(deg), optimum.params, Some(optimum.round))
     } else {
-        lib.get(name).with_context(|| format!("no base shape '{name}' (or sample:SEED, optimum:DEG)"))?.params.clone()
+        let shape = lib.get(name).with_context(|| format!("no base shape '{name}' (or sample:SEED, optimum:DEG)"))?;
+        (name.to_string(), shape.params.clone(), None)
     };
-    space.deform(&params).with_context(|| format!("hull {name}"))
+    let mesh = space.deform(&params).with_context(|| format!("hull {name}"))?;
+    Ok(StudyHull { name: id, mesh, round })
 }
 
 #[allow(clippy::too_many_arguments)]
@@ -835,11 +843,11 @@ fn transition_study(
     use glidewright_cfd::transition::{self, Study, PHYSICS};
     if !table_only {
         let (lib, space) = (Library::shipped()?, ShapeSpace::default());
-        let named: Vec<(String, TriMesh)> = hulls
-            .split(',')
-            .map(str::trim)
-            .map(|n| Ok((n.replace(':', "-"), study_hull(n, &lib, &space)?)))
-            .collect::<Result<_>>()?;
+        let chosen: Vec<StudyHull> =
+            hulls.split(',').map(str::trim).map(|n| study_hull(n, &lib, &space)).collect::<Result<_>>()?;
+        let design_rounds: Vec<(String, usize)> =
+            chosen.iter().filter_map(|h| h.round.map(|r| (h.name.clone(), r))).collect();
+        let named: Vec<(String, TriMesh)> = chosen.into_iter().map(|h| (h.name, h.mesh)).collect();
         let physics: Vec<_> = physics
             .split(',')
             .map(|p| {
@@ -863,12 +871,23 @@ fn transition_study(
             work,
             keep: &keep,
             workers,
+            design_rounds: &design_rounds,
         };
         study.run(&|line| eprintln!("{line}"))?;
     }
     let records = transition::read_records(out)?;
     glidewright_lab::refine::write_whole(table, transition::table(&records).as_bytes())?;
     eprintln!("{}: {} records", table.display(), records.len());
+    // The page's optima carry their transition-model figures beside the SST ones.
+    let optima_path = Path::new(OPTIMA);
+    if optima_path.exists() {
+        let mut optima = glidewright_lab::refine::read_optima(optima_path)?;
+        let changed = glidewright_lab::refine::adopt_transitional(&mut optima, &records);
+        if changed > 0 {
+            glidewright_lab::refine::write_optima(optima_path, &optima)?;
+            eprintln!("{OPTIMA}: the transition model's figures of {changed} optima recorded");
+        }
+    }
     Ok(())
 }
 

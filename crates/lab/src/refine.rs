@@ -135,6 +135,7 @@ pub fn report(data: &Path, designs_dir: &Path, rounds: &[usize]) -> Result<LoopR
                             cells: r.cells,
                             predicted_ld: predicted,
                             round,
+                            transitional: None,
                         });
                     }
                     format!(
@@ -193,6 +194,67 @@ pub struct Verified {
     pub predicted_ld: f64,
     /// The round.
     pub round: usize,
+    /// The same design in the transition model (k-omega SST-LM on the wall-resolved mesh), where
+    /// the transition study has run it at this angle ([`adopt_transitional`]).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub transitional: Option<TransitionalCheck>,
+}
+
+/// A verified optimum's transition-model run: what a transitional boundary layer makes of the
+/// design the page shows with its fully turbulent SST figures (docs/cfd.md, "Transition study").
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct TransitionalCheck {
+    /// L/D.
+    pub ld: f64,
+    /// Cd, Cl, Cm.
+    pub cfd: [f64; 3],
+    /// OpenFOAM's model.
+    pub turbulence: String,
+    /// The mesh level.
+    pub mesh_level: String,
+    /// Its cells.
+    pub cells: usize,
+    /// Freestream turbulence intensity.
+    pub inlet_tu: f64,
+    /// Whether the settling rule stopped it (else it ran out of iterations).
+    pub converged: bool,
+}
+
+/// Puts on each verified optimum the transition-model record of the study at its own angle, of
+/// its own design (the record's hull named `optimum-DEG` and made from the optimum of the same
+/// refine round). Returns how many optima changed.
+pub fn adopt_transitional(optima: &mut [Verified], records: &[glidewright_cfd::transition::Record]) -> usize {
+    let mut changed = 0;
+    for o in optima.iter_mut() {
+        let id = optimum_id(o.aoa_deg);
+        let check = records
+            .iter()
+            .filter(|r| r.hull == id && r.physics == "sstlm" && r.design_round == Some(o.round))
+            .filter(|r| (r.aoa_deg - o.aoa_deg).abs() < 1e-9)
+            .find_map(|r| {
+                r.result.as_ref().map(|a| TransitionalCheck {
+                    ld: a.cl / a.cd,
+                    cfd: [a.cd, a.cl, a.cm],
+                    turbulence: r.turbulence.clone(),
+                    mesh_level: r.mesh_level.clone(),
+                    cells: r.cells,
+                    inlet_tu: r.inlet_tu,
+                    converged: a.converged,
+                })
+            });
+        if check.is_some() && o.transitional != check {
+            o.transitional = check;
+            changed += 1;
+        }
+    }
+    changed
+}
+
+/// The study's and the manifest's name for the verified optimum at `aoa` (deg): `optimum-9`,
+/// `optimum-m4.5`.
+pub fn optimum_id(aoa: f64) -> String {
+    let sign = if aoa < 0.0 { "m" } else { "" };
+    format!("optimum-{sign}{}", aoa.abs())
 }
 
 /// `models/optima.json`: the best verified optimum per angle; the page's efficiency curve.
@@ -220,13 +282,29 @@ pub fn best_verified(verified: &[Verified], aoa: f64) -> Option<&Verified> {
     verified.iter().filter(|v| (v.aoa_deg - aoa).abs() < 1e-9).max_by(|a, b| a.cfd_ld.total_cmp(&b.cfd_ld))
 }
 
-/// Writes the best verified optima as `models/optima.json`, whole (through a rename).
+/// Writes the best verified optima as `models/optima.json`, whole (through a rename). An
+/// optimum the file holds already (same angle and round: the same design) keeps its
+/// transition-model check.
 pub fn write_optima(path: &Path, best: &[Verified]) -> Result<(), LabError> {
+    let before = read_optima(path).unwrap_or_default();
+    let best: Vec<Verified> = best
+        .iter()
+        .map(|v| {
+            let mut v = v.clone();
+            if v.transitional.is_none() {
+                let same = before.iter().find(|b| b.round == v.round && (b.aoa_deg - v.aoa_deg).abs() < 1e-9);
+                v.transitional = same.and_then(|b| b.transitional.clone());
+            }
+            v
+        })
+        .collect();
     let file = OptimaFile {
         command: "glidewright refine --optima models/optima.json",
         about: "the best CFD-verified optimum of the refine loop at each angle (docs/data/refine.md): its design, its \
-                    OpenFOAM coefficients at the data set's mesh level, and the L/D its round's model predicted",
-        optima: best,
+                    OpenFOAM coefficients at the data set's mesh level (fully turbulent k-omega SST), the L/D its \
+                    round's model predicted, and, where the transition study ran the design at its angle \
+                    (docs/data/transition.md), the same in the transition model (k-omega SST-LM, wall-resolved)",
+        optima: &best,
     };
     write_whole(path, serde_json::to_string_pretty(&file)?.as_bytes())
 }
@@ -307,6 +385,52 @@ mod tests {
         let ids: Vec<String> = [-4.0, 0.0, 4.0, 9.5].iter().map(|&a| job_id(2, a)).collect();
         assert_eq!(ids, ["design-r2-aoam4.0", "design-r2-aoap0.0", "design-r2-aoap4.0", "design-r2-aoap9.5"]);
         assert!(ids.iter().all(|id| id.chars().all(|c| c.is_ascii_alphanumeric() || "_-.".contains(c))));
+    }
+
+    #[test]
+    fn an_optimum_takes_the_transition_record_of_its_own_design_and_keeps_it() {
+        let record = |round: Option<usize>, cl: f64| -> glidewright_cfd::transition::Record {
+            let mut line: serde_json::Value = serde_json::from_str(
+                r#"{"hull":"optimum-9","physics":"sstlm","turbulence":"kOmegaSSTLM","mesh_level":"wall","inlet_tu":0.001,
+                "re":2.6e5,"cells":489788,"layers":null,"aoa_deg":9.0,"result":{"aoa_deg":9.0,"cd":0.2,"cl":0.8,"cm":0.1,
+                "cd_std":0.0,"cl_std":0.0,"cm_std":0.0,"iterations":726,"converged":true,"retried":false,"warm_start":false,
+                "residuals":{}},"failed":null,
+                "mesh_seconds":1.0,"solve_seconds":2.0}"#,
+            )
+            .unwrap();
+            line["result"]["cl"] = cl.into();
+            if let Some(r) = round {
+                line["design_round"] = r.into();
+            }
+            serde_json::from_value(line).unwrap()
+        };
+        let optimum = Verified {
+            aoa_deg: 9.0,
+            params: vec![0.0; 3],
+            cfd_ld: 6.6,
+            cfd: [0.18, 1.2, 0.1],
+            cells: 58000,
+            predicted_ld: 6.4,
+            round: 25,
+            transitional: None,
+        };
+        // A record of another round's optimum, or of unknown round, is another design.
+        let mut optima = vec![optimum.clone()];
+        let others = [record(Some(24), 0.5), record(None, 0.6)];
+        assert_eq!(adopt_transitional(&mut optima, &others), 0);
+        assert!(optima[0].transitional.is_none());
+        assert_eq!(adopt_transitional(&mut optima, &[others[0].clone(), record(Some(25), 0.8)]), 1);
+        let check = optima[0].transitional.clone().unwrap();
+        assert!((check.ld - 4.0).abs() < 1e-12 && check.converged && check.cells == 489788, "{check:?}");
+        // Rewritten by the loop (which knows nothing of the study), the same design keeps it.
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("optima.json");
+        write_optima(&path, &optima).unwrap();
+        write_optima(&path, std::slice::from_ref(&optimum)).unwrap();
+        assert_eq!(read_optima(&path).unwrap()[0].transitional, Some(check));
+        // A new round's optimum at the angle is a new design: it has no check.
+        write_optima(&path, &[Verified { round: 26, ..optimum }]).unwrap();
+        assert_eq!(read_optima(&path).unwrap()[0].transitional, None);
     }
 
     #[test]
