@@ -80,6 +80,21 @@ pub fn variants(default: &TrainOptions) -> Vec<Variant> {
             TrainOptions { ld_loss: 0.3, epochs: 400, ..d() },
         ),
         net(
+            "ld-loss-0.3-epochs-800",
+            "+ 0.3 x the MSE of Cl/Cd in the loss, 800 epochs",
+            TrainOptions { ld_loss: 0.3, epochs: 800, ..d() },
+        ),
+        net(
+            "ld-loss-1-epochs-400",
+            "+ 1 x the MSE of Cl/Cd in the loss, 400 epochs",
+            TrainOptions { ld_loss: 1.0, epochs: 400, ..d() },
+        ),
+        net(
+            "ld-loss-0.3-epochs-400-features",
+            "+ 0.3 x the MSE of Cl/Cd in the loss, 400 epochs, the hull's shape features",
+            TrainOptions { ld_loss: 0.3, epochs: 400, hull_features: true, ..d() },
+        ),
+        net(
             "ld-loss-0.3-members-8",
             "+ 0.3 x the MSE of Cl/Cd in the loss, 8 members",
             TrainOptions { ld_loss: 0.3, members: 8, ..d() },
