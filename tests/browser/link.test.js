@@ -323,6 +323,10 @@ test('the glider says what a power cycle would lose, and Save to glider keeps it
 test('the simulated glider in the page flies a whole dive with no native process', async () => {
   const state = () => document.querySelector('[data-testid=serial-state]').textContent;
   await testid('serial-disconnect').click();
+  // No native process from here on: the simulator the other tests talk to is stopped.
+  const exited = new Promise((resolve) => sim.once('exit', resolve));
+  sim.kill();
+  await exited;
   const written = await page.evaluate(() => window.fakeSerial.written);
   await page.selectOption('[data-testid=serial-sim-speed]', '30');
   await testid('serial-simulated').click();
@@ -348,7 +352,7 @@ test('the simulated glider in the page flies a whole dive with no native process
   console.log(`simulated dive in the page: ${seen.join(' -> ')}`);
   assert.deepEqual(seen.slice(-4), ['pumping', 'ascending', 'surfaced', 'idle'].slice(seen.includes('surfaced') ? 0 : 1));
   assert.ok(seen.includes('descending'), seen.join(', '));
-  assert.equal(await page.evaluate(() => window.fakeSerial.written), written, 'no byte went to the native simulator');
+  assert.equal(await page.evaluate(() => window.fakeSerial.written), written, 'no byte went to the (stopped) native simulator');
 });
 
 test('a power cycle of the simulated glider keeps what was saved and loses what was not', async () => {
