@@ -322,7 +322,8 @@ impl Device {
     }
 
     /// The bytes that keep every parameter's present value across a power cycle (what a save
-    /// command hands [`GliderHardware::save_params`]); see [`crate::SAVED_MAGIC`] for the layout.
+    /// command hands [`GliderHardware::save_params`]); docs/protocol.md, "What survives a power
+    /// cycle", gives its layout.
     pub fn saved_image(&self) -> Vec<u8> {
         crate::saved::encode(&self.values)
     }

@@ -1,5 +1,6 @@
 //! What both fuzz targets drive the device with: hardware that accepts every command (and
-//! asserts that no shifter target leaves its range) and reports a fixed state.
+//! asserts that no shifter target leaves its range and every saved image loads back) and
+//! reports a fixed state.
 
 use glidewright_protocol::{CommandResult, DivePlan, GliderHardware, GliderState, Telemetry, TelemetrySource};
 
@@ -20,6 +21,13 @@ impl GliderHardware for Null {
         CommandResult::Accepted
     }
     fn zero_depth(&mut self) -> CommandResult {
+        CommandResult::Accepted
+    }
+    fn save_params(&mut self, image: &[u8]) -> CommandResult {
+        // Whatever was set before it, a saved image boots whole: every value within its range.
+        let mut booted = glidewright_protocol::Device::new("0.0.0", glidewright_protocol::Capabilities::GLIDER);
+        let load = booted.load_saved(image).expect("a device's own image loads");
+        assert!(load.refused.is_empty(), "{load:?}");
         CommandResult::Accepted
     }
 }
