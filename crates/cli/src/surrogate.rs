@@ -41,8 +41,9 @@ pub enum Resample {
 /// The training recipe: `glidewright train`'s options, `TrainOptions` at the edge.
 #[derive(clap::Args, Clone, Debug)]
 pub struct RecipeArgs {
-    /// Epochs.
-    #[arg(long, default_value_t = 200)]
+    /// Epochs: 400, twice the paper's, with the L/D term of the loss the pair that won the
+    /// recipe study (docs/data/recipe.md: 9.6 % against 12.2 %; 800 gave no more).
+    #[arg(long, default_value_t = 400)]
     pub epochs: usize,
     /// Peak learning rate (Adam).
     #[arg(long, default_value_t = 0.1)]
@@ -73,8 +74,9 @@ pub struct RecipeArgs {
     #[arg(long, default_value_t = 0.0)]
     pub weight_decay: f64,
     /// Weight of the L/D term in the loss (the MSE of the predicted Cl/Cd over its spread,
-    /// beside the outputs' MSE); 0 is the paper's loss.
-    #[arg(long, default_value_t = 0.0)]
+    /// beside the outputs' MSE); 0 is the paper's loss. 0.3 by default: it beat 0, 0.1 and 1 on
+    /// held-out shapes (docs/data/recipe.md), the figure the page shows being L/D.
+    #[arg(long, default_value_t = 0.3)]
     pub ld_loss: f64,
     /// Give the network the hull's shape features (volume-scaled areas, extents, centroid)
     /// beside the design vector and the angle.
@@ -292,7 +294,10 @@ pub fn recipe_study(a: &RecipeStudyArgs) -> Result<String> {
         pool.len(),
         shapes.len()
     );
-    let command = format!("glidewright recipe --rows {rows} {} --folds {}", a.recipe.flags(), a.folds);
+    // The flags spell the L/D loss only when it is on (so the cache's keys, older than the
+    // option, still match); the command a reader reruns spells it either way.
+    let ld = if a.recipe.ld_loss == 0.0 { " --ld-loss 0" } else { "" };
+    let command = format!("glidewright recipe --rows {rows} {}{ld} --folds {}", a.recipe.flags(), a.folds);
     let table = recipe::markdown(&outcomes, &command, &about);
     if let Some(dir) = a.out.parent() {
         std::fs::create_dir_all(dir)?;
@@ -334,10 +339,16 @@ mod tests {
     use super::*;
 
     #[test]
-    fn the_default_recipe_is_the_papers_with_a_cosine_schedule_and_ln_cd() {
+    fn the_default_recipe_is_the_papers_with_a_cosine_schedule_ln_cd_400_epochs_and_the_ld_loss() {
         assert!(
             RecipeArgs::default().options().unwrap()
-                == TrainOptions { schedule: Schedule::Cosine, log_cd: true, ..TrainOptions::paper() }
+                == TrainOptions {
+                    schedule: Schedule::Cosine,
+                    log_cd: true,
+                    epochs: 400,
+                    ld_loss: 0.3,
+                    ..TrainOptions::paper()
+                }
         );
     }
 }
