@@ -138,7 +138,7 @@ function setUp(designer, wasm) {
 
   if (!('serial' in navigator)) {
     connectButton.disabled = true;
-    status.textContent = 'This browser has no Web Serial: use Chromium or Edge, over https or on localhost.';
+    status.textContent = 'This browser has no Web Serial: use Chromium or Edge, over https or on localhost, for a glider. Simulated glider works here too.';
   }
 
   // The parameter table, one row a parameter, from the protocol's table.

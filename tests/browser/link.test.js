@@ -335,13 +335,13 @@ test('the simulated glider in the page flies a whole dive with no native process
   await testid('param-input-dive_depth_m').fill('2');
   await testid('param-write-dive_depth_m').click();
   await waitFor(() => /acked: 2 m/.test(document.querySelector('[data-testid=param-status-dive_depth_m]').textContent));
-  for (const step of ['serial-zero-depth', 'serial-home']) {
-    await testid(step).click();
-    await waitFor(() => /: accepted/.test(document.querySelector('[data-testid=serial-message]').textContent));
-  }
-  await waitFor(() => document.querySelector('[data-testid=serial-state]').textContent === 'idle', null, 30000); // homed
+  // Zeroed at the surface; not homed, which the simulator does not need (and a dive asked for
+  // while homing would be refused).
+  await testid('serial-zero-depth').click();
+  await waitFor(() => /zero-depth: accepted/.test(document.querySelector('[data-testid=serial-message]').textContent));
   await testid('serial-start-dive').click();
   await testid('serial-dive-ok').click();
+  await waitFor(() => /start-dive: accepted/.test(document.querySelector('[data-testid=serial-message]').textContent));
   const seen = [];
   const deadline = Date.now() + 60000;
   while (Date.now() < deadline && !(seen.includes('ascending') && seen.at(-1) === 'idle')) {
