@@ -287,3 +287,26 @@ fn a_model_of_the_hull_features_loads_predicts_and_a_file_without_them_is_refuse
     };
     assert!(why.contains("volume"), "{why}");
 }
+
+#[test]
+fn the_ld_term_of_the_loss_trains_says_so_and_is_refused_where_it_cannot_work() {
+    let samples = synthetic();
+    let source = glidewright_surrogate::DataSource::default();
+    let with = TrainOptions { log_cd: true, ld_loss: 0.3, ..options() };
+    let t = train::train(&samples, &with, &source).unwrap();
+    assert!(t.scores[0].1.r2[1] > 0.9, "R^2 of Cl {:?}", t.scores[0].1.r2);
+    assert!(t.meta.training.loss.contains("0.3 x MSE of Cl/Cd"), "{}", t.meta.training.loss);
+    // It changes what is learnt: not the weights of the loss without it.
+    let without = train::train(&samples, &TrainOptions { ld_loss: 0.0, ..with.clone() }, &source).unwrap();
+    assert_ne!(t.safetensors, without.safetensors);
+    // On Cd, which a network can drive through zero, and with a weight that is no weight: refused.
+    for bad in [
+        TrainOptions { log_cd: false, ..with.clone() },
+        TrainOptions { ld_loss: f64::NAN, ..with.clone() },
+        TrainOptions { ld_loss: -1.0, ..with.clone() },
+    ] {
+        let Err(e) = train::train(&samples, &bad, &source) else { panic!("trained with {bad:?}") };
+        let e = e.to_string();
+        assert!(e.contains("the L/D loss needs ln Cd and a finite positive weight"), "{e}");
+    }
+}
