@@ -682,7 +682,7 @@ fn train_holding_out(
     if o.ld_loss != 0.0 && !(o.log_cd && o.ld_loss.is_finite() && o.ld_loss > 0.0) {
         return bad("the L/D loss needs ln Cd and a finite positive weight".into());
     }
-    let ld_loss = LdLoss::new(&trainset, &y_mean, &y_std)?;
+    let ld_loss = (o.ld_loss > 0.0).then(|| LdLoss::new(&trainset, &y_mean, &y_std)).transpose()?;
     let mse = |net: &Net, x: &Tensor, y: &Tensor| -> candle_core::Result<f64> {
         net.forward(x, false)?.sub(y)?.sqr()?.mean_all()?.to_scalar::<f32>().map(f64::from)
     };
@@ -709,8 +709,8 @@ fn train_holding_out(
                 let (xb, yb) = (x_train.index_select(&idx, 0)?, y_train.index_select(&idx, 0)?);
                 let predicted = net.forward(&xb, true)?;
                 let mut loss = predicted.sub(&yb)?.sqr()?.mean_all()?;
-                if o.ld_loss > 0.0 {
-                    loss = (loss + (ld_loss.mse(&predicted, &idx)? * o.ld_loss)?)?;
+                if let Some(ld) = &ld_loss {
+                    loss = (loss + (ld.mse(&predicted, &idx)? * o.ld_loss)?)?;
                 }
                 opt.backward_step(&loss)?;
             }
