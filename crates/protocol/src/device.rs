@@ -39,6 +39,8 @@ pub struct DivePlan {
     pub surface_wait_s: f32,
     /// Abort when the battery falls below this, V.
     pub battery_min_v: f32,
+    /// Abort when the host has been silent this long, s (0: never; see `link_timeout_s`).
+    pub link_timeout_s: f32,
 }
 
 /// The glider's actuators as the device drives them: implemented by the firmware over the
@@ -293,6 +295,7 @@ impl Device {
             timeout_s: v(index::DIVE_TIMEOUT_S),
             surface_wait_s: v(index::SURFACE_WAIT_S),
             battery_min_v: v(index::BATTERY_MIN_V),
+            link_timeout_s: v(index::LINK_TIMEOUT_S),
         }
     }
 

@@ -26,13 +26,18 @@ pub struct HostConfig {
     /// How long a parameter list may go without a new value before the host asks for what is
     /// missing, ms.
     pub list_timeout_ms: u32,
+    /// After this long without sending anything to a connected device, the host asks for the
+    /// firmware version, so that a glider watching `link_timeout_s` knows it is still there, ms
+    /// (0: never).
+    pub keepalive_ms: u32,
 }
 
 impl Default for HostConfig {
     /// 300 ms is several round trips of a 115200-baud link with telemetry running; six tries in
-    /// all is about two seconds before a set is reported lost.
+    /// all is about two seconds before a set is reported lost. A keep-alive a second is far
+    /// inside the shortest `link_timeout_s` a person would set, and 14 bytes.
     fn default() -> HostConfig {
-        HostConfig { ack_timeout_ms: 300, max_retries: 5, list_timeout_ms: 1000 }
+        HostConfig { ack_timeout_ms: 300, max_retries: 5, list_timeout_ms: 1000, keepalive_ms: 1000 }
     }
 }
 
@@ -323,6 +328,8 @@ pub struct Host {
     next_request_id: u16,
     /// The time of the latest poll: handling a message needs "now" but is not given it.
     now_ms: u32,
+    /// When a poll last returned a frame: the keep-alive counts from it.
+    last_sent_ms: Option<u32>,
 }
 
 impl Host {
@@ -344,6 +351,7 @@ impl Host {
             next_seq: 0,
             next_request_id: 1,
             now_ms: 0,
+            last_sent_ms: None,
         }
     }
 
@@ -460,7 +468,26 @@ impl Host {
             i += 1;
         }
         self.poll_list(now_ms, &mut out);
+        self.poll_keepalive(now_ms, &mut out);
+        if !out.is_empty() {
+            self.last_sent_ms = Some(now_ms);
+        }
         out
+    }
+
+    /// Asks a connected device of our version for its firmware version when nothing else went
+    /// to it for [`HostConfig::keepalive_ms`]: the cheapest frame it answers, so the link never
+    /// looks silent to a glider that aborts on silence.
+    fn poll_keepalive(&mut self, now_ms: u32, out: &mut Vec<Vec<u8>>) {
+        let interval = self.config.keepalive_ms;
+        let connected = self.hello.is_none() && self.device.is_some() && self.check_compatible().is_ok();
+        if interval == 0 || !connected || !out.is_empty() {
+            return;
+        }
+        if self.last_sent_ms.is_none_or(|last| now_ms.wrapping_sub(last) >= interval) {
+            let frame = self.encode(&Message::ParamGet(ParamRef::Index(crate::params::index::FIRMWARE_VERSION)));
+            out.push(frame);
+        }
     }
 
     /// Asks again for what an overdue list lacks: the whole list if nothing came, else the

@@ -67,4 +67,4 @@ pub use saved::{SavedLoad, SavedParamsError, SAVED_MAGIC};
 
 /// The protocol version this crate speaks, the first byte of every frame body. A change to any
 /// message layout or meaning, or to the parameter table, bumps it; see `docs/protocol.md`.
-pub const PROTOCOL_VERSION: u8 = 1;
+pub const PROTOCOL_VERSION: u8 = 2;

@@ -123,6 +123,8 @@ pub mod index {
     pub const TELEMETRY_HZ: u16 = 13;
     /// `battery_min_v`
     pub const BATTERY_MIN_V: u16 = 14;
+    /// `link_timeout_s`
+    pub const LINK_TIMEOUT_S: u16 = 15;
 }
 
 /// The travel of the mass shifter, in mm from the home end stop (given by the issue).
@@ -228,6 +230,12 @@ pub const PARAMS: &[ParamSpec] = &[
         (0.0, 20.0, 6.6),
         "Battery voltage below which a running dive aborts (assumption: a 2S LiPo, 3.3 V a cell).",
     ),
+    spec(
+        "link_timeout_s",
+        "s",
+        (0.0, 600.0, 0.0),
+        "Longest silence from the host during a dive before the glider aborts; 0: no check (untethered dives).",
+    ),
 ];
 
 /// The parameter called `name`, if there is one.
@@ -262,6 +270,7 @@ mod tests {
             (index::SURFACE_WAIT_S, "surface_wait_s"),
             (index::TELEMETRY_HZ, "telemetry_hz"),
             (index::BATTERY_MIN_V, "battery_min_v"),
+            (index::LINK_TIMEOUT_S, "link_timeout_s"),
         ];
         assert_eq!(named.len(), PARAMS.len());
         for (i, name) in named {

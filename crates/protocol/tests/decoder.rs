@@ -4,6 +4,7 @@ mod common;
 
 use glidewright_protocol::{
     encode_frame, message_type, Capabilities, Decoder, Frame, FrameError, Hello, Message, CRC, MAX_ENCODED_LEN,
+    PROTOCOL_VERSION,
 };
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -146,36 +147,37 @@ fn raw_frame(version: u8, message_type: u8, payload: &[u8]) -> Vec<u8> {
 
 #[test]
 fn other_versions_are_refused_except_their_hello() {
+    let other = PROTOCOL_VERSION + 1;
     let mut payload = Vec::new();
     Message::ParamListRequest.write_payload(&mut payload).unwrap();
-    let results = Decoder::new().push(&raw_frame(2, message_type::PARAM_LIST_REQUEST, &payload));
-    assert_eq!(results, [Err(FrameError::UnsupportedVersion { version: 2 })]);
+    let results = Decoder::new().push(&raw_frame(other, message_type::PARAM_LIST_REQUEST, &payload));
+    assert_eq!(results, [Err(FrameError::UnsupportedVersion { version: other })]);
 
     let hello = Message::Hello(Hello {
-        protocol_version: 2,
-        firmware_version: "2.0.0".into(),
+        protocol_version: other,
+        firmware_version: "9.0.0".into(),
         capabilities: Capabilities::GLIDER,
     });
     let mut payload = Vec::new();
     hello.write_payload(&mut payload).unwrap();
-    let results = Decoder::new().push(&raw_frame(2, message_type::HELLO, &payload));
+    let results = Decoder::new().push(&raw_frame(other, message_type::HELLO, &payload));
     assert_eq!(good(results), [hello]);
 }
 
 #[test]
 fn unknown_types_and_bad_payloads_are_errors() {
-    let results = Decoder::new().push(&raw_frame(1, 0x7F, &[1, 2, 3]));
+    let results = Decoder::new().push(&raw_frame(PROTOCOL_VERSION, 0x7F, &[1, 2, 3]));
     assert_eq!(results, [Err(FrameError::UnknownMessageType { message_type: 0x7F })]);
-    let results = Decoder::new().push(&raw_frame(1, message_type::TELEMETRY, &[0; 32]));
+    let results = Decoder::new().push(&raw_frame(PROTOCOL_VERSION, message_type::TELEMETRY, &[0; 32]));
     assert!(matches!(results[..], [Err(FrameError::Payload { message_type: 0x30, .. })]));
     // A telemetry state code that means nothing.
     let mut payload = vec![0u8; 32];
     payload.push(99);
-    let results = Decoder::new().push(&raw_frame(1, message_type::TELEMETRY, &payload));
+    let results = Decoder::new().push(&raw_frame(PROTOCOL_VERSION, message_type::TELEMETRY, &payload));
     assert!(matches!(results[..], [Err(FrameError::Payload { message_type: 0x30, .. })]));
     // A name that is not UTF-8.
     let payload = [1, 2, 0xC3, 0x28];
-    let results = Decoder::new().push(&raw_frame(1, message_type::PARAM_GET, &payload));
+    let results = Decoder::new().push(&raw_frame(PROTOCOL_VERSION, message_type::PARAM_GET, &payload));
     assert!(matches!(results[..], [Err(FrameError::Payload { .. })]));
     // Too short for a header and a CRC.
     let results = Decoder::new().push(&[0x03, 0x01, 0x01, 0x00]);

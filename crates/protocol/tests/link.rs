@@ -5,7 +5,7 @@ mod common;
 use common::BenchGlider;
 use glidewright_protocol::{
     encode_frame, param, param_index, Capabilities, CommandKind, CommandResult, Device, Host, HostConfig, HostError,
-    HostEvent, Message, ParamError, ParamResult, SavedParamsError, CRC, PARAMS,
+    HostEvent, Message, ParamError, ParamRef, ParamResult, SavedParamsError, CRC, PARAMS,
 };
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -321,21 +321,22 @@ fn telemetry_follows_telemetry_hz() {
 
 #[test]
 fn a_host_refuses_to_drive_a_device_of_another_version() {
+    let other = glidewright_protocol::PROTOCOL_VERSION + 1;
     let mut host = Host::new(HostConfig::default());
     host.handle(Message::Hello(glidewright_protocol::Hello {
-        protocol_version: 2,
-        firmware_version: "2.0.0".into(),
+        protocol_version: other,
+        firmware_version: "9.0.0".into(),
         capabilities: Capabilities::GLIDER,
     }));
     assert!(matches!(host.next_event(), Some(HostEvent::IncompatibleDevice(_))));
     assert!(host.request_all().is_err());
-    assert_eq!(host.set("shifter_mm", 10.0), Err(HostError::IncompatibleDevice { protocol_version: 2 }));
+    assert_eq!(host.set("shifter_mm", 10.0), Err(HostError::IncompatibleDevice { protocol_version: other }));
     assert!(host.command(CommandKind::Abort).is_err());
 }
 
 #[test]
 fn a_lost_set_times_out_after_its_retries() {
-    let config = HostConfig { ack_timeout_ms: 100, max_retries: 2, list_timeout_ms: 1000 };
+    let config = HostConfig { ack_timeout_ms: 100, max_retries: 2, list_timeout_ms: 1000, keepalive_ms: 0 };
     let mut host = Host::new(config);
     let id = host.set("dive_depth_m", 3.0).unwrap();
     let mut writes = 0;
@@ -368,7 +369,8 @@ fn sets_wait_for_the_hello_and_are_dropped_for_an_incompatible_device() {
 
 #[test]
 fn a_silent_device_makes_connect_time_out() {
-    let mut host = Host::new(HostConfig { ack_timeout_ms: 100, max_retries: 3, list_timeout_ms: 1000 });
+    let mut host =
+        Host::new(HostConfig { ack_timeout_ms: 100, max_retries: 3, list_timeout_ms: 1000, keepalive_ms: 0 });
     host.connect();
     let sent: usize = (0..100).map(|t| host.poll(t * 10).len()).sum();
     assert_eq!(sent, 4);
@@ -475,4 +477,38 @@ fn a_saved_image_that_cannot_be_trusted_loads_nothing() {
     let mut newer = Device::new("2.3.4", Capabilities::GLIDER);
     newer.load_saved(&image).unwrap();
     assert_eq!(newer.value("firmware_version"), Some(20304.0));
+}
+
+#[test]
+fn a_quiet_host_keeps_the_link_alive_once_a_second() {
+    let connected = |config: HostConfig| {
+        let mut host = Host::new(config);
+        host.handle(Message::Hello(glidewright_protocol::Hello {
+            protocol_version: glidewright_protocol::PROTOCOL_VERSION,
+            firmware_version: "1.0.0".into(),
+            capabilities: Capabilities::GLIDER,
+        }));
+        host
+    };
+    let mut host = connected(HostConfig::default());
+    let mut sent = Vec::new();
+    for t in (0..7_000).step_by(10) {
+        if t == 2_500 {
+            host.set("shifter_mm", 90.0).unwrap();
+        }
+        for frame in host.poll(t) {
+            let message = glidewright_protocol::decode_frame(&frame[..frame.len() - 1]).unwrap().message;
+            sent.push((t, message));
+        }
+    }
+    let keepalive = Message::ParamGet(ParamRef::Index(0));
+    let times: Vec<u32> = sent.iter().filter(|(_, m)| *m == keepalive).map(|&(t, _)| t).collect();
+    // A set resends every 300 ms until acked (never, here); each frame sent restarts the second.
+    assert_eq!(&times[..3], [0, 1000, 2000], "one a second while nothing else goes out");
+    assert!(times[3] >= 2_500 + 6 * 300, "none while the set is being resent: {times:?}");
+
+    let mut off = connected(HostConfig { keepalive_ms: 0, ..HostConfig::default() });
+    assert!((0..5_000).step_by(10).all(|t| off.poll(t).is_empty()), "0 turns it off");
+    let mut unconnected = Host::new(HostConfig::default());
+    assert!((0..5_000).step_by(10).all(|t| unconnected.poll(t).is_empty()), "nothing before a device said hello");
 }

@@ -446,6 +446,7 @@ mod tests {
             timeout_s: 180.0,
             surface_wait_s: 10.0,
             battery_min_v: 6.6,
+            link_timeout_s: 0.0,
         }
     }
 

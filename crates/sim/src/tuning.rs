@@ -485,6 +485,7 @@ mod tests {
             timeout_s: 1800.0,
             surface_wait_s: 5.0,
             battery_min_v: 6.0,
+            link_timeout_s: 0.0,
         };
         assert_eq!(sim.start_dive(&plan), glidewright_protocol::CommandResult::Accepted);
         let mut log = DiveLog::new();
