@@ -237,11 +237,20 @@ impl<SH: Motor, PU: Motor, SV: SetDutyCycle, SEN: Sensors, ST: ParamStore> Telem
             pitch_deg,
             roll_deg,
             heading_deg,
-            shifter_mm: self.shifter.position(),
-            pump_ml: PUMP_REACH_ML - self.pump.position(),
+            // Unknown (NaN) until homed: the steps counted while homing say nothing of where it is.
+            shifter_mm: homed_position(&self.shifter),
+            pump_ml: PUMP_REACH_ML - homed_position(&self.pump),
             battery_v: self.readings.battery_v,
             state: self.dive.state(),
         }
+    }
+}
+
+fn homed_position<M: Motor>(axis: &Axis<M>) -> f32 {
+    if axis.status() == AxisStatus::Ready {
+        axis.position()
+    } else {
+        f32::NAN
     }
 }
 

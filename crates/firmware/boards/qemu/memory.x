@@ -1,0 +1,6 @@
+/* QEMU's mps2-an500: code in ZBT SSRAM1 at 0, data in ZBT SSRAM2/3 at 0x20000000. */
+MEMORY
+{
+  FLASH : ORIGIN = 0x00000000, LENGTH = 4M
+  RAM : ORIGIN = 0x20000000, LENGTH = 4M
+}
