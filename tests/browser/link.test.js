@@ -12,7 +12,7 @@ import { createInterface } from 'node:readline';
 import { join, dirname } from 'node:path';
 import { fileURLToPath } from 'node:url';
 import { chromium } from 'playwright-core';
-import { waitForServer } from './harness.js';
+import { waitForServer, fakeSerial } from './harness.js';
 import { PNG } from 'pngjs';
 
 const root = join(dirname(fileURLToPath(import.meta.url)), '..', '..');
@@ -34,64 +34,6 @@ function startSimulator() {
     sim.on('exit', (code) => reject(new Error(`glider-sim exited (${code}) before printing its URL`)));
     setTimeout(() => reject(new Error('glider-sim printed no ws: URL in 10 s')), 10000);
   });
-}
-
-/**
- * The fake Web Serial, run in the page before its scripts: one port whose open() dials the
- * simulator's WebSocket; bytes the page writes go out as binary messages, messages in come out
- * of the readable stream. `window.fakeSerial` lets the test count what was written, inject
- * garbage, and pull the plug.
- */
-function fakeSerial(wsUrl) {
-  const state = { written: 0, writes: 0, baudRate: null, unplug: null, inject: null, requests: 0, requestOptions: null, replug: null };
-  class FakeSerialPort extends EventTarget {
-    constructor() { super(); this.readable = null; this.writable = null; }
-    getInfo() { return { usbVendorId: 0x16c0, usbProductId: 0x0483 }; } // a Teensy
-    async open({ baudRate } = {}) {
-      if (!baudRate) throw new TypeError("Failed to execute 'open' on 'SerialPort': required member baudRate is undefined.");
-      if (this.readable) throw new DOMException('The port is already open.', 'InvalidStateError');
-      state.baudRate = baudRate;
-      const ws = new WebSocket(wsUrl);
-      ws.binaryType = 'arraybuffer';
-      await new Promise((resolve, reject) => {
-        ws.onopen = resolve;
-        ws.onerror = () => reject(new DOMException('Failed to open serial port.', 'NetworkError'));
-      });
-      let controller;
-      this.readable = new ReadableStream({
-        start(c) {
-          controller = c;
-          ws.onmessage = (e) => c.enqueue(new Uint8Array(e.data));
-          ws.onclose = () => { try { c.error(new DOMException('The device has been lost.', 'NetworkError')); } catch { /* closed */ } };
-        },
-        cancel() { ws.onclose = null; ws.close(); },
-      });
-      this.writable = new WritableStream({
-        write(chunk) {
-          state.written += chunk.byteLength; state.writes++;
-          if (ws.readyState === WebSocket.OPEN) ws.send(chunk);
-          else throw new DOMException('The device has been lost.', 'NetworkError');
-        },
-      });
-      state.inject = (bytes) => controller.enqueue(new Uint8Array(bytes));
-      state.unplug = () => { state.unplugged = true; ws.close(); };
-    }
-    async close() { this.readable = null; this.writable = null; }
-  }
-  const port = new FakeSerialPort();
-  const serial = new EventTarget();
-  serial.requestPort = async (options) => { state.requests++; state.requestOptions = options; return port; };
-  // An unplugged port is not among the granted ones until it is back.
-  serial.getPorts = async () => (state.unplugged ? [] : [port]);
-  // The port plugged back in: Web Serial fires `connect` at the port, bubbling to navigator.serial.
-  state.replug = () => {
-    state.unplugged = false;
-    const e = new Event('connect');
-    Object.defineProperty(e, 'target', { value: port });
-    serial.dispatchEvent(e);
-  };
-  Object.defineProperty(Navigator.prototype, 'serial', { configurable: true, get: () => serial });
-  window.fakeSerial = state;
 }
 
 before(async () => {
@@ -130,7 +72,7 @@ test('the panel connects at the chosen baud rate and reads every parameter', asy
   assert.equal(await testid('serial-abort').isVisible(), true, 'abort shows while connected');
   await waitFor(() => document.querySelector('[data-testid=serial-params]').dataset.complete === 'true');
   const rows = await page.locator('[data-testid=serial-params] tbody tr').count();
-  assert.equal(rows, 15);
+  assert.equal(rows, 16);
   assert.equal(await text('param-value-shifter_mm'), '80');
   assert.equal(await text('param-value-dive_depth_m'), '2');
   assert.match(await text('serial-device'), /Firmware\s+.*-sim \(simulated\)/);

@@ -201,8 +201,8 @@ impl Pty {
 /// handshaken off the serving loop (a thread for the listener, one per handshake, at most
 /// [`MAX_HANDSHAKES`] at once), so that a client that connects and says nothing holds up
 /// neither the pty nor the next client; a handshaken client that finds another connected waits
-/// in the queue until that one goes.
-struct WsServer {
+/// in the queue until that one goes. `glidewright link bridge` serves a real serial port on it.
+pub(crate) struct WsServer {
     handshaken: mpsc::Receiver<(WebSocket<TcpStream>, SocketAddr)>,
     client: Option<WebSocket<TcpStream>>,
     url: String,
@@ -216,7 +216,8 @@ const MAX_HANDSHAKES: usize = 8;
 const HANDSHAKE_TIMEOUT: Duration = Duration::from_secs(2);
 
 impl WsServer {
-    fn bind(port: u16) -> Result<WsServer> {
+    /// Listens on 127.0.0.1:`port` (0: a free one).
+    pub(crate) fn bind(port: u16) -> Result<WsServer> {
         let listener =
             TcpListener::bind(("127.0.0.1", port)).with_context(|| format!("listening on 127.0.0.1:{port}"))?;
         let url = format!("ws://{}", listener.local_addr()?);
@@ -228,8 +229,13 @@ impl WsServer {
         Ok(WsServer { handshaken, client: None, url })
     }
 
+    /// The URL clients dial.
+    pub(crate) fn url(&self) -> &str {
+        &self.url
+    }
+
     /// Takes a handshaken client when none is connected; true if one was taken.
-    fn accept(&mut self) -> bool {
+    pub(crate) fn accept(&mut self) -> bool {
         if self.client.is_some() {
             return false;
         }
@@ -240,7 +246,7 @@ impl WsServer {
     }
 
     /// The binary messages that arrived; a closed or failed connection is dropped.
-    fn read(&mut self) -> Vec<Vec<u8>> {
+    pub(crate) fn read(&mut self) -> Vec<Vec<u8>> {
         let mut received = Vec::new();
         while let Some(client) = &mut self.client {
             match client.read() {
@@ -255,7 +261,8 @@ impl WsServer {
         received
     }
 
-    fn write(&mut self, bytes: &[u8]) {
+    /// Sends `bytes` as one binary message to the client, if one is connected.
+    pub(crate) fn write(&mut self, bytes: &[u8]) {
         let Some(client) = &mut self.client else { return };
         match client.send(WsMessage::binary(bytes.to_vec())) {
             // Would block: queued, and written on a later send or read.

@@ -85,6 +85,15 @@ pub enum LinkAction {
         #[arg(long)]
         seconds: Option<f64>,
     },
+    /// Serve the port's raw bytes on a WebSocket (127.0.0.1:PORT, binary messages, one client
+    /// at a time; the line `ws: URL` says where), as `glider-sim --ws` serves the simulator:
+    /// the browser's tests reach a real glider or the emulated firmware through it. Runs
+    /// until killed.
+    Bridge {
+        /// The WebSocket's port (0 picks a free one).
+        #[arg(long, value_name = "PORT", default_value_t = 0)]
+        ws: u16,
+    },
 }
 
 /// The glider's commands by their protocol names (`start-dive`, `abort`, `home-shifter`,
@@ -105,6 +114,7 @@ pub fn run(args: &LinkArgs) -> Result<()> {
         LinkAction::Monitor { seconds: Some(s) } if !(s.is_finite() && (0.0..=MAX_MONITOR_SECONDS).contains(s)) => {
             return Err(crate::usage(format!("--seconds must be 0 to {MAX_MONITOR_SECONDS} (a week), got {s}")))
         }
+        LinkAction::Bridge { ws } => return bridge(&args.port, args.baud, *ws),
         _ => {}
     }
     let mut session = Session::open(&args.port, args.baud)?;
@@ -122,6 +132,32 @@ pub fn run(args: &LinkArgs) -> Result<()> {
         LinkAction::Set { .. } => unreachable!("clap requires a name and a value without --from"),
         LinkAction::Command { name } => command(&mut session, *name, args.json),
         LinkAction::Monitor { seconds } => monitor(&mut session, *seconds, args.json),
+        LinkAction::Bridge { .. } => unreachable!("bridged before the session"),
+    }
+}
+
+/// Relays bytes between the serial port and a WebSocket client until killed; the protocol is
+/// the two ends' business.
+fn bridge(path: &str, baud: u32, ws_port: u16) -> Result<()> {
+    let mut port =
+        serialport::new(path, baud).timeout(READ_TIMEOUT).open().with_context(|| format!("opening {path}"))?;
+    let mut ws = crate::glider_sim::WsServer::bind(ws_port)?;
+    print_line(&format!("ws: {}", ws.url()))?;
+    let mut buffer = [0u8; 1024];
+    loop {
+        if ws.accept() {
+            // A new client: whatever the port said to nobody is not its.
+            port.clear(ClearBuffer::Input).context("clearing the port")?;
+        }
+        for bytes in ws.read() {
+            port.write_all(&bytes).with_context(|| format!("writing {path}"))?;
+        }
+        match port.read(&mut buffer) {
+            Ok(n) if n > 0 => ws.write(&buffer[..n]),
+            Ok(_) => {}
+            Err(e) if matches!(e.kind(), ErrorKind::TimedOut | ErrorKind::WouldBlock | ErrorKind::Interrupted) => {}
+            Err(e) => return Err(e).with_context(|| format!("reading {path}")),
+        }
     }
 }
 

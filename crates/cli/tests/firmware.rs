@@ -122,7 +122,8 @@ fn the_firmware_lists_every_parameter_and_keeps_a_saved_set_across_a_reset() {
     let table: Vec<&str> = glidewright_protocol::PARAMS.iter().map(|spec| spec.name).collect();
     assert_eq!(names, table);
     // A value the firmware did not send would be null (the host's cache holds no default).
-    let unsent: Vec<&str> = params.iter().filter(|p| !p["value"].is_f64()).map(|p| p["name"].as_str().unwrap()).collect();
+    let unsent: Vec<&str> =
+        params.iter().filter(|p| !p["value"].is_f64()).map(|p| p["name"].as_str().unwrap()).collect();
     assert!(unsent.is_empty(), "the firmware sent no value for {unsent:?}");
     let version = params.iter().find(|p| p["name"] == "firmware_version").unwrap();
     assert_eq!(version["value"], 100.0, "the firmware's own 0.1.0");
@@ -187,7 +188,8 @@ fn states(output: &Output) -> Vec<String> {
 
 /// Settings for a short dive: turn at 1 m, a small engine stroke, a short wait.
 fn shallow_dive(glider: &Emulator) {
-    for (name, value) in [("dive_depth_m", "1"), ("descent_pump_ml", "-40"), ("ascent_pump_ml", "40"), ("surface_wait_s", "2")]
+    for (name, value) in
+        [("dive_depth_m", "1"), ("descent_pump_ml", "-40"), ("ascent_pump_ml", "40"), ("surface_wait_s", "2")]
     {
         glider.link(&["set", name, value]);
     }

@@ -12,7 +12,7 @@ use crate::frame::{encode_frame, Decoder};
 use crate::message::{
     Capabilities, CommandKind, CommandResult, Hello, Message, ParamRef, ParamResult, ParamValue, Telemetry,
 };
-use crate::params::{param_index, ParamError, ParamSpec, PARAMS};
+use crate::params::{index, param_index, ParamError, ParamSpec, PARAMS};
 use crate::PROTOCOL_VERSION;
 
 /// How patient the host is.
@@ -26,9 +26,9 @@ pub struct HostConfig {
     /// How long a parameter list may go without a new value before the host asks for what is
     /// missing, ms.
     pub list_timeout_ms: u32,
-    /// After this long without sending anything to a connected device, the host asks for the
-    /// firmware version, so that a glider watching `link_timeout_s` knows it is still there, ms
-    /// (0: never).
+    /// After this long without sending anything to a connected glider whose `link_timeout_s` is
+    /// above 0, the host asks for the firmware version, so that the glider knows it is still
+    /// there, ms (0: never; nor is `link_timeout_s` asked for at the Hello then).
     pub keepalive_ms: u32,
 }
 
@@ -477,15 +477,17 @@ impl Host {
 
     /// Asks a connected device of our version for its firmware version when nothing else went
     /// to it for [`HostConfig::keepalive_ms`]: the cheapest frame it answers, so the link never
-    /// looks silent to a glider that aborts on silence.
+    /// looks silent to a glider that aborts on silence. Only to a glider that does (its
+    /// `link_timeout_s`, asked for at its Hello, above 0): to the others the host stays quiet.
     fn poll_keepalive(&mut self, now_ms: u32, out: &mut Vec<Vec<u8>>) {
         let interval = self.config.keepalive_ms;
         let connected = self.hello.is_none() && self.device.is_some() && self.check_compatible().is_ok();
-        if interval == 0 || !connected || !out.is_empty() {
+        let watched = self.values[index::LINK_TIMEOUT_S as usize].is_some_and(|s| s > 0.0);
+        if interval == 0 || !connected || !watched || !out.is_empty() {
             return;
         }
         if self.last_sent_ms.is_none_or(|last| now_ms.wrapping_sub(last) >= interval) {
-            let frame = self.encode(&Message::ParamGet(ParamRef::Index(crate::params::index::FIRMWARE_VERSION)));
+            let frame = self.encode(&Message::ParamGet(ParamRef::Index(index::FIRMWARE_VERSION)));
             out.push(frame);
         }
     }
@@ -546,6 +548,11 @@ impl Host {
                     self.list = None;
                 }
                 self.device = Some(hello.clone());
+                if compatible && self.config.keepalive_ms > 0 {
+                    // Whether the glider watches the link decides whether to keep it alive.
+                    let get = self.encode(&Message::ParamGet(ParamRef::Index(index::LINK_TIMEOUT_S)));
+                    self.queued.push(get);
+                }
                 self.push_event(if compatible {
                     HostEvent::Connected(hello)
                 } else {

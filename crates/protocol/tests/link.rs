@@ -480,19 +480,31 @@ fn a_saved_image_that_cannot_be_trusted_loads_nothing() {
 }
 
 #[test]
-fn a_quiet_host_keeps_the_link_alive_once_a_second() {
-    let connected = |config: HostConfig| {
+fn a_quiet_host_keeps_alive_a_link_the_glider_watches_once_a_second() {
+    let connected = |config: HostConfig, link_timeout_s: f32| {
         let mut host = Host::new(config);
         host.handle(Message::Hello(glidewright_protocol::Hello {
             protocol_version: glidewright_protocol::PROTOCOL_VERSION,
             firmware_version: "1.0.0".into(),
             capabilities: Capabilities::GLIDER,
         }));
+        let index = glidewright_protocol::index::LINK_TIMEOUT_S;
+        let asked = host.poll(0);
+        let asked: Vec<Message> =
+            asked.iter().map(|f| glidewright_protocol::decode_frame(&f[..f.len() - 1]).unwrap().message).collect();
+        assert_eq!(asked, [Message::ParamGet(ParamRef::Index(index))], "the Hello's answer asks whether it watches");
+        let count = PARAMS.len() as u16;
+        host.handle(Message::ParamValue(glidewright_protocol::ParamValue {
+            index,
+            count,
+            value: link_timeout_s,
+            name: "link_timeout_s".into(),
+        }));
         host
     };
-    let mut host = connected(HostConfig::default());
+    let mut host = connected(HostConfig::default(), 3.0);
     let mut sent = Vec::new();
-    for t in (0..7_000).step_by(10) {
+    for t in (10..7_000).step_by(10) {
         if t == 2_500 {
             host.set("shifter_mm", 90.0).unwrap();
         }
@@ -504,10 +516,17 @@ fn a_quiet_host_keeps_the_link_alive_once_a_second() {
     let keepalive = Message::ParamGet(ParamRef::Index(0));
     let times: Vec<u32> = sent.iter().filter(|(_, m)| *m == keepalive).map(|&(t, _)| t).collect();
     // A set resends every 300 ms until acked (never, here); each frame sent restarts the second.
-    assert_eq!(&times[..3], [0, 1000, 2000], "one a second while nothing else goes out");
-    assert!(times[3] >= 2_500 + 6 * 300, "none while the set is being resent: {times:?}");
+    assert_eq!(&times[..2], [1000, 2000], "one a second while nothing else goes out");
+    assert!(times[2] >= 2_500 + 6 * 300, "none while the set is being resent: {times:?}");
 
-    let mut off = connected(HostConfig { keepalive_ms: 0, ..HostConfig::default() });
+    let mut unwatched = connected(HostConfig::default(), 0.0);
+    assert!((10..5_000).step_by(10).all(|t| unwatched.poll(t).is_empty()), "a glider that does not watch: quiet");
+    let mut off = Host::new(HostConfig { keepalive_ms: 0, ..HostConfig::default() });
+    off.handle(Message::Hello(glidewright_protocol::Hello {
+        protocol_version: glidewright_protocol::PROTOCOL_VERSION,
+        firmware_version: "1.0.0".into(),
+        capabilities: Capabilities::GLIDER,
+    }));
     assert!((0..5_000).step_by(10).all(|t| off.poll(t).is_empty()), "0 turns it off");
     let mut unconnected = Host::new(HostConfig::default());
     assert!((0..5_000).step_by(10).all(|t| unconnected.poll(t).is_empty()), "nothing before a device said hello");

@@ -235,8 +235,12 @@ fn main() -> ! {
         BenchSensors::new(&plant),
         SemihostingStore,
     );
-    hprintln!("glidewright firmware {} (core {}) on qemu mps2-an500: booted, saved parameters: {:?}",
-        concat!(env!("CARGO_PKG_VERSION"), "-qemu"), FIRMWARE_VERSION, firmware.boot_load());
+    hprintln!(
+        "glidewright firmware {} (core {}) on qemu mps2-an500: booted, saved parameters: {:?}",
+        concat!(env!("CARGO_PKG_VERSION"), "-qemu"),
+        FIRMWARE_VERSION,
+        firmware.boot_load()
+    );
     let mut watchdog = Watchdog::start(100);
     let mut last_ms = MILLIS.load(Ordering::Relaxed);
     let mut worst_cycles = 0;
@@ -253,7 +257,8 @@ fn main() -> ! {
         plant.borrow_mut().advance(now.wrapping_sub(last_ms) as f32 / 1000.0);
         let ended = cycles_into_ms();
         // A tick that crossed a millisecond boundary wrapped the counter once.
-        let busy = if MILLIS.load(Ordering::Relaxed) == now { ended - started } else { ended + CORE_HZ / 1000 - started };
+        let busy =
+            if MILLIS.load(Ordering::Relaxed) == now { ended - started } else { ended + CORE_HZ / 1000 - started };
         worst_cycles = worst_cycles.max(busy);
         watchdog.feed();
         last_ms = now;
