@@ -17,7 +17,7 @@ use crate::dive::{AbortReason, DiveController, Inputs, Mode};
 /// What the firmware says it runs, in its Hello (and in the `firmware_version` parameter).
 pub const FIRMWARE_VERSION: &str = env!("CARGO_PKG_VERSION");
 
-/// What this firmware drives: every piece of the paper's hardware but the SD card.
+/// What the paper's glider has, to this firmware: every piece of its hardware but the SD card.
 pub const CAPABILITIES: Capabilities = Capabilities(
     Capabilities::BUOYANCY_ENGINE.0
         | Capabilities::MASS_SHIFTER.0
@@ -53,6 +53,9 @@ pub struct Hardware {
     pub servo: ServoConfig,
     /// The hull's rated depth; deeper, any dive is aborted (m).
     pub max_depth_m: f32,
+    /// What the board has of the glider's hardware, said in the Hello (a board without a
+    /// parameter store leaves out [`Capabilities::PARAM_STORAGE`], and the host sends it no save).
+    pub capabilities: Capabilities,
 }
 
 /// The paper's glider as the issue describes it. **Assumptions** where the paper gives no
@@ -77,6 +80,7 @@ pub const PAPER_GLIDER: Hardware = Hardware {
     },
     servo: ServoConfig { centre_us: 1500.0, us_per_deg: 10.0, period_us: 20_000.0 },
     max_depth_m: 60.0,
+    capabilities: CAPABILITIES,
 };
 
 /// One set of sensor readings.
@@ -305,7 +309,7 @@ where
         mut sensors: SEN,
         mut store: ST,
     ) -> Self {
-        let mut device = Device::new(version, CAPABILITIES);
+        let mut device = Device::new(version, hardware.capabilities);
         let boot_load = store.load().map(|image| device.load_saved(&image));
         let readings = sensors.read();
         let mut rig = Rig {

@@ -40,3 +40,4 @@ pub use glider::{
     servo_duty, BootLoad, Firmware, FirmwareStats, Hardware, ParamStore, Readings, Sensors, ServoConfig, CAPABILITIES,
     FIRMWARE_VERSION, PAPER_GLIDER, PA_PER_M,
 };
+pub use glidewright_protocol::Capabilities;

@@ -1,0 +1,287 @@
+//! The glider firmware on the Teensy 4.1 (NXP i.MX RT1062, a 600 MHz Cortex-M7), on
+//! `teensy4-bsp`: the glider's USB serial port (CDC ACM, what the Web Serial panel and
+//! `glidewright link` open), the two step/dir stepper drivers with their home switches, the
+//! roll servo on FlexPWM, SysTick as the millisecond clock, and the i.MX's WDOG1 watchdog fed
+//! after every tick. Pins and wiring: the README, "Firmware".
+//!
+//! **Not on this board yet:** the pressure sensor and the IMU (their I2C drivers), the battery
+//! monitor, and a parameter store in the Teensy's flash. Without a depth reading a dive is
+//! refused at once (aborted: the firmware never dives blind), and the Hello leaves out the
+//! sensors and the parameter store, so hosts send no save. The emulated board runs all of it.
+//!
+//! Written here rather than taken: the servo's PWM (imxrt-hal's FlexPWM driver implements no
+//! embedded-hal PWM trait, by design), the USB serial port's embedded-io adapter, and the three
+//! watchdog register writes.
+#![no_std]
+#![no_main]
+
+use core::mem::MaybeUninit;
+use core::sync::atomic::{AtomicU32, Ordering};
+
+use alloc::vec::Vec;
+use cortex_m::peripheral::syst::SystClkSource;
+use embedded_alloc::LlffHeap as Heap;
+use glidewright_firmware::{
+    Capabilities, Firmware, Hardware, ParamStore, Readings, Sensors, StepDir, CAPABILITIES, PAPER_GLIDER,
+};
+
+use teensy4_bsp as bsp;
+use teensy4_panic as _;
+
+use bsp::board;
+use bsp::hal::flexpwm::{self, Channel, Pwm, SM};
+use bsp::hal::iomuxc::{configure, Config, PullKeeper};
+use bsp::ral;
+use bsp::usbd::{BusAdapter, EndpointMemory, EndpointState, Speed};
+use usb_device::bus::UsbBusAllocator;
+use usb_device::device::{StringDescriptors, UsbDevice, UsbDeviceBuilder, UsbVidPid};
+use usb_device::LangID;
+use usbd_serial::SerialPort;
+
+extern crate alloc;
+
+#[global_allocator]
+static HEAP: Heap = Heap::empty();
+const HEAP_BYTES: usize = 32 * 1024;
+
+static MILLIS: AtomicU32 = AtomicU32::new(0);
+
+#[cortex_m_rt::exception]
+fn SysTick() {
+    MILLIS.fetch_add(1, Ordering::Relaxed);
+}
+
+/// PJRC's vendor id with the Teensy's serial product id, as Teensyduino's USB serial uses: the
+/// panel's port chooser filters on it.
+const VID_PID: UsbVidPid = UsbVidPid(0x16c0, 0x0483);
+
+/// The USB serial port as embedded-io: every read and write polls the USB device first, so the
+/// 1 kHz control loop services the bus.
+struct UsbSerial {
+    device: UsbDevice<'static, BusAdapter>,
+    port: SerialPort<'static, BusAdapter>,
+}
+
+impl UsbSerial {
+    fn poll(&mut self) {
+        self.device.poll(&mut [&mut self.port]);
+    }
+}
+
+impl embedded_io::ErrorType for UsbSerial {
+    type Error = core::convert::Infallible;
+}
+
+impl embedded_io::ReadReady for UsbSerial {
+    fn read_ready(&mut self) -> Result<bool, Self::Error> {
+        self.poll();
+        // The CDC class has no peek; `read` answers 0 when nothing is there.
+        Ok(true)
+    }
+}
+
+impl embedded_io::Read for UsbSerial {
+    fn read(&mut self, buf: &mut [u8]) -> Result<usize, Self::Error> {
+        Ok(self.port.read(buf).unwrap_or(0))
+    }
+}
+
+impl embedded_io::Write for UsbSerial {
+    /// Writes what the USB buffers take; with no host listening the rest is dropped, as a serial
+    /// line drops what nobody reads (the control loop must never wait on the host).
+    fn write(&mut self, buf: &[u8]) -> Result<usize, Self::Error> {
+        let mut written = 0;
+        for _ in 0..8 {
+            self.poll();
+            // WouldBlock (the buffer is full): try again after the next poll.
+            if let Ok(n) = self.port.write(&buf[written..]) {
+                written += n;
+            }
+            if written == buf.len() {
+                break;
+            }
+        }
+        Ok(buf.len())
+    }
+
+    fn flush(&mut self) -> Result<(), Self::Error> {
+        let _ = self.port.flush();
+        Ok(())
+    }
+}
+
+/// The roll servo on FlexPWM2 submodule 2, output A (Teensy pin 6): a 20 ms period from the
+/// 150 MHz IPG clock divided by 64, one count 0.427 µs.
+struct Servo {
+    pwm: Pwm,
+}
+
+const SERVO_SM: SM = SM::SM2;
+const SERVO_PRESCALER: u32 = 64;
+const SERVO_COUNTS_PER_US: f32 = (board::IPG_FREQUENCY / SERVO_PRESCALER) as f32 / 1e6;
+const SERVO_PERIOD_COUNTS: u16 = (20_000.0 * SERVO_COUNTS_PER_US) as u16;
+
+/// The submodule's count `counts` after its start at `i16::MIN` (a period fits in 16 bits).
+const fn counts_from_start(counts: u16) -> i16 {
+    (i16::MIN as i32 + counts as i32) as i16
+}
+
+impl Servo {
+    fn new(mut pwm: Pwm) -> Servo {
+        pwm.set_debug_enable(SERVO_SM, true);
+        pwm.set_wait_enable(SERVO_SM, true);
+        pwm.set_clock_select(SERVO_SM, flexpwm::ClockSelect::Ipg);
+        pwm.set_prescaler(SERVO_SM, flexpwm::Prescaler::Prescaler64);
+        pwm.set_pair_operation(SERVO_SM, flexpwm::PairOperation::Independent);
+        pwm.set_load_mode(SERVO_SM, flexpwm::LoadMode::reload_full());
+        pwm.set_load_frequency(SERVO_SM, 1);
+        pwm.set_initial_count(SERVO_SM, i16::MIN);
+        pwm.set_value(SERVO_SM, flexpwm::FULL_RELOAD_VALUE_REGISTER, counts_from_start(SERVO_PERIOD_COUNTS - 1));
+        pwm.set_turn_on(SERVO_SM, Channel::A, i16::MIN);
+        pwm.set_turn_off(SERVO_SM, Channel::A, i16::MIN);
+        pwm.set_output_enable(SERVO_SM.mask(), Channel::A);
+        pwm.set_load_ok(SERVO_SM.mask());
+        pwm.set_run(SERVO_SM.mask());
+        Servo { pwm }
+    }
+}
+
+impl embedded_hal::pwm::ErrorType for Servo {
+    type Error = core::convert::Infallible;
+}
+
+impl embedded_hal::pwm::SetDutyCycle for Servo {
+    fn max_duty_cycle(&self) -> u16 {
+        SERVO_PERIOD_COUNTS
+    }
+
+    fn set_duty_cycle(&mut self, duty: u16) -> Result<(), Self::Error> {
+        self.pwm.set_turn_off(SERVO_SM, Channel::A, counts_from_start(duty.min(SERVO_PERIOD_COUNTS)));
+        self.pwm.set_load_ok(SERVO_SM.mask());
+        Ok(())
+    }
+}
+
+/// The sensors this board reads so far: none (see the crate's docs). Without a pressure reading
+/// the dive controller refuses to dive.
+struct NoSensors;
+
+impl Sensors for NoSensors {
+    fn read(&mut self) -> Readings {
+        Readings { pressure_pa: None, attitude: None, battery_v: f32::NAN }
+    }
+}
+
+/// No parameter store yet: every save is refused, and the Hello does not offer one.
+struct NoStore;
+
+impl ParamStore for NoStore {
+    fn load(&mut self) -> Option<Vec<u8>> {
+        None
+    }
+
+    fn save(&mut self, _: &[u8]) -> bool {
+        false
+    }
+}
+
+/// The i.MX RT's WDOG1: a 1 s timeout, serviced by writing 0x5555 then 0xAAAA.
+struct Watchdog(ral::wdog::WDOG1);
+
+impl Watchdog {
+    fn start(wdog: ral::wdog::WDOG1) -> Watchdog {
+        // WT = 1: 1.0 s (0.5 s per count, from 0.5 s); WDE: enable; WDT: assert the reset on time-out.
+        ral::modify_reg!(ral::wdog, wdog, WCR, WT: 1, WDT: 1, WDE: 1);
+        Watchdog(wdog)
+    }
+
+    fn feed(&mut self) {
+        ral::write_reg!(ral::wdog, self.0, WSR, 0x5555);
+        ral::write_reg!(ral::wdog, self.0, WSR, 0xAAAA);
+    }
+}
+
+/// What this board has of the paper's glider today.
+const TEENSY41: Hardware = Hardware {
+    capabilities: Capabilities(
+        CAPABILITIES.0 & !(Capabilities::PARAM_STORAGE.0 | Capabilities::PRESSURE_SENSOR.0 | Capabilities::IMU.0),
+    ),
+    ..PAPER_GLIDER
+};
+
+#[bsp::rt::entry]
+fn main() -> ! {
+    {
+        static mut HEAP_MEM: [MaybeUninit<u8>; HEAP_BYTES] = [MaybeUninit::uninit(); HEAP_BYTES];
+        // SAFETY: runs once, before any allocation; HEAP_MEM is used by nothing else.
+        unsafe { HEAP.init(core::ptr::addr_of_mut!(HEAP_MEM) as usize, HEAP_BYTES) }
+    }
+    let board::Resources { mut pins, mut gpio2, mut gpio4, usb, flexpwm2, .. } = board::t41(board::instances());
+    let mut core = cortex_m::Peripherals::take().expect("taken once, here");
+    core.SYST.set_clock_source(SystClkSource::Core);
+    core.SYST.set_reload(board::ARM_FREQUENCY / 1000 - 1);
+    core.SYST.clear_current();
+    core.SYST.enable_interrupt();
+    core.SYST.enable_counter();
+
+    // The home switches close to ground: pulled up, they read low when pressed.
+    let pull_up = Config::zero().set_pull_keeper(Some(PullKeeper::Pullup22k));
+    configure(&mut pins.p4, pull_up);
+    configure(&mut pins.p8, pull_up);
+    let on_port = "the pin is on this GPIO port";
+    let shifter = StepDir::new(
+        gpio4.output(pins.p2).expect(on_port),
+        gpio4.output(pins.p3).expect(on_port),
+        gpio4.input(pins.p4).expect(on_port),
+    );
+    let pump = StepDir::new(
+        gpio4.output(pins.p5).expect(on_port),
+        gpio2.output(pins.p7).expect(on_port),
+        gpio2.input(pins.p8).expect(on_port),
+    );
+    let mut servo_pin = pins.p6;
+    bsp::hal::iomuxc::flexpwm::prepare(&mut servo_pin);
+    let servo = Servo::new(flexpwm2);
+    let led = board::led(&mut gpio2, pins.p13);
+
+    let endpoint_memory = cortex_m::singleton!(: EndpointMemory<2048> = EndpointMemory::new()).unwrap();
+    let endpoint_state = cortex_m::singleton!(: EndpointState = EndpointState::max_endpoints()).unwrap();
+    let bus = BusAdapter::with_speed(usb, endpoint_memory, endpoint_state, Speed::LowFull);
+    let bus = cortex_m::singleton!(: UsbBusAllocator<BusAdapter> = UsbBusAllocator::new(bus)).unwrap();
+    let port = SerialPort::new(bus);
+    let device = UsbDeviceBuilder::new(bus, VID_PID)
+        .strings(&[StringDescriptors::new(LangID::EN_US).manufacturer("Glidewright").product("Glidewright glider")])
+        .expect("one language's strings")
+        .device_class(usbd_serial::USB_CLASS_CDC)
+        .build();
+
+    let mut firmware = Firmware::boot(
+        concat!(env!("CARGO_PKG_VERSION"), "-teensy41"),
+        TEENSY41,
+        UsbSerial { device, port },
+        shifter,
+        pump,
+        servo,
+        NoSensors,
+        NoStore,
+    );
+    // SAFETY: the watchdog's register block is taken once, here, and used by nothing else.
+    let mut watchdog = Watchdog::start(unsafe { ral::wdog::WDOG1::instance() });
+    let mut last_ms = MILLIS.load(Ordering::Relaxed);
+    loop {
+        let now = MILLIS.load(Ordering::Relaxed);
+        if now == last_ms {
+            cortex_m::asm::wfi();
+            continue;
+        }
+        firmware.tick(now);
+        watchdog.feed();
+        // A heartbeat a second.
+        if (now / 500).is_multiple_of(2) {
+            led.set();
+        } else {
+            led.clear();
+        }
+        last_ms = now;
+    }
+}
