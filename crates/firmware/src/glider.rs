@@ -2,6 +2,7 @@
 //! the two axes, the roll servo, the sensors and the parameter store, one [`Firmware::tick`] a
 //! millisecond.
 
+use alloc::collections::VecDeque;
 use alloc::vec::Vec;
 
 use embedded_hal::pwm::SetDutyCycle;
@@ -269,7 +270,16 @@ pub struct FirmwareStats {
     pub bytes_out: u32,
     /// Saves written to the parameter store.
     pub saves: u32,
+    /// Frames dropped because the outbox was full.
+    pub frames_dropped: u32,
 }
+
+/// Bytes written to the port per tick at most: a USB full-speed packet a millisecond (64 kB/s,
+/// five times a 115200-baud UART), so the whole parameter list (about 500 bytes) leaves over a
+/// few ticks instead of stalling one.
+pub const MAX_BYTES_PER_TICK: usize = 64;
+/// Bytes waiting to be written at most (a second of the fastest telemetry and a parameter list).
+const MAX_OUTBOX_BYTES: usize = 4096;
 
 /// What booting took from the parameter store.
 pub type BootLoad = Option<Result<SavedLoad, SavedParamsError>>;
@@ -282,6 +292,8 @@ pub struct Firmware<SER, SH, PU, SV, SEN, ST> {
     last_tick_ms: Option<u32>,
     last_heard_ms: u32,
     frames_seen: u32,
+    /// Frames encoded and not yet written.
+    outbox: VecDeque<u8>,
     stats: FirmwareStats,
     boot_load: BootLoad,
 }
@@ -337,6 +349,7 @@ where
             last_tick_ms: None,
             last_heard_ms: 0,
             frames_seen: 0,
+            outbox: VecDeque::new(),
             stats: FirmwareStats::default(),
             boot_load,
         }
@@ -370,13 +383,32 @@ where
         self.rig.dive.update(&inputs);
         self.rig.drive(dt_s);
         for frame in self.device.poll(now_ms, &self.rig) {
-            if self.serial.write_all(&frame).is_ok() {
-                self.stats.bytes_out += frame.len() as u32;
+            if self.outbox.len() + frame.len() <= MAX_OUTBOX_BYTES {
+                self.outbox.extend(frame);
+            } else {
+                // Nobody reads the port (or far too slowly): a whole frame is dropped, never a
+                // part of one, and the host's retries cover what mattered.
+                self.stats.frames_dropped += 1;
             }
         }
-        let _ = self.serial.flush();
+        self.write_some();
         self.stats.ticks += 1;
         self.stats.saves = self.rig.saves;
+    }
+
+    /// Writes at most [`MAX_BYTES_PER_TICK`] of the outbox, as far as the port takes them.
+    fn write_some(&mut self) {
+        let (front, back) = self.outbox.as_slices();
+        let chunk = if front.is_empty() { back } else { front };
+        let chunk = &chunk[..chunk.len().min(MAX_BYTES_PER_TICK)];
+        if chunk.is_empty() {
+            return;
+        }
+        if let Ok(n) = self.serial.write(chunk) {
+            self.outbox.drain(..n);
+            self.stats.bytes_out += n as u32;
+        }
+        let _ = self.serial.flush();
     }
 
     /// The protocol's device end (parameters, counters).

@@ -38,6 +38,6 @@ pub use axis::{Axis, AxisConfig, AxisStatus, Motor, StepDir};
 pub use dive::{AbortReason, DiveController, Inputs, Mode, Phase};
 pub use glider::{
     servo_duty, BootLoad, Firmware, FirmwareStats, Hardware, ParamStore, Readings, Sensors, ServoConfig, CAPABILITIES,
-    FIRMWARE_VERSION, PAPER_GLIDER, PA_PER_M,
+    FIRMWARE_VERSION, MAX_BYTES_PER_TICK, PAPER_GLIDER, PA_PER_M,
 };
 pub use glidewright_protocol::Capabilities;

@@ -105,12 +105,15 @@ impl embedded_io::Read for CmsdkUart {
 }
 
 impl embedded_io::Write for CmsdkUart {
+    /// Writes what the transmitter takes now (it holds one byte), never waiting: the firmware
+    /// keeps the rest for the next tick.
     fn write(&mut self, buf: &[u8]) -> Result<usize, Self::Error> {
-        for &byte in buf {
-            while self.read_reg(UART_STATE) & STATE_TX_FULL != 0 {}
-            self.write_reg(UART_DATA, u32::from(byte));
+        let mut n = 0;
+        while n < buf.len() && self.read_reg(UART_STATE) & STATE_TX_FULL == 0 {
+            self.write_reg(UART_DATA, u32::from(buf[n]));
+            n += 1;
         }
-        Ok(buf.len())
+        Ok(n)
     }
 
     fn flush(&mut self) -> Result<(), Self::Error> {
@@ -244,6 +247,8 @@ fn main() -> ! {
     let mut watchdog = Watchdog::start(100);
     let mut last_ms = MILLIS.load(Ordering::Relaxed);
     let mut worst_cycles = 0;
+    let mut worst_period = 0;
+    let mut last_started: Option<u32> = None;
     let mut next_report_ms = last_ms + 10_000;
     let mut state = firmware.telemetry().state;
     loop {
@@ -253,6 +258,12 @@ fn main() -> ! {
             continue;
         }
         let started = cycles_into_ms();
+        // From the start of the tick before to this one's: a millisecond unless a tick overran.
+        if let Some(before) = last_started {
+            let period = now.wrapping_sub(last_ms) * (CORE_HZ / 1000) + started - before;
+            worst_period = worst_period.max(period);
+        }
+        last_started = Some(started);
         firmware.tick(now);
         plant.borrow_mut().advance(now.wrapping_sub(last_ms) as f32 / 1000.0);
         let ended = cycles_into_ms();
@@ -260,6 +271,9 @@ fn main() -> ! {
         let busy =
             if MILLIS.load(Ordering::Relaxed) == now { ended - started } else { ended + CORE_HZ / 1000 - started };
         worst_cycles = worst_cycles.max(busy);
+        if busy > CORE_HZ / 1000 {
+            hprintln!("overrun: the tick at {} ms took {} cycles ({} us)", now, busy, busy / 25);
+        }
         watchdog.feed();
         last_ms = now;
         let now_state = firmware.telemetry().state;
@@ -269,9 +283,11 @@ fn main() -> ! {
         }
         if now.wrapping_sub(next_report_ms) as i32 >= 0 {
             hprintln!(
-                "loop: worst tick {} cycles ({} us at 25 MHz) of 25000; state {:?}, {} ticks",
+                "loop: worst tick {} cycles ({} us at 25 MHz), worst period {} cycles ({} us); state {:?}, {} ticks",
                 worst_cycles,
                 worst_cycles / 25,
+                worst_period,
+                worst_period / 25,
                 firmware.telemetry().state,
                 firmware.stats().ticks
             );

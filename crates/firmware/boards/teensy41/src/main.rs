@@ -87,21 +87,11 @@ impl embedded_io::Read for UsbSerial {
 }
 
 impl embedded_io::Write for UsbSerial {
-    /// Writes what the USB buffers take; with no host listening the rest is dropped, as a serial
-    /// line drops what nobody reads (the control loop must never wait on the host).
+    /// Writes what the USB buffers take now (the firmware keeps the rest for the next tick);
+    /// with no host listening nothing is taken, as a serial line drops what nobody reads.
     fn write(&mut self, buf: &[u8]) -> Result<usize, Self::Error> {
-        let mut written = 0;
-        for _ in 0..8 {
-            self.poll();
-            // WouldBlock (the buffer is full): try again after the next poll.
-            if let Ok(n) = self.port.write(&buf[written..]) {
-                written += n;
-            }
-            if written == buf.len() {
-                break;
-            }
-        }
-        Ok(buf.len())
+        self.poll();
+        Ok(self.port.write(buf).unwrap_or(0))
     }
 
     fn flush(&mut self) -> Result<(), Self::Error> {
