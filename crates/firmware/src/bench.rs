@@ -256,7 +256,7 @@ impl<'a> BenchSensors<'a> {
 }
 
 impl Sensors for BenchSensors<'_> {
-    fn read(&mut self) -> Readings {
+    fn read(&mut self, _now_ms: u32) -> Readings {
         let plant = self.plant.borrow();
         Readings {
             pressure_pa: plant.pressure_ok.then(|| ATMOSPHERE_PA + PA_PER_M * plant.depth_m),

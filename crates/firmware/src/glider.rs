@@ -97,8 +97,9 @@ pub struct Readings {
 
 /// The board's sensors: the pressure sensor, the IMU and the battery monitor.
 pub trait Sensors {
-    /// The readings now.
-    fn read(&mut self) -> Readings;
+    /// The readings at `now_ms`: called every tick, so drivers poll their conversions here
+    /// ([`crate::sensors`]) and must not wait.
+    fn read(&mut self, now_ms: u32) -> Readings;
 }
 
 /// The board's non-volatile memory for the parameters (EEPROM, flash, or the emulator's file).
@@ -323,7 +324,7 @@ where
     ) -> Self {
         let mut device = Device::new(version, hardware.capabilities);
         let boot_load = store.load().map(|image| device.load_saved(&image));
-        let readings = sensors.read();
+        let readings = sensors.read(0);
         let mut rig = Rig {
             hardware,
             shifter: Axis::new(shifter, hardware.shifter),
@@ -362,7 +363,7 @@ where
         let dt_s = self.last_tick_ms.map_or(0.0, |last| now_ms.wrapping_sub(last) as f32 / 1000.0);
         self.last_tick_ms = Some(now_ms);
         self.rig.now_ms = now_ms;
-        self.rig.readings = self.rig.sensors.read();
+        self.rig.readings = self.rig.sensors.read(now_ms);
         let mut buf = [0u8; 64];
         while self.serial.read_ready().unwrap_or(false) {
             match self.serial.read(&mut buf) {

@@ -33,6 +33,7 @@ pub mod axis;
 pub mod bench;
 pub mod dive;
 mod glider;
+pub mod sensors;
 
 pub use axis::{Axis, AxisConfig, AxisStatus, Motor, StepDir};
 pub use dive::{AbortReason, DiveController, Inputs, Mode, Phase};

@@ -4,10 +4,11 @@
 //! roll servo on FlexPWM, SysTick as the millisecond clock, and the i.MX's WDOG1 watchdog fed
 //! after every tick. Pins and wiring: the README, "Firmware".
 //!
-//! **Not on this board yet:** the pressure sensor and the IMU (their I2C drivers), the battery
-//! monitor, and a parameter store in the Teensy's flash. Without a depth reading a dive is
-//! refused at once (aborted: the firmware never dives blind), and the Hello leaves out the
-//! sensors and the parameter store, so hosts send no save. The emulated board runs all of it.
+//! The pressure sensor (MS5837-30BA) and the IMU (BNO055) are on I2C, read by the firmware
+//! core's polled drivers (`glidewright_firmware::sensors`). **Not on this board yet:** the
+//! battery monitor (telemetry says NaN and `battery_min_v` cannot abort) and a parameter store
+//! in the Teensy's flash (the Hello leaves the store out, so hosts send no save; sets last until
+//! power-off). Without a depth reading a dive aborts at once: the firmware never dives blind.
 //!
 //! Written here rather than taken: the servo's PWM (imxrt-hal's FlexPWM driver implements no
 //! embedded-hal PWM trait, by design), the USB serial port's embedded-io adapter, and the three
@@ -19,8 +20,10 @@ use core::mem::MaybeUninit;
 use core::sync::atomic::{AtomicU32, Ordering};
 
 use alloc::vec::Vec;
+use bsp::hal::lpi2c::Lpi2c;
 use cortex_m::peripheral::syst::SystClkSource;
 use embedded_alloc::LlffHeap as Heap;
+use glidewright_firmware::sensors::{Bno055, Ms5837};
 use glidewright_firmware::{
     Capabilities, Firmware, Hardware, ParamStore, Readings, Sensors, StepDir, CAPABILITIES, PAPER_GLIDER,
 };
@@ -152,13 +155,22 @@ impl embedded_hal::pwm::SetDutyCycle for Servo {
     }
 }
 
-/// The sensors this board reads so far: none (see the crate's docs). Without a pressure reading
-/// the dive controller refuses to dive.
-struct NoSensors;
+/// The pressure sensor on LPI2C1 (pins 19 SCL, 18 SDA) and the IMU on LPI2C3 (pins 16 SCL,
+/// 17 SDA): a bus each, so neither waits on the other's transfers. No battery monitor yet.
+struct TeensySensors {
+    pressure: Ms5837<Lpi2c>,
+    imu: Bno055<Lpi2c>,
+}
 
-impl Sensors for NoSensors {
-    fn read(&mut self) -> Readings {
-        Readings { pressure_pa: None, attitude: None, battery_v: f32::NAN }
+impl Sensors for TeensySensors {
+    fn read(&mut self, now_ms: u32) -> Readings {
+        self.pressure.poll(now_ms);
+        self.imu.poll(now_ms);
+        Readings {
+            pressure_pa: self.pressure.pressure_pa(now_ms),
+            attitude: self.imu.attitude(now_ms),
+            battery_v: f32::NAN,
+        }
     }
 }
 
@@ -192,12 +204,8 @@ impl Watchdog {
 }
 
 /// What this board has of the paper's glider today.
-const TEENSY41: Hardware = Hardware {
-    capabilities: Capabilities(
-        CAPABILITIES.0 & !(Capabilities::PARAM_STORAGE.0 | Capabilities::PRESSURE_SENSOR.0 | Capabilities::IMU.0),
-    ),
-    ..PAPER_GLIDER
-};
+const TEENSY41: Hardware =
+    Hardware { capabilities: Capabilities(CAPABILITIES.0 & !Capabilities::PARAM_STORAGE.0), ..PAPER_GLIDER };
 
 #[bsp::rt::entry]
 fn main() -> ! {
@@ -206,7 +214,8 @@ fn main() -> ! {
         // SAFETY: runs once, before any allocation; HEAP_MEM is used by nothing else.
         unsafe { HEAP.init(core::ptr::addr_of_mut!(HEAP_MEM) as usize, HEAP_BYTES) }
     }
-    let board::Resources { mut pins, mut gpio2, mut gpio4, usb, flexpwm2, .. } = board::t41(board::instances());
+    let board::Resources { mut pins, mut gpio2, mut gpio4, usb, flexpwm2, lpi2c1, lpi2c3, .. } =
+        board::t41(board::instances());
     let mut core = cortex_m::Peripherals::take().expect("taken once, here");
     core.SYST.set_clock_source(SystClkSource::Core);
     core.SYST.set_reload(board::ARM_FREQUENCY / 1000 - 1);
@@ -233,6 +242,8 @@ fn main() -> ! {
     bsp::hal::iomuxc::flexpwm::prepare(&mut servo_pin);
     let servo = Servo::new(flexpwm2);
     let led = board::led(&mut gpio2, pins.p13);
+    let pressure_bus = board::lpi2c(lpi2c1, pins.p19, pins.p18, board::Lpi2cClockSpeed::KHz400);
+    let imu_bus = board::lpi2c(lpi2c3, pins.p16, pins.p17, board::Lpi2cClockSpeed::KHz400);
 
     let endpoint_memory = cortex_m::singleton!(: EndpointMemory<2048> = EndpointMemory::new()).unwrap();
     let endpoint_state = cortex_m::singleton!(: EndpointState = EndpointState::max_endpoints()).unwrap();
@@ -252,7 +263,7 @@ fn main() -> ! {
         shifter,
         pump,
         servo,
-        NoSensors,
+        TeensySensors { pressure: Ms5837::new(pressure_bus), imu: Bno055::new(imu_bus) },
         NoStore,
     );
     // SAFETY: the watchdog's register block is taken once, here, and used by nothing else.
