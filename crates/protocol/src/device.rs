@@ -142,9 +142,15 @@ pub struct Device {
     /// The latest commands run, newest last: (request id, kind, result).
     done_commands: Vec<(u16, CommandKind, CommandResult)>,
     next_telemetry_ms: Option<u32>,
+    /// The next parameter of a list being answered.
+    list_next: Option<u16>,
     next_seq: u16,
     stats: DeviceStats,
 }
+
+/// Parameter values a poll sends at most while answering a list request: the 16 of the table in
+/// four polls (a few milliseconds of a firmware's loop).
+const LIST_VALUES_PER_POLL: u16 = 4;
 
 impl Device {
     /// A device with every parameter at its default. `firmware_version` is free text, cut to
@@ -164,6 +170,7 @@ impl Device {
             outbox: Vec::new(),
             done_commands: Vec::new(),
             next_telemetry_ms: None,
+            list_next: None,
             next_seq: 0,
             stats: DeviceStats::default(),
         }
@@ -196,11 +203,9 @@ impl Device {
                 self.done_commands.clear();
                 self.send(&Message::Hello(self.hello.clone()));
             }
-            Message::ParamListRequest => {
-                for index in 0..PARAMS.len() as u16 {
-                    self.send_value(index);
-                }
-            }
+            // The values go out a few per poll (`poll`): answering all at once would make one
+            // turn of a firmware's control loop encode the whole table.
+            Message::ParamListRequest => self.list_next = Some(0),
             Message::ParamGet(param) => {
                 let index = match param {
                     ParamRef::Index(index) => Some(index).filter(|&i| (i as usize) < PARAMS.len()),
@@ -304,9 +309,17 @@ impl Device {
         mm.clamp(0.0, SHIFTER_TRAVEL_MM)
     }
 
-    /// Returns the frames to write now: answers to what arrived, then a telemetry frame when one is
-    /// due at `telemetry_hz`.
+    /// Returns the frames to write now: answers to what arrived (the values of a list request a
+    /// few at a time, [`LIST_VALUES_PER_POLL`]), then a telemetry frame when one is due at
+    /// `telemetry_hz`.
     pub fn poll(&mut self, now_ms: u32, source: &impl TelemetrySource) -> Vec<Vec<u8>> {
+        if let Some(first) = self.list_next {
+            let end = (first + LIST_VALUES_PER_POLL).min(PARAMS.len() as u16);
+            for index in first..end {
+                self.send_value(index);
+            }
+            self.list_next = (end < PARAMS.len() as u16).then_some(end);
+        }
         let hz = self.values[index::TELEMETRY_HZ as usize];
         if hz > 0.0 {
             let due = self.next_telemetry_ms.is_none_or(|next| now_ms.wrapping_sub(next) as i32 >= 0);

@@ -151,8 +151,16 @@ fn get_all_returns_every_parameter() {
         let expected = if spec.name == "firmware_version" { 100.0 } else { spec.default };
         assert_eq!(value, Some(expected), "{}", spec.name);
     }
-    let listed = bench.events.iter().filter(|e| matches!(e, HostEvent::ParamValue { .. })).count();
-    assert_eq!(listed, PARAMS.len());
+    // Every index arrived (link_timeout_s twice: the host also asks for it at the Hello).
+    let listed: std::collections::BTreeSet<u16> = bench
+        .events
+        .iter()
+        .filter_map(|e| match e {
+            HostEvent::ParamValue { index, .. } => Some(*index),
+            _ => None,
+        })
+        .collect();
+    assert_eq!(listed.len(), PARAMS.len());
 }
 
 #[test]

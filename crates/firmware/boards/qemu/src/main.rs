@@ -273,6 +273,7 @@ fn main() -> ! {
         worst_cycles = worst_cycles.max(busy);
         if busy > CORE_HZ / 1000 {
             hprintln!("overrun: the tick at {} ms took {} cycles ({} us)", now, busy, busy / 25);
+            last_started = None;
         }
         watchdog.feed();
         last_ms = now;
@@ -280,6 +281,8 @@ fn main() -> ! {
         if now_state != state {
             state = now_state;
             hprintln!("state: {:?} at {} ms (last abort: {:?})", state, now, firmware.dive().last_abort());
+            // The print took time of its own: the next period is not the loop's.
+            last_started = None;
         }
         if now.wrapping_sub(next_report_ms) as i32 >= 0 {
             hprintln!(
@@ -292,6 +295,7 @@ fn main() -> ! {
                 firmware.stats().ticks
             );
             next_report_ms = now + 10_000;
+            last_started = None;
         }
     }
 }
