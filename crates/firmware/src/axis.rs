@@ -159,7 +159,7 @@ impl<M: Motor> Axis<M> {
         self.status == AxisStatus::Ready && self.position == self.target && self.speed == 0.0
     }
 
-    /// Lets `dt_s` pass: emits the steps the profile asks for (at most [`MAX_STEPS_PER_TICK`]).
+    /// Lets `dt_s` pass: emits the steps the profile asks for (at most 64 a tick, so a stalled loop never bursts).
     pub fn tick(&mut self, dt_s: f32) {
         if dt_s.is_nan() || dt_s <= 0.0 {
             return;

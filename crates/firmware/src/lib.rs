@@ -9,7 +9,7 @@
 //! dive's timeout, a low battery, a silent host past `link_timeout_s`, the hull's rated depth, a
 //! pressure sensor that stops answering) drives to full buoyancy with the shifter at the ascent
 //! position; parameters are written to the board's [`ParamStore`] only on the save command and
-//! loaded at boot. [`bench`] is a plant model behind the same pins, for tests and the emulator.
+//! loaded at boot. [`mod@bench`] is a plant model behind the same pins, for tests and the emulator.
 //!
 //! **Boundaries:** `#![no_std]` with `alloc` (the protocol crate's frames and parameter strings
 //! are `Vec`s and `String`s; one code base for host, browser and glider is worth a small heap,

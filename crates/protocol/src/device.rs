@@ -310,7 +310,7 @@ impl Device {
     }
 
     /// Returns the frames to write now: answers to what arrived (the values of a list request a
-    /// few at a time, [`LIST_VALUES_PER_POLL`]), then a telemetry frame when one is due at
+    /// four a poll), then a telemetry frame when one is due at
     /// `telemetry_hz`.
     pub fn poll(&mut self, now_ms: u32, source: &impl TelemetrySource) -> Vec<Vec<u8>> {
         if let Some(first) = self.list_next {
