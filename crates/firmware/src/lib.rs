@@ -41,4 +41,4 @@ pub use glider::{
     servo_duty, BootLoad, Firmware, FirmwareStats, Hardware, ParamStore, Readings, Sensors, ServoConfig, CAPABILITIES,
     FIRMWARE_VERSION, MAX_BYTES_PER_TICK, PAPER_GLIDER, PA_PER_M,
 };
-pub use glidewright_protocol::Capabilities;
+pub use glidewright_protocol::{Capabilities, SAVED_MAGIC};

@@ -6,9 +6,9 @@
 //!
 //! The pressure sensor (MS5837-30BA) and the IMU (BNO055) are on I2C, read by the firmware
 //! core's polled drivers (`glidewright_firmware::sensors`). **Not on this board yet:** the
-//! battery monitor (telemetry says NaN and `battery_min_v` cannot abort) and a parameter store
-//! in the Teensy's flash (the Hello leaves the store out, so hosts send no save; sets last until
-//! power-off). Without a depth reading a dive aborts at once: the firmware never dives blind.
+//! battery monitor (telemetry says NaN and `battery_min_v` cannot abort). The parameter store is
+//! a sector of the flash, written through the boot ROM's driver ([`FlashStore`]). Without a
+//! depth reading a dive aborts at once: the firmware never dives blind.
 //!
 //! Written here rather than taken: the servo's PWM (imxrt-hal's FlexPWM driver implements no
 //! embedded-hal PWM trait, by design), the USB serial port's embedded-io adapter, and the three
@@ -24,9 +24,7 @@ use bsp::hal::lpi2c::Lpi2c;
 use cortex_m::peripheral::syst::SystClkSource;
 use embedded_alloc::LlffHeap as Heap;
 use glidewright_firmware::sensors::{Bno055, Ms5837};
-use glidewright_firmware::{
-    Capabilities, Firmware, Hardware, ParamStore, Readings, Sensors, StepDir, CAPABILITIES, PAPER_GLIDER,
-};
+use glidewright_firmware::{Firmware, Hardware, ParamStore, Readings, Sensors, StepDir, PAPER_GLIDER};
 
 use teensy4_bsp as bsp;
 use teensy4_panic as _;
@@ -174,16 +172,110 @@ impl Sensors for TeensySensors {
     }
 }
 
-/// No parameter store yet: every save is refused, and the Hello does not offer one.
-struct NoStore;
+/// The parameter store: the first 4 KB sector of the Teensy 4.1's EEPROM-emulation area of its
+/// flash (offset 0x7C_0000 of the 8 MB; PJRC reserves the top 256 KB for it and the restore
+/// program), erased and programmed through the i.MX RT1062's ROM FlexSPI NOR driver (NXP's
+/// `fsl_romapi`), read back through the memory-mapped flash at boot. The code runs from ITCM
+/// (imxrt-rt's layout), so nothing executes from the flash while it is written. **Not yet run on
+/// a Teensy here**: a save the ROM refuses answers "rejected", and the image's CRC keeps a bad
+/// read from loading.
+struct FlashStore {
+    /// The boot ROM's FlexSPI NOR configuration, the FCB at the flash's start, copied to RAM with
+    /// its flash size set to the Teensy 4.1's 8 MB (teensy4-fcb's says 2 MB, the Teensy 4.0's).
+    config: FlexspiNorConfig,
+}
 
-impl ParamStore for NoStore {
-    fn load(&mut self) -> Option<Vec<u8>> {
-        None
+/// NXP's `flexspi_nor_config_t`: 512 bytes.
+#[repr(C, align(4))]
+struct FlexspiNorConfig([u32; 128]);
+
+/// NXP's `flexspi_nor_driver_interface_t`, as far as used.
+#[repr(C)]
+struct FlexspiNorDriver {
+    version: u32,
+    init: unsafe extern "C" fn(u32, *mut FlexspiNorConfig) -> i32,
+    program: unsafe extern "C" fn(u32, *mut FlexspiNorConfig, u32, *const u32) -> i32,
+    erase_all: unsafe extern "C" fn(u32, *mut FlexspiNorConfig) -> i32,
+    erase: unsafe extern "C" fn(u32, *mut FlexspiNorConfig, u32, u32) -> i32,
+    read: unsafe extern "C" fn(u32, *mut FlexspiNorConfig, *mut u32, u32, u32) -> i32,
+    clear_cache: unsafe extern "C" fn(u32),
+}
+
+/// NXP's `bootloader_api_entry_t`, as far as used.
+#[repr(C)]
+struct RomApiTree {
+    version: u32,
+    copyright: *const u8,
+    run_bootloader: *const (),
+    reserved0: *const u32,
+    flexspi_nor_driver: *const FlexspiNorDriver,
+}
+
+/// Where the ROM keeps its API tree's address (i.MX RT1060 reference manual, "ROM APIs").
+const ROM_API_TREE: usize = 0x0020_001C;
+const FLEXSPI_INSTANCE: u32 = 0;
+const FLASH_BASE: usize = 0x6000_0000;
+const FLASH_BYTES: u32 = 8 * 1024 * 1024;
+/// `sflashA1Size` in the configuration: word 20 (byte 0x50).
+const A1_SIZE_WORD: usize = 20;
+const STORE_OFFSET: u32 = 0x7C_0000;
+const SECTOR_BYTES: u32 = 4096;
+const PAGE_BYTES: usize = 256;
+
+impl FlashStore {
+    fn new() -> FlashStore {
+        // SAFETY: the FCB is the first 512 bytes of the memory-mapped flash, always readable.
+        let mut config = unsafe { core::ptr::read_volatile(FLASH_BASE as *const FlexspiNorConfig) };
+        config.0[A1_SIZE_WORD] = FLASH_BYTES;
+        FlashStore { config }
     }
 
-    fn save(&mut self, _: &[u8]) -> bool {
-        false
+    fn driver() -> &'static FlexspiNorDriver {
+        // SAFETY: the ROM's API tree lies at a fixed address on every i.MX RT1060 and lives forever.
+        unsafe { &*(**(ROM_API_TREE as *const *const RomApiTree)).flexspi_nor_driver }
+    }
+}
+
+impl ParamStore for FlashStore {
+    fn load(&mut self) -> Option<Vec<u8>> {
+        let base = (FLASH_BASE + STORE_OFFSET as usize) as *const u8;
+        // SAFETY: the store's sector is inside the memory-mapped flash; reads have no effect.
+        let byte = |i: usize| unsafe { core::ptr::read_volatile(base.add(i)) };
+        // The image says its own length (magic, version, count, values, CRC); erased flash is 0xFF.
+        let count = u16::from_le_bytes([byte(5), byte(6)]) as usize;
+        let len = 7 + 4 * count + 4;
+        let magic = [byte(0), byte(1), byte(2), byte(3)] == glidewright_firmware::SAVED_MAGIC;
+        (magic && len <= PAGE_BYTES * 4).then(|| (0..len).map(byte).collect())
+    }
+
+    fn save(&mut self, image: &[u8]) -> bool {
+        if image.len() > PAGE_BYTES * 4 {
+            return false;
+        }
+        let driver = FlashStore::driver();
+        let config = &mut self.config as *mut FlexspiNorConfig;
+        // SAFETY: the ROM driver's documented calls, on a sector the firmware owns; the code and
+        // data run from ITCM, DTCM and OCRAM, so the flash being written is not executed.
+        unsafe {
+            if (driver.init)(FLEXSPI_INSTANCE, config) != 0
+                || (driver.erase)(FLEXSPI_INSTANCE, config, STORE_OFFSET, SECTOR_BYTES) != 0
+            {
+                return false;
+            }
+            for (i, chunk) in image.chunks(PAGE_BYTES).enumerate() {
+                let mut page = [0xFFFF_FFFFu32; PAGE_BYTES / 4];
+                for (j, byte) in chunk.iter().enumerate() {
+                    let shift = 8 * (j % 4);
+                    page[j / 4] = (page[j / 4] & !(0xFF << shift)) | (u32::from(*byte) << shift);
+                }
+                let address = STORE_OFFSET + (i * PAGE_BYTES) as u32;
+                if (driver.program)(FLEXSPI_INSTANCE, config, address, page.as_ptr()) != 0 {
+                    return false;
+                }
+            }
+            (driver.clear_cache)(FLEXSPI_INSTANCE);
+        }
+        true
     }
 }
 
@@ -204,8 +296,7 @@ impl Watchdog {
 }
 
 /// What this board has of the paper's glider today.
-const TEENSY41: Hardware =
-    Hardware { capabilities: Capabilities(CAPABILITIES.0 & !Capabilities::PARAM_STORAGE.0), ..PAPER_GLIDER };
+const TEENSY41: Hardware = PAPER_GLIDER;
 
 #[bsp::rt::entry]
 fn main() -> ! {
@@ -264,7 +355,7 @@ fn main() -> ! {
         pump,
         servo,
         TeensySensors { pressure: Ms5837::new(pressure_bus), imu: Bno055::new(imu_bus) },
-        NoStore,
+        FlashStore::new(),
     );
     // SAFETY: the watchdog's register block is taken once, here, and used by nothing else.
     let mut watchdog = Watchdog::start(unsafe { ral::wdog::WDOG1::instance() });
