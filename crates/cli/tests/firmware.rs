@@ -79,8 +79,17 @@ impl Emulator {
     fn reset(&self) {
         let mut monitor = UnixStream::connect(self.state.join("monitor.sock")).expect("the monitor's socket");
         monitor.write_all(b"system_reset\n").unwrap();
-        monitor.set_read_timeout(Some(Duration::from_millis(500))).unwrap();
-        let _ = monitor.read(&mut [0u8; 512]);
+        // The monitor echoes the command and prompts again once it has run it: wait for that
+        // second prompt before closing the socket, or the command may be dropped with it.
+        monitor.set_read_timeout(Some(Duration::from_millis(200))).unwrap();
+        let (mut seen, deadline) = (Vec::new(), Instant::now() + Duration::from_secs(10));
+        while String::from_utf8_lossy(&seen).matches("(qemu)").count() < 2 {
+            assert!(Instant::now() < deadline, "the monitor did not take system_reset");
+            let mut buf = [0u8; 512];
+            if let Ok(n) = monitor.read(&mut buf) {
+                seen.extend_from_slice(&buf[..n]);
+            }
+        }
     }
 }
 
