@@ -219,8 +219,8 @@ pub struct Reproduction {
 }
 
 /// Runs `row` again in `dir`: its hull rebuilt from its design vector, its mesh level, physics,
-/// fluid and iteration setting.
-pub fn reproduce(row: &DataRow, dir: &Path, keep: Option<&Path>) -> Result<Reproduction, ReproduceError> {
+/// fluid and iteration setting (kept and watched as `options` say).
+pub fn reproduce(row: &DataRow, dir: &Path, options: &crate::HullOptions) -> Result<Reproduction, ReproduceError> {
     let bad = |what: String| ReproduceError::Row { shape_id: row.shape_id.clone(), what };
     if row.params.len() != PARAMS {
         return Err(ReproduceError::NoDesignVector(row.shape_id.clone()));
@@ -238,7 +238,7 @@ pub fn reproduce(row: &DataRow, dir: &Path, keep: Option<&Path>) -> Result<Repro
         iterations: row.iterations_per_try,
         inlet_tu: None,
     };
-    let run = crate::run::run_hull(&hull, &request.settings(&hull, level), &[row.aoa_deg], dir, keep)?;
+    let run = crate::run::run_hull(&hull, &request.settings(&hull, level), &[row.aoa_deg], dir, options)?;
     let new = match run.angles.first() {
         Some(crate::AngleOutcome::Solved(a)) => RowCoefficients {
             cd: a.cd,

@@ -29,6 +29,7 @@ pub mod dataset;
 pub mod keep;
 pub mod mesh_study;
 pub mod plate;
+pub mod progress;
 pub mod run;
 pub mod runner;
 pub mod sphere;
@@ -36,6 +37,7 @@ pub mod table;
 pub mod transition;
 pub mod wedge;
 
+pub use progress::{HullOptions, Progress, Stage};
 pub use run::{run_hull, AngleOutcome, HullRun};
 
 use serde::{Deserialize, Serialize};

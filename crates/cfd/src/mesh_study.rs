@@ -39,7 +39,7 @@ pub fn run(
     let jobs: Vec<_> = jobs.into_iter().enumerate().collect();
     let results = crate::run_parallel(jobs, workers, |(i, (name, hull, level))| {
         let r: Result<HullRun, CfdError> =
-            run_hull(hull, &request.settings(hull, level), angles, &work.join(format!("case{i}")), None);
+            run_hull(hull, &request.settings(hull, level), angles, &work.join(format!("case{i}")), &Default::default());
         match &r {
             Ok(v) => progress(&format!("{name} {}: {} cells, {:.0} s", level.name, v.cells, v.seconds)),
             Err(e) => progress(&format!("{name} {}: failed: {e}", level.name)),

@@ -157,8 +157,9 @@ pub struct Meshed {
     pub cells: usize,
     /// The prism layers grown on the hull (wall-resolved levels only).
     pub layers: Option<LayerCoverage>,
-    /// Where each solved angle is kept as a case of its own ([`keep`]); none by default.
-    pub keep: Option<PathBuf>,
+    /// Where each solved angle is kept as a case of its own ([`keep`]), and who watches the
+    /// run's progress; neither by default.
+    pub options: crate::HullOptions,
     /// The OpenFOAM that meshed it, from blockMesh's log ([`version_from_log`]).
     pub openfoam: String,
 }
@@ -208,7 +209,13 @@ pub fn mesh_case(dir: &Path, hull: &TriMesh, s: &CaseSettings, first_aoa: f64) -
         }
         false => None,
     };
-    Ok(Meshed { dir: dir.to_path_buf(), cells: cell_count(dir).unwrap_or(0), layers, keep: None, openfoam })
+    Ok(Meshed {
+        dir: dir.to_path_buf(),
+        cells: cell_count(dir).unwrap_or(0),
+        layers,
+        options: crate::HullOptions::default(),
+        openfoam,
+    })
 }
 
 fn clear_solution(dir: &Path) -> std::io::Result<()> {
@@ -256,7 +263,15 @@ fn solve_once(m: &Meshed, s: &CaseSettings, aoa_deg: f64, suffix: &str) -> Resul
             .unwrap_or_default()
     };
     let stop = (m.dir.join("system/controlDict"), case::stop_dict(s, aoa_deg));
-    let solved = foam_until(&m.dir, "simpleFoam", suffix, || settling.settled_at(&read_rows()).is_some(), stop);
+    m.options.stage(crate::Stage::Solving { aoa_deg, retry: suffix.ends_with(RETRY_SUFFIX) });
+    let settled = || {
+        let rows = read_rows();
+        if let (Some(progress), Some(last)) = (&m.options.progress, rows.last()) {
+            progress.iteration(last.time as usize, last.cd, last.cl);
+        }
+        settling.settled_at(&rows).is_some()
+    };
+    let solved = foam_until(&m.dir, "simpleFoam", suffix, settled, stop);
     // The case's own controlDict again, not the stop's: the folder reruns as it ran (an error
     // here must not hide the solver's own).
     let restored = std::fs::write(m.dir.join("system/controlDict"), case::control_dict(s, aoa_deg));
@@ -511,17 +526,19 @@ impl AngleOutcome {
 
 /// Meshes `hull` once in `dir` and solves every angle. A failed mesh is an error; a failed angle
 /// is an [`AngleOutcome::Failed`] and the others still run.
-/// With `keep`, each solved angle is also kept there as a case of its own ([`keep`]).
+/// With `options.keep`, each solved angle is also kept there as a case of its own ([`keep`]);
+/// `options.progress` hears of each stage and iteration.
 pub fn run_hull(
     hull: &TriMesh,
     settings: &CaseSettings,
     angles: &[f64],
     dir: &Path,
-    keep: Option<&Path>,
+    options: &crate::HullOptions,
 ) -> Result<HullRun, CfdError> {
     let start = std::time::Instant::now();
     let first = angles.first().copied().unwrap_or(0.0);
-    let meshed = Meshed { keep: keep.map(Path::to_path_buf), ..mesh_case(dir, hull, settings, first)? };
+    options.stage(crate::Stage::Meshing);
+    let meshed = Meshed { options: options.clone(), ..mesh_case(dir, hull, settings, first)? };
     let mesh_seconds = start.elapsed().as_secs_f64();
     let angles = angles
         .iter()
@@ -549,11 +566,11 @@ pub fn run_hull(
 }
 
 /// Solves one angle; on divergence, once more with stronger under-relaxation. Where the case
-/// is kept ([`Meshed::keep`]), an angle that gave coefficients (settled or not) is copied
+/// is kept ([`Meshed::options`]), an angle that gave coefficients (settled or not) is copied
 /// there before the next one changes the folder.
 pub fn solve_angle(m: &Meshed, s: &CaseSettings, aoa_deg: f64) -> Result<AngleResult, CfdError> {
     let result = solve_or_retry(m, s, aoa_deg);
-    if let (Some(hull), Ok(_)) = (&m.keep, &result) {
+    if let (Some(hull), Ok(_)) = (&m.options.keep, &result) {
         keep::save_case(&m.dir, &keep::angle_folder(hull, aoa_deg))?;
     }
     if !matches!(&result, Ok(r) if r.converged) {
@@ -562,6 +579,9 @@ pub fn solve_angle(m: &Meshed, s: &CaseSettings, aoa_deg: f64) -> Result<AngleRe
     }
     result
 }
+
+/// The log suffix of an angle's second try.
+const RETRY_SUFFIX: &str = ".retry";
 
 fn solve_or_retry(m: &Meshed, s: &CaseSettings, aoa_deg: f64) -> Result<AngleResult, CfdError> {
     let tag = format!(".{aoa_deg}");
@@ -572,7 +592,7 @@ fn solve_or_retry(m: &Meshed, s: &CaseSettings, aoa_deg: f64) -> Result<AngleRes
             // The retry starts from the uniform field, not from the try that did not settle.
             clear_solution(&m.dir)?;
             let robust = CaseSettings { relax_u: 0.5, relax_turb: 0.4, iterations: s.iterations * 2, ..s.clone() };
-            match solve_once(m, &robust, aoa_deg, &format!("{tag}.retry")) {
+            match solve_once(m, &robust, aoa_deg, &format!("{tag}{RETRY_SUFFIX}")) {
                 Ok(r) => Ok(AngleResult { retried: true, ..r }),
                 Err(e) if e.is_machine() => Err(e),
                 Err(e) => match first {

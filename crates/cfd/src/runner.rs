@@ -554,7 +554,9 @@ pub fn run_manifest(
         }
         let t0 = Instant::now();
         let meshed = match run::mesh_case(&dir, &hull, &settings, angles[0]) {
-            Ok(m) => run::Meshed { keep: opts.keep.as_ref().map(|k| k.hull(&job.id)), ..m },
+            Ok(m) => {
+                run::Meshed { options: crate::HullOptions::keeping(opts.keep.as_ref().map(|k| k.hull(&job.id))), ..m }
+            }
             // The machine, not the shape: stop, so the jobs stay pending.
             Err(e) if e.is_machine() => return Err(RunnerError::Machine(e.to_string())),
             Err(e) => {

@@ -68,10 +68,11 @@ pub struct SphereResult {
     pub outcome: Result<AngleResult, String>,
 }
 
-/// Runs one case in `dir`; a case that fails is a result too, with its reason.
-pub fn run_case(setup: Setup, re: f64, iterations: usize, dir: &Path) -> SphereResult {
+/// Runs one case in `dir` (its progress to `options.progress`); a case that fails is a result
+/// too, with its reason.
+pub fn run_case(setup: Setup, re: f64, iterations: usize, dir: &Path, options: &crate::HullOptions) -> SphereResult {
     let start = std::time::Instant::now();
-    let (outcome, cells) = match solve(setup, re, iterations, dir) {
+    let (outcome, cells) = match solve(setup, re, iterations, dir, options) {
         Ok((r, cells)) => (r, cells),
         Err(e) => (Err(e.to_string()), 0),
     };
@@ -91,9 +92,12 @@ fn solve(
     re: f64,
     iterations: usize,
     dir: &Path,
+    options: &crate::HullOptions,
 ) -> Result<(Result<AngleResult, String>, usize), CfdError> {
     match setup {
         Setup::Wedge(model, tu) => {
+            // The wedge's own solver loop reports no iterations: its stage only.
+            options.stage(crate::Stage::Solving { aoa_deg: 0.0, retry: false });
             let case = SphereWedge { diameter: DIAMETER, re, model, tu, iterations, flow: Flow::default() };
             let (r, cells) = case.run(dir)?;
             Ok((Ok(r), cells))
@@ -106,7 +110,7 @@ fn solve(
             let mut s = CaseSettings::standard(flow, level, &hull, iterations, turbulence);
             s.refs.area = std::f64::consts::PI * DIAMETER * DIAMETER / 4.0;
             s.refs.length = DIAMETER;
-            let run = run_hull(&hull, &s, &[0.0], dir, None)?;
+            let run = run_hull(&hull, &s, &[0.0], dir, options)?;
             let outcome = match run.angles.into_iter().next() {
                 Some(AngleOutcome::Solved(r)) => Ok(r),
                 Some(AngleOutcome::Failed { failed, .. }) => Err(failed),

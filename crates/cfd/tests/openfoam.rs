@@ -167,7 +167,7 @@ fn a_kept_case_reruns_with_its_allrun() {
     let dir = tempfile::tempdir().unwrap();
     let kept = glidewright_cfd::keep::KeptCases::new(&dir.path().join("kept")).unwrap();
     let meshed = run::Meshed {
-        keep: Some(kept.hull("ellipsoid")),
+        options: glidewright_cfd::HullOptions::keeping(Some(kept.hull("ellipsoid"))),
         ..run::mesh_case(&dir.path().join("case"), &hull, &settings, 0.0).unwrap()
     };
     let r = run::solve_angle(&meshed, &settings, 5.0).unwrap();
@@ -199,4 +199,44 @@ fn a_kept_case_reruns_with_its_allrun() {
     let limit = settings.iterations * if r.retried { 2 } else { 1 };
     assert_eq!(after.len(), limit, "the rerun did not run to endTime");
     assert_eq!(written(&case), Some(limit as u32), "the rerun wrote no fields at endTime");
+}
+
+/// Records what a run reports.
+#[derive(Default)]
+struct Recorder {
+    stages: std::sync::Mutex<Vec<glidewright_cfd::Stage>>,
+    iterations: std::sync::Mutex<Vec<(usize, f64, f64)>>,
+}
+
+impl glidewright_cfd::Progress for Recorder {
+    fn stage(&self, stage: glidewright_cfd::Stage) {
+        self.stages.lock().unwrap().push(stage);
+    }
+    fn iteration(&self, iteration: usize, cd: f64, cl: f64) {
+        self.iterations.lock().unwrap().push((iteration, cd, cl));
+    }
+}
+
+#[test]
+fn a_run_reports_its_stages_and_iterations_as_it_goes() {
+    let hull = Ellipsoid { resolution: 4, ..Ellipsoid::default() }.mesh();
+    let settings = coarse_settings(&hull);
+    let dir = tempfile::tempdir().unwrap();
+    let recorder = std::sync::Arc::new(Recorder::default());
+    let options = glidewright_cfd::HullOptions { keep: None, progress: Some(recorder.clone()) };
+    let run = glidewright_cfd::run_hull(&hull, &settings, &[0.0, 5.0], &dir.path().join("case"), &options).unwrap();
+    use glidewright_cfd::Stage::*;
+    let stages = recorder.stages.lock().unwrap().clone();
+    // A coarse angle that does not settle in 60 iterations is retried: said as its own stage.
+    assert_eq!(stages[..2], [Meshing, Solving { aoa_deg: 0.0, retry: false }]);
+    assert!(stages.contains(&Solving { aoa_deg: 5.0, retry: false }), "{stages:?}");
+    let retried = run.angles.iter().filter_map(|a| a.solved()).filter(|a| a.retried).count();
+    assert_eq!(stages.iter().filter(|s| matches!(s, Solving { retry: true, .. })).count(), retried);
+    let iterations = recorder.iterations.lock().unwrap().clone();
+    assert!(iterations.len() >= 2, "the solver's iterations as they came: {iterations:?}");
+    assert!(iterations.windows(2).any(|w| w[1].0 > w[0].0), "iterations move on: {iterations:?}");
+    // The last report of the last angle is one of its iterations: near what it settled to.
+    let solved = run.angles.last().and_then(|a| a.solved()).expect("5 deg solved");
+    let &(_, cd, _) = iterations.last().unwrap();
+    assert!((cd - solved.cd).abs() < 0.05 * solved.cd.abs(), "last reported Cd {cd} against {}", solved.cd);
 }

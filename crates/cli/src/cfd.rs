@@ -479,7 +479,10 @@ pub fn run(cmd: CfdCommand) -> Result<()> {
                 }
             };
             let name = stl.file_stem().map_or("hull".into(), |s| s.to_string_lossy().into_owned());
-            let run = run_hull(&hull, &settings, &angles, &dir, kept.as_ref().map(|k| k.hull(&name)).as_deref())?;
+            let (options, bar) = crate::progress::hull_options(&name, kept.as_ref().map(|k| k.hull(&name)));
+            let run = run_hull(&hull, &settings, &angles, &dir, &options);
+            bar.finish_and_clear();
+            let run = run?;
             if as_json {
                 let out = StlRun { stl: stl.display().to_string(), run };
                 println!("{}", serde_json::to_string_pretty(&out)?);
@@ -685,7 +688,10 @@ fn reproduce(shape_id: &str, aoa: f64, data: &Path, keep: &KeepArgs, as_json: bo
         .find(|r| r.shape_id == shape_id && (r.aoa_deg - aoa).abs() < 1e-6)
         .with_context(|| format!("no row {shape_id} at {aoa} deg in {}", data.join("cfd.csv").display()))?;
     let tmp = tempfile::tempdir()?;
-    let out = dataset::reproduce(row, &tmp.path().join("case"), kept.as_ref().map(|k| k.hull(shape_id)).as_deref())?;
+    let (options, bar) = crate::progress::hull_options(shape_id, kept.as_ref().map(|k| k.hull(shape_id)));
+    let out = dataset::reproduce(row, &tmp.path().join("case"), &options);
+    bar.finish_and_clear();
+    let out = out?;
     if as_json {
         println!("{}", serde_json::to_string_pretty(&out)?);
     } else {
@@ -734,8 +740,12 @@ fn sphere(
         .enumerate()
         .map(|(i, (m, r))| (i, m, r))
         .collect();
+    let lines = crate::progress::Lines::new();
     let mut results = glidewright_cfd::run_parallel(jobs, workers, |(i, setup, re)| {
-        sphere::run_case(setup, re, iterations, &tmp.path().join(format!("case{i}")))
+        let (options, bar) = lines.hull_options(&format!("{} at Re {re}", setup.model_name()));
+        let result = sphere::run_case(setup, re, iterations, &tmp.path().join(format!("case{i}")), &options);
+        bar.finish_and_clear();
+        result
     });
     results.sort_by(|a, b| a.model.cmp(&b.model).then(a.re.total_cmp(&b.re)));
     print!("{}", sphere::table(&results));

@@ -9,6 +9,7 @@ mod cfd;
 mod glider_sim;
 mod link;
 mod optimize;
+mod progress;
 mod refine;
 mod serve;
 mod shapes;

@@ -51,8 +51,10 @@ pub fn run(a: &VerifyArgs) -> Result<()> {
     for case in &cases {
         eprintln!("verifying {} at {} deg ({} level) ...", case.path.display(), case.aoa_deg, level.name);
         let tmp = tempfile::tempdir()?;
-        let keep = kept.as_ref().map(|k| k.hull(&case.name()));
-        match verify::verify(case, &rows, &holders, tmp.path(), keep.as_deref())? {
+        let (options, bar) = crate::progress::hull_options(&case.name(), kept.as_ref().map(|k| k.hull(&case.name())));
+        let verdict = verify::verify(case, &rows, &holders, tmp.path(), &options);
+        bar.finish_and_clear();
+        match verdict? {
             Verdict::Verified(record, row) => {
                 if a.json {
                     println!("{}", serde_json::to_string(&record)?);

@@ -5,6 +5,7 @@
 //! the stepper from losing steps under the 0.8 kg battery), and finds home by creeping towards
 //! the switch.
 
+use embedded_hal::delay::DelayNs;
 use embedded_hal::digital::{InputPin, OutputPin};
 
 /// The geometry and speed limits of one axis, in its own unit (mm for the shifter, ml for the
@@ -56,31 +57,40 @@ pub trait Motor {
 }
 
 /// A step/dir stepper driver (A4988, DRV8825, TMC2209 in step/dir mode) with a normally open
-/// home switch pulled up, over embedded-hal pins.
-pub struct StepDir<STEP, DIR, HOME> {
+/// home switch pulled up, over embedded-hal pins, and a delay for the driver's timing.
+pub struct StepDir<STEP, DIR, HOME, DELAY> {
     step: STEP,
     dir: DIR,
     home: HOME,
+    delay: DELAY,
     forward: Option<bool>,
 }
 
-impl<STEP: OutputPin, DIR: OutputPin, HOME: InputPin> StepDir<STEP, DIR, HOME> {
-    /// The driver on these pins: `dir` high moves away from home, the switch reads low when pressed.
-    pub fn new(step: STEP, dir: DIR, home: HOME) -> Self {
-        StepDir { step, dir, home, forward: None }
+/// The slowest common driver's minimum (the DRV8825: 1.9 µs high, 1.9 µs low, 650 ns from DIR
+/// to STEP), with a margin: 2 µs for each.
+const PULSE_NS: u32 = 2_000;
+
+impl<STEP: OutputPin, DIR: OutputPin, HOME: InputPin, DELAY: DelayNs> StepDir<STEP, DIR, HOME, DELAY> {
+    /// The driver on these pins: `dir` high moves away from home, the switch reads low when
+    /// pressed; `delay` times the pulses (a few µs each, busy-waited).
+    pub fn new(step: STEP, dir: DIR, home: HOME, delay: DELAY) -> Self {
+        StepDir { step, dir, home, delay, forward: None }
     }
 }
 
-impl<STEP: OutputPin, DIR: OutputPin, HOME: InputPin> Motor for StepDir<STEP, DIR, HOME> {
+impl<STEP: OutputPin, DIR: OutputPin, HOME: InputPin, DELAY: DelayNs> Motor for StepDir<STEP, DIR, HOME, DELAY> {
     fn step(&mut self, forward: bool) {
         // Pin errors are dropped: the GPIO of the boards here cannot fail, and there is nothing
         // better to do mid-move than to carry on counting.
         if self.forward != Some(forward) {
             let _ = if forward { self.dir.set_high() } else { self.dir.set_low() };
             self.forward = Some(forward);
+            self.delay.delay_ns(PULSE_NS);
         }
         let _ = self.step.set_high();
+        self.delay.delay_ns(PULSE_NS);
         let _ = self.step.set_low();
+        self.delay.delay_ns(PULSE_NS);
     }
 
     fn at_home(&mut self) -> bool {
@@ -95,6 +105,9 @@ pub enum AxisStatus {
     Unhomed,
     /// Creeping towards the home switch.
     Homing,
+    /// Homing gave up: the switch did not close within the travel and a fifth (a broken
+    /// switch or a jammed axis). Nothing moves until the next homing.
+    HomingFailed,
     /// Homed; moving to its target or holding it.
     Ready,
 }
@@ -108,18 +121,30 @@ pub struct Axis<M> {
     target: i32,
     /// Signed speed, steps per second (positive away from home).
     speed: f32,
-    /// Fractions of a step carried to the next tick.
+    /// Fractions of a step carried to the next tick (at most one either way).
     carry: f32,
+    /// Steps taken in the present homing.
+    homing_steps: i32,
 }
 
-/// Steps one axis may emit in one tick at most: a stalled loop must not turn into a burst that
-/// makes the motor lose steps.
+/// Steps one axis may emit in one tick at most, and the longest tick the profile integrates: a
+/// stalled loop (a flash write) delays the move, it never turns into a burst of steps.
 const MAX_STEPS_PER_TICK: i32 = 64;
+const MAX_TICK_S: f32 = 0.005;
 
 impl<M: Motor> Axis<M> {
     /// An axis that still has to find home.
     pub fn new(motor: M, config: AxisConfig) -> Self {
-        Axis { motor, config, status: AxisStatus::Unhomed, position: 0, target: 0, speed: 0.0, carry: 0.0 }
+        Axis {
+            motor,
+            config,
+            status: AxisStatus::Unhomed,
+            position: 0,
+            target: 0,
+            speed: 0.0,
+            carry: 0.0,
+            homing_steps: 0,
+        }
     }
 
     /// Starts looking for the home switch.
@@ -127,6 +152,7 @@ impl<M: Motor> Axis<M> {
         self.status = AxisStatus::Homing;
         self.speed = 0.0;
         self.carry = 0.0;
+        self.homing_steps = 0;
     }
 
     /// Where to go, in units (clamped to the travel).
@@ -159,13 +185,15 @@ impl<M: Motor> Axis<M> {
         self.status == AxisStatus::Ready && self.position == self.target && self.speed == 0.0
     }
 
-    /// Lets `dt_s` pass: emits the steps the profile asks for (at most 64 a tick, so a stalled loop never bursts).
+    /// Lets `dt_s` pass (at most 5 ms of it: a stalled loop delays the move) and emits the steps
+    /// the profile asks for, at most 64.
     pub fn tick(&mut self, dt_s: f32) {
         if dt_s.is_nan() || dt_s <= 0.0 {
             return;
         }
+        let dt_s = dt_s.min(MAX_TICK_S);
         match self.status {
-            AxisStatus::Unhomed => {}
+            AxisStatus::Unhomed | AxisStatus::HomingFailed => {}
             AxisStatus::Homing => self.tick_homing(dt_s),
             AxisStatus::Ready => self.tick_move(dt_s),
         }
@@ -179,15 +207,20 @@ impl<M: Motor> Axis<M> {
             self.carry = 0.0;
             return;
         }
+        if self.homing_steps as f32 > 1.2 * self.config.travel * self.config.steps_per_unit {
+            self.status = AxisStatus::HomingFailed;
+            return;
+        }
         self.carry += self.config.homing_speed * self.config.steps_per_unit * dt_s;
         let steps = (self.carry as i32).min(MAX_STEPS_PER_TICK);
-        self.carry -= steps as f32;
+        self.carry = (self.carry - steps as f32).min(1.0);
         for _ in 0..steps {
             if self.motor.at_home() {
                 break;
             }
             self.motor.step(false);
             self.position -= 1;
+            self.homing_steps += 1;
         }
     }
 
@@ -195,24 +228,28 @@ impl<M: Motor> Axis<M> {
         let to_go = (self.target - self.position) as f32;
         let max_speed = self.config.max_speed * self.config.steps_per_unit;
         let accel = self.config.accel * self.config.steps_per_unit;
-        if to_go == 0.0 {
-            // The profile arrives at the speed of braking over the last step, a stop.
+        if to_go == 0.0 && self.speed.abs() <= accel * dt_s {
             self.speed = 0.0;
             self.carry = 0.0;
             return;
         }
         // The speed at which braking at `accel` stops exactly at the target; moving away from
-        // it (a new target behind), the axis brakes first.
+        // it (a new target behind), the axis brakes first, runs on while it does, and comes back.
         let braking = sqrt(2.0 * accel * to_go.abs());
-        let wanted = to_go.signum() * braking.min(max_speed);
-        let dv = (wanted - self.speed).clamp(-accel * dt_s, accel * dt_s);
-        self.speed += dv;
+        let wanted = if to_go == 0.0 { 0.0 } else { to_go.signum() * braking.min(max_speed) };
+        self.speed += (wanted - self.speed).clamp(-accel * dt_s, accel * dt_s);
         self.carry += self.speed * dt_s;
         let mut steps = self.carry as i32;
-        // Never step past the target while heading for it.
-        steps = if to_go > 0.0 { steps.clamp(0, to_go as i32) } else { steps.clamp(to_go as i32, 0) };
-        steps = steps.clamp(-MAX_STEPS_PER_TICK, MAX_STEPS_PER_TICK);
-        self.carry -= steps as f32;
+        let heading_for_target = to_go != 0.0 && (steps > 0) == (to_go > 0.0);
+        if heading_for_target && steps.unsigned_abs() as f32 >= to_go.abs() {
+            // Landing on the target: it arrives at the speed of braking over its last step.
+            steps = to_go as i32;
+            self.speed = 0.0;
+            self.carry = 0.0;
+        }
+        let travel = self.config.steps(self.config.travel);
+        steps = steps.clamp(-self.position, travel - self.position).clamp(-MAX_STEPS_PER_TICK, MAX_STEPS_PER_TICK);
+        self.carry = (self.carry - steps as f32).clamp(-1.0, 1.0);
         for _ in 0..steps.unsigned_abs() {
             self.motor.step(steps > 0);
         }
@@ -326,15 +363,58 @@ mod tests {
         }
         let before = axis.position();
         axis.set_target(10.0);
-        let mut furthest = before;
+        let (mut furthest, mut last, mut last_step) = (before, axis.position_steps(), None::<i32>);
+        let mut worst_jerk = 0;
         for _ in 0..20_000 {
             axis.tick(0.001);
             furthest = furthest.max(axis.position());
+            let step = axis.position_steps() - last;
+            if let Some(previous) = last_step {
+                worst_jerk = worst_jerk.max((step - previous).abs());
+            }
+            (last, last_step) = (axis.position_steps(), Some(step));
         }
-        // At 20 mm/s and 50 mm/s^2 braking takes 4 mm.
-        assert!(furthest - before <= 4.1, "overran by {} mm", furthest - before);
+        // At 20 mm/s and 50 mm/s^2 braking takes 4 mm: it runs on that far, then comes back.
+        let overrun = furthest - before;
+        assert!((3.8..=4.1).contains(&overrun), "ran on {overrun} mm");
+        // 50 mm/s^2 is 0.01 steps a millisecond more each millisecond: never a jump of two.
+        assert!(worst_jerk <= 1, "the steps per tick jumped by {worst_jerk}");
         assert!(axis.arrived());
         assert_eq!(axis.motor().at, 2_000);
+    }
+
+    #[test]
+    fn a_stalled_loop_delays_the_move_without_a_burst() {
+        let mut axis = Axis::new(Track { at: 0, home_at: 0, steps: 0 }, SHIFTER);
+        axis.home();
+        axis.tick(0.001);
+        axis.set_target(160.0);
+        for _ in 0..2_000 {
+            axis.tick(0.001);
+        }
+        let before = axis.motor().steps;
+        axis.tick(0.5); // a flash write stalled the loop for half a second
+        let during = axis.motor().steps - before;
+        assert!(during <= 21, "{during} steps for the stalled tick: at most 5 ms at 4000 steps/s");
+        let after = axis.motor().steps;
+        axis.tick(0.001);
+        assert!(axis.motor().steps - after <= 5, "no burst after the stall");
+    }
+
+    #[test]
+    fn homing_gives_up_when_the_switch_never_closes() {
+        let mut axis = Axis::new(Track { at: 0, home_at: -1_000_000, steps: 0 }, SHIFTER);
+        axis.home();
+        for _ in 0..30_000 {
+            axis.tick(0.001);
+        }
+        assert_eq!(axis.status(), AxisStatus::HomingFailed);
+        // 1.2 travels: 192 mm of steps.
+        assert!(axis.motor().steps <= 38_500, "{} steps", axis.motor().steps);
+        axis.set_target(50.0);
+        let steps = axis.motor().steps;
+        axis.tick(0.001);
+        assert_eq!(axis.motor().steps, steps, "a failed axis does not move");
     }
 
     #[test]

@@ -133,6 +133,14 @@ impl Plant {
     }
 }
 
+/// A delay that returns at once: the plant counts rising edges and has no pulse timing to meet.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct NoDelay;
+
+impl embedded_hal::delay::DelayNs for NoDelay {
+    fn delay_ns(&mut self, _ns: u32) {}
+}
+
 /// Which axis a bench pin belongs to.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum BenchAxis {

@@ -85,6 +85,8 @@ pub struct Inputs {
     pub arrived: bool,
     /// Both axes homed.
     pub homed: bool,
+    /// Either axis still looking for its home switch (false once both are homed or gave up).
+    pub homing: bool,
     /// How long since the last good frame from the host (ms).
     pub host_silent_ms: u32,
 }
@@ -187,7 +189,9 @@ impl DiveController {
     /// surface, the wait, the next cycle or the end; a homing ends when both axes are homed.
     pub fn update(&mut self, inputs: &Inputs) {
         let Mode::Diving { plan, phase, cycle, cycle_started_ms } = self.mode else {
-            if self.mode == Mode::Homing && inputs.homed {
+            // Homed, or given up (a switch that never closed): at rest again either way, and
+            // a dive is refused until a homing succeeds.
+            if self.mode == Mode::Homing && (inputs.homed || !inputs.homing) {
                 self.mode = Mode::Idle;
             }
             return;
@@ -253,7 +257,15 @@ mod tests {
     }
 
     fn at(now_ms: u32, depth_m: f32) -> Inputs {
-        Inputs { now_ms, depth_m: Some(depth_m), battery_v: 7.8, arrived: false, homed: true, host_silent_ms: 0 }
+        Inputs {
+            now_ms,
+            depth_m: Some(depth_m),
+            battery_v: 7.8,
+            arrived: false,
+            homed: true,
+            homing: false,
+            host_silent_ms: 0,
+        }
     }
 
     #[test]
@@ -325,9 +337,14 @@ mod tests {
         assert_eq!(dive.home(Some(0.0)), CommandResult::Accepted);
         assert_eq!(dive.targets((80.0, 0.0)), None);
         assert_eq!(dive.start(&plan(), &at(0, 0.0)), CommandResult::Rejected, "not while homing");
-        dive.update(&Inputs { homed: false, ..at(10, 0.0) });
+        dive.update(&Inputs { homed: false, homing: true, ..at(10, 0.0) });
         assert_eq!(dive.state(), GliderState::Homing);
         dive.update(&at(20, 0.0));
         assert_eq!(dive.state(), GliderState::Idle);
+        // A homing that gave up ends too, and leaves the glider unable to dive.
+        dive.home(Some(0.0));
+        dive.update(&Inputs { homed: false, homing: false, ..at(30, 0.0) });
+        assert_eq!(dive.state(), GliderState::Idle);
+        assert_eq!(dive.start(&plan(), &Inputs { homed: false, ..at(40, 0.0) }), CommandResult::Rejected);
     }
 }

@@ -129,7 +129,9 @@ struct Rig<SH, PU, SV, SEN, ST> {
     /// The manual setpoints (shifter mm with trim, engine ml) for when no dive runs.
     manual: (f32, f32),
     readings: Readings,
-    zero_pa: f32,
+    /// The pressure taken as depth 0: the first reading after boot (the glider boots at the
+    /// surface), or the zero-depth command's; none until the sensor has answered.
+    zero_pa: Option<f32>,
     now_ms: u32,
     host_silent_ms: u32,
     saves: u32,
@@ -137,7 +139,7 @@ struct Rig<SH, PU, SV, SEN, ST> {
 
 impl<SH: Motor, PU: Motor, SV: SetDutyCycle, SEN: Sensors, ST: ParamStore> Rig<SH, PU, SV, SEN, ST> {
     fn depth_m(&self) -> Option<f32> {
-        self.readings.pressure_pa.map(|pa| (pa - self.zero_pa) / PA_PER_M)
+        Some((self.readings.pressure_pa? - self.zero_pa?) / PA_PER_M)
     }
 
     fn inputs(&self) -> Inputs {
@@ -147,6 +149,7 @@ impl<SH: Motor, PU: Motor, SV: SetDutyCycle, SEN: Sensors, ST: ParamStore> Rig<S
             battery_v: self.readings.battery_v,
             arrived: self.shifter.arrived() && self.pump.arrived(),
             homed: self.shifter.status() == AxisStatus::Ready && self.pump.status() == AxisStatus::Ready,
+            homing: self.shifter.status() == AxisStatus::Homing || self.pump.status() == AxisStatus::Homing,
             host_silent_ms: self.host_silent_ms,
         }
     }
@@ -193,6 +196,10 @@ impl<SH: Motor, PU: Motor, SV: SetDutyCycle, SEN: Sensors, ST: ParamStore> Glide
     }
 
     fn start_dive(&mut self, plan: &DivePlan) -> CommandResult {
+        // Never blind: no depth (no reading yet, or no zero), no dive.
+        if self.depth_m().is_none() {
+            return CommandResult::Rejected;
+        }
         let result = self.dive.start(plan, &self.inputs());
         if result == CommandResult::Accepted {
             self.set_roll_target(plan.roll_deg);
@@ -208,13 +215,21 @@ impl<SH: Motor, PU: Motor, SV: SetDutyCycle, SEN: Sensors, ST: ParamStore> Glide
         self.home()
     }
 
+    /// Only at rest at the surface: zeroing an aborted glider still at depth would make it
+    /// read 0 m there, let a dive start from depth and shift the rated-depth check.
     fn zero_depth(&mut self) -> CommandResult {
-        match (self.dive.mode(), self.readings.pressure_pa) {
-            (Mode::Diving { .. }, _) | (_, None) => CommandResult::Rejected,
-            (_, Some(pa)) => {
-                self.zero_pa = pa;
+        let at_surface = self.depth_m().is_none_or(|d| d <= crate::dive::SURFACE_DEPTH_M);
+        let at_rest = match self.dive.mode() {
+            Mode::Idle | Mode::Homing => true,
+            Mode::Aborted { .. } => at_surface,
+            Mode::Diving { .. } => false,
+        };
+        match (at_rest, self.readings.pressure_pa) {
+            (true, Some(pa)) => {
+                self.zero_pa = Some(pa);
                 CommandResult::Accepted
             }
+            _ => CommandResult::Rejected,
         }
     }
 
@@ -335,7 +350,7 @@ where
             dive: DiveController::new(hardware.max_depth_m),
             manual: (SHIFTER_TRAVEL_MM / 2.0, 0.0),
             // Boots at the surface: the first reading is depth zero until a zero-depth command.
-            zero_pa: readings.pressure_pa.unwrap_or(101_325.0),
+            zero_pa: readings.pressure_pa,
             readings,
             now_ms: 0,
             host_silent_ms: 0,
@@ -364,6 +379,9 @@ where
         self.last_tick_ms = Some(now_ms);
         self.rig.now_ms = now_ms;
         self.rig.readings = self.rig.sensors.read(now_ms);
+        if self.rig.zero_pa.is_none() {
+            self.rig.zero_pa = self.rig.readings.pressure_pa;
+        }
         let mut buf = [0u8; 64];
         while self.serial.read_ready().unwrap_or(false) {
             match self.serial.read(&mut buf) {

@@ -18,6 +18,7 @@ const MS5837_CONVERT_D2: u8 = 0x5A;
 const MS5837_ADC_READ: u8 = 0x00;
 /// A conversion at OSR 8192 takes 17.2 ms at most (datasheet); 20 leaves a margin.
 const MS5837_CONVERSION_MS: u32 = 20;
+const MS5837_RESET_MS: u32 = 10;
 
 /// The MS5837's factory calibration (PROM words C1..C6).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -73,8 +74,11 @@ impl Ms5837Calibration {
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 enum Ms5837Step {
-    /// Not initialised (or lost): reset and read the PROM at the next poll.
+    /// Not initialised (or lost): reset at the next poll.
     Start,
+    /// Reset at this time; the PROM is readable 10 ms later (the datasheet's 2.8 ms, and the
+    /// margin Blue Robotics' library takes).
+    Resetting { since_ms: u32 },
     /// Pressure converting since this time.
     Pressure { since_ms: u32 },
     /// Temperature converting since this time, with the pressure read.
@@ -110,6 +114,9 @@ impl<I2C: I2c> Ms5837<I2C> {
         match self.step {
             Ms5837Step::Start => {
                 self.i2c.write(MS5837_ADDRESS, &[MS5837_RESET])?;
+                self.step = Ms5837Step::Resetting { since_ms: now_ms };
+            }
+            Ms5837Step::Resetting { since_ms } if now_ms.wrapping_sub(since_ms) >= MS5837_RESET_MS => {
                 let mut words = [0u16; 7];
                 for (i, word) in words.iter_mut().enumerate() {
                     let mut bytes = [0u8; 2];
@@ -121,6 +128,8 @@ impl<I2C: I2c> Ms5837<I2C> {
                     self.calibration = Some(calibration);
                     self.i2c.write(MS5837_ADDRESS, &[MS5837_CONVERT_D1])?;
                     self.step = Ms5837Step::Pressure { since_ms: now_ms };
+                } else {
+                    self.step = Ms5837Step::Start;
                 }
             }
             Ms5837Step::Pressure { since_ms } if now_ms.wrapping_sub(since_ms) >= MS5837_CONVERSION_MS => {
@@ -255,6 +264,9 @@ mod tests {
         command: Option<u8>,
         fail: bool,
         writes: Vec<(u8, Vec<u8>)>,
+        /// The test's clock, for the reset time.
+        now_ms: u32,
+        reset_at_ms: Option<u32>,
     }
 
     impl ErrorType for Bus {
@@ -270,6 +282,13 @@ mod tests {
                 match op {
                     Operation::Write(bytes) => {
                         self.writes.push((address, bytes.to_vec()));
+                        if address == MS5837_ADDRESS && bytes[0] == MS5837_RESET {
+                            self.reset_at_ms = Some(self.now_ms);
+                        }
+                        let resetting = self.reset_at_ms.is_some_and(|at| self.now_ms - at < 3);
+                        if address == MS5837_ADDRESS && bytes[0] >= MS5837_PROM_READ && resetting {
+                            return Err(ErrorKind::Other); // the chip NACKs while it resets
+                        }
                         if address == MS5837_ADDRESS && matches!(bytes[0], MS5837_CONVERT_D1 | MS5837_CONVERT_D2) {
                             self.command = Some(bytes[0]);
                         }
@@ -305,21 +324,25 @@ mod tests {
     #[test]
     fn the_pressure_sensor_converts_without_waiting_and_goes_stale_when_it_stops() {
         let mut sensor = Ms5837::new(Bus::default());
-        for now in 0..40 {
+        let poll = |sensor: &mut Ms5837<Bus>, now: u32| {
+            sensor.i2c.now_ms = now;
             sensor.poll(now);
-            assert_eq!(sensor.pressure_pa(now), None, "nothing before both conversions, at {now} ms");
+        };
+        for now in 0..50 {
+            poll(&mut sensor, now);
+            assert_eq!(sensor.pressure_pa(now), None, "nothing before the reset and both conversions, at {now} ms");
         }
-        sensor.poll(40);
-        let pa = sensor.pressure_pa(40).expect("a pressure after 40 ms");
+        poll(&mut sensor, 50);
+        let pa = sensor.pressure_pa(50).expect("a pressure 10 + 20 + 20 ms after the start");
         assert!((399_900.0..=400_000.0).contains(&pa));
         sensor.i2c.fail = true;
-        for now in 41..600 {
-            sensor.poll(now);
+        for now in 51..600 {
+            poll(&mut sensor, now);
         }
         assert_eq!(sensor.pressure_pa(600), None, "stale after 500 ms without a reading");
         sensor.i2c.fail = false;
         for now in 600..700 {
-            sensor.poll(now);
+            poll(&mut sensor, now);
         }
         assert!(sensor.pressure_pa(700).is_some(), "it starts over after the bus came back");
     }

@@ -4,19 +4,19 @@
 
 use std::cell::RefCell;
 
-use glidewright_firmware::bench::{BenchAxis, BenchPin, BenchSensors, BenchServo, MemoryStore, Pipe, Plant};
+use glidewright_firmware::bench::{BenchAxis, BenchPin, BenchSensors, BenchServo, MemoryStore, NoDelay, Pipe, Plant};
 use glidewright_firmware::{AbortReason, Firmware, Mode, StepDir, PAPER_GLIDER};
 use glidewright_protocol::{
     encode_frame, param_index, CommandKind, GliderState, Host, HostConfig, HostEvent, Message, ParamResult, PARAMS,
 };
 
-type BenchMotor<'a> = StepDir<BenchPin<'a>, BenchPin<'a>, BenchPin<'a>>;
+type BenchMotor<'a> = StepDir<BenchPin<'a>, BenchPin<'a>, BenchPin<'a>, NoDelay>;
 type BenchFirmware<'a> =
     Firmware<Pipe, BenchMotor<'a>, BenchMotor<'a>, BenchServo<'a>, BenchSensors<'a>, &'a RefCell<MemoryStore>>;
 
 fn motor(plant: &RefCell<Plant>, axis: BenchAxis) -> BenchMotor<'_> {
     let (step, dir, home) = BenchPin::axis(plant, axis);
-    StepDir::new(step, dir, home)
+    StepDir::new(step, dir, home, NoDelay)
 }
 
 fn boot<'a>(plant: &'a RefCell<Plant>, store: &'a RefCell<MemoryStore>) -> BenchFirmware<'a> {
@@ -226,4 +226,52 @@ fn a_pressure_sensor_that_stops_answering_aborts_the_dive() {
     plant.borrow_mut().pressure_ok = false;
     bench.run_ms(10);
     assert_eq!(bench.firmware.dive().last_abort(), Some(AbortReason::DepthSensor));
+}
+
+#[test]
+fn depth_is_zeroed_only_at_rest_at_the_surface() {
+    let plant = RefCell::new(Plant::new(PAPER_GLIDER, 80.0, 0.0));
+    let store = RefCell::new(MemoryStore::default());
+    let mut bench = ready_to_dive(&plant, &store);
+    bench.host.set("dive_depth_m", 5.0).unwrap();
+    bench.host.command(CommandKind::StartDive).unwrap();
+    bench.run_until(60_000, |b| b.plant.borrow().depth_m() > 2.0);
+    bench.host.command(CommandKind::Abort).unwrap();
+    bench.run_ms(100);
+    assert!(matches!(bench.firmware.dive().mode(), Mode::Aborted { .. }));
+    let _ = bench.events();
+    bench.host.command(CommandKind::ZeroDepth).unwrap();
+    bench.run_ms(100);
+    let refused = bench.events().into_iter().any(|e| {
+        matches!(e, HostEvent::CommandAcknowledged { kind: CommandKind::ZeroDepth, result, .. }
+            if result == glidewright_protocol::CommandResult::Rejected)
+    });
+    assert!(refused, "zeroing an aborted glider still 2 m down is refused");
+    assert!(bench.firmware.telemetry().depth_m > 1.5, "its depth still reads true");
+    bench.run_until(60_000, |b| b.plant.borrow().depth_m() == 0.0);
+    bench.run_ms(1_000);
+    bench.host.command(CommandKind::ZeroDepth).unwrap();
+    bench.run_ms(100);
+    let accepted = bench.events().into_iter().any(|e| {
+        matches!(e, HostEvent::CommandAcknowledged { kind: CommandKind::ZeroDepth, result, .. }
+            if result == glidewright_protocol::CommandResult::Accepted)
+    });
+    assert!(accepted, "back at the surface, zeroing is taken");
+}
+
+#[test]
+fn no_dive_starts_before_the_pressure_sensor_has_answered() {
+    let plant = RefCell::new(Plant::new(PAPER_GLIDER, 80.0, 0.0));
+    plant.borrow_mut().pressure_ok = false;
+    let store = RefCell::new(MemoryStore::default());
+    let mut bench = Bench::new(&plant, &store);
+    bench.run_until(60_000, |b| b.firmware.dive().mode() == Mode::Idle);
+    bench.host.command(CommandKind::StartDive).unwrap();
+    bench.run_ms(200);
+    assert_eq!(bench.firmware.dive().mode(), Mode::Idle, "no depth, no dive");
+    assert!(bench.firmware.telemetry().depth_m.is_nan(), "and the depth says it is unknown");
+    // The first reading is the surface's zero.
+    plant.borrow_mut().pressure_ok = true;
+    bench.run_ms(10);
+    assert_eq!(bench.firmware.telemetry().depth_m, 0.0);
 }

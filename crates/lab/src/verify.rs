@@ -115,17 +115,17 @@ pub fn table_file(level: &str, lines: &str) -> String {
     )
 }
 
-/// Runs `case` in a case folder under `work` (its solved angle kept in `keep` if given) and
-/// holds it against the base shapes of `rows` (`holders`: those that hold the tube).
+/// Runs `case` in a case folder under `work` (kept and watched as `options` say) and holds it
+/// against the base shapes of `rows` (`holders`: those that hold the tube).
 pub fn verify(
     case: &DesignCase,
     rows: &[DataRow],
     holders: &BTreeSet<String>,
     work: &Path,
-    keep: Option<&Path>,
+    options: &glidewright_cfd::HullOptions,
 ) -> Result<Verdict, LabError> {
     let (name, aoa, predicted) = (case.name(), case.aoa_deg, case.predicted_ld);
-    let result = glidewright_cfd::run_hull(&case.hull, &case.settings, &[aoa], &work.join("case"), keep)?;
+    let result = glidewright_cfd::run_hull(&case.hull, &case.settings, &[aoa], &work.join("case"), options)?;
     let r = match result.angles.first() {
         Some(AngleOutcome::Solved(r)) => r,
         other => {

@@ -10,7 +10,7 @@ use core::fmt;
 
 use crate::frame::{encode_frame, Decoder};
 use crate::message::{
-    Capabilities, CommandKind, CommandResult, Hello, Message, ParamRef, ParamResult, ParamValue, Telemetry,
+    Capabilities, CommandKind, CommandResult, GliderState, Hello, Message, ParamRef, ParamResult, ParamValue, Telemetry,
 };
 use crate::params::{index, param_index, ParamError, ParamSpec, PARAMS};
 use crate::PROTOCOL_VERSION;
@@ -26,9 +26,11 @@ pub struct HostConfig {
     /// How long a parameter list may go without a new value before the host asks for what is
     /// missing, ms.
     pub list_timeout_ms: u32,
-    /// After this long without sending anything to a connected glider whose `link_timeout_s` is
-    /// above 0, the host asks for the firmware version, so that the glider knows it is still
-    /// there, ms (0: never; nor is `link_timeout_s` asked for at the Hello then).
+    /// After this long without sending anything to a connected glider that may watch the link
+    /// (`link_timeout_s` above 0, or not known yet, or a dive running), the host asks for the
+    /// firmware version, so that the glider knows it is still there, ms; a third of
+    /// `link_timeout_s` if that is shorter (0: never; nor is `link_timeout_s` asked for at the
+    /// Hello then).
     pub keepalive_ms: u32,
 }
 
@@ -476,16 +478,24 @@ impl Host {
     }
 
     /// Asks a connected device of our version for its firmware version when nothing else went
-    /// to it for [`HostConfig::keepalive_ms`]: the cheapest frame it answers, so the link never
-    /// looks silent to a glider that aborts on silence. Only to a glider that does (its
-    /// `link_timeout_s`, asked for at its Hello, above 0): to the others the host stays quiet.
+    /// to it for [`HostConfig::keepalive_ms`] (or a third of its `link_timeout_s`, if shorter):
+    /// the cheapest frame it answers, so the link never looks silent to a glider that aborts on
+    /// silence. Quiet only to a glider known not to watch (its `link_timeout_s`, asked for at its
+    /// Hello, is 0) and not diving: a dive checks the timeout it started with.
     fn poll_keepalive(&mut self, now_ms: u32, out: &mut Vec<Vec<u8>>) {
-        let interval = self.config.keepalive_ms;
         let connected = self.hello.is_none() && self.device.is_some() && self.check_compatible().is_ok();
-        let watched = self.values[index::LINK_TIMEOUT_S as usize].is_some_and(|s| s > 0.0);
-        if interval == 0 || !connected || !watched || !out.is_empty() {
+        if self.config.keepalive_ms == 0 || !connected || !out.is_empty() {
             return;
         }
+        let timeout_s = self.values[index::LINK_TIMEOUT_S as usize];
+        let diving = self
+            .telemetry
+            .is_some_and(|t| !matches!(t.state, GliderState::Idle | GliderState::Aborted | GliderState::Homing));
+        if timeout_s == Some(0.0) && !diving {
+            return;
+        }
+        let third_ms = timeout_s.filter(|&s| s > 0.0).map_or(u32::MAX, |s| (s * 1000.0 / 3.0) as u32);
+        let interval = self.config.keepalive_ms.min(third_ms.max(1));
         if self.last_sent_ms.is_none_or(|last| now_ms.wrapping_sub(last) >= interval) {
             let frame = self.encode(&Message::ParamGet(ParamRef::Index(index::FIRMWARE_VERSION)));
             out.push(frame);
@@ -617,8 +627,12 @@ impl Host {
         self.values[index] = Some(param.value);
         self.push_event(HostEvent::ParamValue { index: param.index, value: param.value });
         if let Some(list) = &mut self.list {
+            // Only a value the list lacked is progress: a keep-alive's answer must not hold
+            // back the list's retries.
+            if !list.received[index] {
+                list.last_activity_ms = Some(self.now_ms);
+            }
             list.received[index] = true;
-            list.last_activity_ms = Some(self.now_ms);
             if list.received.iter().all(|&r| r) {
                 self.list = None;
                 self.push_event(HostEvent::ParamListComplete);

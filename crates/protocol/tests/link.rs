@@ -521,6 +521,24 @@ fn a_quiet_host_keeps_alive_a_link_the_glider_watches_once_a_second() {
 
     let mut unwatched = connected(HostConfig::default(), 0.0);
     assert!((10..5_000).step_by(10).all(|t| unwatched.poll(t).is_empty()), "a glider that does not watch: quiet");
+    // A short timeout: a keep-alive every third of it.
+    let mut short = connected(HostConfig::default(), 0.6);
+    let times: Vec<u32> = (10..1_000).step_by(10).filter(|&t| !short.poll(t).is_empty()).collect();
+    assert_eq!(times, [200, 400, 600, 800], "every 200 ms for a 0.6 s timeout");
+    // A dive running: kept alive whatever the timeout now says (the dive checks its own).
+    let mut diving = connected(HostConfig::default(), 0.0);
+    diving.handle(Message::Telemetry(glidewright_protocol::Telemetry {
+        time_ms: 0,
+        depth_m: 1.0,
+        pitch_deg: -20.0,
+        roll_deg: 0.0,
+        heading_deg: 0.0,
+        shifter_mm: 110.0,
+        pump_ml: -60.0,
+        battery_v: 7.8,
+        state: glidewright_protocol::GliderState::Descending,
+    }));
+    assert!(!diving.poll(1_000).is_empty(), "kept alive during a dive");
     let mut off = Host::new(HostConfig { keepalive_ms: 0, ..HostConfig::default() });
     off.handle(Message::Hello(glidewright_protocol::Hello {
         protocol_version: glidewright_protocol::PROTOCOL_VERSION,

@@ -10,7 +10,8 @@
 //!
 //! What the board provides: UART0 (CMSDK APB UART at 0x4000_4000) as the glider's serial port,
 //! put on a pty by `-serial pty`; SysTick at 1 kHz as the clock; the CMSDK watchdog at
-//! 0x4000_8000, fed after every tick (two missed 100 ms periods reset the board); the parameter
+//! 0x4000_8000, fed after every tick (a missed 100 ms period is logged from its NMI, a second
+//! resets the board); the parameter
 //! store as a file on the host (`glider-params.bin` in QEMU's working folder) through Arm
 //! semihosting, so a save survives a reset and a restart of QEMU, as flash would. The loop's
 //! busy time per tick is measured on SysTick's counter (the core clock, 25 MHz here) and logged
@@ -48,6 +49,25 @@ static MILLIS: AtomicU32 = AtomicU32::new(0);
 #[exception]
 fn SysTick() {
     MILLIS.fetch_add(1, Ordering::Relaxed);
+}
+
+/// The watchdog's first expiry (QEMU wires its interrupt to the NMI): a tick ran 100 ms late.
+/// Logged and returned from; the second expiry, if the loop is still stuck, resets the board.
+#[exception]
+// SAFETY: cortex-m-rt asks NMI handlers to be `unsafe fn` because an NMI can preempt any
+// critical section; this one only prints through semihosting and shares no state.
+unsafe fn NonMaskableInt() {
+    hprintln!("watchdog: the loop missed its 100 ms; a second miss resets the board");
+}
+
+/// The step pulses' waits, busy-waited in core cycles (the bench plant needs none, but the
+/// loop's cycle figures then include what the real drivers' timing costs).
+struct CycleDelay;
+
+impl embedded_hal::delay::DelayNs for CycleDelay {
+    fn delay_ns(&mut self, ns: u32) {
+        cortex_m::asm::delay((u64::from(ns) * u64::from(CORE_HZ) / 1_000_000_000) as u32);
+    }
 }
 
 /// The CMSDK APB UART (ARM DDI 0479): data, state, control, interrupt status, baud divider.
@@ -226,7 +246,7 @@ fn main() -> ! {
     let plant = RefCell::new(Plant::new(PAPER_GLIDER, 37.0, 55.0));
     let motor = |axis| {
         let (step, dir, home) = BenchPin::axis(&plant, axis);
-        StepDir::new(step, dir, home)
+        StepDir::new(step, dir, home, CycleDelay)
     };
     let mut firmware = Firmware::boot(
         concat!(env!("CARGO_PKG_VERSION"), "-qemu"),

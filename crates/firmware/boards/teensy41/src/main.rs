@@ -52,6 +52,15 @@ fn SysTick() {
     MILLIS.fetch_add(1, Ordering::Relaxed);
 }
 
+/// The step drivers' pulse timing, busy-waited in core cycles at 600 MHz.
+struct CycleDelay;
+
+impl embedded_hal::delay::DelayNs for CycleDelay {
+    fn delay_ns(&mut self, ns: u32) {
+        cortex_m::asm::delay((u64::from(ns) * u64::from(board::ARM_FREQUENCY) / 1_000_000_000) as u32);
+    }
+}
+
 /// PJRC's vendor id with the Teensy's serial product id, as Teensyduino's USB serial uses: the
 /// panel's port chooser filters on it.
 const VID_PID: UsbVidPid = UsbVidPid(0x16c0, 0x0483);
@@ -284,8 +293,9 @@ struct Watchdog(ral::wdog::WDOG1);
 
 impl Watchdog {
     fn start(wdog: ral::wdog::WDOG1) -> Watchdog {
-        // WT = 1: 1.0 s (0.5 s per count, from 0.5 s); WDE: enable; WDT: assert the reset on time-out.
-        ral::modify_reg!(ral::wdog, wdog, WCR, WT: 1, WDT: 1, WDE: 1);
+        // WT = 1: a 1.0 s time-out (0.5 s a count, from 0.5 s); WDE: enable. The time-out resets
+        // the chip (WDOG1's reset output); WDT only adds the WDOG_B pin, left as it is.
+        ral::modify_reg!(ral::wdog, wdog, WCR, WT: 1, WDE: 1);
         Watchdog(wdog)
     }
 
@@ -323,11 +333,13 @@ fn main() -> ! {
         gpio4.output(pins.p2).expect(on_port),
         gpio4.output(pins.p3).expect(on_port),
         gpio4.input(pins.p4).expect(on_port),
+        CycleDelay,
     );
     let pump = StepDir::new(
         gpio4.output(pins.p5).expect(on_port),
         gpio2.output(pins.p7).expect(on_port),
         gpio2.input(pins.p8).expect(on_port),
+        CycleDelay,
     );
     let mut servo_pin = pins.p6;
     bsp::hal::iomuxc::flexpwm::prepare(&mut servo_pin);
