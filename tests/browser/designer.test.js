@@ -7,7 +7,7 @@ import { mkdirSync, readFileSync } from 'node:fs';
 import { join, dirname } from 'node:path';
 import { fileURLToPath } from 'node:url';
 import { chromium } from 'playwright-core';
-import { waitForServer } from './harness.js';
+import { waitForServer, launchChromium, pageCollectingErrors } from './harness.js';
 import { PNG } from 'pngjs';
 
 const root = join(dirname(fileURLToPath(import.meta.url)), '..', '..');
@@ -27,15 +27,8 @@ function startServer() {
 before(async () => {
   startServer();
   await waitForServer(url);
-  browser = await chromium.launch({
-    executablePath: '/usr/bin/chromium',
-    args: ['--headless', '--no-sandbox', '--disable-gpu', '--disable-quic', '--no-first-run',
-      '--disable-background-networking', '--disable-component-update', '--disable-sync',
-    ], // playwright gives each launch a fresh, empty profile
-  });
-  page = await browser.newPage({ viewport: { width: 1280, height: 720 }, acceptDownloads: true });
-  page.on('console', (m) => { if (m.type() === 'error') consoleErrors.push(m.text()); });
-  page.on('pageerror', (e) => consoleErrors.push(String(e)));
+  browser = await launchChromium(chromium);
+  page = await pageCollectingErrors(browser, { viewport: { width: 1280, height: 720 }, acceptDownloads: true }, consoleErrors);
 });
 
 after(async () => {

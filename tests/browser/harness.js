@@ -1,6 +1,26 @@
 // What the browser tests share: waiting for `glidewright serve` to answer, and a fake Web Serial
 // whose port is a WebSocket (to `glidewright glider-sim --ws` or `glidewright link bridge`).
 
+/**
+ * Headless Chromium as every test here runs it (Debian's, with the flags measured in
+ * ../shared notes: toolchain.md; playwright gives each launch a fresh, empty profile).
+ */
+export async function launchChromium(chromium) {
+  return chromium.launch({
+    executablePath: '/usr/bin/chromium',
+    args: ['--headless', '--no-sandbox', '--disable-gpu', '--disable-quic', '--no-first-run',
+      '--disable-background-networking', '--disable-component-update', '--disable-sync'],
+  });
+}
+
+/** A new page of `browser` whose console errors and page errors are pushed to `errors`. */
+export async function pageCollectingErrors(browser, options, errors) {
+  const page = await browser.newPage(options);
+  page.on('console', (m) => { if (m.type() === 'error') errors.push(m.text()); });
+  page.on('pageerror', (e) => errors.push(String(e)));
+  return page;
+}
+
 /** Resolves once `url` answers 200, polling every 100 ms for 10 s. */
 export async function waitForServer(url) {
   for (let i = 0; i < 100; i++) {

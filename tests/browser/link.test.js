@@ -12,7 +12,7 @@ import { createInterface } from 'node:readline';
 import { join, dirname } from 'node:path';
 import { fileURLToPath } from 'node:url';
 import { chromium } from 'playwright-core';
-import { waitForServer, fakeSerial } from './harness.js';
+import { waitForServer, fakeSerial, launchChromium, pageCollectingErrors } from './harness.js';
 import { PNG } from 'pngjs';
 
 const root = join(dirname(fileURLToPath(import.meta.url)), '..', '..');
@@ -40,14 +40,8 @@ before(async () => {
   wsUrl = await startSimulator();
   server = spawn(bin, ['serve', '--dir', join(root, 'www'), '--models', join(root, 'models'), '--port', String(port)], { stdio: 'inherit' });
   await waitForServer(url);
-  browser = await chromium.launch({
-    executablePath: '/usr/bin/chromium',
-    args: ['--headless', '--no-sandbox', '--disable-gpu', '--disable-quic', '--no-first-run',
-      '--disable-background-networking', '--disable-component-update', '--disable-sync'],
-  });
-  page = await browser.newPage({ viewport: { width: 1280, height: 900 }, acceptDownloads: true });
-  page.on('console', (m) => { if (m.type() === 'error') consoleErrors.push(m.text()); });
-  page.on('pageerror', (e) => consoleErrors.push(String(e)));
+  browser = await launchChromium(chromium);
+  page = await pageCollectingErrors(browser, { viewport: { width: 1280, height: 900 }, acceptDownloads: true }, consoleErrors);
   await page.addInitScript(fakeSerial, wsUrl);
 });
 
