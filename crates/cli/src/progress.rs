@@ -22,7 +22,7 @@ impl Line {
         Line { bar, name: name.to_string(), stage: Mutex::new(Stage::Meshing) }
     }
 
-    /// "<name>: <angle> deg" (with the retry said), or "<name>: meshing ...".
+    /// `NAME: ANGLE deg` (with the retry said), or `NAME: meshing ...`.
     fn head(&self, stage: Stage) -> String {
         match stage {
             Stage::Meshing => format!("{}: meshing (blockMesh, snappyHexMesh, checkMesh)", self.name),
