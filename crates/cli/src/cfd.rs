@@ -290,7 +290,8 @@ pub enum CfdCommand {
         /// Only write OUT/slurm/array.sh; do not submit.
         #[arg(long)]
         no_submit: bool,
-        /// Wait for the array to finish, then merge.
+        /// Wait for the array to finish (`sbatch --wait`), merge, and report each task's end
+        /// (`sacct`; `scontrol` on a cluster without accounting); fails if a task did not complete.
         #[arg(long)]
         wait: bool,
     },
@@ -564,23 +565,50 @@ pub fn run(cmd: CfdCommand) -> Result<()> {
                     None => std::env::current_exe()?,
                 },
             };
+            if !no_submit {
+                crate::slurm::check_available()?;
+            }
             let script = array.write_script()?;
             if no_submit {
                 println!("{}", json!({"script": script}));
                 return Ok(());
             }
-            let job = crate::slurm::submit(&script)?;
-            eprintln!("submitted job array {job} ({tasks} tasks)");
             if !wait {
+                let job = crate::slurm::submit(&script)?;
+                eprintln!("submitted job array {job} ({tasks} tasks)");
                 println!("{}", json!({"job": job, "script": script}));
                 return Ok(());
             }
-            crate::slurm::wait_for(&job)?;
+            eprintln!("submitting the job array ({tasks} tasks) and waiting for it (sbatch --wait)");
+            let job = crate::slurm::submit_and_wait(&script)?;
+            let states = crate::slurm::task_states(&job)?;
             for log in crate::slurm::silent_tasks(&array) {
                 eprintln!("warning: a task left no rows; see {log}");
             }
+            // What the tasks wrote is merged whatever their end: the runner keeps every row it
+            // finished, and a second `cfd slurm` resumes the rest.
             let (rows, failures) = runner::merge(&out, &array.task_dirs())?;
-            println!("{}", json!({"job": job, "rows_added": rows, "failures_added": failures}));
+            println!("{}", json!({"job": job, "rows_added": rows, "failures_added": failures, "tasks": states}));
+            let ended_badly: Vec<String> = states
+                .iter()
+                .filter(|t| !t.completed())
+                .map(|t| {
+                    format!(
+                        "task {} {} (exit {}; log {})",
+                        t.task,
+                        t.state,
+                        t.exit_code,
+                        array.task_log(t.task).display()
+                    )
+                })
+                .collect();
+            if !ended_badly.is_empty() {
+                bail!(
+                    "{} of {tasks} tasks did not complete: {}; their rows so far are merged, and the same command resumes them",
+                    ended_badly.len(),
+                    ended_badly.join("; ")
+                );
+            }
             Ok(())
         }
         CfdCommand::Manifest { extra, pool, alpha, seed, aoa, level, physics, optima, out } => {

@@ -78,7 +78,12 @@ impl Drop for LocalCluster {
         // Let lingering slurmstepd finish before the daemons go.
         let start = Instant::now();
         while start.elapsed() < Duration::from_secs(10)
-            && Command::new("pgrep").arg("slurmstepd").status().map(|s| s.success()).unwrap_or(false)
+            && Command::new("pgrep")
+                .args(["-x", "slurmstepd"])
+                .stdout(std::process::Stdio::null())
+                .status()
+                .map(|s| s.success())
+                .unwrap_or(false)
         {
             std::thread::sleep(Duration::from_millis(200));
         }
@@ -134,5 +139,57 @@ fn a_job_array_of_real_cases_merges_into_one_set_of_rows() {
     assert_eq!(ids(out.join("tasks/0/cfd.csv")), ["a@0", "a@8", "c@0", "c@8"]);
     assert_eq!(ids(out.join("tasks/1/cfd.csv")), ["b@0", "b@8"]);
     assert_eq!(ids(out.join("cfd.csv")), ["a@0", "a@8", "b@0", "b@8", "c@0", "c@8"]);
+
+    // The same array again through a binary whose task 1 dies: Slurm's record of each task's
+    // end is what the command reports, and the rows already there stay, merged once.
+    let real = env!("CARGO_BIN_EXE_glidewright");
+    let flaky = dir.path().join("flaky-glidewright");
+    std::fs::write(&flaky, format!("#!/bin/sh\ncase \"$*\" in *'--slice 1/2'*) exit 3;; esac\nexec '{real}' \"$@\"\n"))
+        .unwrap();
+    std::fs::set_permissions(&flaky, std::os::unix::fs::PermissionsExt::from_mode(0o755)).unwrap();
+    let rerun = Command::new(real)
+        .args(["cfd", "slurm", "--tasks", "2", "--wait", "--manifest"])
+        .arg(&manifest_path)
+        .arg("--out")
+        .arg(&out)
+        .arg("--binary")
+        .arg(&flaky)
+        .env("SLURM_CONF", &cluster.conf)
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&rerun.stderr);
+    assert!(!rerun.status.success(), "a failed task must fail the command: {stderr}");
+    assert!(stderr.contains("1 of 2 tasks did not complete: task 1 FAILED (exit 3:0"), "{stderr}");
+    let summary: serde_json::Value = serde_json::from_slice(&rerun.stdout).unwrap();
+    assert_eq!(summary["rows_added"], 0, "{summary}");
+    assert_eq!(summary["tasks"][0]["state"], "COMPLETED", "{summary}");
+    assert_eq!(ids(out.join("cfd.csv")).len(), 6);
     drop(cluster);
+}
+
+#[test]
+fn without_slurm_the_command_says_so_and_writes_nothing() {
+    let dir = tempfile::tempdir().unwrap();
+    let manifest = serde_json::json!({
+        "layout_version": glidewright_hull::LAYOUT_VERSION, "mesh_level": "coarse", "iterations": 30,
+        "angles": [0.0],
+        "shapes": [{"id": "a", "source": "sample", "params": vec![0.0; glidewright_hull::PARAMS]}]
+    });
+    let manifest_path = dir.path().join("manifest.json");
+    std::fs::write(&manifest_path, manifest.to_string()).unwrap();
+    let empty_path = dir.path().join("bin");
+    std::fs::create_dir(&empty_path).unwrap();
+    let out = dir.path().join("out");
+    let run = Command::new(env!("CARGO_BIN_EXE_glidewright"))
+        .args(["cfd", "slurm", "--wait", "--manifest"])
+        .arg(&manifest_path)
+        .arg("--out")
+        .arg(&out)
+        .env("PATH", &empty_path)
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&run.stderr);
+    assert!(!run.status.success());
+    assert!(stderr.contains("no Slurm on this machine"), "{stderr}");
+    assert!(!out.exists(), "nothing is written before Slurm is found");
 }
