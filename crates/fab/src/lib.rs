@@ -1,0 +1,1128 @@
+//! Print-ready parts of a hull: the paper's last step, which it did by hand in CAD. A design's
+//! hull becomes a flooded shell of 3D-printed parts around the internal hardware tube:
+//!
+//! - **the shell**: the hull minus its inner offset by the wall thickness. The offset is a real
+//!   one, the level set of the hull's signed distance ([`field`]) meshed by Manifold's marching
+//!   tetrahedra, so it never self-intersects; where the hull is thinner than two walls (fins,
+//!   wing tips) there is no inside left and the hull is printed solid, and small closed pockets
+//!   of the offset (a fin just thicker than two walls) are left solid too rather than printed as
+//!   sealed air: [`Kit::solid_pockets`] says how much;
+//! - **the saddles**: bulkheads across the tube (its diameter plus the clearance cut out) at
+//!   least every [`Options::rib_spacing`] along it and at its ends;
+//! - **the cuts**: a top and a bottom half on the horizontal plane through the tube axis, each
+//!   cut into a grid of cells that fit the print bed ([`Cells`]), with a pair of bulkheads at
+//!   every cut (one each side) and dowel holes through both, so neighbours align on pins;
+//! - **the bosses**: screw columns across the seam, a clearance hole and a counterbore from the
+//!   top, a pilot hole in the bottom half;
+//! - **flood and vent holes**: through the bottom shell at the lowest point of the cavity in
+//!   every cell and through the top shell at the highest, and through every bulkhead.
+//!
+//! Every boolean, split and offset is Manifold's (the `manifold-rust` port, pure Rust, so the
+//! same code runs in the page); nothing here intersects triangles by hand. Lengths are
+//! millimetres throughout.
+//!
+//! **Invariant:** depends on the hull crate (meshes), `manifold-rust`, `parry3d-f64` and serde
+//! only: no file system, no native-only dependency (the web crate may use it).
+
+mod field;
+
+use field::HullField;
+use glidewright_hull::TriMesh;
+use manifold_rust::linalg::Vec3 as V;
+use manifold_rust::manifold::Manifold;
+use manifold_rust::types::{MeshGL64, OpType};
+use serde::{Deserialize, Serialize};
+
+/// PLA's density (g/cm^3): thin walls print solid, so a part's mass is its volume times this.
+pub const PLA_DENSITY: f64 = 1.24;
+/// PETG's density (g/cm^3).
+pub const PETG_DENSITY: f64 = 1.27;
+/// Bulkhead (saddle and joint plate) thickness (mm).
+pub const PLATE: f64 = 4.0;
+/// Dowel pins at the joints: diameter and length (mm); the holes are 0.2 mm wider.
+pub const DOWEL: (f64, f64) = (3.0, 2.0 * PLATE);
+/// Flood holes through bulkheads and the shell (diameter, mm).
+pub const FLOOD_HOLE: f64 = 6.0;
+/// No cell of the bed grid is cut smaller than this along any axis (mm): two joint plates and
+/// a bay between them.
+pub const MIN_CELL: f64 = 40.0;
+/// Screw bosses along the seam on a grid this fine (mm), where the cavity is tall enough.
+pub const BOSS_SPACING: f64 = 150.0;
+/// At most this many parts: a bed so small it needs more is refused.
+pub const MAX_PARTS: usize = 400;
+
+/// What the parts are made for.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Options {
+    /// Shell thickness (mm).
+    pub wall: f64,
+    /// Print bed (mm): x, y, z.
+    pub bed: [f64; 3],
+    /// The hardware tube it is built around.
+    pub tube: TubeSpec,
+    /// Screws across the seam.
+    pub screw: Screw,
+    /// Saddles along the tube at least this often (mm). 200 mm by default: four bays under the
+    /// paper's 0.8 m tube, so none carries more than a quarter of it and every segment of a
+    /// 256 mm bed holds one.
+    pub rib_spacing: f64,
+    /// The inner offset's mesh size (mm): its level set is sampled this finely.
+    pub resolution: f64,
+}
+
+impl Default for Options {
+    fn default() -> Self {
+        Options {
+            wall: 2.5,
+            bed: [256.0; 3],
+            tube: TubeSpec::default(),
+            screw: Screw::M3,
+            rib_spacing: 200.0,
+            resolution: 4.0,
+        }
+    }
+}
+
+/// The internal hardware tube (mm): the paper's is 0.8 m long and 0.11 m across.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct TubeSpec {
+    /// Length.
+    pub length: f64,
+    /// Outer diameter.
+    pub diameter: f64,
+    /// Room left around it by every part.
+    pub clearance: f64,
+}
+
+impl Default for TubeSpec {
+    fn default() -> Self {
+        TubeSpec { length: 800.0, diameter: 110.0, clearance: 0.5 }
+    }
+}
+
+/// Metric screws the seam can be closed with.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Screw {
+    /// M2.
+    M2,
+    /// M2.5.
+    M2_5,
+    /// M3.
+    M3,
+    /// M4.
+    M4,
+}
+
+/// Hole and head sizes of a [`Screw`] (mm).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct ScrewSizes {
+    /// Clearance hole in the top half.
+    pub clearance_hole: f64,
+    /// Pilot hole the screw cuts its thread into, in the bottom half.
+    pub pilot_hole: f64,
+    /// Head diameter; the counterbore is 1 mm wider.
+    pub head: f64,
+    /// The screw's length (a stock length: the 10 mm of the top boss under the head plus the
+    /// thread in the bottom one).
+    pub length: f64,
+}
+
+impl Screw {
+    /// Every screw, by name.
+    pub const ALL: [(&'static str, Screw); 4] =
+        [("m2", Screw::M2), ("m2.5", Screw::M2_5), ("m3", Screw::M3), ("m4", Screw::M4)];
+
+    /// The screw called `name` (`m3`).
+    pub fn by_name(name: &str) -> Option<Screw> {
+        Self::ALL.iter().find(|(n, _)| n.eq_ignore_ascii_case(name)).map(|(_, s)| *s)
+    }
+
+    /// Its name.
+    pub fn name(self) -> &'static str {
+        Self::ALL.iter().find(|(_, s)| *s == self).map_or("", |(n, _)| n)
+    }
+
+    /// Its holes (ISO 273 medium clearance; pilot holes for thread-forming into plastic).
+    pub fn sizes(self) -> ScrewSizes {
+        let (clearance_hole, pilot_hole, head, length) = match self {
+            Screw::M2 => (2.4, 1.6, 3.8, 14.0),
+            Screw::M2_5 => (2.9, 2.05, 4.5, 16.0),
+            Screw::M3 => (3.4, 2.5, 5.5, 16.0),
+            Screw::M4 => (4.5, 3.3, 7.0, 20.0),
+        };
+        ScrewSizes { clearance_hole, pilot_hole, head, length }
+    }
+
+    /// The boss's diameter: the counterbore plus a 1.5 mm wall.
+    fn boss(self) -> f64 {
+        self.sizes().head + 1.0 + 3.0
+    }
+}
+
+/// Why a hull cannot be made into parts. Nothing is written for any of these.
+#[derive(Debug, thiserror::Error, PartialEq)]
+pub enum FabError {
+    /// An option out of its range.
+    #[error("{0}")]
+    Option(String),
+    /// The hull's mesh is not a closed manifold.
+    #[error("the hull is not a closed manifold mesh ({0})")]
+    NotManifold(String),
+    /// The wall leaves nothing inside.
+    #[error(
+        "a {wall} mm wall leaves no room inside this hull: its thickest point is {thickest:.1} mm across, so the wall can be at most {max_wall:.1} mm (thinner by {short:.1} mm)",
+        short = wall - max_wall
+    )]
+    WallTooThick {
+        /// The wall asked for (mm).
+        wall: f64,
+        /// The diameter of the largest ball inside the hull (mm).
+        thickest: f64,
+        /// The thickest wall that leaves an inside (mm).
+        max_wall: f64,
+    },
+    /// The tube does not fit inside the wall at the clearance.
+    #[error(
+        "the hull cannot hold the {diameter} x {length} mm tube at {clearance} mm clearance inside a {wall} mm wall: the wall reaches {by:.1} mm into the tube's room, {at:.0} mm from the nose"
+    )]
+    TubeDoesNotFit {
+        /// Tube diameter (mm).
+        diameter: f64,
+        /// Tube length (mm).
+        length: f64,
+        /// Clearance (mm).
+        clearance: f64,
+        /// Wall (mm).
+        wall: f64,
+        /// How far the wall's inside comes into the room, at worst (mm).
+        by: f64,
+        /// Where, from the nose along the axis (mm).
+        at: f64,
+    },
+    /// The bed cannot take a part of the smallest cell.
+    #[error("{0}")]
+    BedTooSmall(String),
+    /// Manifold could not finish an operation.
+    #[error("the geometry kernel failed while making {step}: {status}")]
+    Kernel {
+        /// What was being made.
+        step: String,
+        /// Manifold's status.
+        status: String,
+    },
+}
+
+/// Which half of the seam a part belongs to.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Half {
+    /// Above the seam.
+    Top,
+    /// Below the seam.
+    Bottom,
+}
+
+/// A triangle mesh in millimetres (counter-clockwise from outside).
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct PartMesh {
+    /// Vertices (mm).
+    pub positions: Vec<[f64; 3]>,
+    /// Triangles.
+    pub triangles: Vec<[u32; 3]>,
+}
+
+impl PartMesh {
+    /// As the hull crate's mesh (f32, millimetres), for its STL writer.
+    pub fn to_trimesh(&self) -> TriMesh {
+        TriMesh {
+            positions: self.positions.iter().map(|p| p.map(|c| c as f32)).collect(),
+            triangles: self.triangles.clone(),
+        }
+    }
+
+    /// Enclosed volume (mm^3).
+    pub fn volume(&self) -> f64 {
+        self.triangles
+            .iter()
+            .map(|t| {
+                let [a, b, c] = t.map(|i| self.positions[i as usize]);
+                (a[0] * (b[1] * c[2] - b[2] * c[1]) - a[1] * (b[0] * c[2] - b[2] * c[0])
+                    + a[2] * (b[0] * c[1] - b[1] * c[0]))
+                    / 6.0
+            })
+            .sum()
+    }
+
+    /// Whether every edge is shared by exactly two triangles that run it in opposite
+    /// directions: closed, oriented and manifold.
+    pub fn is_closed_manifold(&self) -> bool {
+        let mut edges = std::collections::HashMap::new();
+        for t in &self.triangles {
+            for k in 0..3 {
+                *edges.entry((t[k], t[(k + 1) % 3])).or_insert(0u32) += 1;
+            }
+        }
+        !self.triangles.is_empty() && edges.iter().all(|(&(a, b), &n)| n == 1 && edges.get(&(b, a)) == Some(&1))
+    }
+
+    /// The axis-aligned box.
+    pub fn bounds(&self) -> [[f64; 3]; 2] {
+        let (lo, hi) = field::bounds(&self.positions);
+        [lo, hi]
+    }
+}
+
+/// How a part lies on the bed: printed = `rotation` x assembled + `offset` (mm), the part's
+/// lowest corner at the bed's origin.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Placement {
+    /// A rotation by quarter turns (rows of 0 and +-1).
+    pub rotation: [[i8; 3]; 3],
+    /// Then this translation (mm).
+    pub offset: [f64; 3],
+}
+
+impl Placement {
+    /// `p` (assembled) on the bed.
+    pub fn apply(&self, p: [f64; 3]) -> [f64; 3] {
+        [0, 1, 2].map(|r| (0..3).map(|c| self.rotation[r][c] as f64 * p[c]).sum::<f64>() + self.offset[r])
+    }
+}
+
+/// What was checked on a part.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct PartChecks {
+    /// Every edge shared by two opposite triangles (closed, oriented, manifold).
+    pub closed_manifold: bool,
+    /// The printed part inside the bed.
+    pub fits_bed: bool,
+}
+
+/// One printed part.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Part {
+    /// File name stem, e.g. `top-x1-y0-z0`.
+    pub name: String,
+    /// Which half.
+    pub half: Half,
+    /// Its cell in the bed grid (x, y, z index).
+    pub cell: [usize; 3],
+    /// Where it sits in the assembled glider (mm).
+    pub assembled: PartMesh,
+    /// How it goes on the bed.
+    pub placement: Placement,
+    /// Its volume (mm^3).
+    pub volume: f64,
+    /// What was checked.
+    pub checks: PartChecks,
+}
+
+impl Part {
+    /// The part as printed: rotated and moved onto the bed.
+    pub fn printed(&self) -> PartMesh {
+        PartMesh {
+            positions: self.assembled.positions.iter().map(|&p| self.placement.apply(p)).collect(),
+            triangles: self.assembled.triangles.clone(),
+        }
+    }
+
+    /// Its report line.
+    pub fn report(&self) -> PartReport {
+        let [lo, hi] = self.assembled.bounds();
+        PartReport {
+            name: self.name.clone(),
+            file: format!("{}.stl", self.name),
+            half: self.half,
+            cell: self.cell,
+            bounds_mm: [lo, hi],
+            size_on_bed_mm: self.printed().bounds()[1],
+            volume_cm3: self.volume / 1000.0,
+            mass_pla_g: self.volume / 1000.0 * PLA_DENSITY,
+            mass_petg_g: self.volume / 1000.0 * PETG_DENSITY,
+            placement: self.placement,
+            checks: self.checks,
+        }
+    }
+}
+
+/// A part's line in `parts.json`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct PartReport {
+    /// Name.
+    pub name: String,
+    /// Its STL.
+    pub file: String,
+    /// Which half.
+    pub half: Half,
+    /// Its cell (x, y, z index).
+    pub cell: [usize; 3],
+    /// Its box in the assembled glider (mm).
+    pub bounds_mm: [[f64; 3]; 2],
+    /// Its extent as it lies on the bed (mm).
+    pub size_on_bed_mm: [f64; 3],
+    /// Volume (cm^3).
+    pub volume_cm3: f64,
+    /// Printed mass in PLA (g).
+    pub mass_pla_g: f64,
+    /// Printed mass in PETG (g).
+    pub mass_petg_g: f64,
+    /// How it lies on the bed.
+    pub placement: Placement,
+    /// What was checked.
+    pub checks: PartChecks,
+}
+
+/// The grid of bed-sized cells the halves are cut into.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Cells {
+    /// Cut positions along x and y (mm), interior cuts only, and along z as distances from the
+    /// seam (each half cut at the same distances).
+    pub cuts: [Vec<f64>; 3],
+}
+
+impl Cells {
+    /// Every cut plane as (axis, position): the z cuts on both sides of the seam at `seam`.
+    pub fn planes(&self, seam: f64) -> Vec<(usize, f64)> {
+        let mut planes: Vec<(usize, f64)> = Vec::new();
+        for (axis, cuts) in self.cuts.iter().enumerate() {
+            for &c in cuts {
+                match axis {
+                    2 => planes.extend([(2, seam + c), (2, seam - c)]),
+                    _ => planes.push((axis, c)),
+                }
+            }
+        }
+        planes
+    }
+}
+
+/// The parts of one hull and what was made.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Kit {
+    /// The options they were made with.
+    pub options: Options,
+    /// Every part.
+    pub parts: Vec<Part>,
+    /// The shell with its saddles, plates and bosses, before the cuts (mm^3): the parts' union.
+    pub assembled_volume: f64,
+    /// The tube's axis: from and to (mm).
+    pub tube_axis: [[f64; 3]; 2],
+    /// The seam's height (mm).
+    pub seam_z: f64,
+    /// Saddle positions along x (mm), the joint plates at x cuts among them.
+    pub saddles: Vec<f64>,
+    /// The bed grid.
+    pub cells: Cells,
+    /// Screw bosses (x, y of their axes, mm).
+    pub bosses: Vec<[f64; 2]>,
+    /// Flood (bottom) and vent (top) holes through the shell (x, y, mm).
+    pub flood_holes: Vec<[f64; 2]>,
+    /// Vent holes through the top shell (x, y, mm).
+    pub vent_holes: Vec<[f64; 2]>,
+    /// Dowel pins at the joints.
+    pub dowels: usize,
+    /// Pockets of the inner offset left solid (count, and their volume in cm^3): parts of fins
+    /// just thicker than two walls, which would otherwise print as sealed air.
+    pub solid_pockets: (usize, f64),
+    /// The shell's volume alone (mm^3).
+    pub shell_volume: f64,
+}
+
+/// `parts.json`: every part and the assembly.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct KitReport {
+    /// The options they were made with.
+    pub options: Options,
+    /// Every part.
+    pub parts: Vec<PartReport>,
+    /// Total printed mass in PLA and PETG (g).
+    pub total_mass_g: (f64, f64),
+    /// The tube's axis (mm).
+    pub tube_axis: [[f64; 3]; 2],
+    /// The seam's height (mm).
+    pub seam_z: f64,
+    /// Saddles along x (mm).
+    pub saddles: Vec<f64>,
+    /// The bed grid's cuts.
+    pub cells: Cells,
+    /// Screws across the seam: how many, and which.
+    pub screws: (usize, String),
+    /// Dowel pins (3 x 8 mm).
+    pub dowels: usize,
+    /// Flood and vent holes through the shell.
+    pub shell_holes: (usize, usize),
+    /// Pockets left solid (count, cm^3).
+    pub solid_pockets: (usize, f64),
+}
+
+impl Kit {
+    /// Its `parts.json`.
+    pub fn report(&self) -> KitReport {
+        let parts: Vec<PartReport> = self.parts.iter().map(Part::report).collect();
+        let s = self.options.screw.sizes();
+        KitReport {
+            options: self.options,
+            total_mass_g: (parts.iter().map(|p| p.mass_pla_g).sum(), parts.iter().map(|p| p.mass_petg_g).sum()),
+            parts,
+            tube_axis: self.tube_axis,
+            seam_z: self.seam_z,
+            saddles: self.saddles.clone(),
+            cells: self.cells.clone(),
+            screws: (self.bosses.len(), format!("{} x {} mm", self.options.screw.name().to_uppercase(), s.length)),
+            dowels: self.dowels,
+            shell_holes: (self.flood_holes.len(), self.vent_holes.len()),
+            solid_pockets: self.solid_pockets,
+        }
+    }
+
+    /// The assembly order (`README.txt`).
+    pub fn assembly(&self) -> String {
+        let r = self.report();
+        let mut s = String::from("Glidewright printed shell: assembly\n\n");
+        s += &format!(
+            "{} parts, {:.0} g in PLA ({:.0} g in PETG); wall {} mm; print them solid (100 % infill) in the orientation of their STL.\n\
+             You need: {} screws {} , {} dowel pins {} x {} mm, and the {} x {} mm tube.\n\n",
+            r.parts.len(),
+            r.total_mass_g.0,
+            r.total_mass_g.1,
+            self.options.wall,
+            r.screws.0,
+            r.screws.1,
+            r.dowels,
+            DOWEL.0,
+            DOWEL.1,
+            self.options.tube.diameter,
+            self.options.tube.length
+        );
+        s += "1. Glue the bottom half's parts together in order along the glider (x), dowels in the holes of each joint's two bulkheads: ";
+        s += &names(&r.parts, Half::Bottom);
+        s += ".\n2. Lay the tube in the bottom half's saddles.\n3. Glue the top half's parts the same way: ";
+        s += &names(&r.parts, Half::Top);
+        s += ".\n4. Close the top half over the tube and drive the screws through the top bosses into the bottom ones.\n";
+        s += &format!(
+            "5. Check the {} flood holes (bottom) and {} vent holes (top) are open: the shell fills with water and lets the air out; it carries no load of pressure.\n",
+            r.shell_holes.0, r.shell_holes.1
+        );
+        if self.solid_pockets.0 > 0 {
+            s += &format!(
+                "\nNote: {} thin region(s) ({:.1} cm^3) are solid rather than hollow: fins and tips thinner than about two walls.\n",
+                self.solid_pockets.0, self.solid_pockets.1
+            );
+        }
+        s
+    }
+}
+
+fn names(parts: &[PartReport], half: Half) -> String {
+    parts.iter().filter(|p| p.half == half).map(|p| p.name.as_str()).collect::<Vec<_>>().join(", ")
+}
+
+fn v(p: [f64; 3]) -> V {
+    V::new(p[0], p[1], p[2])
+}
+
+fn to_manifold(points: &[[f64; 3]], triangles: &[[u32; 3]]) -> Manifold {
+    let gl = MeshGL64 {
+        num_prop: 3,
+        vert_properties: points.iter().flatten().copied().collect(),
+        tri_verts: triangles.iter().flatten().map(|&i| i as u64).collect(),
+        ..Default::default()
+    };
+    Manifold::from_mesh_gl64(&gl)
+}
+
+fn to_part_mesh(m: &Manifold) -> PartMesh {
+    let gl = m.get_mesh_gl64(-1);
+    let np = gl.num_prop as usize;
+    PartMesh {
+        positions: gl.vert_properties.chunks_exact(np).map(|c| [c[0], c[1], c[2]]).collect(),
+        triangles: gl.tri_verts.chunks_exact(3).map(|t| [t[0] as u32, t[1] as u32, t[2] as u32]).collect(),
+    }
+}
+
+fn checked(m: Manifold, step: &str) -> Result<Manifold, FabError> {
+    match m.status() {
+        manifold_rust::types::Error::NoError => Ok(m),
+        status => Err(FabError::Kernel { step: step.into(), status: format!("{status:?}") }),
+    }
+}
+
+/// A box spanning `[from, to]` along `axis` and the box `lo..hi` (widened by 1 mm) on the others.
+fn slab(axis: usize, from: f64, to: f64, lo: [f64; 3], hi: [f64; 3]) -> Manifold {
+    let mut a = lo.map(|c| c - 1.0);
+    let mut b = hi.map(|c| c + 1.0);
+    a[axis] = from;
+    b[axis] = to;
+    Manifold::cube(v([b[0] - a[0], b[1] - a[1], b[2] - a[2]]), false).translate(v(a))
+}
+
+/// A cylinder of `radius` along `axis` from `from` to `to`, through `centre` (its `axis`
+/// coordinate ignored).
+fn rod(axis: usize, centre: [f64; 3], radius: f64, from: f64, to: f64, segments: i32) -> Manifold {
+    let c = Manifold::cylinder(to - from, radius, radius, segments);
+    let mut at = centre;
+    at[axis] = from;
+    let turned = match axis {
+        0 => c.rotate(0.0, 90.0, 0.0),
+        1 => c.rotate(-90.0, 0.0, 0.0),
+        _ => c,
+    };
+    turned.translate(v(at))
+}
+
+fn union(parts: Vec<Manifold>) -> Manifold {
+    if parts.is_empty() {
+        return Manifold::empty();
+    }
+    Manifold::batch_boolean(&parts, OpType::Add)
+}
+
+impl Options {
+    fn check(&self) -> Result<(), FabError> {
+        let range = |name: &str, v: f64, lo: f64, hi: f64| {
+            if v.is_finite() && (lo..=hi).contains(&v) {
+                Ok(())
+            } else {
+                Err(FabError::Option(format!("{name} must be a number in {lo}..={hi} mm, not {v}")))
+            }
+        };
+        range("--wall", self.wall, 0.8, 20.0)?;
+        for b in self.bed {
+            range("--bed", b, 1.0, 3000.0)?;
+        }
+        range("--tube-length", self.tube.length, 1.0, 5000.0)?;
+        range("--tube-diameter", self.tube.diameter, 1.0, 1000.0)?;
+        range("--clearance", self.tube.clearance, 0.0, 20.0)?;
+        range("--rib-spacing", self.rib_spacing, 20.0, 2000.0)?;
+        range("--resolution", self.resolution, 1.0, 20.0)
+    }
+}
+
+/// The parts of `hull` (metres, as designs make them) for `options`.
+pub fn fabricate(hull: &TriMesh, options: &Options) -> Result<Kit, FabError> {
+    options.check()?;
+    let o = options;
+    let points: Vec<[f64; 3]> = hull.positions.iter().map(|p| p.map(|c| c as f64 * 1000.0)).collect();
+    if points.iter().flatten().any(|c| !c.is_finite()) {
+        return Err(FabError::NotManifold("a vertex is not finite".into()));
+    }
+    let solid = to_manifold(&points, &hull.triangles);
+    let solid = checked(solid, "the hull").map_err(|e| FabError::NotManifold(e.to_string()))?;
+    if solid.volume() <= 0.0 {
+        return Err(FabError::NotManifold("it encloses no volume".into()));
+    }
+    let (lo, hi) = field::bounds(&points);
+    let field = HullField::new(&points, &hull.triangles, 4.0 * o.resolution)
+        .ok_or_else(|| FabError::NotManifold("its triangles cannot be indexed".into()))?;
+
+    // A wall as thick as the largest ball inside leaves no inside at all.
+    let deepest = field.deepest();
+    if o.wall + o.resolution >= deepest {
+        let max_wall = (deepest - o.resolution).max(0.0);
+        return Err(FabError::WallTooThick { wall: o.wall, thickest: 2.0 * deepest, max_wall });
+    }
+
+    // The tube along x through the middle of the hull's box, as the designer places it, slid
+    // along its axis (by up to a tenth of the hull's length) to where it fits, if it does not.
+    let mut centre = [0, 1, 2].map(|k| 0.5 * (lo[k] + hi[k]));
+    let room_r = 0.5 * o.tube.diameter + o.tube.clearance;
+    let half_room = 0.5 * o.tube.length + o.tube.clearance;
+    let reach = 0.1 * (hi[0] - lo[0]);
+    let slides = (0..=40).map(|i| reach * (i as f64 / 40.0)).flat_map(|d| [d, -d]);
+    let mut best: Option<FabError> = None;
+    for slide in slides {
+        let at = [centre[0] + slide, centre[1], centre[2]];
+        match tube_fits(&field, o, at, room_r, [at[0] - half_room, at[0] + half_room], lo[0]) {
+            Ok(()) => {
+                centre = at;
+                best = None;
+                break;
+            }
+            Err(e) => {
+                let worse = |b: &FabError| matches!((b, &e), (FabError::TubeDoesNotFit { by: a, .. }, FabError::TubeDoesNotFit { by: n, .. }) if n < a);
+                if best.as_ref().is_none_or(worse) {
+                    best = Some(e);
+                }
+            }
+        }
+    }
+    if let Some(e) = best {
+        return Err(e);
+    }
+    let room = [centre[0] - half_room, centre[0] + half_room];
+
+    // The inner offset: its largest piece is the cavity; smaller closed pieces stay solid.
+    // Extracted 0.1 mm further in, so its flat facets never come nearer the hull than the wall.
+    let level = o.wall + 0.1;
+    let bbox = solid.bounding_box();
+    let offset =
+        Manifold::level_set_with_tolerance(|p: V| field.near([p.x, p.y, p.z], level), bbox, o.resolution, level, 0.02);
+    let offset = checked(offset, "the inner offset")?;
+    let mut pieces = offset.decompose();
+    pieces.sort_by(|a, b| b.volume().total_cmp(&a.volume()));
+    let cavity = pieces.first().cloned().ok_or(FabError::WallTooThick {
+        wall: o.wall,
+        thickest: 2.0 * deepest,
+        max_wall: (deepest - o.resolution).max(0.0),
+    })?;
+    let pockets = (pieces.len() - 1, pieces.iter().skip(1).map(|p| p.volume()).sum::<f64>() / 1000.0);
+    let cavity_mesh = to_part_mesh(&cavity);
+    let shell = checked(solid.difference(&cavity), "the shell")?;
+    let shell_volume = shell.volume();
+    // The samples that placed the tube can miss a bump between them; the shell's overlap with
+    // the room cannot.
+    let room_cylinder = rod(0, centre, room_r, room[0], room[1], 96);
+    let overlap = to_part_mesh(&shell.intersection(&room_cylinder));
+    let deepest_in = overlap
+        .positions
+        .iter()
+        .map(|p| (room_r - (p[1] - centre[1]).hypot(p[2] - centre[2]), p[0]))
+        // Deeper than the 96-gon's chords (0.03 mm on the paper's tube).
+        .filter(|(depth, _)| *depth > 0.05)
+        .max_by(|a, b| a.0.total_cmp(&b.0));
+    if let (Some((by, x)), true) = (deepest_in, overlap.volume() > 1e-3) {
+        return Err(FabError::TubeDoesNotFit {
+            diameter: o.tube.diameter,
+            length: o.tube.length,
+            clearance: o.tube.clearance,
+            wall: o.wall,
+            by,
+            at: x - lo[0],
+        });
+    }
+
+    let cells = bed_cells(o, lo, hi, centre[2])?;
+    let seam = centre[2];
+    let inside = |p: [f64; 3], margin: f64| field.exact(p) >= o.wall + margin;
+    let out_of_room = |p: [f64; 3], margin: f64| {
+        p[0] < room[0] - margin
+            || p[0] > room[1] + margin
+            || (p[1] - centre[1]).hypot(p[2] - centre[2]) >= room_r + margin
+    };
+
+    // Bulkheads: a pair at every cut (one each side), and saddles along the tube.
+    let mut plates: Vec<Plate> = Vec::new();
+    for (axis, c) in cells.planes(seam) {
+        plates.push(Plate { axis, from: c - PLATE, to: c + PLATE, joint: true });
+    }
+    let mut saddles: Vec<f64> = cells.cuts[0].iter().copied().filter(|&c| c > room[0] && c < room[1]).collect();
+    for x in [room[0] + 2.0 * PLATE, room[1] - 2.0 * PLATE] {
+        if saddles.iter().all(|s| (s - x).abs() > 4.0 * PLATE) {
+            saddles.push(x);
+        }
+    }
+    saddles.sort_by(f64::total_cmp);
+    let mut filled = vec![saddles[0]];
+    for &s in &saddles[1..] {
+        let last = *filled.last().unwrap_or(&s);
+        let n = ((s - last) / o.rib_spacing).ceil().max(1.0) as usize;
+        for k in 1..n {
+            filled.push(last + (s - last) * k as f64 / n as f64);
+        }
+        filled.push(s);
+    }
+    for &x in &filled {
+        if !cells.cuts[0].contains(&x) {
+            plates.push(Plate { axis: 0, from: x - 0.5 * PLATE, to: x + 0.5 * PLATE, joint: false });
+        }
+    }
+
+    // Flood holes through each bulkhead and dowel holes through each joint's pair, per half.
+    let mut cutters: Vec<Manifold> = Vec::new();
+    let mut bodies: Vec<Manifold> = vec![shell];
+    let mut dowels = 0;
+    let mut slabs: Vec<Manifold> = Vec::new();
+    for plate in &plates {
+        let mid = 0.5 * (plate.from + plate.to);
+        let mut holes: Vec<[f64; 3]> = Vec::new();
+        slabs.push(slab(plate.axis, plate.from, plate.to, lo, hi));
+        for half in [Half::Top, Half::Bottom] {
+            let candidates = plane_points(plate.axis, mid, lo, hi, 8.0, |p| {
+                (if half == Half::Top { p[2] > seam + 6.0 } else { p[2] < seam - 6.0 })
+                    && inside(p, 0.5 * FLOOD_HOLE + 3.0)
+                    && out_of_room(p, 0.5 * FLOOD_HOLE + 3.0)
+            });
+            let floods = spread(&candidates, 2, 3.0 * FLOOD_HOLE, &[]);
+            // Inside the cavity by more than their radius: they cut the bulkhead only.
+            for p in &floods {
+                cutters.push(rod(plate.axis, *p, 0.5 * FLOOD_HOLE, plate.from - 1.0, plate.to + 1.0, 16));
+            }
+            holes.extend(floods.iter().copied());
+            if plate.joint {
+                let r = 0.5 * DOWEL.0 + 0.1;
+                let pins: Vec<[f64; 3]> = plane_points(plate.axis, mid, lo, hi, 4.0, |p| {
+                    (if half == Half::Top { p[2] > seam + r + 2.0 } else { p[2] < seam - r - 2.0 })
+                        && inside(p, r + 2.0)
+                        && out_of_room(p, r + 2.0)
+                });
+                let pins = spread(&pins, 2, 6.0 * DOWEL.0, &holes);
+                for p in &pins {
+                    cutters.push(rod(plate.axis, *p, r, plate.from - 0.01, plate.to + 0.01, 16));
+                }
+                dowels += pins.len();
+            }
+        }
+    }
+    // Every bulkhead at once: the slabs' union clipped to the hull.
+    bodies.push(solid.intersection(&union(slabs)));
+
+    // Screw bosses across the seam: beside the tube and on a grid where the cavity is tall
+    // enough on both sides of the seam for the screw.
+    let screw = o.screw.sizes();
+    let boss_r = 0.5 * o.screw.boss();
+    let mut bosses: Vec<[f64; 2]> = Vec::new();
+    let near_plate = |x: f64, y: f64, r: f64| {
+        plates.iter().any(|p| {
+            let c = [x, y, seam][p.axis];
+            c > p.from - r - 1.0 && c < p.to + r + 1.0
+        })
+    };
+    let height = |x: f64, y: f64, dir: f64| {
+        // How far the cavity goes up (dir 1) or down (-1) from the seam at (x, y).
+        let mut z = 0.0;
+        while z < hi[2] - lo[2] && field.exact([x, y, seam + dir * z]) > o.wall {
+            z += 1.0;
+        }
+        z
+    };
+    let mut grid_y: Vec<f64> = vec![centre[1] - room_r - boss_r - 0.5, centre[1] + room_r + boss_r + 0.5];
+    let mut y = centre[1] + room_r + boss_r + BOSS_SPACING;
+    while y < hi[1] {
+        grid_y.push(y);
+        grid_y.push(2.0 * centre[1] - y);
+        y += BOSS_SPACING;
+    }
+    let mut x = lo[0] + 30.0;
+    while x < hi[0] - 30.0 {
+        for &y in &grid_y {
+            let p = [x, y, seam];
+            let ok = inside(p, boss_r.min(3.0))
+                && out_of_room(p, boss_r + 0.5)
+                && !near_plate(x, y, boss_r)
+                && height(x, y, 1.0) >= 12.0
+                && height(x, y, -1.0) >= 0.6 * screw.length
+                && bosses.iter().all(|b| (b[0] - x).hypot(b[1] - y) > 40.0);
+            if ok {
+                bosses.push([x, y]);
+            }
+        }
+        x += BOSS_SPACING;
+    }
+    let columns = bosses.iter().map(|b| rod(2, [b[0], b[1], seam], boss_r, lo[2] - 1.0, hi[2] + 1.0, 24)).collect();
+    bodies.push(solid.intersection(&union(columns)));
+    for b in &bosses {
+        let at = [b[0], b[1], seam];
+        cutters.push(rod(2, at, 0.5 * screw.clearance_hole, seam - 0.01, hi[2] + 1.0, 16));
+        cutters.push(rod(2, at, 0.5 * screw.head + 0.5, seam + 10.0, hi[2] + 1.0, 24));
+        cutters.push(rod(2, at, 0.5 * screw.pilot_hole, seam - (screw.length - 10.0) - 1.0, seam + 0.01, 16));
+    }
+
+    // Flood holes at the cavity's lowest point in each cell of the bottom half, vents at the
+    // highest in each cell of the top half.
+    let r_hole = 0.5 * FLOOD_HOLE;
+    let (mut flood_holes, mut vent_holes) = (Vec::new(), Vec::new());
+    let edges_x = edges(&cells.cuts[0], lo[0], hi[0]);
+    let edges_y = edges(&cells.cuts[1], lo[1], hi[1]);
+    for wx in edges_x.windows(2) {
+        for wy in edges_y.windows(2) {
+            let clear = |p: &[f64; 3]| {
+                p[0] > wx[0] + PLATE + r_hole + 1.0
+                    && p[0] < wx[1] - PLATE - r_hole - 1.0
+                    && p[1] > wy[0] + PLATE + r_hole + 1.0
+                    && p[1] < wy[1] - PLATE - r_hole - 1.0
+                    && !near_plate(p[0], p[1], r_hole)
+                    && out_of_room(*p, r_hole + 1.0)
+                    && bosses.iter().all(|b| (b[0] - p[0]).hypot(b[1] - p[1]) > boss_r + r_hole + 1.0)
+            };
+            let cell: Vec<&[f64; 3]> = cavity_mesh.positions.iter().filter(|p| clear(p)).collect();
+            let lowest = cell.iter().filter(|p| p[2] < seam).min_by(|a, b| a[2].total_cmp(&b[2]));
+            let highest = cell.iter().filter(|p| p[2] > seam).max_by(|a, b| a[2].total_cmp(&b[2]));
+            if let Some(p) = lowest {
+                cutters.push(rod(2, **p, r_hole, lo[2] - 1.0, p[2] + r_hole, 16));
+                flood_holes.push([p[0], p[1]]);
+            }
+            if let Some(p) = highest {
+                cutters.push(rod(2, **p, r_hole, p[2] - r_hole, hi[2] + 1.0, 16));
+                vent_holes.push([p[0], p[1]]);
+            }
+        }
+    }
+
+    cutters.push(room_cylinder);
+    let assembled = checked(union(bodies), "the shell with its bulkheads and bosses")?;
+    let assembled = checked(assembled.difference(&union(cutters)), "the holes")?;
+    let assembled_volume = assembled.volume();
+
+    let mut parts = Vec::new();
+    for half in [Half::Top, Half::Bottom] {
+        let piece = match half {
+            Half::Top => assembled.trim_by_plane(V::new(0.0, 0.0, 1.0), seam),
+            Half::Bottom => assembled.trim_by_plane(V::new(0.0, 0.0, -1.0), -seam),
+        };
+        let z_edges = match half {
+            Half::Top => edges(&cells.cuts[2].iter().map(|c| seam + c).collect::<Vec<_>>(), seam, hi[2]),
+            Half::Bottom => edges(&cells.cuts[2].iter().rev().map(|c| seam - c).collect::<Vec<_>>(), lo[2], seam),
+        };
+        for (i, along_x) in slices(&piece, 0, &edges_x).iter().enumerate() {
+            for (j, along_y) in slices(along_x, 1, &edges_y).iter().enumerate() {
+                for (k, cell) in slices(along_y, 2, &z_edges).into_iter().enumerate() {
+                    let cell = checked(cell, "a cut")?;
+                    let mut bits = cell.decompose();
+                    bits.retain(|b| b.volume() > 1.0);
+                    bits.sort_by(|a, b| b.volume().total_cmp(&a.volume()));
+                    for (n, bit) in bits.iter().enumerate() {
+                        let name = match n {
+                            0 => format!("{}-x{i}-y{j}-z{k}", half_name(half)),
+                            _ => format!("{}-x{i}-y{j}-z{k}-{}", half_name(half), n + 1),
+                        };
+                        parts.push(make_part(name, half, [i, j, k], bit, o.bed));
+                    }
+                }
+            }
+        }
+    }
+    if parts.len() > MAX_PARTS {
+        return Err(FabError::BedTooSmall(format!(
+            "a bed of {} x {} x {} mm cuts this hull into {} parts, more than {MAX_PARTS}",
+            o.bed[0],
+            o.bed[1],
+            o.bed[2],
+            parts.len()
+        )));
+    }
+    Ok(Kit {
+        options: *o,
+        parts,
+        assembled_volume,
+        tube_axis: [
+            [room[0] + o.tube.clearance, centre[1], centre[2]],
+            [room[1] - o.tube.clearance, centre[1], centre[2]],
+        ],
+        seam_z: seam,
+        saddles: filled,
+        cells,
+        bosses,
+        flood_holes,
+        vent_holes,
+        dowels,
+        solid_pockets: pockets,
+        shell_volume,
+    })
+}
+
+/// A bulkhead across `axis` from `from` to `to`; a joint's pair is one plate across its cut.
+struct Plate {
+    axis: usize,
+    from: f64,
+    to: f64,
+    joint: bool,
+}
+
+fn half_name(half: Half) -> &'static str {
+    match half {
+        Half::Top => "top",
+        Half::Bottom => "bottom",
+    }
+}
+
+/// The cell edges: the box's ends with the cuts between.
+fn edges(cuts: &[f64], lo: f64, hi: f64) -> Vec<f64> {
+    let mut e = vec![lo - 1.0];
+    e.extend(cuts.iter().copied());
+    e.push(hi + 1.0);
+    e
+}
+
+/// `m` cut across `axis` at the inner `edges` (the first and last are its ends), in order:
+/// each cut splits only what is left beyond the last one.
+fn slices(m: &Manifold, axis: usize, edges: &[f64]) -> Vec<Manifold> {
+    let mut n = [0.0; 3];
+    n[axis] = 1.0;
+    let mut out = Vec::new();
+    let mut rest = m.clone();
+    for &c in &edges[1..edges.len() - 1] {
+        let (beyond, before) = rest.split_by_plane(v(n), c);
+        out.push(before);
+        rest = beyond;
+    }
+    out.push(rest);
+    out
+}
+
+/// Points on the plane `axis = at` over the box, `step` apart, where `keep` holds.
+fn plane_points(
+    axis: usize,
+    at: f64,
+    lo: [f64; 3],
+    hi: [f64; 3],
+    step: f64,
+    keep: impl Fn([f64; 3]) -> bool,
+) -> Vec<[f64; 3]> {
+    let (a, b) = ((axis + 1) % 3, (axis + 2) % 3);
+    let mut out = Vec::new();
+    let mut u = lo[a] + 0.5 * step;
+    while u < hi[a] {
+        let mut w = lo[b] + 0.5 * step;
+        while w < hi[b] {
+            let mut p = [0.0; 3];
+            p[axis] = at;
+            p[a] = u;
+            p[b] = w;
+            if keep(p) {
+                out.push(p);
+            }
+            w += step;
+        }
+        u += step;
+    }
+    out
+}
+
+/// Up to `n` of `points` far apart (each next one the farthest from those chosen), none within
+/// `gap` of another or of `avoid`.
+fn spread(points: &[[f64; 3]], n: usize, gap: f64, avoid: &[[f64; 3]]) -> Vec<[f64; 3]> {
+    let dist =
+        |a: &[f64; 3], b: &[f64; 3]| ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2) + (a[2] - b[2]).powi(2)).sqrt();
+    let count = points.len().max(1) as f64;
+    let middle = [0, 1, 2].map(|k| points.iter().map(|p| p[k]).sum::<f64>() / count);
+    let mut chosen: Vec<[f64; 3]> = Vec::new();
+    while chosen.len() < n {
+        let best = points.iter().filter(|p| avoid.iter().chain(&chosen).all(|q| dist(p, q) >= gap)).max_by(|a, b| {
+            // The first: the one nearest the points' middle; then the farthest from those chosen.
+            let score = |p: &[f64; 3]| match chosen.is_empty() {
+                true => -dist(p, &middle),
+                false => chosen.iter().map(|q| dist(p, q)).fold(f64::MAX, f64::min),
+            };
+            score(a).total_cmp(&score(b))
+        });
+        match best {
+            Some(p) => chosen.push(*p),
+            None => break,
+        }
+    }
+    chosen
+}
+
+/// Fails where the tube's room (its cylinder widened by the clearance) comes inside the wall.
+fn tube_fits(
+    field: &HullField,
+    o: &Options,
+    centre: [f64; 3],
+    r: f64,
+    room: [f64; 2],
+    nose: f64,
+) -> Result<(), FabError> {
+    let mut worst = (0.0f64, 0.0);
+    let steps = (room[1] - room[0]).div_euclid(8.0).max(2.0) as usize;
+    for i in 0..=steps {
+        let x = room[0] + (room[1] - room[0]) * i as f64 / steps as f64;
+        for a in 0..36 {
+            let t = a as f64 * std::f64::consts::TAU / 36.0;
+            for radius in [r, 0.5 * r, 0.0] {
+                let p = [x, centre[1] + radius * t.cos(), centre[2] + radius * t.sin()];
+                let short = o.wall - field.exact(p);
+                if short > worst.0 {
+                    worst = (short, x - nose);
+                }
+            }
+        }
+    }
+    match worst.0 > 0.0 {
+        true => Err(FabError::TubeDoesNotFit {
+            diameter: o.tube.diameter,
+            length: o.tube.length,
+            clearance: o.tube.clearance,
+            wall: o.wall,
+            by: worst.0,
+            at: worst.1,
+        }),
+        false => Ok(()),
+    }
+}
+
+/// The cuts that make every cell fit the bed in one orientation (the bed's axes matched to the
+/// hull's in the order that needs the fewest parts).
+fn bed_cells(o: &Options, lo: [f64; 3], hi: [f64; 3], seam: f64) -> Result<Cells, FabError> {
+    let extent = [hi[0] - lo[0] + 2.0, hi[1] - lo[1] + 2.0, (hi[2] - seam).max(seam - lo[2]) + 1.0];
+    let perms = [[0, 1, 2], [0, 2, 1], [1, 0, 2], [1, 2, 0], [2, 0, 1], [2, 1, 0]];
+    let mut best: Option<([usize; 3], [usize; 3])> = None;
+    for perm in perms {
+        let room = perm.map(|b| o.bed[b] - 1.0);
+        if room.iter().any(|&r| r < MIN_CELL) {
+            continue;
+        }
+        let n = [0, 1, 2].map(|k| (extent[k] / room[k]).ceil().max(1.0) as usize);
+        if best.is_none_or(|(_, m)| n.iter().product::<usize>() < m.iter().product()) {
+            best = Some((perm, n));
+        }
+    }
+    let Some((_, n)) = best else {
+        return Err(FabError::BedTooSmall(format!(
+            "a bed of {} x {} x {} mm is too small for any cut: every part needs at least {MIN_CELL} mm each way (a joint's bulkheads and a bay between them)",
+            o.bed[0], o.bed[1], o.bed[2]
+        )));
+    };
+    if 2 * n.iter().product::<usize>() > MAX_PARTS {
+        return Err(FabError::BedTooSmall(format!(
+            "a bed of {} x {} x {} mm would cut this hull into at least {} parts, more than {MAX_PARTS}",
+            o.bed[0],
+            o.bed[1],
+            o.bed[2],
+            2 * n.iter().product::<usize>()
+        )));
+    }
+    let start = [lo[0] - 1.0, lo[1] - 1.0, 0.0];
+    let cuts = [0, 1, 2].map(|k| (1..n[k]).map(|i| start[k] + extent[k] * i as f64 / n[k] as f64).collect::<Vec<_>>());
+    Ok(Cells { cuts })
+}
+
+/// The 24 rotations by quarter turns.
+fn rotations() -> Vec<[[i8; 3]; 3]> {
+    let mut out = Vec::new();
+    for perm in [[0, 1, 2], [0, 2, 1], [1, 0, 2], [1, 2, 0], [2, 0, 1], [2, 1, 0]] {
+        for signs in 0..8 {
+            let mut r = [[0i8; 3]; 3];
+            for row in 0..3 {
+                r[row][perm[row]] = if signs >> row & 1 == 1 { -1 } else { 1 };
+            }
+            let det = r[0][0] as i32 * (r[1][1] as i32 * r[2][2] as i32 - r[1][2] as i32 * r[2][1] as i32)
+                - r[0][1] as i32 * (r[1][0] as i32 * r[2][2] as i32 - r[1][2] as i32 * r[2][0] as i32)
+                + r[0][2] as i32 * (r[1][0] as i32 * r[2][1] as i32 - r[1][1] as i32 * r[2][0] as i32);
+            if det == 1 {
+                out.push(r);
+            }
+        }
+    }
+    out
+}
+
+fn make_part(name: String, half: Half, cell: [usize; 3], m: &Manifold, bed: [f64; 3]) -> Part {
+    let assembled = to_part_mesh(m);
+    let [lo, hi] = assembled.bounds();
+    let size = [hi[0] - lo[0], hi[1] - lo[1], hi[2] - lo[2]];
+    // The seam face down where the part fits that way (the top half as it is, the bottom half
+    // turned over), else the first quarter-turn rotation that fits.
+    let down = match half {
+        Half::Top => 1,
+        Half::Bottom => -1,
+    };
+    let fits = |r: &[[i8; 3]; 3]| {
+        (0..3).all(|row| (0..3).map(|c| (r[row][c] as f64).abs() * size[c]).sum::<f64>() <= bed[row])
+    };
+    let all = rotations();
+    let rotation = all.iter().filter(|r| fits(r)).max_by_key(|r| (r[2][2] == down, r[0][0] == 1)).copied().unwrap_or([
+        [1, 0, 0],
+        [0, 1, 0],
+        [0, 0, 1],
+    ]);
+    let turned = Placement { rotation, offset: [0.0; 3] };
+    let (tlo, _) = field::bounds(&assembled.positions.iter().map(|&p| turned.apply(p)).collect::<Vec<_>>());
+    let placement = Placement { rotation, offset: tlo.map(|c| -c) };
+    let printed_hi = field::bounds(&assembled.positions.iter().map(|&p| placement.apply(p)).collect::<Vec<_>>()).1;
+    let checks = PartChecks {
+        closed_manifold: assembled.is_closed_manifold(),
+        fits_bed: (0..3).all(|k| printed_hi[k] <= bed[k] + 1e-6),
+    };
+    Part { name, half, cell, volume: m.volume(), assembled, placement, checks }
+}
