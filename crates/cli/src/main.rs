@@ -6,6 +6,7 @@
 
 mod acquire;
 mod cfd;
+mod fabricate;
 mod glider_sim;
 mod link;
 mod optimize;
@@ -89,6 +90,9 @@ enum Command {
     Refine(refine::RefineArgs),
     /// Fly a design (or Graver's Slocum) from rest into its steady glide, or through dive cycles.
     Simulate(simulate::SimulateArgs),
+    /// Print-ready parts of a design: the flooded shell around the hardware tube, cut into
+    /// bed-sized parts (STL in mm, parts.json, README.txt assembly order)
+    Fabricate(fabricate::FabricateArgs),
     /// A simulated glider speaking the link protocol on a pty (its path printed first) and/or a WebSocket.
     GliderSim(glider_sim::GliderSimArgs),
     /// Talk to a glider (or the simulator's pty) over serial: parameters, commands, telemetry.
@@ -127,6 +131,7 @@ fn main() {
         Command::Acquire(args) => acquire::run(&args),
         Command::Eval { model, hull_features } => surrogate::eval(&model, hull_features),
         Command::Simulate(args) => simulate::run(&args),
+        Command::Fabricate(args) => fabricate::run(&args),
         Command::GliderSim(args) => glider_sim::run(&args),
         Command::Link(args) => link::run(&args),
         Command::Optimize(args) => optimize::run_optimize(&args),

@@ -233,10 +233,10 @@ pub struct PartMesh {
 }
 
 impl PartMesh {
-    /// As the hull crate's mesh (f32, millimetres), for its STL writer.
+    /// As the hull crate's mesh (f32, metres, as all its meshes are), for its STL writer.
     pub fn to_trimesh(&self) -> TriMesh {
         TriMesh {
-            positions: self.positions.iter().map(|p| p.map(|c| c as f32)).collect(),
+            positions: self.positions.iter().map(|p| p.map(|c| (c / 1000.0) as f32)).collect(),
             triangles: self.triangles.clone(),
         }
     }

@@ -1,0 +1,130 @@
+//! `glidewright fabricate`: a design's print-ready parts ([`glidewright_fab`]) as STLs in
+//! millimetres, `parts.json` and an assembly order, written whole or not at all.
+
+use std::path::{Path, PathBuf};
+
+use anyhow::{bail, Context, Result};
+use glidewright_fab::{fabricate, Options, Screw, TubeSpec};
+use glidewright_hull::formats::{self, Units};
+use glidewright_hull::ShapeSpace;
+
+use crate::Usage;
+
+/// `glidewright fabricate DESIGN --out DIR`.
+#[derive(clap::Args)]
+pub struct FabricateArgs {
+    /// Design file (JSON with `version` and `params`).
+    design: PathBuf,
+    /// Folder for the parts (created; must not hold anything yet).
+    #[arg(long)]
+    out: PathBuf,
+    /// Shell thickness (mm).
+    #[arg(long, default_value_t = 2.5)]
+    wall: f64,
+    /// Print bed, XxYxZ (mm).
+    #[arg(long, default_value = "256x256x256")]
+    bed: String,
+    /// Hardware tube length (mm).
+    #[arg(long, default_value_t = 800.0)]
+    tube_length: f64,
+    /// Hardware tube outer diameter (mm).
+    #[arg(long, default_value_t = 110.0)]
+    tube_diameter: f64,
+    /// Room left around the tube by every part (mm).
+    #[arg(long, default_value_t = 0.5)]
+    clearance: f64,
+    /// Screws across the seam: m2, m2.5, m3 or m4.
+    #[arg(long, default_value = "m3")]
+    screw: String,
+    /// Saddles along the tube at least this often (mm).
+    #[arg(long, default_value_t = 200.0)]
+    rib_spacing: f64,
+}
+
+fn parse_bed(text: &str) -> Result<[f64; 3]> {
+    let v: Vec<f64> = text
+        .split(['x', 'X'])
+        .map(|s| s.trim().parse::<f64>())
+        .collect::<Result<_, _>>()
+        .map_err(|_| Usage(format!("--bed must be three lengths in mm like 256x256x256, not '{text}'")))?;
+    match v.as_slice() {
+        [x, y, z] => Ok([*x, *y, *z]),
+        _ => Err(Usage(format!("--bed must be three lengths in mm like 256x256x256, not '{text}'")).into()),
+    }
+}
+
+/// Makes the parts, then writes them into a folder beside `out` and renames it into place.
+pub fn run(a: &FabricateArgs) -> Result<()> {
+    let screw = Screw::by_name(&a.screw)
+        .ok_or_else(|| Usage(format!("--screw must be one of m2, m2.5, m3, m4, not '{}'", a.screw)))?;
+    let options = Options {
+        wall: a.wall,
+        bed: parse_bed(&a.bed)?,
+        tube: TubeSpec { length: a.tube_length, diameter: a.tube_diameter, clearance: a.clearance },
+        screw,
+        rib_spacing: a.rib_spacing,
+        ..Options::default()
+    };
+    if a.out.exists() && std::fs::read_dir(&a.out).map(|mut d| d.next().is_some()).unwrap_or(true) {
+        bail!(Usage(format!(
+            "--out {}: the folder exists and is not empty (name a new or empty one)",
+            a.out.display()
+        )));
+    }
+    let design = crate::shapes::read_design(&a.design)?;
+    let hull = ShapeSpace::default()
+        .deform(&design.params)
+        .with_context(|| format!("{} does not make a valid hull", a.design.display()))?;
+    let kit = fabricate(&hull, &options).map_err(|e| Usage(format!("{}: {e}", a.design.display())))?;
+
+    let staging = staging_dir(&a.out)?;
+    let written = (|| -> Result<()> {
+        for part in &kit.parts {
+            let mesh = part.printed().to_trimesh();
+            std::fs::write(
+                staging.join(format!("{}.stl", part.name)),
+                formats::write_stl_binary(&mesh, Units::Millimetres),
+            )?;
+        }
+        std::fs::write(staging.join("parts.json"), serde_json::to_string_pretty(&kit.report())? + "\n")?;
+        std::fs::write(staging.join("README.txt"), kit.assembly())?;
+        if a.out.exists() {
+            std::fs::remove_dir(&a.out)?;
+        }
+        std::fs::rename(&staging, &a.out)?;
+        Ok(())
+    })();
+    if let Err(e) = written {
+        let _ = std::fs::remove_dir_all(&staging);
+        return Err(e.context(format!("writing the parts to {}", a.out.display())));
+    }
+    let r = kit.report();
+    println!(
+        "{} parts in {} ({:.0} g PLA, {:.0} g PETG): {} saddles, {} bosses ({} screws {}), {} dowels, {} flood and {} vent holes",
+        r.parts.len(),
+        a.out.display(),
+        r.total_mass_g.0,
+        r.total_mass_g.1,
+        r.saddles.len(),
+        r.screws.0,
+        r.screws.0,
+        r.screws.1,
+        r.dowels,
+        r.shell_holes.0,
+        r.shell_holes.1
+    );
+    Ok(())
+}
+
+/// A fresh folder next to `out` (same file system, so the rename is atomic).
+fn staging_dir(out: &Path) -> Result<PathBuf> {
+    let parent = out.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
+    std::fs::create_dir_all(parent)?;
+    let name = out.file_name().map(|n| n.to_string_lossy().to_string()).unwrap_or_else(|| "parts".into());
+    let dir = parent.join(format!(".{name}.partial-{}", std::process::id()));
+    if dir.exists() {
+        std::fs::remove_dir_all(&dir)?;
+    }
+    std::fs::create_dir(&dir)?;
+    Ok(dir)
+}
