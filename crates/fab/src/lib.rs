@@ -2,7 +2,7 @@
 //! hull becomes a flooded shell of 3D-printed parts around the internal hardware tube:
 //!
 //! - **the shell**: the hull minus its inner offset by the wall thickness. The offset is a real
-//!   one, the level set of the hull's signed distance ([`field`]) meshed by Manifold's marching
+//!   one, the level set of the hull's signed distance (the private `field` module) meshed by Manifold's marching
 //!   tetrahedra, so it never self-intersects; where the hull is thinner than two walls (fins,
 //!   wing tips) there is no inside left and the hull is printed solid, and small closed pockets
 //!   of the offset (a fin just thicker than two walls) are left solid too rather than printed as
