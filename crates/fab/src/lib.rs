@@ -425,6 +425,8 @@ pub struct Kit {
     /// Pockets of the inner offset left solid (count, and their volume in cm^3): parts of fins
     /// just thicker than two walls, which would otherwise print as sealed air.
     pub solid_pockets: (usize, f64),
+    /// Closed voids inside parts (water cannot reach them: sealed air).
+    pub sealed_voids: usize,
     /// The shell's volume alone (mm^3).
     pub shell_volume: f64,
 }
@@ -454,6 +456,8 @@ pub struct KitReport {
     pub shell_holes: (usize, usize),
     /// Pockets left solid (count, cm^3).
     pub solid_pockets: (usize, f64),
+    /// Closed voids inside parts, which water cannot reach (should be none).
+    pub sealed_voids: usize,
 }
 
 impl Kit {
@@ -473,6 +477,7 @@ impl Kit {
             dowels: self.dowels,
             shell_holes: (self.flood_holes.len(), self.vent_holes.len()),
             solid_pockets: self.solid_pockets,
+            sealed_voids: self.sealed_voids,
         }
     }
 
@@ -504,6 +509,12 @@ impl Kit {
             "5. Check the {} flood holes (bottom) and {} vent holes (top) are open: the shell fills with water and lets the air out; it carries no load of pressure.\n",
             r.shell_holes.0, r.shell_holes.1
         );
+        if self.sealed_voids > 0 {
+            s += &format!(
+                "\nWarning: {} part(s) enclose a void no flood hole reaches: drill a 6 mm hole into it before use, or it holds air.\n",
+                self.sealed_voids
+            );
+        }
         if self.solid_pockets.0 > 0 {
             s += &format!(
                 "\nNote: {} thin region(s) ({:.1} cm^3) are solid rather than hollow: fins and tips thinner than about two walls.\n",
@@ -595,6 +606,15 @@ impl Options {
         range("--tube-diameter", self.tube.diameter, 1.0, 1000.0)?;
         range("--clearance", self.tube.clearance, 0.0, 20.0)?;
         range("--rib-spacing", self.rib_spacing, 20.0, 2000.0)?;
+        if self.bed.iter().any(|&b| b - 1.0 < MIN_CELL) {
+            return Err(FabError::BedTooSmall(format!(
+                "a bed of {} x {} x {} mm is too small for any cut: every part needs at least {MIN_CELL} mm each way (a joint's bulkheads and a bay between them), {:.0} mm more than its smallest side",
+                self.bed[0],
+                self.bed[1],
+                self.bed[2],
+                MIN_CELL + 1.0 - self.bed.iter().copied().fold(f64::MAX, f64::min)
+            )));
+        }
         range("--resolution", self.resolution, 1.0, 20.0)
     }
 }
@@ -613,7 +633,7 @@ pub fn fabricate(hull: &TriMesh, options: &Options) -> Result<Kit, FabError> {
         return Err(FabError::NotManifold("it encloses no volume".into()));
     }
     let (lo, hi) = field::bounds(&points);
-    let field = HullField::new(&points, &hull.triangles, 4.0 * o.resolution)
+    let field = HullField::new(&points, &hull.triangles, grid_step(lo, hi, o.resolution))
         .ok_or_else(|| FabError::NotManifold("its triangles cannot be indexed".into()))?;
 
     // A wall as thick as the largest ball inside leaves no inside at all.
@@ -652,21 +672,7 @@ pub fn fabricate(hull: &TriMesh, options: &Options) -> Result<Kit, FabError> {
     }
     let room = [centre[0] - half_room, centre[0] + half_room];
 
-    // The inner offset: its largest piece is the cavity; smaller closed pieces stay solid.
-    // Extracted 0.1 mm further in, so its flat facets never come nearer the hull than the wall.
-    let level = o.wall + 0.1;
-    let bbox = solid.bounding_box();
-    let offset =
-        Manifold::level_set_with_tolerance(|p: V| field.near([p.x, p.y, p.z], level), bbox, o.resolution, level, 0.02);
-    let offset = checked(offset, "the inner offset")?;
-    let mut pieces = offset.decompose();
-    pieces.sort_by(|a, b| b.volume().total_cmp(&a.volume()));
-    let cavity = pieces.first().cloned().ok_or(FabError::WallTooThick {
-        wall: o.wall,
-        thickest: 2.0 * deepest,
-        max_wall: (deepest - o.resolution).max(0.0),
-    })?;
-    let pockets = (pieces.len() - 1, pieces.iter().skip(1).map(|p| p.volume()).sum::<f64>() / 1000.0);
+    let (cavity, pockets) = cavity_of(&solid, &field, o, deepest)?;
     let cavity_mesh = to_part_mesh(&cavity);
     let shell = checked(solid.difference(&cavity), "the shell")?;
     let shell_volume = shell.volume();
@@ -733,6 +739,7 @@ pub fn fabricate(hull: &TriMesh, options: &Options) -> Result<Kit, FabError> {
     let mut bodies: Vec<Manifold> = vec![shell];
     let mut dowels = 0;
     let mut slabs: Vec<Manifold> = Vec::new();
+    let planes = cells.planes(seam);
     for plate in &plates {
         let mid = 0.5 * (plate.from + plate.to);
         let mut holes: Vec<[f64; 3]> = Vec::new();
@@ -743,7 +750,16 @@ pub fn fabricate(hull: &TriMesh, options: &Options) -> Result<Kit, FabError> {
                     && inside(p, 0.5 * FLOOD_HOLE + 3.0)
                     && out_of_room(p, 0.5 * FLOOD_HOLE + 3.0)
             });
-            let floods = spread(&candidates, 2, 3.0 * FLOOD_HOLE, &[]);
+            // Two in every cell the bulkhead crosses, so no cell's bay is closed off.
+            let mut by_cell: Vec<([usize; 3], Vec<[f64; 3]>)> = Vec::new();
+            for p in candidates {
+                let key = cell_of(&planes, p);
+                match by_cell.iter_mut().find(|(k, _)| *k == key) {
+                    Some((_, v)) => v.push(p),
+                    None => by_cell.push((key, vec![p])),
+                }
+            }
+            let floods: Vec<[f64; 3]> = by_cell.iter().flat_map(|(_, c)| spread(c, 2, 3.0 * FLOOD_HOLE, &[])).collect();
             // Inside the cavity by more than their radius: they cut the bulkhead only.
             for p in &floods {
                 cutters.push(rod(plate.axis, *p, 0.5 * FLOOD_HOLE, plate.from - 1.0, plate.to + 1.0, 16));
@@ -855,6 +871,7 @@ pub fn fabricate(hull: &TriMesh, options: &Options) -> Result<Kit, FabError> {
     let assembled_volume = assembled.volume();
 
     let mut parts = Vec::new();
+    let mut sealed = 0;
     for half in [Half::Top, Half::Bottom] {
         let piece = match half {
             Half::Top => assembled.trim_by_plane(V::new(0.0, 0.0, 1.0), seam),
@@ -868,9 +885,8 @@ pub fn fabricate(hull: &TriMesh, options: &Options) -> Result<Kit, FabError> {
             for (j, along_y) in slices(along_x, 1, &edges_y).iter().enumerate() {
                 for (k, cell) in slices(along_y, 2, &z_edges).into_iter().enumerate() {
                     let cell = checked(cell, "a cut")?;
-                    let mut bits = cell.decompose();
-                    bits.retain(|b| b.volume() > 1.0);
-                    bits.sort_by(|a, b| b.volume().total_cmp(&a.volume()));
+                    let (bits, voids) = bodies_of(&cell);
+                    sealed += voids;
                     for (n, bit) in bits.iter().enumerate() {
                         let name = match n {
                             0 => format!("{}-x{i}-y{j}-z{k}", half_name(half)),
@@ -907,8 +923,64 @@ pub fn fabricate(hull: &TriMesh, options: &Options) -> Result<Kit, FabError> {
         vent_holes,
         dowels,
         solid_pockets: pockets,
+        sealed_voids: sealed,
         shell_volume,
     })
+}
+
+/// The inner offset: its largest piece is the cavity; smaller closed pieces stay solid (their
+/// count and volume in cm^3 are returned beside it). Extracted 0.1 mm further in than the wall,
+/// so its flat facets never come nearer the hull than the wall.
+fn cavity_of(
+    solid: &Manifold,
+    field: &HullField,
+    o: &Options,
+    deepest: f64,
+) -> Result<(Manifold, (usize, f64)), FabError> {
+    let level = o.wall + 0.1;
+    let offset = Manifold::level_set_with_tolerance(
+        |p: V| field.near([p.x, p.y, p.z], level),
+        solid.bounding_box(),
+        o.resolution,
+        level,
+        0.02,
+    );
+    let offset = checked(offset, "the inner offset")?;
+    let mut pieces = offset.decompose();
+    pieces.sort_by(|a, b| b.volume().total_cmp(&a.volume()));
+    let cavity = pieces.first().cloned().ok_or(FabError::WallTooThick {
+        wall: o.wall,
+        thickest: 2.0 * deepest,
+        max_wall: (deepest - o.resolution).max(0.0),
+    })?;
+    let pockets = (pieces.len() - 1, pieces.iter().skip(1).map(|p| p.volume()).sum::<f64>() / 1000.0);
+    Ok((cavity, pockets))
+}
+
+/// Which cell of the cut planes `p` is in (per axis, how many planes lie below it).
+fn cell_of(planes: &[(usize, f64)], p: [f64; 3]) -> [usize; 3] {
+    [0, 1, 2].map(|axis| planes.iter().filter(|&&(a, c)| a == axis && c < p[axis]).count())
+}
+
+/// The distance grid's step: four mesh cells, or less on a hull so small that fewer than six
+/// steps would span its thinnest side.
+fn grid_step(lo: [f64; 3], hi: [f64; 3], resolution: f64) -> f64 {
+    let thinnest = (0..3).map(|k| hi[k] - lo[k]).fold(f64::MAX, f64::min);
+    (4.0 * resolution).min(thinnest / 6.0).max(0.1)
+}
+
+/// The hull (mm) and its cavity, the inner offset by `options.wall` that [`fabricate`] cuts
+/// out of it: the inputs of the shell's boolean, for comparing geometry kernels on them.
+pub fn hull_and_cavity(hull: &TriMesh, options: &Options) -> Result<(PartMesh, PartMesh), FabError> {
+    options.check()?;
+    let points: Vec<[f64; 3]> = hull.positions.iter().map(|p| p.map(|c| c as f64 * 1000.0)).collect();
+    let solid =
+        checked(to_manifold(&points, &hull.triangles), "the hull").map_err(|e| FabError::NotManifold(e.to_string()))?;
+    let (lo, hi) = field::bounds(&points);
+    let field = HullField::new(&points, &hull.triangles, grid_step(lo, hi, options.resolution))
+        .ok_or_else(|| FabError::NotManifold("its triangles cannot be indexed".into()))?;
+    let (cavity, _) = cavity_of(&solid, &field, options, field.deepest())?;
+    Ok((to_part_mesh(&solid), to_part_mesh(&cavity)))
 }
 
 /// A bulkhead across `axis` from `from` to `to`; a joint's pair is one plate across its cut.
@@ -942,9 +1014,19 @@ fn slices(m: &Manifold, axis: usize, edges: &[f64]) -> Vec<Manifold> {
     let mut out = Vec::new();
     let mut rest = m.clone();
     for &c in &edges[1..edges.len() - 1] {
-        let (beyond, before) = rest.split_by_plane(v(n), c);
-        out.push(before);
-        rest = beyond;
+        // Manifold's half-space is a box around the part: a plane beyond the part's own box
+        // would not cut it right, so those are decided here.
+        let b = rest.bounding_box();
+        let (lo, hi) = ([b.min.x, b.min.y, b.min.z][axis], [b.max.x, b.max.y, b.max.z][axis]);
+        if rest.is_empty() || c >= hi {
+            out.push(std::mem::replace(&mut rest, Manifold::empty()));
+        } else if c <= lo {
+            out.push(Manifold::empty());
+        } else {
+            let (beyond, before) = rest.split_by_plane(v(n), c);
+            out.push(before);
+            rest = beyond;
+        }
     }
     out.push(rest);
     out
@@ -1075,6 +1157,41 @@ fn bed_cells(o: &Options, lo: [f64; 3], hi: [f64; 3], seam: f64) -> Result<Cells
     let start = [lo[0] - 1.0, lo[1] - 1.0, 0.0];
     let cuts = [0, 1, 2].map(|k| (1..n[k]).map(|i| start[k] + extent[k] * i as f64 / n[k] as f64).collect::<Vec<_>>());
     Ok(Cells { cuts })
+}
+
+/// The separate bodies of a cell, largest first, each with the voids it encloses (Manifold's
+/// components are surfaces: a closed void's inner surface comes out as a component of its own,
+/// inside out), and how many such voids there were.
+fn bodies_of(cell: &Manifold) -> (Vec<Manifold>, usize) {
+    let mut pieces = cell.decompose();
+    pieces.retain(|b| b.volume().abs() > 1.0);
+    pieces.sort_by(|a, b| b.volume().abs().total_cmp(&a.volume().abs()));
+    let mut groups: Vec<Vec<Manifold>> = Vec::new();
+    let mut count = 0;
+    for piece in pieces {
+        // A piece inside a larger one is the surface of a void in it.
+        let probe = to_part_mesh(&piece).positions.first().copied();
+        let holder = groups.iter_mut().find(|g| probe.is_some_and(|p| contains(&g[0], p)));
+        match holder {
+            Some(g) => {
+                g.push(piece);
+                count += 1;
+            }
+            None => groups.push(vec![piece]),
+        }
+    }
+    (groups.into_iter().map(|g| if g.len() == 1 { g[0].clone() } else { Manifold::compose(&g) }).collect(), count)
+}
+
+/// Whether `p` is inside the closed body `m` (a ray along +x crosses its surface an odd number
+/// of times; the ray is nudged off the axes so it meets no edge exactly).
+fn contains(m: &Manifold, p: [f64; 3]) -> bool {
+    let b = m.bounding_box();
+    if p[0] < b.min.x || p[0] > b.max.x || p[1] < b.min.y || p[1] > b.max.y || p[2] < b.min.z || p[2] > b.max.z {
+        return false;
+    }
+    let end = V::new(b.max.x + 10.0, p[1] + 1.234e-4, p[2] + 2.345e-4);
+    m.ray_cast(V::new(p[0], p[1] + 1.234e-4, p[2] + 2.345e-4), end).len() % 2 == 1
 }
 
 /// The 24 rotations by quarter turns.

@@ -185,7 +185,7 @@ fn every_base_shape_that_holds_the_tube_and_every_optimum_becomes_parts_that_clo
         match fabricate(&hull, &options) {
             Ok(kit) => {
                 eprintln!(
-                    "{name}: {} parts in {:.1} s, cuts {:?}, {} saddles, {} bosses, holes {} / {}, {} dowels, pockets {:?}",
+                    "{name}: {} parts in {:.1} s, cuts {:?}, {} saddles, {} bosses, holes {} / {}, {} dowels, pockets {:?}, sealed voids {}",
                     kit.parts.len(),
                     t.elapsed().as_secs_f64(),
                     kit.cells.cuts.iter().map(Vec::len).collect::<Vec<_>>(),
@@ -194,7 +194,8 @@ fn every_base_shape_that_holds_the_tube_and_every_optimum_becomes_parts_that_clo
                     kit.flood_holes.len(),
                     kit.vent_holes.len(),
                     kit.dowels,
-                    kit.solid_pockets
+                    kit.solid_pockets,
+                    kit.sealed_voids
                 );
                 check_kit(&name, &kit, &hull);
                 made.push(name);
@@ -215,18 +216,26 @@ fn every_base_shape_that_holds_the_tube_and_every_optimum_becomes_parts_that_clo
 #[test]
 fn a_wall_too_thick_a_tube_too_big_and_a_bed_too_small_are_refused_with_the_figures() {
     let lib = Library::shipped().unwrap();
-    let hull = hull(&lib.get("seaglider").unwrap().params);
-    let thick = fabricate(
-        &hull,
-        &Options { wall: 20.0, tube: TubeSpec { diameter: 20.0, ..Default::default() }, ..Options::default() },
+    let torpedo = hull(&lib.get("myring_torpedo").unwrap().params);
+    // A tenth of the size: 108 mm long, 16 mm across.
+    let model = torpedo.map_positions(|p| p.map(|c| c * 0.1));
+    let thick = fabricate(&model, &Options { wall: 10.0, ..Options::default() });
+    match thick {
+        Err(FabError::WallTooThick { thickest, max_wall, .. }) => {
+            assert!(thickest > 10.0 && thickest < 20.0 && max_wall < 10.0, "{thickest} {max_wall}")
+        }
+        other => panic!("a 10 mm wall in a 16 mm hull: {other:?}"),
+    }
+    let big = fabricate(
+        &torpedo,
+        &Options { tube: TubeSpec { diameter: 300.0, ..Default::default() }, ..Options::default() },
     );
-    let big =
-        fabricate(&hull, &Options { tube: TubeSpec { diameter: 300.0, ..Default::default() }, ..Options::default() });
     match big {
         Err(FabError::TubeDoesNotFit { by, .. }) => assert!(by > 50.0, "{by}"),
-        other => panic!("a 300 mm tube in a 180 mm hull: {other:?}"),
+        other => panic!("a 300 mm tube in a 160 mm hull: {other:?}"),
     }
-    let small = fabricate(&hull, &Options { bed: [30.0, 256.0, 256.0], ..Options::default() });
+    let small = fabricate(&torpedo, &Options { bed: [30.0, 256.0, 256.0], ..Options::default() });
     assert!(matches!(&small, Err(FabError::BedTooSmall(m)) if m.contains("30 x 256 x 256")), "{small:?}");
-    let _ = thick;
+    let nan = fabricate(&torpedo, &Options { wall: f64::NAN, ..Options::default() });
+    assert!(matches!(&nan, Err(FabError::Option(m)) if m.contains("--wall")), "{nan:?}");
 }
