@@ -33,11 +33,27 @@ struct Outcome {
 fn upper_box(lo: [f64; 3], hi: [f64; 3], z: f64) -> (Vec<[f64; 3]>, Vec<[u32; 3]>) {
     let (a, b) = ([lo[0] - 10.0, lo[1] - 10.0, z], [hi[0] + 10.0, hi[1] + 10.0, hi[2] + 10.0]);
     let p = (0..8)
-        .map(|i: u32| [if i & 1 == 1 { b[0] } else { a[0] }, if i & 2 == 2 { b[1] } else { a[1] }, if i & 4 == 4 { b[2] } else { a[2] }])
+        .map(|i: u32| {
+            [
+                if i & 1 == 1 { b[0] } else { a[0] },
+                if i & 2 == 2 { b[1] } else { a[1] },
+                if i & 4 == 4 { b[2] } else { a[2] },
+            ]
+        })
         .collect();
     let t = vec![
-        [0, 2, 1], [1, 2, 3], [4, 5, 6], [5, 7, 6], [0, 1, 4], [1, 5, 4],
-        [2, 6, 3], [3, 6, 7], [0, 4, 2], [2, 4, 6], [1, 3, 5], [3, 7, 5],
+        [0, 2, 1],
+        [1, 2, 3],
+        [4, 5, 6],
+        [5, 7, 6],
+        [0, 1, 4],
+        [1, 5, 4],
+        [2, 6, 3],
+        [3, 6, 7],
+        [0, 4, 2],
+        [2, 4, 6],
+        [1, 3, 5],
+        [3, 7, 5],
     ];
     (p, t)
 }
@@ -55,7 +71,11 @@ fn check(soup: Result<Soup, String>, expected: f64) -> Result<f64, String> {
     Ok(v)
 }
 
-fn with_manifold_rust(hull: &PartMesh, cavity: &PartMesh, top: &(Vec<[f64; 3]>, Vec<[u32; 3]>)) -> [(f64, Result<Soup, String>); 2] {
+fn with_manifold_rust(
+    hull: &PartMesh,
+    cavity: &PartMesh,
+    top: &(Vec<[f64; 3]>, Vec<[u32; 3]>),
+) -> [(f64, Result<Soup, String>); 2] {
     use manifold_rust::manifold::Manifold;
     use manifold_rust::types::MeshGL64;
     let make = |p: &[[f64; 3]], t: &[[u32; 3]]| {
@@ -73,7 +93,8 @@ fn with_manifold_rust(hull: &PartMesh, cavity: &PartMesh, top: &(Vec<[f64; 3]>, 
             triangles: gl.tri_verts.chunks_exact(3).map(|t| [t[0] as u32, t[1] as u32, t[2] as u32]).collect(),
         })
     };
-    let (h, c, b) = (make(&hull.positions, &hull.triangles), make(&cavity.positions, &cavity.triangles), make(&top.0, &top.1));
+    let (h, c, b) =
+        (make(&hull.positions, &hull.triangles), make(&cavity.positions, &cavity.triangles), make(&top.0, &top.1));
     let t = Instant::now();
     let shell = h.difference(&c);
     let shell_ms = t.elapsed().as_secs_f64() * 1e3;
@@ -83,7 +104,11 @@ fn with_manifold_rust(hull: &PartMesh, cavity: &PartMesh, top: &(Vec<[f64; 3]>, 
     [(shell_ms, out(&shell)), (half_ms, out(&half))]
 }
 
-fn with_boolmesh(hull: &PartMesh, cavity: &PartMesh, top: &(Vec<[f64; 3]>, Vec<[u32; 3]>)) -> [(f64, Result<Soup, String>); 2] {
+fn with_boolmesh(
+    hull: &PartMesh,
+    cavity: &PartMesh,
+    top: &(Vec<[f64; 3]>, Vec<[u32; 3]>),
+) -> [(f64, Result<Soup, String>); 2] {
     use boolmesh::prelude::{compute_boolean, Manifold, OpType};
     let make = |p: &[[f64; 3]], t: &[[u32; 3]]| {
         let pos: Vec<f64> = p.iter().flatten().copied().collect();
@@ -94,7 +119,11 @@ fn with_boolmesh(hull: &PartMesh, cavity: &PartMesh, top: &(Vec<[f64; 3]>, Vec<[
         positions: m.ps.iter().map(|p| [p.x, p.y, p.z]).collect(),
         triangles: (0..m.nf).map(|f| [0, 1, 2].map(|k| m.hs[3 * f + k].tail as u32)).collect(),
     };
-    let (h, c, b) = match (make(&hull.positions, &hull.triangles), make(&cavity.positions, &cavity.triangles), make(&top.0, &top.1)) {
+    let (h, c, b) = match (
+        make(&hull.positions, &hull.triangles),
+        make(&cavity.positions, &cavity.triangles),
+        make(&top.0, &top.1),
+    ) {
         (Ok(h), Ok(c), Ok(b)) => (h, c, b),
         (h, c, b) => {
             let why = [h.err(), c.err(), b.err()].into_iter().flatten().next().unwrap_or_default();
@@ -105,7 +134,10 @@ fn with_boolmesh(hull: &PartMesh, cavity: &PartMesh, top: &(Vec<[f64; 3]>, Vec<[
     let shell = compute_boolean(&h, &c, OpType::Subtract);
     let shell_ms = t.elapsed().as_secs_f64() * 1e3;
     let Ok(shell) = shell else {
-        return [(shell_ms, Err(format!("failed: {}", shell.err().unwrap_or_default()))), (0.0, Err("no shell".into()))];
+        return [
+            (shell_ms, Err(format!("failed: {}", shell.err().unwrap_or_default()))),
+            (0.0, Err("no shell".into())),
+        ];
     };
     let t = Instant::now();
     let half = compute_boolean(&shell, &b, OpType::Intersect);
@@ -116,7 +148,8 @@ fn with_boolmesh(hull: &PartMesh, cavity: &PartMesh, top: &(Vec<[f64; 3]>, Vec<[
 fn main() {
     let lib = Library::shipped().expect("the shipped base shapes");
     let optima: serde_json::Value = serde_json::from_str(
-        &std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/../../../models/optima.json")).expect("models/optima.json"),
+        &std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/../../../models/optima.json"))
+            .expect("models/optima.json"),
     )
     .expect("optima JSON");
     let mut designs: Vec<(String, Vec<f64>)> = lib.shapes.iter().map(|s| (s.name.clone(), s.params.clone())).collect();
@@ -125,8 +158,12 @@ fn main() {
         designs.push((format!("optimum {} deg", o["aoa_deg"]), params));
     }
     type Kernel = fn(&PartMesh, &PartMesh, &(Vec<[f64; 3]>, Vec<[u32; 3]>)) -> [(f64, Result<Soup, String>); 2];
-    let kernels: [(&str, Kernel); 2] = [("manifold-rust 0.19.6", with_manifold_rust), ("boolmesh 0.2.2", with_boolmesh)];
-    println!("| design | hull / cavity triangles | {} |", kernels.map(|k| format!("{}: shell, half (ms)", k.0)).join(" | "));
+    let kernels: [(&str, Kernel); 2] =
+        [("manifold-rust 0.19.6", with_manifold_rust), ("boolmesh 0.2.2", with_boolmesh)];
+    println!(
+        "| design | hull / cavity triangles | {} |",
+        kernels.map(|k| format!("{}: shell, half (ms)", k.0)).join(" | ")
+    );
     println!("|---|---|{}", "---|".repeat(kernels.len()));
     let mut totals = vec![(0.0, 0.0, 0usize); kernels.len()];
     for (name, params) in &designs {
@@ -166,6 +203,10 @@ fn main() {
     println!(
         "| **all {} designs** | | {} |",
         designs.len(),
-        totals.iter().map(|(s, h, n)| format!("{n} right; {:.1} s, {:.1} s over those", s / 1e3, h / 1e3)).collect::<Vec<_>>().join(" | ")
+        totals
+            .iter()
+            .map(|(s, h, n)| format!("{n} right; {:.1} s, {:.1} s over those", s / 1e3, h / 1e3))
+            .collect::<Vec<_>>()
+            .join(" | ")
     );
 }
