@@ -48,6 +48,8 @@ pub const FLOOD_HOLE: f64 = 6.0;
 pub const MIN_CELL: f64 = 40.0;
 /// Screw bosses along the seam on a grid this fine (mm), where the cavity is tall enough.
 pub const BOSS_SPACING: f64 = 150.0;
+/// Pieces of a cut smaller than this (mm^3, a 3 mm cube) are slivers, not parts.
+const SLIVER: f64 = 27.0;
 /// At most this many parts: a bed so small it needs more is refused.
 pub const MAX_PARTS: usize = 400;
 
@@ -1163,21 +1165,18 @@ fn bed_cells(o: &Options, lo: [f64; 3], hi: [f64; 3], seam: f64) -> Result<Cells
 /// components are surfaces: a closed void's inner surface comes out as a component of its own,
 /// inside out), and how many such voids there were.
 fn bodies_of(cell: &Manifold) -> (Vec<Manifold>, usize) {
-    let mut pieces = cell.decompose();
-    pieces.retain(|b| b.volume().abs() > 1.0);
-    pieces.sort_by(|a, b| b.volume().abs().total_cmp(&a.volume().abs()));
-    let mut groups: Vec<Vec<Manifold>> = Vec::new();
+    // Slivers the cuts leave (smaller than a 3 mm cube) are no part anyone prints.
+    let (mut solids, voids): (Vec<Manifold>, Vec<Manifold>) =
+        cell.decompose().into_iter().filter(|b| b.volume().abs() > SLIVER).partition(|b| b.volume() > 0.0);
+    solids.sort_by(|a, b| b.volume().total_cmp(&a.volume()));
+    let mut groups: Vec<Vec<Manifold>> = solids.into_iter().map(|s| vec![s]).collect();
     let mut count = 0;
-    for piece in pieces {
-        // A piece inside a larger one is the surface of a void in it.
-        let probe = to_part_mesh(&piece).positions.first().copied();
-        let holder = groups.iter_mut().find(|g| probe.is_some_and(|p| contains(&g[0], p)));
-        match holder {
-            Some(g) => {
-                g.push(piece);
-                count += 1;
-            }
-            None => groups.push(vec![piece]),
+    for void in voids {
+        // An inside-out piece is the surface of a void in the body around it.
+        let probe = to_part_mesh(&void).positions.first().copied();
+        if let Some(g) = groups.iter_mut().find(|g| probe.is_some_and(|p| contains(&g[0], p))) {
+            g.push(void);
+            count += 1;
         }
     }
     (groups.into_iter().map(|g| if g.len() == 1 { g[0].clone() } else { Manifold::compose(&g) }).collect(), count)

@@ -81,6 +81,7 @@ fn check_kit(name: &str, kit: &Kit, hull: &TriMesh) {
     assert!(kit.assembled_volume > kit.shell_volume * 0.5, "{name}: the holes took half the shell");
     assert!(!kit.saddles.is_empty() && !kit.bosses.is_empty(), "{name}: no saddles or no bosses");
     assert!(!kit.flood_holes.is_empty() && !kit.vent_holes.is_empty(), "{name}: the shell cannot flood");
+    assert_eq!(kit.sealed_voids, 0, "{name}: a part holds a closed void (sealed air)");
 
     // The wall: a point half a wall in from the hull's surface (at vertices away from holes,
     // bulkheads and cuts) has no part surface nearer than half a wall, so the inner surface is
