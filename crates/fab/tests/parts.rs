@@ -1,6 +1,7 @@
 //! The parts of every base shape that can hold the tube, and of the shipped optima, checked as
-//! a printer and a builder would: closed manifold parts that fit the bed, a wall at least as
-//! thick as asked, the parts' union the shell, and the tube's room free of every part.
+//! a printer and a builder would: closed manifold parts without self-intersection that fit the
+//! bed, a wall at least as thick as asked, the parts' union the shell, the tube's room free of
+//! every part, and no void water cannot reach.
 
 use glidewright_fab::{fabricate, FabError, Kit, Options, PartMesh, TubeSpec};
 use glidewright_hull::{Library, ShapeSpace, TriMesh};
@@ -50,12 +51,83 @@ fn distance_to(mesh: &PartMesh, p: [f64; 3]) -> f64 {
         .fold(f64::MAX, f64::min)
 }
 
+/// Edges of `mesh` that pass through a triangle they do not belong to (Moller-Trumbore on the
+/// candidates a uniform grid of the triangles' boxes gives): 0 for a mesh without
+/// self-intersection. Triangles sharing a vertex with the edge are skipped, so touching
+/// neighbours do not count.
+fn self_intersections(mesh: &PartMesh) -> usize {
+    use std::collections::HashMap;
+    let p = &mesh.positions;
+    let sub = |a: [f64; 3], b: [f64; 3]| [a[0] - b[0], a[1] - b[1], a[2] - b[2]];
+    let cross =
+        |a: [f64; 3], b: [f64; 3]| [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]];
+    let dot = |a: [f64; 3], b: [f64; 3]| a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
+    let cell = 8.0;
+    let key = |q: [f64; 3]| q.map(|c| (c / cell).floor() as i64);
+    let mut grid: HashMap<[i64; 3], Vec<usize>> = HashMap::new();
+    for (t, tri) in mesh.triangles.iter().enumerate() {
+        let c = tri.map(|i| p[i as usize]);
+        let lo = key([0, 1, 2].map(|k| c.iter().map(|v| v[k]).fold(f64::MAX, f64::min)));
+        let hi = key([0, 1, 2].map(|k| c.iter().map(|v| v[k]).fold(f64::MIN, f64::max)));
+        for i in lo[0]..=hi[0] {
+            for j in lo[1]..=hi[1] {
+                for k in lo[2]..=hi[2] {
+                    grid.entry([i, j, k]).or_default().push(t);
+                }
+            }
+        }
+    }
+    let mut hits = 0;
+    for tri in &mesh.triangles {
+        for e in 0..3 {
+            let (a, b) = (tri[e], tri[(e + 1) % 3]);
+            if a > b {
+                continue; // each edge once
+            }
+            let (o, d) = (p[a as usize], sub(p[b as usize], p[a as usize]));
+            let (lo, hi) =
+                (key([0, 1, 2].map(|k| o[k].min(o[k] + d[k]))), key([0, 1, 2].map(|k| o[k].max(o[k] + d[k]))));
+            let mut seen = std::collections::HashSet::new();
+            for i in lo[0]..=hi[0] {
+                for j in lo[1]..=hi[1] {
+                    for k in lo[2]..=hi[2] {
+                        for &t in grid.get(&[i, j, k]).map(Vec::as_slice).unwrap_or(&[]) {
+                            let other = mesh.triangles[t];
+                            if other.contains(&a) || other.contains(&b) || !seen.insert(t) {
+                                continue;
+                            }
+                            let [v0, v1, v2] = other.map(|i| p[i as usize]);
+                            let (e1, e2) = (sub(v1, v0), sub(v2, v0));
+                            let h = cross(d, e2);
+                            let det = dot(e1, h);
+                            if det.abs() < 1e-12 {
+                                continue;
+                            }
+                            let s = sub(o, v0);
+                            let u = dot(s, h) / det;
+                            let q = cross(s, e1);
+                            let v = dot(d, q) / det;
+                            let t = dot(e2, q) / det;
+                            let inside = 1e-9;
+                            if u > inside && v > inside && u + v < 1.0 - inside && t > inside && t < 1.0 - inside {
+                                hits += 1;
+                            }
+                        }
+                    }
+                }
+            }
+        }
+    }
+    hits
+}
+
 /// Everything the issue asks of a kit.
 fn check_kit(name: &str, kit: &Kit, hull: &TriMesh) {
     let o = kit.options;
     assert!(!kit.parts.is_empty(), "{name}: no parts");
     for part in &kit.parts {
         assert!(part.checks.closed_manifold && part.assembled.is_closed_manifold(), "{name}/{}: not closed", part.name);
+        assert_eq!(self_intersections(&part.assembled), 0, "{name}/{}: it intersects itself", part.name);
         let printed = part.printed();
         let [lo, hi] = printed.bounds();
         for k in 0..3 {
@@ -239,4 +311,30 @@ fn a_wall_too_thick_a_tube_too_big_and_a_bed_too_small_are_refused_with_the_figu
     assert!(matches!(&small, Err(FabError::BedTooSmall(m)) if m.contains("30 x 256 x 256")), "{small:?}");
     let nan = fabricate(&torpedo, &Options { wall: f64::NAN, ..Options::default() });
     assert!(matches!(&nan, Err(FabError::Option(m)) if m.contains("--wall")), "{nan:?}");
+}
+
+#[test]
+fn the_self_intersection_check_finds_a_crossing() {
+    // A flat triangle and an upright one through its middle; they share no vertex.
+    let crossing = PartMesh {
+        positions: vec![
+            [0.0, 0.0, 0.0],
+            [10.0, 0.0, 0.0],
+            [0.0, 10.0, 0.0],
+            [2.0, 2.0, -5.0],
+            [3.0, 3.0, 5.0],
+            [2.5, 2.0, 5.0],
+        ],
+        triangles: vec![[0, 1, 2], [3, 4, 5]],
+    };
+    assert!(self_intersections(&crossing) > 0);
+    let apart = PartMesh {
+        positions: crossing
+            .positions
+            .iter()
+            .map(|p| [p[0], p[1], p[2] + if p[2] != 0.0 { 20.0 } else { 0.0 }])
+            .collect(),
+        ..crossing
+    };
+    assert_eq!(self_intersections(&apart), 0);
 }
