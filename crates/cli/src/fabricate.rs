@@ -1,20 +1,25 @@
-//! `glidewright fabricate`: a design's print-ready parts ([`glidewright_fab`]) as STLs in
+//! `glidewright fabricate`: a design's (from its file or a share link) print-ready parts ([`glidewright_fab`]) as STLs in
 //! millimetres, `parts.json` and an assembly order, written whole or not at all.
 
 use std::path::{Path, PathBuf};
 
 use anyhow::{bail, Context, Result};
+use glidewright_design::{decode_link, LinkedDesign};
 use glidewright_fab::{fabricate, Options, Screw, TubeSpec};
 use glidewright_hull::formats::{self, Units};
-use glidewright_hull::ShapeSpace;
+use glidewright_hull::{ConvexHull, ShapeSpace};
 
 use crate::Usage;
 
 /// `glidewright fabricate DESIGN --out DIR`.
 #[derive(clap::Args)]
 pub struct FabricateArgs {
-    /// Design file (JSON with `version` and `params`).
-    design: PathBuf,
+    /// Design file (JSON with `version` and `params`); or give `--link`.
+    #[arg(required_unless_present = "link", conflicts_with = "link")]
+    design: Option<PathBuf>,
+    /// A share link instead of a file: the page's address, or just its `#g1...` part.
+    #[arg(long)]
+    link: Option<String>,
     /// Folder for the parts (created; must not hold anything yet).
     #[arg(long)]
     out: PathBuf,
@@ -71,11 +76,9 @@ pub fn run(a: &FabricateArgs) -> Result<()> {
             a.out.display()
         )));
     }
-    let design = crate::shapes::read_design(&a.design)?;
-    let hull = ShapeSpace::default()
-        .deform(&design.params)
-        .with_context(|| format!("{} does not make a valid hull", a.design.display()))?;
-    let kit = fabricate(&hull, &options).map_err(|e| Usage(format!("{}: {e}", a.design.display())))?;
+    let (params, source) = design_params(a)?;
+    let hull = ShapeSpace::default().deform(&params).with_context(|| format!("{source} does not make a valid hull"))?;
+    let kit = fabricate(&hull, &options).map_err(|e| Usage(format!("{source}: {e}")))?;
 
     let staging = staging_dir(&a.out)?;
     let written = (|| -> Result<()> {
@@ -114,6 +117,29 @@ pub fn run(a: &FabricateArgs) -> Result<()> {
         r.shell_holes.1
     );
     Ok(())
+}
+
+/// The design vector from the file or the share link, and what to call it in messages.
+fn design_params(a: &FabricateArgs) -> Result<(Vec<f64>, String)> {
+    match (&a.design, &a.link) {
+        (Some(file), _) => Ok((crate::shapes::read_design(file)?.params, file.display().to_string())),
+        (None, Some(link)) => {
+            let library = crate::shapes::library()?;
+            let fragment = link.split_once('#').map_or(link.as_str(), |(_, f)| f);
+            let decoded = decode_link(fragment, library.shapes.len()).map_err(|e| Usage(format!("--link: {e}")))?;
+            let params = match decoded.design {
+                LinkedDesign::Params(p) => p,
+                LinkedDesign::Weights(w) => {
+                    if !ConvexHull::are_weights(&w, library.shapes.len()) {
+                        bail!(Usage(format!("--link: a design needs {} non-negative weights", library.shapes.len())));
+                    }
+                    library.hull().point(&w)
+                }
+            };
+            Ok((params, "the linked design".into()))
+        }
+        (None, None) => Err(Usage("give a design file or --link".into()).into()),
+    }
 }
 
 /// A fresh folder next to `out` (same file system, so the rename is atomic).

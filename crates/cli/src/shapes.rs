@@ -122,7 +122,7 @@ pub fn units_or_auto(s: &str) -> Result<Option<Units>> {
     }
 }
 
-fn library() -> Result<Library> {
+pub(crate) fn library() -> Result<Library> {
     Library::shipped().context("the shipped base-shape library is unusable")
 }
 

@@ -19,9 +19,16 @@ fn fabricate(args: &[&str]) -> std::process::Output {
 #[test]
 fn a_hull_that_holds_the_tube_is_written_as_parts_with_their_report() {
     let dir = tempfile::tempdir().unwrap();
-    let design = design_file(dir.path(), "myring_torpedo");
+    // As a builder gets it: a share link to the base shape, the page's whole address.
+    let lib = glidewright_hull::Library::shipped().unwrap();
+    let weights: Vec<f64> = lib.shapes.iter().map(|s| if s.name == "myring_torpedo" { 1.0 } else { 0.0 }).collect();
+    let link = glidewright_design::encode_link(&glidewright_design::DesignLink {
+        design: glidewright_design::LinkedDesign::Weights(weights),
+        aoa_deg: 4.0,
+    });
+    let address = format!("https://example.org/glidewright/#{link}");
     let out = dir.path().join("parts");
-    let run = fabricate(&[design.to_str().unwrap(), "--out", out.to_str().unwrap()]);
+    let run = fabricate(&["--link", &address, "--out", out.to_str().unwrap()]);
     assert!(run.status.success(), "{}", String::from_utf8_lossy(&run.stderr));
     let report: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(out.join("parts.json")).unwrap()).unwrap();
@@ -45,7 +52,7 @@ fn a_hull_that_holds_the_tube_is_written_as_parts_with_their_report() {
     let readme = std::fs::read_to_string(out.join("README.txt")).unwrap();
     assert!(readme.contains("screws M3 x 16 mm"), "{readme}");
     // Nothing but the parts: no staging folder left beside it.
-    assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 2);
+    assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 1);
 }
 
 #[test]
@@ -61,6 +68,15 @@ fn a_tube_the_hull_cannot_hold_a_bad_bed_and_a_used_folder_are_refused_with_no_o
         "{stderr}"
     );
     assert!(!out.exists(), "no folder for a refused design");
+
+    let damaged = fabricate(&["--link", "https://example.org/#g1AAAA-not-a-design", "--out", out.to_str().unwrap()]);
+    assert_eq!(damaged.status.code(), Some(2));
+    assert!(
+        String::from_utf8_lossy(&damaged.stderr).contains("--link: this design link is damaged"),
+        "{}",
+        String::from_utf8_lossy(&damaged.stderr)
+    );
+    assert!(!out.exists());
 
     let bed = fabricate(&[design.to_str().unwrap(), "--out", out.to_str().unwrap(), "--bed", "256x256"]);
     assert_eq!(bed.status.code(), Some(2));
