@@ -662,8 +662,9 @@ pub fn fabricate(hull: &TriMesh, options: &Options) -> Result<Kit, FabError> {
                 break;
             }
             Err(e) => {
-                let worse = |b: &FabError| matches!((b, &e), (FabError::TubeDoesNotFit { by: a, .. }, FabError::TubeDoesNotFit { by: n, .. }) if n < a);
-                if best.as_ref().is_none_or(worse) {
+                // Keep the place it misses by least, for the message.
+                let beaten = |kept: &FabError| matches!((kept, &e), (FabError::TubeDoesNotFit { by: a, .. }, FabError::TubeDoesNotFit { by: n, .. }) if n < a);
+                if best.as_ref().is_none_or(beaten) {
                     best = Some(e);
                 }
             }
