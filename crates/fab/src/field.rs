@@ -125,24 +125,10 @@ pub(crate) fn bounds(points: &[[f64; 3]]) -> ([f64; 3], [f64; 3]) {
 mod tests {
     use super::*;
 
-    /// A cube of side 2 centred on the origin (12 triangles, counter-clockwise from outside).
+    /// A cube of side 2 centred on the origin.
     fn cube() -> (Vec<[f64; 3]>, Vec<[u32; 3]>) {
-        let p = (0..8).map(|i| [i & 1, (i >> 1) & 1, (i >> 2) & 1].map(|b| if b == 1 { 1.0 } else { -1.0 })).collect();
-        let t = vec![
-            [0, 2, 1],
-            [1, 2, 3],
-            [4, 5, 6],
-            [5, 7, 6],
-            [0, 1, 4],
-            [1, 5, 4],
-            [2, 6, 3],
-            [3, 6, 7],
-            [0, 4, 2],
-            [2, 4, 6],
-            [1, 3, 5],
-            [3, 7, 5],
-        ];
-        (p, t)
+        let m = crate::PartMesh::cuboid([-1.0; 3], [1.0; 3]);
+        (m.positions, m.triangles)
     }
 
     #[test]

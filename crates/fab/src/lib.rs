@@ -243,6 +243,28 @@ impl PartMesh {
         }
     }
 
+    /// The box from `lo` to `hi`: 8 corners, 12 triangles.
+    pub fn cuboid(lo: [f64; 3], hi: [f64; 3]) -> PartMesh {
+        let corner = |i: u32| [0, 1, 2].map(|k| if i >> k & 1 == 1 { hi[k] } else { lo[k] });
+        PartMesh {
+            positions: (0..8).map(corner).collect(),
+            triangles: vec![
+                [0, 2, 1],
+                [1, 2, 3],
+                [4, 5, 6],
+                [5, 7, 6],
+                [0, 1, 4],
+                [1, 5, 4],
+                [2, 6, 3],
+                [3, 6, 7],
+                [0, 4, 2],
+                [2, 4, 6],
+                [1, 3, 5],
+                [3, 7, 5],
+            ],
+        }
+    }
+
     /// Enclosed volume (mm^3).
     pub fn volume(&self) -> f64 {
         self.triangles

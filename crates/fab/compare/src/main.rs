@@ -29,33 +29,10 @@ struct Outcome {
     half: Result<f64, String>,
 }
 
-/// A box above `z` over the box `lo..hi` (widened), as 8 corners and 12 triangles.
+/// A box above `z` over the box `lo..hi` (widened).
 fn upper_box(lo: [f64; 3], hi: [f64; 3], z: f64) -> (Vec<[f64; 3]>, Vec<[u32; 3]>) {
-    let (a, b) = ([lo[0] - 10.0, lo[1] - 10.0, z], [hi[0] + 10.0, hi[1] + 10.0, hi[2] + 10.0]);
-    let p = (0..8)
-        .map(|i: u32| {
-            [
-                if i & 1 == 1 { b[0] } else { a[0] },
-                if i & 2 == 2 { b[1] } else { a[1] },
-                if i & 4 == 4 { b[2] } else { a[2] },
-            ]
-        })
-        .collect();
-    let t = vec![
-        [0, 2, 1],
-        [1, 2, 3],
-        [4, 5, 6],
-        [5, 7, 6],
-        [0, 1, 4],
-        [1, 5, 4],
-        [2, 6, 3],
-        [3, 6, 7],
-        [0, 4, 2],
-        [2, 4, 6],
-        [1, 3, 5],
-        [3, 7, 5],
-    ];
-    (p, t)
+    let m = PartMesh::cuboid([lo[0] - 10.0, lo[1] - 10.0, z], [hi[0] + 10.0, hi[1] + 10.0, hi[2] + 10.0]);
+    (m.positions, m.triangles)
 }
 
 fn check(soup: Result<Soup, String>, expected: f64) -> Result<f64, String> {
