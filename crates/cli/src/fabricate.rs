@@ -44,6 +44,10 @@ pub struct FabricateArgs {
     /// Saddles along the tube at least this often (mm).
     #[arg(long, default_value_t = 200.0)]
     rib_spacing: f64,
+    /// Mesh size of the shell's inner surface (mm): finer follows the hull's curvature closer,
+    /// coarser is faster; the wall's thickness does not depend on it.
+    #[arg(long, default_value_t = 4.0)]
+    resolution: f64,
 }
 
 fn parse_bed(text: &str) -> Result<[f64; 3]> {
@@ -68,7 +72,7 @@ pub fn run(a: &FabricateArgs) -> Result<()> {
         tube: TubeSpec { length: a.tube_length, diameter: a.tube_diameter, clearance: a.clearance },
         screw,
         rib_spacing: a.rib_spacing,
-        ..Options::default()
+        resolution: a.resolution,
     };
     if a.out.exists() && std::fs::read_dir(&a.out).map(|mut d| d.next().is_some()).unwrap_or(true) {
         bail!(Usage(format!(
