@@ -130,8 +130,8 @@ fn self_intersections(mesh: &PartMesh) -> usize {
 fn check_kit(name: &str, kit: &Kit, hull: &TriMesh) {
     let o = kit.options;
     assert!(!kit.parts.is_empty(), "{name}: no parts");
-    // Measured, not yet asserted: Manifold's level set can pinch where a wing is just over two
-    // walls thick, and the sea turtle's parts then have edges through other triangles (issue 32).
+    // Measured, not yet asserted: some parts of the wide hulls have edges through other
+    // triangles (issue 32), perhaps where the level set's surface pinches.
     let crossing: Vec<(String, usize)> =
         kit.parts.iter().map(|p| (p.name.clone(), self_intersections(&p.assembled))).filter(|(_, n)| *n > 0).collect();
     eprintln!("{name}: parts with edges through other triangles: {crossing:?}");
