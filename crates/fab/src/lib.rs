@@ -761,7 +761,8 @@ pub fn fabricate(hull: &TriMesh, options: &Options) -> Result<Kit, FabError> {
 
     // Flood holes through each bulkhead and dowel holes through each joint's pair, per half.
     let mut cutters: Vec<Manifold> = Vec::new();
-    let mut bodies: Vec<Manifold> = vec![shell];
+    // What stays solid inside the cavity: the bulkheads and the boss columns.
+    let mut inserts: Vec<Manifold> = Vec::new();
     let mut dowels = 0;
     let mut slabs: Vec<Manifold> = Vec::new();
     let planes = cells.planes(seam);
@@ -805,8 +806,7 @@ pub fn fabricate(hull: &TriMesh, options: &Options) -> Result<Kit, FabError> {
             }
         }
     }
-    // Every bulkhead at once: the slabs' union clipped to the hull.
-    bodies.push(solid.intersection(&union(slabs)));
+    inserts.extend(slabs);
 
     // Screw bosses across the seam: beside the tube and on a grid where the cavity is tall
     // enough on both sides of the seam for the screw.
@@ -850,8 +850,9 @@ pub fn fabricate(hull: &TriMesh, options: &Options) -> Result<Kit, FabError> {
         }
         x += BOSS_SPACING;
     }
-    let columns = bosses.iter().map(|b| rod(2, [b[0], b[1], seam], boss_r, lo[2] - 1.0, hi[2] + 1.0, 24)).collect();
-    bodies.push(solid.intersection(&union(columns)));
+    let columns: Vec<Manifold> =
+        bosses.iter().map(|b| rod(2, [b[0], b[1], seam], boss_r, lo[2] - 1.0, hi[2] + 1.0, 24)).collect();
+    inserts.extend(columns);
     for b in &bosses {
         let at = [b[0], b[1], seam];
         cutters.push(rod(2, at, 0.5 * screw.clearance_hole, seam - 0.01, hi[2] + 1.0, 16));
@@ -891,7 +892,11 @@ pub fn fabricate(hull: &TriMesh, options: &Options) -> Result<Kit, FabError> {
     }
 
     cutters.push(room_cylinder);
-    let assembled = checked(union(bodies), "the shell with its bulkheads and bosses")?;
+    // The hull minus the cavity with the bulkheads and bosses carved out of it: every surface
+    // the booleans meet crosses the others (a union of the shell with bulkheads clipped to the
+    // hull would meet the hull's own surface twice, and gave edges through other triangles).
+    let carved = checked(cavity.difference(&union(inserts)), "the cavity around the bulkheads and bosses")?;
+    let assembled = checked(solid.difference(&carved), "the shell with its bulkheads and bosses")?;
     let assembled = checked(assembled.difference(&union(cutters)), "the holes")?;
     let assembled_volume = assembled.volume();
 
