@@ -1,7 +1,8 @@
 //! `glidewright fabricate`: a design's (from its file or a share link) print-ready parts ([`glidewright_fab`]) as STLs in
-//! millimetres, `parts.json` and an assembly order, written whole or not at all.
+//! millimetres, `parts.json` and an assembly order, written whole or not at all
+//! (`glidewright_lab::refine::write_folder_whole`).
 
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
 use anyhow::{bail, Context, Result};
 use glidewright_design::{decode_link, LinkedDesign};
@@ -62,7 +63,7 @@ fn parse_bed(text: &str) -> Result<[f64; 3]> {
     }
 }
 
-/// Makes the parts, then writes them into a folder beside `out` and renames it into place.
+/// Makes the parts, then writes them as one folder.
 pub fn run(a: &FabricateArgs) -> Result<()> {
     let screw = Screw::by_name(&a.screw)
         .ok_or_else(|| Usage(format!("--screw must be one of m2, m2.5, m3, m4, not '{}'", a.screw)))?;
@@ -84,27 +85,17 @@ pub fn run(a: &FabricateArgs) -> Result<()> {
     let hull = ShapeSpace::default().deform(&params).with_context(|| format!("{source} does not make a valid hull"))?;
     let kit = fabricate(&hull, &options).map_err(|e| Usage(format!("{source}: {e}")))?;
 
-    let staging = staging_dir(&a.out)?;
-    let written = (|| -> Result<()> {
-        for part in &kit.parts {
-            let mesh = part.printed().to_trimesh();
-            std::fs::write(
-                staging.join(format!("{}.stl", part.name)),
-                formats::write_stl_binary(&mesh, Units::Millimetres),
-            )?;
-        }
-        std::fs::write(staging.join("parts.json"), serde_json::to_string_pretty(&kit.report())? + "\n")?;
-        std::fs::write(staging.join("README.txt"), kit.assembly())?;
-        if a.out.exists() {
-            std::fs::remove_dir(&a.out)?;
-        }
-        std::fs::rename(&staging, &a.out)?;
-        Ok(())
-    })();
-    if let Err(e) = written {
-        let _ = std::fs::remove_dir_all(&staging);
-        return Err(e.context(format!("writing the parts to {}", a.out.display())));
-    }
+    let mut files: Vec<(String, Vec<u8>)> = kit
+        .parts
+        .iter()
+        .map(|part| {
+            (format!("{}.stl", part.name), formats::write_stl_binary(&part.printed().to_trimesh(), Units::Millimetres))
+        })
+        .collect();
+    files.push(("parts.json".into(), (serde_json::to_string_pretty(&kit.report())? + "\n").into_bytes()));
+    files.push(("README.txt".into(), kit.assembly().into_bytes()));
+    glidewright_lab::refine::write_folder_whole(&a.out, &files)
+        .with_context(|| format!("writing the parts to {}", a.out.display()))?;
     let r = kit.report();
     println!(
         "{} parts in {} ({:.0} g PLA, {:.0} g PETG): {} saddles, {} bosses ({} screws {}), {} dowels, {} flood and {} vent holes",
@@ -144,17 +135,4 @@ fn design_params(a: &FabricateArgs) -> Result<(Vec<f64>, String)> {
         }
         (None, None) => Err(Usage("give a design file or --link".into()).into()),
     }
-}
-
-/// A fresh folder next to `out` (same file system, so the rename is atomic).
-fn staging_dir(out: &Path) -> Result<PathBuf> {
-    let parent = out.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
-    std::fs::create_dir_all(parent)?;
-    let name = out.file_name().map(|n| n.to_string_lossy().to_string()).unwrap_or_else(|| "parts".into());
-    let dir = parent.join(format!(".{name}.partial-{}", std::process::id()));
-    if dir.exists() {
-        std::fs::remove_dir_all(&dir)?;
-    }
-    std::fs::create_dir(&dir)?;
-    Ok(dir)
 }

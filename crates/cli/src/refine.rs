@@ -85,16 +85,8 @@ fn propose(a: &RefineArgs, round: usize) -> Result<usize> {
     let added = queue_round(&mut manifest, round, &optima, &rows)?;
 
     write_whole(&manifest_path, serde_json::to_string_pretty(&manifest)?.as_bytes())?;
-    let dir = a.designs.join(format!("round-{round}"));
-    let partial = a.designs.join(format!("round-{round}.partial"));
-    if partial.exists() {
-        std::fs::remove_dir_all(&partial)?;
-    }
-    std::fs::create_dir_all(&partial).with_context(|| format!("creating {}", partial.display()))?;
-    for (name, json) in files {
-        std::fs::write(partial.join(name), json)?;
-    }
-    std::fs::rename(&partial, &dir).with_context(|| format!("moving {} to {}", partial.display(), dir.display()))?;
+    let files: Vec<(String, Vec<u8>)> = files.into_iter().map(|(name, json)| (name, json.into_bytes())).collect();
+    glidewright_lab::refine::write_folder_whole(&a.designs.join(format!("round-{round}")), &files)?;
     Ok(added)
 }
 

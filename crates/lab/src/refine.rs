@@ -367,6 +367,30 @@ pub fn write_whole(path: &Path, bytes: &[u8]) -> Result<(), LabError> {
     std::fs::rename(&tmp, path).map_err(io(path))
 }
 
+/// Writes the folder `dir` holding `files` (name, bytes) through a `<dir>.partial` folder and a
+/// rename, so that a stop midway leaves no half-written `dir`; an empty `dir` already there is
+/// replaced, and a failed write leaves nothing behind.
+pub fn write_folder_whole(dir: &Path, files: &[(String, Vec<u8>)]) -> Result<(), LabError> {
+    let name = dir.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
+    let partial = dir.with_file_name(format!("{name}.partial"));
+    if partial.exists() {
+        std::fs::remove_dir_all(&partial).map_err(io(&partial))?;
+    }
+    std::fs::create_dir_all(&partial).map_err(io(&partial))?;
+    let written = files
+        .iter()
+        .try_for_each(|(file, bytes)| std::fs::write(partial.join(file), bytes).map_err(io(&partial.join(file))))
+        .and_then(|()| match dir.exists() {
+            true => std::fs::remove_dir(dir).map_err(io(dir)),
+            false => Ok(()),
+        })
+        .and_then(|()| std::fs::rename(&partial, dir).map_err(io(dir)));
+    if written.is_err() {
+        let _ = std::fs::remove_dir_all(&partial);
+    }
+    written
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
