@@ -352,8 +352,8 @@ mod tests {
         assert!(top_speed <= 20.0 + 0.2, "top speed {top_speed} mm/s");
     }
 
-    #[test]
-    fn a_reversal_brakes_first_and_lands_exactly() {
+    /// A homed shifter two seconds into a move to the far end: at full speed.
+    fn cruising() -> Axis<Track> {
         let mut axis = Axis::new(Track { at: 0, home_at: 0, steps: 0 }, SHIFTER);
         axis.home();
         axis.tick(0.001);
@@ -361,6 +361,12 @@ mod tests {
         for _ in 0..2_000 {
             axis.tick(0.001);
         }
+        axis
+    }
+
+    #[test]
+    fn a_reversal_brakes_first_and_lands_exactly() {
+        let mut axis = cruising();
         let before = axis.position();
         axis.set_target(10.0);
         let (mut furthest, mut last, mut last_step) = (before, axis.position_steps(), None::<i32>);
@@ -385,13 +391,7 @@ mod tests {
 
     #[test]
     fn a_stalled_loop_delays_the_move_without_a_burst() {
-        let mut axis = Axis::new(Track { at: 0, home_at: 0, steps: 0 }, SHIFTER);
-        axis.home();
-        axis.tick(0.001);
-        axis.set_target(160.0);
-        for _ in 0..2_000 {
-            axis.tick(0.001);
-        }
+        let mut axis = cruising();
         let before = axis.motor().steps;
         axis.tick(0.5); // a flash write stalled the loop for half a second
         let during = axis.motor().steps - before;

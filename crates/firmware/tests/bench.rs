@@ -84,6 +84,17 @@ impl<'a> Bench<'a> {
     fn events(&mut self) -> Vec<HostEvent> {
         std::iter::from_fn(|| self.host.next_event()).collect()
     }
+
+    /// Sends `kind` and runs 100 ms: the glider's answer to it, if one came.
+    fn command_answer(&mut self, kind: CommandKind) -> Option<glidewright_protocol::CommandResult> {
+        let _ = self.events();
+        self.host.command(kind).unwrap();
+        self.run_ms(100);
+        self.events().into_iter().find_map(|e| match e {
+            HostEvent::CommandAcknowledged { kind: k, result, .. } if k == kind => Some(result),
+            _ => None,
+        })
+    }
 }
 
 #[test]
@@ -239,24 +250,19 @@ fn depth_is_zeroed_only_at_rest_at_the_surface() {
     bench.host.command(CommandKind::Abort).unwrap();
     bench.run_ms(100);
     assert!(matches!(bench.firmware.dive().mode(), Mode::Aborted { .. }));
-    let _ = bench.events();
-    bench.host.command(CommandKind::ZeroDepth).unwrap();
-    bench.run_ms(100);
-    let refused = bench.events().into_iter().any(|e| {
-        matches!(e, HostEvent::CommandAcknowledged { kind: CommandKind::ZeroDepth, result, .. }
-            if result == glidewright_protocol::CommandResult::Rejected)
-    });
-    assert!(refused, "zeroing an aborted glider still 2 m down is refused");
+    assert_eq!(
+        bench.command_answer(CommandKind::ZeroDepth),
+        Some(glidewright_protocol::CommandResult::Rejected),
+        "zeroing an aborted glider still 2 m down is refused"
+    );
     assert!(bench.firmware.telemetry().depth_m > 1.5, "its depth still reads true");
     bench.run_until(60_000, |b| b.plant.borrow().depth_m() == 0.0);
     bench.run_ms(1_000);
-    bench.host.command(CommandKind::ZeroDepth).unwrap();
-    bench.run_ms(100);
-    let accepted = bench.events().into_iter().any(|e| {
-        matches!(e, HostEvent::CommandAcknowledged { kind: CommandKind::ZeroDepth, result, .. }
-            if result == glidewright_protocol::CommandResult::Accepted)
-    });
-    assert!(accepted, "back at the surface, zeroing is taken");
+    assert_eq!(
+        bench.command_answer(CommandKind::ZeroDepth),
+        Some(glidewright_protocol::CommandResult::Accepted),
+        "back at the surface, zeroing is taken"
+    );
 }
 
 #[test]
