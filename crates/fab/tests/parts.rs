@@ -11,45 +11,22 @@ fn hull(params: &[f64]) -> TriMesh {
     ShapeSpace::default().deform(params).expect("a valid hull")
 }
 
-/// The distance from `p` to the nearest point of `mesh`'s triangles (brute force: a checker).
-fn distance_to(mesh: &PartMesh, p: [f64; 3]) -> f64 {
-    let sub = |a: [f64; 3], b: [f64; 3]| [a[0] - b[0], a[1] - b[1], a[2] - b[2]];
-    let dot = |a: [f64; 3], b: [f64; 3]| a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
-    mesh.triangles
-        .iter()
-        .map(|t| {
-            // Ericson's closest point on a triangle.
-            let [a, b, c] = t.map(|i| mesh.positions[i as usize]);
-            let (ab, ac, ap) = (sub(b, a), sub(c, a), sub(p, a));
-            let (d1, d2) = (dot(ab, ap), dot(ac, ap));
-            let q = if d1 <= 0.0 && d2 <= 0.0 {
-                a
-            } else {
-                let bp = sub(p, b);
-                let (d3, d4) = (dot(ab, bp), dot(ac, bp));
-                let cp = sub(p, c);
-                let (d5, d6) = (dot(ab, cp), dot(ac, cp));
-                let (vc, vb, va) = (d1 * d4 - d3 * d2, d5 * d2 - d1 * d6, d3 * d6 - d5 * d4);
-                let at = |u: [f64; 3], s: f64, w: [f64; 3]| [u[0] + s * w[0], u[1] + s * w[1], u[2] + s * w[2]];
-                if d3 >= 0.0 && d4 <= d3 {
-                    b
-                } else if d6 >= 0.0 && d5 <= d6 {
-                    c
-                } else if vc <= 0.0 && d1 >= 0.0 && d3 <= 0.0 {
-                    at(a, d1 / (d1 - d3), ab)
-                } else if vb <= 0.0 && d2 >= 0.0 && d6 <= 0.0 {
-                    at(a, d2 / (d2 - d6), ac)
-                } else if va <= 0.0 && (d4 - d3) >= 0.0 && (d5 - d6) >= 0.0 {
-                    at(b, (d4 - d3) / ((d4 - d3) + (d5 - d6)), sub(c, b))
-                } else {
-                    let denom = 1.0 / (va + vb + vc);
-                    let (v, w) = (vb * denom, vc * denom);
-                    [a[0] + ab[0] * v + ac[0] * w, a[1] + ab[1] * v + ac[1] * w, a[2] + ab[2] * v + ac[2] * w]
-                }
-            };
-            dot(sub(p, q), sub(p, q)).sqrt()
-        })
-        .fold(f64::MAX, f64::min)
+/// A mesh's surface for distance queries (parry's BVH, the library the crate's own distance
+/// field uses), built once per mesh.
+struct Surface(parry3d_f64::shape::TriMesh);
+
+impl Surface {
+    fn of(mesh: &PartMesh) -> Surface {
+        let vertices = mesh.positions.iter().map(|v| parry3d_f64::math::Vector::new(v[0], v[1], v[2])).collect();
+        Surface(parry3d_f64::shape::TriMesh::new(vertices, mesh.triangles.clone()).expect("a triangle mesh"))
+    }
+
+    /// The distance from `p` to the nearest point of the surface.
+    fn distance(&self, p: [f64; 3]) -> f64 {
+        use parry3d_f64::query::PointQuery;
+        let q = parry3d_f64::math::Vector::new(p[0], p[1], p[2]);
+        (self.0.project_local_point(q, false).point - q).length()
+    }
 }
 
 /// Edges of `mesh` that pass through a triangle they do not belong to (Moller-Trumbore on the
@@ -168,10 +145,12 @@ fn check_kit(name: &str, kit: &Kit, hull: &TriMesh) {
     // bulkheads and cuts) has no part surface nearer than half a wall, so the inner surface is
     // at least the wall from the outer one there.
     let normals = hull.vertex_normals();
-    let outer = PartMesh {
+    let outer = Surface::of(&PartMesh {
         positions: hull.positions.iter().map(|p| p.map(|c| c as f64 * 1000.0)).collect(),
         triangles: hull.triangles.clone(),
-    };
+    });
+    let surfaces: Vec<(Surface, [[f64; 3]; 2])> =
+        kit.parts.iter().map(|part| (Surface::of(&part.assembled), part.assembled.bounds())).collect();
     let mut checked = 0;
     for (p, n) in hull.positions.iter().zip(&normals).step_by(53) {
         let p = p.map(|c| c as f64 * 1000.0);
@@ -185,18 +164,14 @@ fn check_kit(name: &str, kit: &Kit, hull: &TriMesh) {
         }
         let h = 0.5 * o.wall;
         let q = [0, 1, 2].map(|k| p[k] - n[k] as f64 * h);
-        if distance_to(&outer, q) < h - 0.06 {
+        if outer.distance(q) < h - 0.06 {
             // The hull itself is thinner than the wall here (a fin, a flipper): printed solid.
             continue;
         }
-        let near: f64 = kit
-            .parts
+        let near: f64 = surfaces
             .iter()
-            .filter(|part| {
-                let [lo, hi] = part.assembled.bounds();
-                (0..3).all(|k| q[k] >= lo[k] - o.wall && q[k] <= hi[k] + o.wall)
-            })
-            .map(|part| distance_to(&part.assembled, q))
+            .filter(|(_, [lo, hi])| (0..3).all(|k| q[k] >= lo[k] - o.wall && q[k] <= hi[k] + o.wall))
+            .map(|(surface, _)| surface.distance(q))
             .fold(f64::MAX, f64::min);
         assert!(
             near >= h - 0.06,
