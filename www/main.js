@@ -506,6 +506,8 @@ async function main() {
     const slug = show.label.toLowerCase().replace(/[^a-z0-9]+/g, '-').replace(/^-|-$/g, '').slice(0, 48) || 'design';
     $('download-stl').download = `glidewright-${slug}-${snap.aoa_deg}deg.stl`;
     $('download-design').download = `glidewright-${slug}-${snap.aoa_deg}deg.json`;
+    // A changed design takes its parts off the view (the designer drops them).
+    if (designer.part_count() === 0) { $('parts-back').hidden = true; $('explode-row').hidden = true; }
     // The optimiser's last word stands until the design changes for another reason.
     if (optimiserSpoke) optimiserSpoke = false;
     else { optimizeStatus.textContent = ''; resultButton.hidden = true; lastResult = null; }
@@ -696,6 +698,59 @@ async function main() {
   };
   $('download-stl').addEventListener('click', (e) => download(e.currentTarget, designer.stl(), 'model/stl'));
   $('download-design').addEventListener('click', (e) => download(e.currentTarget, designer.design_file(), 'application/json'));
+  // Print parts: the fab module in a worker of its own, fetched on the first click (the
+  // designer's module does not carry Manifold). The parts replace the hull in the viewer,
+  // exploded around the tube, and their zip downloads.
+  let fabWorker = null;
+  const printButton = $('print-parts');
+  const printStatus = $('print-status');
+  const explode = $('explode');
+  const showingParts = (on) => {
+    $('parts-back').hidden = !on;
+    $('explode-row').hidden = !on;
+  };
+  printButton.addEventListener('click', () => {
+    if (fabWorker) return;
+    if (designer.stl_on_show()) {
+      printStatus.textContent = 'Print parts works on a design, not on an opened STL: pick or open a design first.';
+      return;
+    }
+    stepTaken();
+    const params = designer.params();
+    const fragment = designer.share_fragment();
+    printButton.disabled = true;
+    printStatus.textContent = 'Making the parts (the shell, its halves and segments, saddles, bosses, holes): this takes a minute or two…';
+    fabWorker = new Worker(new URL('fab-worker.js', import.meta.url), { type: 'module' });
+    const finish = () => { fabWorker.terminate(); fabWorker = null; printButton.disabled = false; };
+    fabWorker.onmessage = ({ data }) => {
+      finish();
+      if (data.type === 'error') { printStatus.textContent = `No parts: ${data.message}`; return; }
+      if (designer.share_fragment() !== fragment) {
+        printStatus.textContent = 'The design changed while its parts were made: press Print parts again for this one.';
+        return;
+      }
+      designer.clear_parts();
+      for (const p of data.parts) designer.add_part(p.positions, p.triangles, p.offset, p.top);
+      designer.set_explode(Number(explode.value));
+      showingParts(true);
+      const r = data.report;
+      const link = $('download-parts');
+      link.download = $('download-stl').download.replace(/\.stl$/, '-parts.zip');
+      download(link, data.zip, 'application/zip');
+      link.hidden = false;
+      link.click();
+      window.glidewrightLastPrint = { ms: data.ms, parts: r.parts.length, bytes: data.zip.byteLength };
+      const holes = `${r.shell_holes[0]} flood and ${r.shell_holes[1]} vent holes`;
+      printStatus.textContent = `${r.parts.length} parts, ${r.total_mass_g[0].toFixed(0)} g in PLA (${r.total_mass_g[1].toFixed(0)} g in PETG): `
+        + `${r.saddles.length} saddles, ${r.screws[0]} screws ${r.screws[1]}, ${r.dowels} dowels, ${holes}; made in ${(data.ms / 1000).toFixed(1)} s. `
+        + 'The zip holds an STL per part (mm, as it lies on the bed), parts.json and the assembly order.';
+      dirty = true;
+    };
+    fabWorker.onerror = (e) => { finish(); printStatus.textContent = `The parts module stopped: ${e.message || 'it did not load'}`; };
+    fabWorker.postMessage({ params });
+  });
+  $('parts-back').addEventListener('click', () => { designer.clear_parts(); showingParts(false); dirty = true; });
+  explode.addEventListener('input', () => { designer.set_explode(Number(explode.value)); dirty = true; });
   $('copy-link').addEventListener('click', async () => {
     try { await navigator.clipboard.writeText(shareLink.value); optimizeStatus.textContent = 'link copied'; }
     catch { shareLink.select(); optimizeStatus.textContent = 'select the link below and copy it'; }

@@ -2,7 +2,8 @@
 // online page always gets the current files (a retrained model, a new build); the cache
 // answers when the network fails, or when it has not answered within NETWORK_WAIT_MS (a weak
 // connection at a lake, where a request may hang rather than fail). The network's answer
-// still lands in the cache for the next load.
+// still lands in the cache for the next load. The Print parts module is not in the shell: it
+// is fetched on its first use only, and cached from then on like any answer.
 const CACHE = 'glidewright-5';
 const NETWORK_WAIT_MS = 3000;
 const SHELL = [

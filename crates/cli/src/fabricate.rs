@@ -7,7 +7,6 @@ use std::path::PathBuf;
 use anyhow::{bail, Context, Result};
 use glidewright_design::{decode_link, LinkedDesign};
 use glidewright_fab::{fabricate, Options, Screw, TubeSpec};
-use glidewright_hull::formats::{self, Units};
 use glidewright_hull::{ConvexHull, ShapeSpace};
 
 use crate::Usage;
@@ -85,15 +84,7 @@ pub fn run(a: &FabricateArgs) -> Result<()> {
     let hull = ShapeSpace::default().deform(&params).with_context(|| format!("{source} does not make a valid hull"))?;
     let kit = fabricate(&hull, &options).map_err(|e| Usage(format!("{source}: {e}")))?;
 
-    let mut files: Vec<(String, Vec<u8>)> = kit
-        .parts
-        .iter()
-        .map(|part| {
-            (format!("{}.stl", part.name), formats::write_stl_binary(&part.printed().to_trimesh(), Units::Millimetres))
-        })
-        .collect();
-    files.push(("parts.json".into(), (serde_json::to_string_pretty(&kit.report())? + "\n").into_bytes()));
-    files.push(("README.txt".into(), kit.assembly().into_bytes()));
+    let files = kit.files();
     glidewright_lab::refine::write_folder_whole(&a.out, &files)
         .with_context(|| format!("writing the parts to {}", a.out.display()))?;
     let r = kit.report();

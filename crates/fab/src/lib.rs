@@ -27,6 +27,7 @@
 mod field;
 
 use field::HullField;
+use glidewright_hull::formats::{self, Units};
 use glidewright_hull::TriMesh;
 use manifold_rust::linalg::Vec3 as V;
 use manifold_rust::manifold::Manifold;
@@ -50,6 +51,10 @@ pub const MIN_CELL: f64 = 40.0;
 pub const BOSS_SPACING: f64 = 150.0;
 /// Pieces of a cut smaller than this (mm^3, a 3 mm cube) are slivers, not parts.
 const SLIVER: f64 = 27.0;
+/// Edges of a part shorter than this (mm) are collapsed ([`collapse_short_edges`]): a
+/// thousandth of a millimetre, far below any printer's resolution and well above an STL's f32
+/// round-off (6e-5 mm at a metre).
+const SHORT_EDGE: f64 = 1e-3;
 /// At most this many parts: a bed so small it needs more is refused.
 pub const MAX_PARTS: usize = 400;
 
@@ -321,6 +326,10 @@ pub struct PartChecks {
     pub closed_manifold: bool,
     /// The printed part inside the bed.
     pub fits_bed: bool,
+    /// Its STL, read back (corners welded by their f32 position, as slicers do), is the same
+    /// closed manifold: false only where the part's surface touches itself at a point or an
+    /// edge, which an STL cannot keep apart.
+    pub stl_manifold: bool,
 }
 
 /// One printed part.
@@ -503,6 +512,26 @@ impl Kit {
             solid_pockets: self.solid_pockets,
             sealed_voids: self.sealed_voids,
         }
+    }
+
+    /// Everything a builder downloads, as (file name, bytes): each part's STL (millimetres, as
+    /// it lies on the bed), `parts.json` and the assembly order `README.txt`. The CLI writes
+    /// them as a folder, the page as a zip: the same files either way.
+    pub fn files(&self) -> Vec<(String, Vec<u8>)> {
+        let mut files: Vec<(String, Vec<u8>)> = self
+            .parts
+            .iter()
+            .map(|part| {
+                (
+                    format!("{}.stl", part.name),
+                    formats::write_stl_binary(&part.printed().to_trimesh(), Units::Millimetres),
+                )
+            })
+            .collect();
+        let report = serde_json::to_string_pretty(&self.report()).expect("a kit's report is plain data");
+        files.push(("parts.json".into(), (report + "\n").into_bytes()));
+        files.push(("README.txt".into(), self.assembly().into_bytes()));
+        files
     }
 
     /// The assembly order (`README.txt`).
@@ -1241,8 +1270,81 @@ fn rotations() -> Vec<[[i8; 3]; 3]> {
     out
 }
 
+/// `mesh` with every edge shorter than `tolerance` collapsed (its ends made one) and the
+/// triangles that lose a corner dropped. Manifold's booleans leave a few slivers (in the 10
+/// parts of the myring torpedo, 2-4 triangles each with an edge under 1e-4 mm) whose ends an
+/// STL's f32 would make one vertex, leaving the file with collapsed triangles;
+/// `Manifold::simplify` collapsed only some of them. Only edges are collapsed, never vertices
+/// that are merely near (two sheets of a thin cut may come that close without touching).
+fn collapse_short_edges(mesh: PartMesh, tolerance: f64) -> PartMesh {
+    let mut root: Vec<u32> = (0..mesh.positions.len() as u32).collect();
+    fn find(root: &mut [u32], mut i: u32) -> u32 {
+        while root[i as usize] != i {
+            root[i as usize] = root[root[i as usize] as usize];
+            i = root[i as usize];
+        }
+        i
+    }
+    let p = &mesh.positions;
+    for t in &mesh.triangles {
+        for k in 0..3 {
+            let (a, b) = (t[k], t[(k + 1) % 3]);
+            let (pa, pb) = (p[a as usize], p[b as usize]);
+            if (0..3).map(|c| (pa[c] - pb[c]).powi(2)).sum::<f64>() < tolerance * tolerance {
+                let (ra, rb) = (find(&mut root, a), find(&mut root, b));
+                root[ra.max(rb) as usize] = ra.min(rb);
+            }
+        }
+    }
+    // Kept vertices renumbered in order.
+    let mut new_index = vec![u32::MAX; p.len()];
+    let mut positions = Vec::with_capacity(p.len());
+    for i in 0..p.len() as u32 {
+        let r = find(&mut root, i);
+        if new_index[r as usize] == u32::MAX {
+            new_index[r as usize] = positions.len() as u32;
+            positions.push(p[r as usize]);
+        }
+    }
+    let triangles = mesh
+        .triangles
+        .iter()
+        .map(|t| t.map(|i| new_index[find(&mut root, i) as usize]))
+        .filter(|t| t[0] != t[1] && t[1] != t[2] && t[0] != t[2])
+        .collect::<Vec<_>>();
+    // A collapse next to a sliver can fold two triangles onto each other, face to face (the
+    // same corners, opposite ways round): a fin of no volume, which goes.
+    let key = |t: &[u32; 3]| {
+        let mut k = *t;
+        k.sort_unstable();
+        k
+    };
+    let mut count: std::collections::HashMap<[u32; 3], u32> = std::collections::HashMap::new();
+    for t in &triangles {
+        *count.entry(key(t)).or_insert(0) += 1;
+    }
+    let triangles = triangles.into_iter().filter(|t| count[&key(t)] == 1).collect();
+    PartMesh { positions, triangles }
+}
+
+/// Whether `printed`, written as the part's STL and read back, has every triangle and is a
+/// closed manifold.
+fn stl_reads_back(printed: &PartMesh) -> bool {
+    let bytes = formats::write_stl_binary(&printed.to_trimesh(), Units::Millimetres);
+    formats::parse_stl(&bytes, Units::Millimetres).is_ok_and(|read| {
+        read.triangles.len() == printed.triangles.len()
+            && PartMesh { positions: vec![[0.0; 3]; read.positions.len()], triangles: read.triangles }
+                .is_closed_manifold()
+    })
+}
+
 fn make_part(name: String, half: Half, cell: [usize; 3], m: &Manifold, bed: [f64; 3]) -> Part {
-    let assembled = to_part_mesh(m);
+    // Slivers collapsed where that keeps the part closed; where the part's surface touches
+    // itself (two sheets Manifold keeps apart by index at one point), collapsing joins the
+    // sheets at an edge, and the part stays as Manifold made it.
+    let raw = to_part_mesh(m);
+    let collapsed = collapse_short_edges(raw.clone(), SHORT_EDGE);
+    let assembled = if collapsed.is_closed_manifold() { collapsed } else { raw };
     let [lo, hi] = assembled.bounds();
     let size = [hi[0] - lo[0], hi[1] - lo[1], hi[2] - lo[2]];
     // The seam face down where the part fits that way (the top half as it is, the bottom half
@@ -1266,6 +1368,10 @@ fn make_part(name: String, half: Half, cell: [usize; 3], m: &Manifold, bed: [f64
     let printed_hi = field::bounds(&assembled.positions.iter().map(|&p| placement.apply(p)).collect::<Vec<_>>()).1;
     let checks = PartChecks {
         closed_manifold: assembled.is_closed_manifold(),
+        stl_manifold: stl_reads_back(&PartMesh {
+            positions: assembled.positions.iter().map(|&p| placement.apply(p)).collect(),
+            triangles: assembled.triangles.clone(),
+        }),
         fits_bed: (0..3).all(|k| printed_hi[k] <= bed[k] + 1e-6),
     };
     Part { name, half, cell, volume: m.volume(), assembled, placement, checks }

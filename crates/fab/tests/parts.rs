@@ -128,6 +128,24 @@ fn check_kit(name: &str, kit: &Kit, hull: &TriMesh) {
         );
         assert!(part.volume > 0.0, "{name}/{}: inside out", part.name);
     }
+    // The files as written: every STL, read back (corners welded by their f32 position, as any
+    // reader does), is the part's closed manifold, no triangle collapsed by the round-off, unless
+    // the part's own surface touches itself (its checks say so; counted and printed).
+    let files = kit.files();
+    let mut touching = Vec::new();
+    for part in &kit.parts {
+        let (_, bytes) = files.iter().find(|(f, _)| *f == format!("{}.stl", part.name)).expect("no STL of a part");
+        let read = glidewright_hull::formats::parse_stl(bytes, glidewright_hull::formats::Units::Millimetres).unwrap();
+        let same = read.triangles.len() == part.assembled.triangles.len()
+            && PartMesh { positions: vec![[0.0; 3]; read.positions.len()], triangles: read.triangles }
+                .is_closed_manifold();
+        assert_eq!(same, part.checks.stl_manifold, "{name}/{}: its checks misreport its STL", part.name);
+        if !same {
+            touching.push(part.name.clone());
+        }
+    }
+    eprintln!("{name}: parts whose STL is not a closed manifold (the surface touches itself): {touching:?}");
+    assert!(files.iter().any(|(f, _)| f == "parts.json") && files.iter().any(|(f, _)| f == "README.txt"));
     // The parts' union is the assembled shell: cuts lose nothing and add nothing.
     let sum: f64 = kit.parts.iter().map(|p| p.volume).sum();
     let area = hull.area() * 1e6;

@@ -832,7 +832,7 @@ fn fold_reason(mesh: &TriMesh) -> Option<String> {
 }
 
 /// Hull frame (x aft, y starboard, z up) to the viewer's (y up).
-fn to_view(p: [f32; 3]) -> [f32; 3] {
+pub(crate) fn to_view(p: [f32; 3]) -> [f32; 3] {
     [p[0], p[2], -p[1]]
 }
 

@@ -40,6 +40,11 @@ pub struct Designer {
     tube: Gm<InstancedMesh, PhysicalMaterial>,
     show_cage: bool,
     show_tube: bool,
+    /// The print parts on show instead of the hull (the exploded view), each with where the
+    /// explosion moves it (viewer frame, metres): empty when the hull is on show.
+    parts: Vec<(Gm<Mesh, PhysicalMaterial>, Vec3)>,
+    /// How far apart the parts are drawn: 0 assembled, 1 the full explosion.
+    explode: f32,
     drag: Option<Drag>,
     lights: (AmbientLight, DirectionalLight, DirectionalLight),
     width: u32,
@@ -227,6 +232,8 @@ impl Designer {
             tube,
             show_cage: true,
             show_tube: true,
+            parts: Vec::new(),
+            explode: 1.0,
             drag: None,
             lights,
             width,
@@ -293,6 +300,8 @@ impl Designer {
     /// Brings the scene up to the design on show: vertex buffers rewritten in place when the
     /// vertex count is unchanged (every drag frame), the mesh rebuilt when it is not (an STL).
     fn redraw_hull(&mut self) {
+        // Parts of another design would be stale.
+        self.parts.clear();
         let cpu = hull_cpu_mesh(&self.app);
         let same = matches!(&cpu.positions, Positions::F32(p) if p.len() as u32 == self.model.geometry.vertex_count());
         if same {
@@ -317,6 +326,66 @@ impl Designer {
         self.tube.material.albedo = tube_colour(tube);
     }
 
+    /// Adds one print part to the exploded view (from the Print parts module: its vertices in
+    /// the glider, flat x, y, z in metres in the hull's frame, its triangles, and where the
+    /// explosion moves it); while parts are on show they replace the hull, its cage and the
+    /// flow, around the tube. A malformed part is an error and adds nothing.
+    pub fn add_part(&mut self, positions: &[f32], triangles: &[u32], offset: &[f32], top: bool) -> Result<(), JsValue> {
+        let vertices = positions.len() / 3;
+        if positions.len() % 3 != 0 || triangles.len() % 3 != 0 || offset.len() != 3 {
+            return Err(js_err("a part needs x, y, z per vertex, three vertices per triangle and an x, y, z offset"));
+        }
+        if triangles.iter().any(|&i| i as usize >= vertices) || positions.iter().chain(offset).any(|c| !c.is_finite()) {
+            return Err(js_err("a part's triangle names a vertex it does not have, or a coordinate is not finite"));
+        }
+        let corner = |i: u32| {
+            let i = i as usize * 3;
+            v3(crate::app::to_view([positions[i], positions[i + 1], positions[i + 2]]))
+        };
+        // Flat shading: the parts' corners are sharp (cuts, bulkheads), so each triangle gets
+        // its own three vertices and its face normal.
+        let mut flat = Vec::with_capacity(triangles.len());
+        let mut normals = Vec::with_capacity(triangles.len());
+        for t in triangles.chunks_exact(3) {
+            let [a, b, c] = [corner(t[0]), corner(t[1]), corner(t[2])];
+            let n = (b - a).cross(c - a);
+            let n = if n.magnitude() > 0.0 { n.normalize() } else { vec3(0.0, 1.0, 0.0) };
+            flat.extend([a, b, c]);
+            normals.extend([n, n, n]);
+        }
+        let cpu = CpuMesh { positions: Positions::F32(flat), normals: Some(normals), ..Default::default() };
+        // Neighbours in alternating shades, so every cut shows.
+        let shade = if self.parts.len() % 2 == 0 { 0 } else { 30 };
+        let colour = if top {
+            Srgba::new(250 - shade, 190 - shade, 70, 255)
+        } else {
+            Srgba::new(215 - shade, 120 - shade, 40, 255)
+        };
+        let mut part = Gm::new(Mesh::new(&self.context, &cpu), material(&self.context, colour));
+        let offset = v3(crate::app::to_view([offset[0], offset[1], offset[2]]));
+        part.set_transformation(Mat4::from_translation(offset * self.explode));
+        self.parts.push((part, offset));
+        Ok(())
+    }
+
+    /// How many print parts are on show (0: the hull is).
+    pub fn part_count(&self) -> usize {
+        self.parts.len()
+    }
+
+    /// Back to the hull: the parts leave the view.
+    pub fn clear_parts(&mut self) {
+        self.parts.clear();
+    }
+
+    /// Draws the parts `fraction` of the way from assembled (0) to fully exploded (1).
+    pub fn set_explode(&mut self, fraction: f32) {
+        self.explode = if fraction.is_finite() { fraction.clamp(0.0, 1.0) } else { 1.0 };
+        for (part, offset) in &mut self.parts {
+            part.set_transformation(Mat4::from_translation(*offset * self.explode));
+        }
+    }
+
     /// Points the camera at the hull on show from the default direction, all of it in view.
     pub fn reframe(&mut self) {
         frame(&mut self.camera, &self.app);
@@ -335,7 +404,7 @@ impl Designer {
     /// The cage handle under the pointer at device pixel (`x`, `y` from the top left),
     /// within `radius` pixels (the nearest to the camera among close ones), or -1.
     pub fn pick_handle(&self, x: f32, y: f32, radius: f32) -> i32 {
-        if !self.show_cage || self.app.stl_on_show().is_some() {
+        if !self.show_cage || self.app.stl_on_show().is_some() || !self.parts.is_empty() {
             return -1;
         }
         let pixel = (x, self.height as f32 - y);
@@ -585,11 +654,15 @@ impl Designer {
         let (a, d1, d2) = &self.lights;
         let lights = [a as &dyn Light, d1, d2];
         let target = RenderTarget::screen(&self.context, self.width, self.height);
-        target.clear(ClearState::color_and_depth(0.06, 0.16, 0.26, 1.0, 1.0)).render(
-            &self.camera,
-            &self.model,
-            &lights,
-        );
+        target.clear(ClearState::color_and_depth(0.06, 0.16, 0.26, 1.0, 1.0));
+        if !self.parts.is_empty() {
+            target.render(&self.camera, self.parts.iter().map(|(part, _)| part), &lights);
+            if self.show_tube {
+                target.render(&self.camera, &self.tube, &lights);
+            }
+            return;
+        }
+        target.render(&self.camera, &self.model, &lights);
         if self.app.stl_on_show().is_none() {
             target.render(&self.camera, &self.flow, &lights);
             if self.show_cage {
