@@ -9,7 +9,10 @@ self.onmessage = async ({ data }) => {
   try {
     await ready;
     const t0 = performance.now();
-    const print = new Print(data.params, { ...default_options(), ...(data.options ?? {}) });
+    const defaults = default_options();
+    const options = { ...defaults, ...(data.options ?? {}) };
+    if (data.clearance !== undefined) options.tube = { ...defaults.tube, clearance: data.clearance };
+    const print = new Print(data.params, options);
     const ms = performance.now() - t0;
     const parts = [];
     for (let i = 0; i < print.part_count(); i++) {

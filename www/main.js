@@ -507,7 +507,9 @@ async function main() {
     $('download-stl').download = `glidewright-${slug}-${snap.aoa_deg}deg.stl`;
     $('download-design').download = `glidewright-${slug}-${snap.aoa_deg}deg.json`;
     // A changed design takes its parts off the view (the designer drops them).
-    if (designer.part_count() === 0) { $('parts-back').hidden = true; $('explode-row').hidden = true; }
+    if (designer.part_count() === 0 && !$('parts-back').hidden) {
+      $('parts-back').hidden = true; $('explode-row').hidden = true; $('flow-legend').hidden = false;
+    }
     // The optimiser's last word stands until the design changes for another reason.
     if (optimiserSpoke) optimiserSpoke = false;
     else { optimizeStatus.textContent = ''; resultButton.hidden = true; lastResult = null; }
@@ -708,6 +710,7 @@ async function main() {
   const showingParts = (on) => {
     $('parts-back').hidden = !on;
     $('explode-row').hidden = !on;
+    $('flow-legend').hidden = on; // no flow arrows among the parts
   };
   printButton.addEventListener('click', () => {
     if (fabWorker) return;
@@ -731,6 +734,8 @@ async function main() {
       }
       designer.clear_parts();
       for (const p of data.parts) designer.add_part(p.positions, p.triangles, p.offset, p.top);
+      const [from, to] = data.report.tube_axis;
+      designer.set_parts_tube(new Float32Array(from), new Float32Array(to), data.report.options.tube.diameter);
       designer.set_explode(Number(explode.value));
       showingParts(true);
       const r = data.report;
@@ -747,9 +752,13 @@ async function main() {
       dirty = true;
     };
     fabWorker.onerror = (e) => { finish(); printStatus.textContent = `The parts module stopped: ${e.message || 'it did not load'}`; };
-    fabWorker.postMessage({ params });
+    // The form's options over the module's defaults (the worker merges them).
+    const number = (id) => Number($(id).value);
+    const bed = number('print-bed');
+    const options = { wall: number('print-wall'), bed: [bed, bed, bed], screw: $('print-screw').value };
+    fabWorker.postMessage({ params, options, clearance: number('print-clearance') });
   });
-  $('parts-back').addEventListener('click', () => { designer.clear_parts(); showingParts(false); dirty = true; });
+  $('parts-back').addEventListener('click', () => { designer.clear_parts(); designer.reframe(); showingParts(false); dirty = true; });
   explode.addEventListener('input', () => { designer.set_explode(Number(explode.value)); dirty = true; });
   $('copy-link').addEventListener('click', async () => {
     try { await navigator.clipboard.writeText(shareLink.value); optimizeStatus.textContent = 'link copied'; }

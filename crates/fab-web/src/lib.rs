@@ -8,7 +8,8 @@
 //!
 //! **Invariant:** depends on the fab and hull crates, `zip` (pure Rust deflate) and serde only;
 //! never on the web crate (the page joins the two in JavaScript, typed arrays across) nor on
-//! anything native-only. Everything but the bindings ([`wasm`]) builds and is tested natively.
+//! anything native-only. Everything but the bindings (`wasm.rs`, wasm32 only) builds and is
+//! tested natively.
 
 use std::io::Write;
 

@@ -55,11 +55,16 @@ impl HullField {
         }
     }
 
-    /// The distance where it is within the grid's reach of `level`, else the grid's estimate,
-    /// which is on the same side of `level` as the exact value.
+    /// The distance where the grid's bounds cannot tell which side of `level` `p` is on, else
+    /// the grid's estimate kept within them, so on the same side of `level` as the exact value.
+    /// The bounds leave about 2.5 M exact queries of the 15.8 M the 9-degree optimum's level set
+    /// asks for (with the interpolation's own 1.7-cell margin it took 11.7 s, now 6.6-7.5 s).
     pub(crate) fn near(&self, p: [f64; 3], level: f64) -> f64 {
-        match self.grid.interpolate(p) {
-            Some(estimate) if (estimate - level).abs() > self.grid.step * 1.8 => estimate,
+        match self.grid.bracket(p) {
+            // (At a node the bounds meet, and round-off may cross them: then ask.)
+            Some((lower, estimate, upper)) if lower <= upper && (level < lower || level > upper) => {
+                estimate.max(lower).min(upper)
+            }
             _ => self.exact(p),
         }
     }
@@ -81,6 +86,30 @@ impl Grid {
 
     fn value(&self, i: usize, j: usize, k: usize) -> f64 {
         self.values[(i * self.n[1] + j) * self.n[2] + k]
+    }
+
+    /// What the nodes around `p` say of the distance there: bounds from each of the eight
+    /// (the distance is 1-Lipschitz, so it is within |p - node| of every node's value), the
+    /// tightest pair kept, and the trilinear estimate between them; `None` outside the grid.
+    /// On a flat stretch of surface the bounds are within a few millimetres of each other even
+    /// mid-cell, where the interpolation alone is only good to 1.7 cells.
+    fn bracket(&self, p: [f64; 3]) -> Option<(f64, f64, f64)> {
+        let estimate = self.interpolate(p)?;
+        let u = [0, 1, 2].map(|k| (p[k] - self.origin[k]) / self.step);
+        let cell = u.map(|c| c as usize);
+        let (mut lower, mut upper) = (f64::MIN, f64::MAX);
+        for di in 0..2 {
+            for dj in 0..2 {
+                for dk in 0..2 {
+                    let c = self.node(cell[0] + di, cell[1] + dj, cell[2] + dk);
+                    let r = ((p[0] - c[0]).powi(2) + (p[1] - c[1]).powi(2) + (p[2] - c[2]).powi(2)).sqrt();
+                    let v = self.value(cell[0] + di, cell[1] + dj, cell[2] + dk);
+                    lower = lower.max(v - r);
+                    upper = upper.min(v + r);
+                }
+            }
+        }
+        Some((lower, estimate, upper))
     }
 
     /// Trilinear interpolation of the nodes around `p`; `None` outside the grid.

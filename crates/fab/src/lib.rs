@@ -728,12 +728,13 @@ pub fn fabricate(hull: &TriMesh, options: &Options) -> Result<Kit, FabError> {
 
     let (cavity, pockets) = cavity_of(&solid, &field, o, deepest)?;
     let cavity_mesh = to_part_mesh(&cavity);
-    let shell = checked(solid.difference(&cavity), "the shell")?;
-    let shell_volume = shell.volume();
-    // The samples that placed the tube can miss a bump between them; the shell's overlap with
-    // the room cannot.
+    // The cavity is the hull's inner offset, inside it throughout: the shell between them
+    // needs no boolean to be measured.
+    let shell_volume = solid.volume() - cavity.volume();
+    // The samples that placed the tube can miss a bump between them; the room outside the
+    // cavity (where the wall's inside reaches into it) cannot.
     let room_cylinder = rod(0, centre, room_r, room[0], room[1], 96);
-    let overlap = to_part_mesh(&shell.intersection(&room_cylinder));
+    let overlap = to_part_mesh(&room_cylinder.difference(&cavity));
     let deepest_in = overlap
         .positions
         .iter()

@@ -43,6 +43,11 @@ pub struct Designer {
     /// The print parts on show instead of the hull (the exploded view), each with where the
     /// explosion moves it (viewer frame, metres): empty when the hull is on show.
     parts: Vec<(Gm<Mesh, PhysicalMaterial>, Vec3)>,
+    /// The tube where the parts were built around it (the fab crate slides it along its axis
+    /// to fit), drawn among them.
+    parts_tube: Option<Gm<InstancedMesh, PhysicalMaterial>>,
+    /// The radius of a sphere around the exploded parts (for framing them).
+    parts_radius: f32,
     /// How far apart the parts are drawn: 0 assembled, 1 the full explosion.
     explode: f32,
     drag: Option<Drag>,
@@ -172,7 +177,12 @@ fn tube_material(context: &Context, tube: Option<TubeView>) -> PhysicalMaterial 
 
 /// Points the camera at the hull from the front-left, far enough to see all of it.
 fn frame(camera: &mut Camera, app: &App) {
-    let r = app.radius().max(0.1);
+    frame_radius(camera, app.radius());
+}
+
+/// Points the camera at the origin from the front-left, a sphere of `radius` in view.
+fn frame_radius(camera: &mut Camera, radius: f32) {
+    let r = radius.max(0.1);
     let direction = vec3(-0.55, 0.45, 1.0).normalize();
     camera.set_view(direction * 3.4 * r, vec3(0.0, 0.0, 0.0), vec3(0.0, 1.0, 0.0));
 }
@@ -233,6 +243,8 @@ impl Designer {
             show_cage: true,
             show_tube: true,
             parts: Vec::new(),
+            parts_tube: None,
+            parts_radius: 0.0,
             explode: 1.0,
             drag: None,
             lights,
@@ -301,7 +313,7 @@ impl Designer {
     /// vertex count is unchanged (every drag frame), the mesh rebuilt when it is not (an STL).
     fn redraw_hull(&mut self) {
         // Parts of another design would be stale.
-        self.parts.clear();
+        self.clear_parts();
         let cpu = hull_cpu_mesh(&self.app);
         let same = matches!(&cpu.positions, Positions::F32(p) if p.len() as u32 == self.model.geometry.vertex_count());
         if same {
@@ -364,6 +376,11 @@ impl Designer {
         let mut part = Gm::new(Mesh::new(&self.context, &cpu), material(&self.context, colour));
         let offset = v3(crate::app::to_view([offset[0], offset[1], offset[2]]));
         part.set_transformation(Mat4::from_translation(offset * self.explode));
+        // All the parts, fully exploded, in view.
+        let reach =
+            positions.chunks_exact(3).map(|p| (v3(crate::app::to_view([p[0], p[1], p[2]])) + offset).magnitude());
+        self.parts_radius = reach.fold(self.parts_radius, f32::max);
+        frame_radius(&mut self.camera, self.parts_radius);
         self.parts.push((part, offset));
         Ok(())
     }
@@ -376,6 +393,26 @@ impl Designer {
     /// Back to the hull: the parts leave the view.
     pub fn clear_parts(&mut self) {
         self.parts.clear();
+        self.parts_tube = None;
+        self.parts_radius = 0.0;
+    }
+
+    /// The tube the parts were built around, from their report: its axis's ends and its
+    /// diameter (mm, the hull's frame); drawn among the parts, never red (they hold it).
+    pub fn set_parts_tube(&mut self, from_mm: &[f32], to_mm: &[f32], diameter_mm: f32) -> Result<(), JsValue> {
+        if from_mm.len() != 3
+            || to_mm.len() != 3
+            || from_mm.iter().chain(to_mm).chain([&diameter_mm]).any(|c| !c.is_finite())
+        {
+            return Err(js_err("the tube needs two finite x, y, z ends and a diameter"));
+        }
+        let at = |p: &[f32]| crate::app::to_view([p[0] / 1000.0, p[1] / 1000.0, p[2] / 1000.0]);
+        let view = TubeView { from: at(from_mm), to: at(to_mm), radius: diameter_mm / 2000.0, cut: false };
+        self.parts_tube = Some(Gm::new(
+            InstancedMesh::new(&self.context, &tube_instances(Some(view)), &CpuMesh::cylinder(24)),
+            tube_material(&self.context, Some(view)),
+        ));
+        Ok(())
     }
 
     /// Draws the parts `fraction` of the way from assembled (0) to fully exploded (1).
@@ -657,8 +694,8 @@ impl Designer {
         target.clear(ClearState::color_and_depth(0.06, 0.16, 0.26, 1.0, 1.0));
         if !self.parts.is_empty() {
             target.render(&self.camera, self.parts.iter().map(|(part, _)| part), &lights);
-            if self.show_tube {
-                target.render(&self.camera, &self.tube, &lights);
+            if let Some(tube) = self.parts_tube.as_ref().filter(|_| self.show_tube) {
+                target.render(&self.camera, tube, &lights);
             }
             return;
         }
