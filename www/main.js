@@ -722,7 +722,7 @@ async function main() {
     const params = designer.params();
     const fragment = designer.share_fragment();
     printButton.disabled = true;
-    printStatus.textContent = 'Making the parts (the shell, its halves and segments, saddles, bosses, holes): this takes a minute or two…';
+    printStatus.textContent = 'Making the parts (the shell, its halves and segments, saddles, bosses, holes): from a few seconds for a slim hull to about 20 for a wide wing…';
     fabWorker = new Worker(new URL('fab-worker.js', import.meta.url), { type: 'module' });
     const finish = () => { fabWorker.terminate(); fabWorker = null; printButton.disabled = false; };
     fabWorker.onmessage = ({ data }) => {
