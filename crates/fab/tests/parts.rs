@@ -1,8 +1,7 @@
 //! The parts of every base shape that can hold the tube, and of the shipped optima, checked as
 //! a printer and a builder would: closed manifold parts that fit the bed, a wall at least as
 //! thick as asked, the parts' union the shell, the tube's room free of every part, and no void
-//! water cannot reach; self-intersection is measured and printed (not yet asserted: see
-//! `check_kit`).
+//! water cannot reach, no self-intersection, and every STL as written the part it stands for.
 
 use glidewright_fab::{fabricate, FabError, Kit, Options, PartMesh, TubeSpec};
 use glidewright_hull::{Library, ShapeSpace, TriMesh};
@@ -29,9 +28,9 @@ impl Surface {
     }
 }
 
-/// Edges of `mesh` that pass through a triangle they do not belong to (Moller-Trumbore on the
-/// candidates a uniform grid of the triangles' boxes gives): 0 for a mesh without
-/// self-intersection. Triangles sharing a vertex with the edge are skipped, so touching
+/// Edges of `mesh` that pass through a triangle they do not belong to, their ends on opposite
+/// sides of its plane (Moller-Trumbore on the candidates a uniform grid of the triangles' boxes
+/// gives): 0 for a mesh without self-intersection. Triangles sharing a vertex with the edge are skipped, so touching
 /// neighbours do not count, and so are degenerate ones (under 1e-6 mm^2).
 fn self_intersections(mesh: &PartMesh) -> usize {
     use std::collections::HashMap;
@@ -82,6 +81,16 @@ fn self_intersections(mesh: &PartMesh) -> usize {
                             if det.abs() < 1e-12 || area < 1e-6 {
                                 continue;
                             }
+                            // The edge passes through the triangle only if its ends lie on
+                            // opposite sides of the triangle's plane: an edge in the plane
+                            // (its ends 1e-13 mm off it, where a cut meets a bulkhead's face)
+                            // touches, and its crossing point is round-off.
+                            let normal = cross(e1, e2);
+                            let side = |q: [f64; 3]| dot(sub(q, v0), normal) / (2.0 * area);
+                            let (sa, sb) = (side(o), side(p[b as usize]));
+                            if sa * sb >= 0.0 || sa.abs() < 1e-9 || sb.abs() < 1e-9 {
+                                continue;
+                            }
                             let s = sub(o, v0);
                             let u = dot(s, h) / det;
                             let q = cross(s, e1);
@@ -107,11 +116,10 @@ fn self_intersections(mesh: &PartMesh) -> usize {
 fn check_kit(name: &str, kit: &Kit, hull: &TriMesh) {
     let o = kit.options;
     assert!(!kit.parts.is_empty(), "{name}: no parts");
-    // Measured, not yet asserted: some parts of the wide hulls have edges through other
-    // triangles (issue 32), perhaps where the level set's surface pinches.
+    // No part intersects itself: no edge passes through another of its triangles.
     let crossing: Vec<(String, usize)> =
         kit.parts.iter().map(|p| (p.name.clone(), self_intersections(&p.assembled))).filter(|(_, n)| *n > 0).collect();
-    eprintln!("{name}: parts with edges through other triangles: {crossing:?}");
+    assert!(crossing.is_empty(), "{name}: parts with edges through other triangles: {crossing:?}");
     for part in &kit.parts {
         assert!(part.checks.closed_manifold && part.assembled.is_closed_manifold(), "{name}/{}: not closed", part.name);
         let printed = part.printed();
