@@ -14,7 +14,9 @@ fn main() {
     if angles.is_empty() {
         angles = vec![0.0, 4.0, 6.0, 9.0];
     }
-    let models = concat!(env!("CARGO_MANIFEST_DIR"), "/../../models/");
+    // GLIDEWRIGHT_MODELS=DIR/ measures another model (a candidate before it ships).
+    let models = std::env::var("GLIDEWRIGHT_MODELS")
+        .unwrap_or_else(|_| concat!(env!("CARGO_MANIFEST_DIR"), "/../../models/").to_string());
     let json = std::fs::read_to_string(format!("{models}surrogate.json")).expect("a shipped model");
     let weights = std::fs::read(format!("{models}surrogate.safetensors")).expect("a shipped model");
     let surrogate = Surrogate::from_bytes(&json, &weights).expect("the shipped model loads");

@@ -14,7 +14,9 @@ use glidewright_surrogate::Surrogate;
 const BATCHES: [usize; 3] = [1, 12, 64];
 
 fn model() -> Surrogate {
-    let models = concat!(env!("CARGO_MANIFEST_DIR"), "/../../models/");
+    // GLIDEWRIGHT_MODELS=DIR/ measures another model (a candidate before it ships).
+    let models = std::env::var("GLIDEWRIGHT_MODELS")
+        .unwrap_or_else(|_| concat!(env!("CARGO_MANIFEST_DIR"), "/../../models/").to_string());
     let json = std::fs::read_to_string(format!("{models}surrogate.json")).expect("a shipped model");
     let weights = std::fs::read(format!("{models}surrogate.safetensors")).expect("a shipped model");
     Surrogate::from_bytes(&json, &weights).expect("the shipped model loads")
