@@ -1272,10 +1272,10 @@ fn rotations() -> Vec<[[i8; 3]; 3]> {
 }
 
 /// `mesh` with every edge shorter than `tolerance` collapsed (its ends made one) and the
-/// triangles that lose a corner dropped. Manifold's booleans leave a few slivers (in the 10
-/// parts of the myring torpedo, 2-4 triangles each with an edge under 1e-4 mm) whose ends an
-/// STL's f32 would make one vertex, leaving the file with collapsed triangles;
-/// `Manifold::simplify` collapsed only some of them. Only edges are collapsed, never vertices
+/// triangles that lose a corner dropped. Manifold's booleans leave slivers (edges of 1e-9 to
+/// 1e-7 mm; 2-4 collapsed triangles in each STL of the myring torpedo's 10 parts) whose ends an
+/// STL's f32 makes one vertex; `Manifold::simplify(1e-3)` left some of them and reduced some
+/// parts to nothing. Only edges are collapsed, never vertices
 /// that are merely near (two sheets of a thin cut may come that close without touching).
 fn collapse_short_edges(mesh: PartMesh, tolerance: f64) -> PartMesh {
     let mut root: Vec<u32> = (0..mesh.positions.len() as u32).collect();
