@@ -90,30 +90,11 @@ impl Grid {
 
     /// What the nodes around `p` say of the distance there: bounds from each of the eight
     /// (the distance is 1-Lipschitz, so it is within |p - node| of every node's value), the
-    /// tightest pair kept, and the trilinear estimate between them; `None` outside the grid.
-    /// On a flat stretch of surface the bounds are within a few millimetres of each other even
-    /// mid-cell, where the interpolation alone is only good to 1.7 cells.
+    /// tightest pair kept, and the trilinear estimate between them, in one pass over the
+    /// corners; `None` outside the grid. On a flat stretch of surface the bounds are within a
+    /// few millimetres of each other even mid-cell, where the interpolation alone is only good
+    /// to 1.7 cells.
     fn bracket(&self, p: [f64; 3]) -> Option<(f64, f64, f64)> {
-        let estimate = self.interpolate(p)?;
-        let u = [0, 1, 2].map(|k| (p[k] - self.origin[k]) / self.step);
-        let cell = u.map(|c| c as usize);
-        let (mut lower, mut upper) = (f64::MIN, f64::MAX);
-        for di in 0..2 {
-            for dj in 0..2 {
-                for dk in 0..2 {
-                    let c = self.node(cell[0] + di, cell[1] + dj, cell[2] + dk);
-                    let r = ((p[0] - c[0]).powi(2) + (p[1] - c[1]).powi(2) + (p[2] - c[2]).powi(2)).sqrt();
-                    let v = self.value(cell[0] + di, cell[1] + dj, cell[2] + dk);
-                    lower = lower.max(v - r);
-                    upper = upper.min(v + r);
-                }
-            }
-        }
-        Some((lower, estimate, upper))
-    }
-
-    /// Trilinear interpolation of the nodes around `p`; `None` outside the grid.
-    fn interpolate(&self, p: [f64; 3]) -> Option<f64> {
         let mut cell = [0usize; 3];
         let mut t = [0.0; 3];
         for k in 0..3 {
@@ -125,15 +106,20 @@ impl Grid {
             t[k] = u - cell[k] as f64;
         }
         let [i, j, k] = cell;
-        let mut sum = 0.0;
+        let (mut sum, mut lower, mut upper) = (0.0, f64::MIN, f64::MAX);
         for (di, wi) in [(0, 1.0 - t[0]), (1, t[0])] {
             for (dj, wj) in [(0, 1.0 - t[1]), (1, t[1])] {
                 for (dk, wk) in [(0, 1.0 - t[2]), (1, t[2])] {
-                    sum += wi * wj * wk * self.value(i + di, j + dj, k + dk);
+                    let v = self.value(i + di, j + dj, k + dk);
+                    sum += wi * wj * wk * v;
+                    let c = self.node(i + di, j + dj, k + dk);
+                    let r = ((p[0] - c[0]).powi(2) + (p[1] - c[1]).powi(2) + (p[2] - c[2]).powi(2)).sqrt();
+                    lower = lower.max(v - r);
+                    upper = upper.min(v + r);
                 }
             }
         }
-        Some(sum)
+        Some((lower, sum, upper))
     }
 }
 
