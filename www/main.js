@@ -481,6 +481,13 @@ async function main() {
   // A link that could not be opened keeps its address until the design changes, so its
   // recipient can see (and send back) what arrived.
   let keepAddress = false;
+  // The parts view's controls, shown while print parts replace the hull (a declaration, so
+  // designChanged, which drops them with a changed design, can call it from the start).
+  function showingParts(on) {
+    $('parts-back').hidden = !on;
+    $('explode-row').hidden = !on;
+    $('flow-legend').hidden = on; // no flow arrows among the parts
+  }
   const designChanged = () => {
     const snap = designer.snapshot();
     showPrediction(snap.predicted);
@@ -507,9 +514,7 @@ async function main() {
     $('download-stl').download = `glidewright-${slug}-${snap.aoa_deg}deg.stl`;
     $('download-design').download = `glidewright-${slug}-${snap.aoa_deg}deg.json`;
     // A changed design takes its parts off the view (the designer drops them).
-    if (designer.part_count() === 0 && !$('parts-back').hidden) {
-      $('parts-back').hidden = true; $('explode-row').hidden = true; $('flow-legend').hidden = false;
-    }
+    if (designer.part_count() === 0 && !$('parts-back').hidden) showingParts(false);
     // The optimiser's last word stands until the design changes for another reason.
     if (optimiserSpoke) optimiserSpoke = false;
     else { optimizeStatus.textContent = ''; resultButton.hidden = true; lastResult = null; }
@@ -707,11 +712,6 @@ async function main() {
   const printButton = $('print-parts');
   const printStatus = $('print-status');
   const explode = $('explode');
-  const showingParts = (on) => {
-    $('parts-back').hidden = !on;
-    $('explode-row').hidden = !on;
-    $('flow-legend').hidden = on; // no flow arrows among the parts
-  };
   printButton.addEventListener('click', () => {
     if (fabWorker) return;
     if (designer.stl_on_show()) {
