@@ -672,7 +672,7 @@ test('the hull features a model may take come out the same in wasm as natively',
       worst = Math.max(worst, Math.abs(wasm[i][k] - native[i][k]) / Math.max(1, Math.abs(native[i][k])));
     }
   }
-  // The same f32 deformation and f64 sums on both sides.
+  // The same f32 kernel on both sides (its last steps in f64, rounded back to f32).
   assert.ok(worst < 1e-9, `hull features differ by ${worst}`);
   // And every base shape has them all, finite.
   assert.ok(native.every((f) => f.every(Number.isFinite)));

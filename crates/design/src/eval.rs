@@ -2,7 +2,7 @@
 //! JSON lines and prints them: a design vector and an angle in, the coefficients out, with
 //! whether the hull is valid and whether the model covers the question at all.
 
-use glidewright_hull::{FeatureSpace, ShapeSpace, Vec3, FEATURES};
+use glidewright_hull::{FeatureSpace, ShapeSpace, FEATURES};
 use glidewright_surrogate::{Surrogate, SurrogateError, AOA_RANGE_DEG};
 use serde::{Deserialize, Serialize};
 
@@ -86,7 +86,6 @@ pub struct Evaluator {
     space: ShapeSpace,
     features: Option<FeatureSpace>,
     scratch: Vec<f32>,
-    positions: Vec<Vec3>,
 }
 
 impl Evaluator {
@@ -97,7 +96,6 @@ impl Evaluator {
             space: ShapeSpace::default(),
             features: hull_features.then(FeatureSpace::default),
             scratch: Vec::new(),
-            positions: Vec::new(),
         }
     }
 
@@ -113,8 +111,8 @@ impl Evaluator {
         let valid = self.space.deform(&query.params).is_ok();
         let hull_features = self.features.as_ref().map(|f| {
             let mut out = Vec::new();
-            f.features_into(&query.params, &[query.aoa_deg], &mut self.scratch, &mut self.positions, &mut out);
-            out[0]
+            f.features_of(&[(&query.params, query.aoa_deg)], &mut self.scratch, &mut out);
+            out[0].map(|f| f.map(f64::from))
         });
         let (lo, hi) = AOA_RANGE_DEG;
         Ok(EvalAnswer {

@@ -8,8 +8,10 @@
 //! silhouette of [`crate::TriMesh::frontal_area`] is 100x slower and steps as vertices cross
 //! its pixels, which a network's input must not).
 
+use crate::cage::Cage;
 use crate::mesh::{cross, sub, TriMesh, Vec3};
-use crate::{Ellipsoid, ShapeSpace};
+use crate::mvc::mean_value_coordinates;
+use crate::Ellipsoid;
 
 /// Names of the features, in the order of [`features`].
 pub const FEATURE_NAMES: [&str; 10] = [
@@ -28,39 +30,298 @@ pub const FEATURE_NAMES: [&str; 10] = [
 /// Number of features.
 pub const FEATURES: usize = FEATURE_NAMES.len();
 
-/// Resolution of the rest ellipsoid the features are measured on (322 vertices): the features
-/// are integrals over the whole hull, which a coarse mesh already gives to a few per mille,
-/// and a model computes them for every prediction, where the 5122-vertex mesh would cost 16x
-/// the network's own multiply-adds.
-pub const FEATURE_RESOLUTION: usize = 2;
+/// The feature mesh: an ellipsoid of [`FEATURE_STATIONS`] stations of [`FEATURE_SEGMENTS`]
+/// points, about the cage's own resolution (7 stations of 8 handles), so every handle moves
+/// some of its vertices. The features are integrals over the whole hull, which such a mesh
+/// gives to a few per cent of the designer's 5122-vertex one and smoothly in the design
+/// vector; a model computes them for every prediction, where even a 322-vertex mesh cost 5-8x
+/// the network (docs/data/features-at-2059).
+pub const FEATURE_STATIONS: usize = 10;
+/// Points around each station of the feature mesh (even: the mesh is mirror-symmetric in y).
+pub const FEATURE_SEGMENTS: usize = 8;
 
-/// The shape space the features are measured in, shared by training and inference (native and
-/// wasm), so a model sees the same numbers in both.
+/// Rows the feature kernel works on at once: its arrays of this many f32 are what LLVM
+/// vectorises (two AVX or four SSE/simd128 registers).
+const LANES: usize = 8;
+type Lanes = [f32; LANES];
+
+#[inline(always)]
+fn plus(a: &Lanes, b: &Lanes) -> Lanes {
+    std::array::from_fn(|l| a[l] + b[l])
+}
+#[inline(always)]
+fn minus(a: &Lanes, b: &Lanes) -> Lanes {
+    std::array::from_fn(|l| a[l] - b[l])
+}
+#[inline(always)]
+fn times(a: &Lanes, b: &Lanes) -> Lanes {
+    std::array::from_fn(|l| a[l] * b[l])
+}
+
+/// The features of hulls by design vector, for training and inference alike (native and
+/// wasm run this same f32 code, so a model sees the same numbers in both).
+///
+/// **Why it is fast.** Every hull is mirror-symmetric in y, so only the feature mesh's y >= 0
+/// half is deformed and integrated (the closed hull's integrals are twice the half's: the
+/// mirror plane adds no volume). The deformation is linear, so each axis of each vertex is its
+/// rest coordinate plus the design-vector entries that move that axis, each times a combined
+/// weight (the handle's mean value coordinate plus its mirror's): 95 multiply-adds a vertex
+/// instead of 58 handles x 3 axes. And [`LANES`] rows run side by side through one loop, whose
+/// arrays LLVM turns into SIMD (no `unsafe`, the same code in wasm).
 #[derive(Clone, Debug)]
 pub struct FeatureSpace {
-    space: ShapeSpace,
+    /// Rest coordinate of each half-mesh vertex, by axis.
+    rest: [Vec<f32>; 3],
+    /// The design-vector entries that move each axis.
+    movers: [Vec<usize>; 3],
+    /// `[axis][vertex][mover]`: how far the vertex moves along the axis per unit of the entry.
+    weights: [Vec<f32>; 3],
+    /// The half mesh's triangles, outward as in the closed hull.
+    triangles: Vec<[u32; 3]>,
 }
 
 impl Default for FeatureSpace {
     fn default() -> Self {
-        FeatureSpace { space: ShapeSpace::new(Ellipsoid { resolution: FEATURE_RESOLUTION, ..Ellipsoid::default() }) }
+        FeatureSpace::new(FEATURE_STATIONS, FEATURE_SEGMENTS)
     }
 }
 
 impl FeatureSpace {
-    /// The features of the hull of `params` at each of `aoa_deg`, appended to `out` (one
-    /// deformation for all angles): `None` where the hull has no positive volume. `params` must
-    /// be a checked design vector; `scratch` and `positions` are reused between calls.
-    pub fn features_into(
+    /// The feature space over an ellipsoid of `stations` x `segments` (even) points, the
+    /// default's size and cage.
+    pub fn new(stations: usize, segments: usize) -> FeatureSpace {
+        let e = Ellipsoid::default();
+        let (n, m) = (stations.max(1), 2 * (segments / 2).max(1));
+        let half = m / 2 + 1; // points j = 0 (top) ..= m / 2 (bottom), both on the plane y = 0
+        let (a, b, c) = (e.length / 2.0, e.width / 2.0, e.height / 2.0);
+        let mut points = vec![[-a, 0.0, 0.0]];
+        for k in 1..=n {
+            let theta = std::f64::consts::PI * k as f64 / (n + 1) as f64;
+            for j in 0..half {
+                let (sp, cp) = (std::f64::consts::PI * j as f64 / (m / 2) as f64).sin_cos();
+                let y = if j == 0 || j == m / 2 { 0.0 } else { b * theta.sin() * sp };
+                points.push([-a * theta.cos(), y, c * theta.sin() * cp]);
+            }
+        }
+        points.push([a, 0.0, 0.0]);
+        let tail = (points.len() - 1) as u32;
+        let at = |k: usize, j: usize| (1 + (k - 1) * half + j) as u32;
+        let mut triangles = Vec::with_capacity(n * m);
+        for j in 0..m / 2 {
+            triangles.push([at(1, j), at(1, j + 1), 0]);
+            triangles.push([at(n, j), tail, at(n, j + 1)]);
+            for k in 1..n {
+                triangles.push([at(k, j), at(k + 1, j), at(k, j + 1)]);
+                triangles.push([at(k + 1, j), at(k + 1, j + 1), at(k, j + 1)]);
+            }
+        }
+
+        let cage = Cage::around(e.length, e.width, e.height);
+        let on_plane = |p: &[f64; 3]| p[1] == 0.0;
+        let mut movers: [Vec<usize>; 3] = Default::default();
+        for (i, slot) in cage.slots.iter().enumerate() {
+            movers[slot.axis].push(i);
+        }
+        let mut weights: [Vec<f32>; 3] = Default::default();
+        for p in &points {
+            let w = mean_value_coordinates(*p, &cage.rest, &cage.triangles);
+            for (axis, movers) in movers.iter().enumerate() {
+                weights[axis].extend(movers.iter().map(|&i| {
+                    let slot = cage.slots[i];
+                    let mirror = cage.mirror[slot.handle];
+                    // A vertex on the plane stays there: its handle and the mirror's pull equally
+                    // and oppositely in y.
+                    if axis == 1 && on_plane(p) {
+                        0.0
+                    } else if mirror == slot.handle {
+                        w[slot.handle] as f32
+                    } else {
+                        let sign = if axis == 1 { -1.0 } else { 1.0 };
+                        (w[slot.handle] + sign * w[mirror]) as f32
+                    }
+                }));
+            }
+        }
+        let rest = [0, 1, 2].map(|k| points.iter().map(|p| p[k] as f32).collect());
+        FeatureSpace { rest, movers, weights, triangles }
+    }
+
+    /// Vertices of the half mesh the features are measured on.
+    pub fn vertices(&self) -> usize {
+        self.rest[0].len()
+    }
+
+    /// The closed feature mesh of `params` (the half and its mirror image), for checks and
+    /// pictures: [`features`] of it at an angle is what [`FeatureSpace::features_of`] gives.
+    pub fn mesh(&self, params: &[f64]) -> TriMesh {
+        let mut scratch = Vec::new();
+        self.deform_lanes(&[(params, 0.0)], &mut scratch);
+        let nv = self.vertices();
+        let half: Vec<Vec3> = (0..nv).map(|v| [0, 1, 2].map(|k| scratch[(k * nv + v) * LANES])).collect();
+        // Mirror images of the vertices off the plane; the plane's are shared.
+        let mut positions = half.clone();
+        let mut image = Vec::with_capacity(nv);
+        for (v, p) in half.iter().enumerate() {
+            if p[1] == 0.0 {
+                image.push(v as u32);
+            } else {
+                image.push(positions.len() as u32);
+                positions.push([p[0], -p[1], p[2]]);
+            }
+        }
+        let mut triangles = self.triangles.clone();
+        triangles
+            .extend(self.triangles.iter().map(|t| [image[t[0] as usize], image[t[2] as usize], image[t[1] as usize]]));
+        TriMesh { positions, triangles }
+    }
+
+    /// The features of each row (a checked design vector and an angle in degrees), appended
+    /// to `out`: `None` where the hull has no positive volume. `scratch` is reused between
+    /// calls.
+    pub fn features_of(&self, rows: &[(&[f64], f64)], scratch: &mut Vec<f32>, out: &mut Vec<Option<[f32; FEATURES]>>) {
+        #[cfg(target_arch = "x86_64")]
+        if std::arch::is_x86_feature_detected!("avx2") {
+            // SAFETY: this CPU has AVX2, the one target feature `features_avx2` is built with.
+            return unsafe { self.features_avx2(rows, scratch, out) };
+        }
+        self.features_lanes(rows, scratch, out)
+    }
+
+    /// [`FeatureSpace::features_of`] with AVX2's 8-wide registers (one per array of lanes,
+    /// against two SSE2 ones): the same IEEE operations (no FMA), so the same bits.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    unsafe fn features_avx2(
         &self,
-        params: &[f64],
-        aoa_deg: &[f64],
+        rows: &[(&[f64], f64)],
         scratch: &mut Vec<f32>,
-        positions: &mut Vec<Vec3>,
-        out: &mut Vec<Option<[f64; FEATURES]>>,
+        out: &mut Vec<Option<[f32; FEATURES]>>,
     ) {
-        self.space.deform_into(params, scratch, positions);
-        features_at(positions, &self.space.rest.triangles, aoa_deg, out);
+        self.features_lanes(rows, scratch, out)
+    }
+
+    #[inline(always)]
+    fn features_lanes(&self, rows: &[(&[f64], f64)], scratch: &mut Vec<f32>, out: &mut Vec<Option<[f32; FEATURES]>>) {
+        for chunk in rows.chunks(LANES) {
+            self.deform_lanes(chunk, scratch);
+            self.integrate_lanes(chunk, scratch, out);
+        }
+    }
+
+    /// `scratch[(axis * vertices + v) * LANES + lane]`: the half mesh of each row of `chunk`
+    /// (at most [`LANES`]; missing lanes repeat the last row), then the movers' entries
+    /// `[axis][mover][lane]` after them.
+    #[inline(always)]
+    fn deform_lanes(&self, chunk: &[(&[f64], f64)], scratch: &mut Vec<f32>) {
+        let nv = self.vertices();
+        let movers: usize = self.movers.iter().map(Vec::len).sum();
+        scratch.clear();
+        scratch.resize((3 * nv + movers) * LANES, 0.0);
+        let (positions, entries) = scratch.split_at_mut(3 * nv * LANES);
+        let mut at = 0;
+        for movers in &self.movers {
+            for &i in movers {
+                for lane in 0..LANES {
+                    entries[at * LANES + lane] = chunk[lane.min(chunk.len() - 1)].0[i] as f32;
+                }
+                at += 1;
+            }
+        }
+        let mut first = 0;
+        for axis in 0..3 {
+            let k = self.movers[axis].len();
+            let entries = &entries[first * LANES..(first + k) * LANES];
+            first += k;
+            for (v, out) in positions[axis * nv * LANES..(axis + 1) * nv * LANES].chunks_exact_mut(LANES).enumerate() {
+                let mut acc: Lanes = [self.rest[axis][v]; LANES];
+                for (&w, e) in self.weights[axis][v * k..(v + 1) * k].iter().zip(entries.chunks_exact(LANES)) {
+                    for lane in 0..LANES {
+                        acc[lane] += w * e[lane];
+                    }
+                }
+                out.copy_from_slice(&acc);
+            }
+        }
+    }
+
+    /// The features of the half meshes [`FeatureSpace::deform_lanes`] left in `scratch`.
+    #[inline(always)]
+    fn integrate_lanes(&self, chunk: &[(&[f64], f64)], scratch: &[f32], out: &mut Vec<Option<[f32; FEATURES]>>) {
+        let nv = self.vertices();
+        let lanes = |axis: usize, v: u32| -> &Lanes {
+            let at = (axis * nv + v as usize) * LANES;
+            scratch[at..at + LANES].try_into().expect("LANES floats")
+        };
+        let (mut cos, mut sin): (Lanes, Lanes) = ([0.0; LANES], [0.0; LANES]);
+        for lane in 0..LANES {
+            let a = chunk[lane.min(chunk.len() - 1)].1.to_radians();
+            (cos[lane], sin[lane]) = (a.cos() as f32, a.sin() as f32);
+        }
+        // Sums over the half: 6 x volume (p . n), its first moments in x and z (times 4),
+        // |n|, |n_x|, |n_y|, |n_z| and |n . flow| (each twice the area). Whole-lane operations,
+        // which LLVM keeps in vector registers (a loop over lanes around scalar code it did not).
+        let mut sums = [[0f32; LANES]; 8];
+        for t in &self.triangles {
+            let [p, q, r] = t.map(|v| [lanes(0, v), lanes(1, v), lanes(2, v)]);
+            let e = [0, 1, 2].map(|k| minus(q[k], p[k]));
+            let f = [0, 1, 2].map(|k| minus(r[k], p[k]));
+            let n = [
+                minus(&times(&e[1], &f[2]), &times(&e[2], &f[1])),
+                minus(&times(&e[2], &f[0]), &times(&e[0], &f[2])),
+                minus(&times(&e[0], &f[1]), &times(&e[1], &f[0])),
+            ];
+            let six_v = plus(&plus(&times(p[0], &n[0]), &times(p[1], &n[1])), &times(p[2], &n[2]));
+            let terms = [
+                six_v,
+                times(&six_v, &plus(&plus(p[0], q[0]), r[0])),
+                times(&six_v, &plus(&plus(p[2], q[2]), r[2])),
+                plus(&plus(&times(&n[0], &n[0]), &times(&n[1], &n[1])), &times(&n[2], &n[2])).map(f32::sqrt),
+                n[0].map(f32::abs),
+                n[1].map(f32::abs),
+                n[2].map(f32::abs),
+                plus(&times(&cos, &n[0]), &times(&sin, &n[2])).map(f32::abs),
+            ];
+            for (sum, term) in sums.iter_mut().zip(&terms) {
+                *sum = plus(sum, term);
+            }
+        }
+        let (mut lo, mut hi) = ([[f32::INFINITY; LANES]; 3], [[f32::NEG_INFINITY; LANES]; 3]);
+        for axis in 0..3 {
+            for v in 0..nv as u32 {
+                let x = lanes(axis, v);
+                lo[axis] = std::array::from_fn(|l| lo[axis][l].min(x[l]));
+                hi[axis] = std::array::from_fn(|l| hi[axis][l].max(x[l]));
+            }
+        }
+        out.extend((0..chunk.len()).map(|lane| {
+            // The closed hull: twice the half (the mirror plane adds no volume, no moment). The
+            // last steps in f64, whose roots native and wasm round alike once back in f32.
+            let s = |k: usize| 2.0 * sums[k][lane] as f64;
+            let volume = s(0) / 6.0;
+            if volume.is_nan() || volume <= 1e-12 {
+                return None;
+            }
+            let centroid = |k: usize| s(k) / (4.0 * s(0));
+            let extent = |k: usize| (hi[k][lane] - lo[k][lane]) as f64;
+            let centre = |k: usize| 0.5 * (hi[k][lane] + lo[k][lane]) as f64;
+            let (length, span, height) = (extent(0), 2.0 * hi[1][lane] as f64, extent(2));
+            let scale = volume.powf(2.0 / 3.0);
+            Some(
+                [
+                    0.5 * s(3) / scale,
+                    0.25 * s(4) / scale,
+                    0.25 * s(6) / scale,
+                    0.25 * s(5) / scale,
+                    0.25 * s(7) / scale,
+                    length / volume.cbrt(),
+                    span / length,
+                    height / length,
+                    (centroid(1) - centre(0)) / length,
+                    (centroid(2) - centre(2)) / height,
+                ]
+                .map(|f| f as f32),
+            )
+        }));
     }
 }
 
@@ -165,5 +426,56 @@ mod tests {
         assert!(f[8].abs() < 1e-3 && f[9].abs() < 1e-3, "centroid {f:?}");
         let side_on = features(&hull, 90.0).unwrap();
         assert!((side_on[4] - f[2]).abs() < 1e-9, "at 90 degrees the flow sees the planform");
+    }
+
+    #[test]
+    fn the_fast_kernel_measures_the_closed_feature_mesh() {
+        let space = FeatureSpace::default();
+        let library = crate::Library::shipped().unwrap();
+        // 11 rows: a full chunk of lanes and a part of one.
+        let rows: Vec<(&[f64], f64)> = library
+            .shapes
+            .iter()
+            .take(11)
+            .enumerate()
+            .map(|(i, s)| (s.params.as_slice(), -30.0 + 6.0 * i as f64))
+            .collect();
+        let mut fast = Vec::new();
+        space.features_of(&rows, &mut Vec::new(), &mut fast);
+        assert_eq!(fast.len(), rows.len());
+        for ((params, aoa), got) in rows.iter().zip(&fast) {
+            let mesh = space.mesh(params);
+            crate::validity::check(&mesh).unwrap();
+            assert_eq!(mesh.triangles.len(), 2 * space.triangles.len());
+            let want = features(&mesh, *aoa).unwrap();
+            for (k, (g, w)) in got.unwrap().iter().zip(want).enumerate() {
+                assert!((*g as f64 - w).abs() < 1e-5 * w.abs().max(1.0), "{}: {g} vs {w}", FEATURE_NAMES[k]);
+            }
+        }
+    }
+
+    #[test]
+    fn the_feature_mesh_ranks_the_base_shapes_as_the_designer_mesh_does() {
+        // The coarse mesh is a few per cent off the 5122-vertex one (up to a quarter in span,
+        // where wing tips fall between its stations), but what the network needs is the same
+        // order among hulls: the correlation over the 20 base shapes at 10 degrees.
+        let space = FeatureSpace::default();
+        let designer = crate::ShapeSpace::default();
+        let library = crate::Library::shipped().unwrap();
+        let rows: Vec<(&[f64], f64)> = library.shapes.iter().map(|s| (s.params.as_slice(), 10.0)).collect();
+        let mut coarse = Vec::new();
+        space.features_of(&rows, &mut Vec::new(), &mut coarse);
+        let fine: Vec<[f64; FEATURES]> =
+            library.shapes.iter().map(|s| features(&designer.deform_unchecked(&s.params), 10.0).unwrap()).collect();
+        for k in 0..FEATURES {
+            let a: Vec<f64> = coarse.iter().map(|f| f.unwrap()[k] as f64).collect();
+            let b: Vec<f64> = fine.iter().map(|f| f[k]).collect();
+            let mean = |x: &[f64]| x.iter().sum::<f64>() / x.len() as f64;
+            let (ma, mb) = (mean(&a), mean(&b));
+            let cov: f64 = a.iter().zip(&b).map(|(x, y)| (x - ma) * (y - mb)).sum();
+            let var = |x: &[f64], m: f64| x.iter().map(|v| (v - m).powi(2)).sum::<f64>();
+            let r = cov / (var(&a, ma) * var(&b, mb)).sqrt();
+            assert!(r > 0.95, "{}: correlation {r:.3}", FEATURE_NAMES[k]);
+        }
     }
 }

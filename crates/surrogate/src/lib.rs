@@ -580,8 +580,8 @@ impl Surrogate {
         INPUTS + self.meta.input_features.len()
     }
 
-    /// The batch as f32 rows of [`Surrogate::inputs`], checked; with hull features, one
-    /// deformation per run of rows with the same design vector.
+    /// The batch as f32 rows of [`Surrogate::inputs`], checked, with the hull features if the
+    /// model takes them.
     fn input_rows(&self, batch: &[(&[f64], f64)]) -> Result<Vec<f32>, SurrogateError> {
         for (index, (params, aoa)) in batch.iter().enumerate() {
             if params.len() != PARAMS {
@@ -596,24 +596,16 @@ impl Surrogate {
         }
         let mut hull = Vec::new();
         if let Some(space) = &self.features {
-            let (mut scratch, mut positions, mut angles) = (Vec::new(), Vec::new(), Vec::new());
-            let mut start = 0;
-            while start < batch.len() {
-                let same = batch[start..].iter().take_while(|(p, _)| *p == batch[start].0).count();
-                angles.clear();
-                angles.extend(batch[start..start + same].iter().map(|(_, a)| *a));
-                space.features_into(batch[start].0, &angles, &mut scratch, &mut positions, &mut hull);
-                start += same;
-            }
+            space.features_of(batch, &mut Vec::new(), &mut hull);
         }
         let mut data = Vec::with_capacity(batch.len() * self.inputs());
         for (index, (params, aoa)) in batch.iter().enumerate() {
             data.extend(params.iter().map(|&p| p as f32));
             data.push(*aoa as f32);
             if self.features.is_some() {
-                let f: [f64; FEATURES] = hull[index]
+                let f: [f32; FEATURES] = hull[index]
                     .ok_or_else(|| SurrogateError::Input { index, reason: "the hull has no volume".into() })?;
-                data.extend(f.iter().map(|&v| v as f32));
+                data.extend(f);
             }
         }
         Ok(data)

@@ -215,17 +215,19 @@ fn inputs(s: &Sample) -> Vec<f64> {
 /// The network's input rows: [`inputs`], and the hull's features after them if `hull` is on,
 /// measured as [`Surrogate::predict`] measures them.
 fn input_table(rows: &[&Sample], hull: bool) -> Result<Vec<Vec<f64>>, SurrogateError> {
-    let space = hull.then(FeatureSpace::default);
-    let (mut scratch, mut positions, mut f) = (Vec::new(), Vec::new(), Vec::new());
+    let mut features = Vec::new();
+    if hull {
+        let batch: Vec<(&[f64], f64)> = rows.iter().map(|s| (s.params.as_slice(), s.aoa_deg)).collect();
+        FeatureSpace::default().features_of(&batch, &mut Vec::new(), &mut features);
+    }
     rows.iter()
-        .map(|s| {
+        .enumerate()
+        .map(|(i, s)| {
             let mut x = inputs(s);
-            if let Some(space) = &space {
-                f.clear();
-                space.features_into(&s.params, &[s.aoa_deg], &mut scratch, &mut positions, &mut f);
-                let values =
-                    f[0].ok_or_else(|| SurrogateError::Metadata(format!("{}: the hull has no volume", s.shape_id)))?;
-                x.extend(values);
+            if hull {
+                let values = features[i]
+                    .ok_or_else(|| SurrogateError::Metadata(format!("{}: the hull has no volume", s.shape_id)))?;
+                x.extend(values.map(f64::from));
             }
             Ok(x)
         })

@@ -791,13 +791,14 @@ struct DesignAtAngle {
 #[wasm_bindgen]
 pub fn hull_features(inputs: JsValue) -> Result<JsValue, JsValue> {
     let inputs: Vec<DesignAtAngle> = serde_wasm_bindgen::from_value(inputs).map_err(js_err)?;
-    let space = glidewright_hull::FeatureSpace::default();
-    let (mut scratch, mut positions, mut out) = (Vec::new(), Vec::new(), Vec::new());
     for i in &inputs {
         glidewright_hull::space::check_params(&i.params).map_err(js_err)?;
-        space.features_into(&i.params, &[i.aoa_deg], &mut scratch, &mut positions, &mut out);
     }
-    to_js(&out)
+    let rows: Vec<(&[f64], f64)> = inputs.iter().map(|i| (i.params.as_slice(), i.aoa_deg)).collect();
+    let mut out = Vec::new();
+    glidewright_hull::FeatureSpace::default().features_of(&rows, &mut Vec::new(), &mut out);
+    // As f64, the numbers `glidewright eval --hull-features` prints.
+    to_js(&out.iter().map(|f| f.map(|f| f.map(f64::from))).collect::<Vec<_>>())
 }
 
 /// The surrogate alone, for the inference benchmark and the native/wasm agreement test.
