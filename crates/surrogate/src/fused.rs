@@ -22,6 +22,12 @@
 //! [`tanh`] is a vectorisable rational approximation within 5-7 ulp of the correctly rounded
 //! value: the results agree with the candle forward pass within 1e-6 of the output scale
 //! (tests/fused.rs).
+//!
+//! **The span fold.** Every design the data set, the morphs and the optimiser make lies in the
+//! 19-dimensional affine span of the 20 base shapes (all 2112 rows of the data set within
+//! 7e-8 m of it), so natively a block of such rows multiplies each member's first layer by the
+//! span's coordinates instead of the 95 entries ([`Fused::new`]): 8 % more rows a second with
+//! AVX-512, 19 % with SSE2. A block with a row off the span runs the layer as trained.
 
 /// Outputs per register tile in a hidden layer (the padding unit of hidden widths).
 pub(crate) const NR: usize = 16;
@@ -47,12 +53,33 @@ struct PackedLayer {
     b: Vec<f32>,
 }
 
+/// The first layer folded onto the base shapes' span (see [`Fused::new`]).
+#[derive(Clone, Debug)]
+struct SpanFold {
+    /// Entries of the design vector (the first inputs).
+    params: usize,
+    /// The span's centre, f32.
+    centre: Vec<f32>,
+    /// `y = Q^T (p - centre)`: `params -> dims` padded to [`NR`], members 1, no bias.
+    project: PackedLayer,
+    /// `Q y`: back to `params` (padded), to measure how far off the span a row is.
+    rebuild: PackedLayer,
+    /// Every member's first layer on `[y, the normalised inputs after the design vector]`.
+    first: PackedLayer,
+}
+
+/// How far (m, any entry) a design may be off the span and still take the folded layer:
+/// above the f32 rounding of `Q y` (1e-7 m for entries of 1 m), far below any change a
+/// designer makes; what the fold drops there moves the outputs by about 1e-6 of their scale.
+const OFF_SPAN_M: f32 = 1e-6;
+
 /// The ensemble, packed for the kernel.
 #[derive(Clone, Debug)]
 pub(crate) struct Fused {
     members: usize,
     inputs: usize,
     layers: Vec<PackedLayer>,
+    span: Option<SpanFold>,
     input_mean: Vec<f32>,
     input_std: Vec<f32>,
     output_mean: [f32; 3],
@@ -63,15 +90,44 @@ fn round_up(n: usize, to: usize) -> usize {
     n.div_ceil(to) * to
 }
 
+/// Packs one layer of every member (`(w, b)`, `w` row-major `(out, in)`) for inputs stored `k`
+/// wide, outputs padded to a multiple of `nr`.
+fn pack(members: &[(&[f32], &[f32])], k: usize, nr: usize) -> PackedLayer {
+    let n_real = members[0].1.len();
+    let k_real = members[0].0.len() / n_real;
+    let n = round_up(n_real, nr);
+    let mut w = vec![0f32; members.len() * n * k];
+    let mut b = vec![0f32; members.len() * n];
+    for (m, (wm, bm)) in members.iter().enumerate() {
+        for j in 0..n_real {
+            let (blk, c) = (j / nr, j % nr);
+            for i in 0..k_real {
+                w[m * n * k + blk * k * nr + i * nr + c] = wm[j * k_real + i];
+            }
+            b[m * n + j] = bm[j];
+        }
+    }
+    PackedLayer { k, n, w, b }
+}
+
 impl Fused {
     /// Packs the weights: `layers[m][l] = (w, b)` with `w` row-major `(out, in)` as in the
     /// safetensors file (y = x W^T + b), the last layer with 3 outputs.
+    ///
+    /// With `span` (the base shapes' centre and an orthonormal basis of their span, whose
+    /// first `centre.len()` inputs are the design vector), rows whose design lies in the span
+    /// take a folded first layer: for `p = c + Q y`, `W D (p - mu) = W D (c - mu) + (W D Q) y`
+    /// (`D` the inverse spreads), so each member multiplies the span's 19 coordinates instead
+    /// of the 95 entries, the same function up to rounding. Every design the optimiser, the
+    /// morphs and the data set make lies there; a block with a row off it (a dragged handle)
+    /// runs the layer as trained.
     pub(crate) fn new(
         layers: &[Vec<(Vec<f32>, Vec<f32>)>],
         input_mean: &[f64],
         input_std: &[f64],
         output_mean: &[f64],
         output_std: &[f64],
+        span: Option<(&[f64], &[Vec<f64>])>,
     ) -> Fused {
         let members = layers.len();
         let depth = layers[0].len();
@@ -79,31 +135,59 @@ impl Fused {
         let mut packed = Vec::with_capacity(depth);
         let mut k = inputs; // stored input width of this layer
         for l in 0..depth {
-            let last = l + 1 == depth;
-            let nr = if last { NR_LAST } else { NR };
-            let (n_real, k_real) = (layers[0][l].1.len(), layers[0][l].0.len() / layers[0][l].1.len());
-            let n = round_up(n_real, nr);
-            let mut w = vec![0f32; members * n * k];
-            let mut b = vec![0f32; members * n];
-            for (m, member) in layers.iter().enumerate() {
-                let (wm, bm) = &member[l];
-                for j in 0..n_real {
-                    let (blk, c) = (j / nr, j % nr);
-                    for i in 0..k_real {
-                        w[m * n * k + blk * k * nr + i * nr + c] = wm[j * k_real + i];
-                    }
-                    b[m * n + j] = bm[j];
-                }
-            }
-            packed.push(PackedLayer { k, n, w, b });
-            k = n;
+            let nr = if l + 1 == depth { NR_LAST } else { NR };
+            let layer: Vec<(&[f32], &[f32])> = layers.iter().map(|m| (m[l].0.as_slice(), m[l].1.as_slice())).collect();
+            let packed_layer = pack(&layer, k, nr);
+            k = packed_layer.n;
+            packed.push(packed_layer);
         }
+        // Native only: in wasm (V8, both builds) the folded blocks ran slower than the plain
+        // ones (170k against 194k rows/s at batch 64 on the shipped model, 139k with the
+        // off-span check), where natively they run faster (SSE2 184k against 155k, AVX-512
+        // 915k against 846k): not understood yet.
+        let span = span.filter(|_| cfg!(not(target_arch = "wasm32"))).map(|(centre, basis)| {
+            let (params, dims) = (centre.len(), basis.len());
+            let y = round_up(dims, NR);
+            let transposed: Vec<f32> = basis.iter().flat_map(|q| q.iter().map(|&v| v as f32)).collect();
+            let project = pack(&[(&transposed, &vec![0.0; dims])], params, NR);
+            let columns: Vec<f32> = (0..params)
+                .flat_map(|i| (0..y).map(move |d| (d, i)))
+                .map(|(d, i)| basis.get(d).map_or(0.0, |q| q[i] as f32))
+                .collect();
+            let rebuild = pack(&[(&columns, &vec![0.0; params])], y, NR);
+            // Each member's first layer on [y (padded), the inputs after the design vector].
+            let (hidden, rest) = (layers[0][0].1.len(), inputs - params);
+            let folded: Vec<(Vec<f32>, Vec<f32>)> = layers
+                .iter()
+                .map(|member| {
+                    let (w, b) = &member[0];
+                    let mut wf = vec![0f32; hidden * (y + rest)];
+                    let mut bf = vec![0f32; hidden];
+                    for j in 0..hidden {
+                        let row = &w[j * inputs..(j + 1) * inputs];
+                        let scaled = |i: usize| row[i] as f64 / input_std[i];
+                        for (d, q) in basis.iter().enumerate() {
+                            wf[j * (y + rest) + d] = (0..params).map(|i| scaled(i) * q[i]).sum::<f64>() as f32;
+                        }
+                        wf[j * (y + rest) + y..(j + 1) * (y + rest)].copy_from_slice(&row[params..]);
+                        bf[j] = (b[j] as f64
+                            + (0..params).map(|i| scaled(i) * (centre[i] - input_mean[i])).sum::<f64>())
+                            as f32;
+                    }
+                    (wf, bf)
+                })
+                .collect();
+            let folded: Vec<(&[f32], &[f32])> = folded.iter().map(|(w, b)| (w.as_slice(), b.as_slice())).collect();
+            let first = pack(&folded, y + rest, NR);
+            SpanFold { params, centre: centre.iter().map(|&c| c as f32).collect(), project, rebuild, first }
+        });
         let f32s = |v: &[f64]| v.iter().map(|&x| x as f32).collect::<Vec<_>>();
         let three = |v: &[f64]| [v[0] as f32, v[1] as f32, v[2] as f32];
         Fused {
             members,
             inputs,
             layers: packed,
+            span,
             input_mean: f32s(input_mean),
             input_std: f32s(input_std),
             output_mean: three(output_mean),
@@ -124,6 +208,7 @@ impl Fused {
         let mut a = vec![0f32; block * widest];
         let mut b = vec![0f32; block * widest];
         let mut out = vec![0f32; self.members * rows * 3];
+        let mut folded_in = Vec::new();
         let last = self.layers.len() - 1;
         for r0 in (0..rows).step_by(BLOCK) {
             let nrows = (rows - r0).min(BLOCK);
@@ -134,12 +219,19 @@ impl Fused {
                     *zv = (xv - mu) / sd;
                 }
             }
+            let folded = self.span.as_ref().and_then(|span| {
+                span.fold(&x[r0 * self.inputs..(r0 + nrows) * self.inputs], self.inputs, z, isa, &mut folded_in)
+            });
             for m in 0..self.members {
                 let (mut src, mut dst): (&mut [f32], &mut [f32]) = (&mut a, &mut b);
                 for (l, layer) in self.layers.iter().enumerate() {
+                    let (layer, input): (&PackedLayer, &[f32]) = match (l, folded) {
+                        (0, Some(first)) => (first, &folded_in[..nrows * first.k]),
+                        (0, None) => (layer, z),
+                        _ => (layer, &src[..nrows * layer.k]),
+                    };
                     let w = &layer.w[m * layer.n * layer.k..][..layer.n * layer.k];
                     let bias = &layer.b[m * layer.n..][..layer.n];
-                    let input: &[f32] = if l == 0 { z } else { &src[..nrows * layer.k] };
                     let output = &mut dst[..nrows * layer.n];
                     if l == last {
                         isa.dense::<NR_LAST, false>(input, layer.k, w, bias, layer.n, output);
@@ -159,6 +251,47 @@ impl Fused {
             }
         }
         out
+    }
+}
+
+impl SpanFold {
+    /// For a block of raw rows `x` (`stride` wide) and their normalised inputs `z`: the folded
+    /// first layer and its input rows in `out`, or `None` where a row's design is off the
+    /// span (by more than [`OFF_SPAN_M`]).
+    fn fold<'a>(
+        &'a self,
+        x: &[f32],
+        stride: usize,
+        z: &[f32],
+        isa: Isa,
+        out: &mut Vec<f32>,
+    ) -> Option<&'a PackedLayer> {
+        let rows = x.len() / stride;
+        let (params, dims) = (self.params, self.project.n);
+        let mut d = vec![0f32; rows * params];
+        for (dr, xr) in d.chunks_exact_mut(params).zip(x.chunks_exact(stride)) {
+            for ((dv, &xv), &c) in dr.iter_mut().zip(xr).zip(&self.centre) {
+                *dv = xv - c;
+            }
+        }
+        let mut y = vec![0f32; rows * dims];
+        isa.dense::<NR, false>(&d, params, &self.project.w, &self.project.b, dims, &mut y);
+        let mut back = vec![0f32; rows * self.rebuild.n];
+        isa.dense::<NR, false>(&y, dims, &self.rebuild.w, &self.rebuild.b, self.rebuild.n, &mut back);
+        let off = d
+            .chunks_exact(params)
+            .zip(back.chunks_exact(self.rebuild.n))
+            .any(|(dr, br)| dr.iter().zip(br).any(|(a, b)| (a - b).abs() > OFF_SPAN_M));
+        if off {
+            return None;
+        }
+        let rest = stride - params;
+        out.clear();
+        for (yr, zr) in y.chunks_exact(dims).zip(z.chunks_exact(stride)) {
+            out.extend_from_slice(yr);
+            out.extend_from_slice(&zr[params..params + rest]);
+        }
+        Some(&self.first)
     }
 }
 
@@ -449,7 +582,7 @@ mod tests {
                     .collect()
             })
             .collect();
-        let f = Fused::new(&layers, &[0.1; 7], &[1.5; 7], &[0.2, 0.3, 0.4], &[2.0, 3.0, 4.0]);
+        let f = Fused::new(&layers, &[0.1; 7], &[1.5; 7], &[0.2, 0.3, 0.4], &[2.0, 3.0, 4.0], None);
         #[allow(unused_mut)]
         let mut isas = vec![Isa::Baseline];
         #[cfg(target_arch = "x86_64")]
@@ -470,6 +603,48 @@ mod tests {
                 assert!(worst < 1e-5, "{isa:?} at {rows} rows differs by {worst}");
             }
         }
+    }
+
+    /// The folded first layer is taken for designs in the base shapes' span, not for a design
+    /// a handle's millimetre off it, and gives the unfolded outputs.
+    #[test]
+    fn designs_in_the_span_take_the_folded_layer() {
+        let library = glidewright_hull::Library::shipped().unwrap();
+        let (centre, basis) = library.span();
+        assert_eq!(basis.len(), 19);
+        let (inputs, hidden) = (centre.len() + 1, 24);
+        let mut v = 0.37f32;
+        let mut next = || {
+            v = (v * 3.7 + 0.13).fract();
+            (v - 0.5) * 0.3
+        };
+        let widths = [inputs, hidden, hidden, 3];
+        let layers: Vec<Vec<(Vec<f32>, Vec<f32>)>> = (0..2)
+            .map(|_| {
+                widths
+                    .windows(2)
+                    .map(|d| ((0..d[0] * d[1]).map(|_| next()).collect(), (0..d[1]).map(|_| next()).collect()))
+                    .collect()
+            })
+            .collect();
+        let (mean, sd) = (vec![0.01; inputs], vec![0.1; inputs]);
+        let plain = Fused::new(&layers, &mean, &sd, &[0.0; 3], &[1.0; 3], None);
+        let folded = Fused::new(&layers, &mean, &sd, &[0.0; 3], &[1.0; 3], Some((&centre, &basis)));
+        let span = folded.span.as_ref().unwrap();
+        let row = |p: &[f64], aoa: f32| p.iter().map(|&v| v as f32).chain([aoa]).collect::<Vec<f32>>();
+        let mut x: Vec<f32> =
+            library.shapes.iter().enumerate().flat_map(|(i, s)| row(&s.params, i as f32 - 10.0)).collect();
+        let rows = library.shapes.len();
+        let z: Vec<f32> =
+            x.iter().enumerate().map(|(i, &v)| (v - mean[i % inputs] as f32) / sd[i % inputs] as f32).collect();
+        assert!(span.fold(&x, inputs, &z, Isa::detect(), &mut Vec::new()).is_some(), "the base shapes are in the span");
+        let (a, b) = (plain.run(&x, rows), folded.run(&x, rows));
+        let worst = a.iter().zip(&b).map(|(p, q)| (p - q).abs()).fold(0.0, f32::max);
+        assert!(worst < 1e-5, "folded and plain differ by {worst}");
+        x[3 * inputs + 40] += 1e-3; // one handle of one row, a millimetre off the span
+        assert!(span.fold(&x, inputs, &z, Isa::detect(), &mut Vec::new()).is_none());
+        let (a, b) = (plain.run(&x, rows), folded.run(&x, rows));
+        assert_eq!(a, b, "a block with a row off the span runs the layer as trained");
     }
 
     #[test]

@@ -511,7 +511,16 @@ impl Surrogate {
         if meta.input_std.iter().chain(&meta.output_std).any(|s| !(s.is_finite() && *s > 0.0)) {
             return Err(SurrogateError::Metadata("a normalisation spread is not positive".into()));
         }
-        let fused = fused::Fused::new(&plain, &meta.input_mean, &meta.input_std, &meta.output_mean, &meta.output_std);
+        let library = glidewright_hull::Library::shipped().map_err(|e| SurrogateError::Metadata(e.to_string()))?;
+        let (centre, basis) = library.span();
+        let fused = fused::Fused::new(
+            &plain,
+            &meta.input_mean,
+            &meta.input_std,
+            &meta.output_mean,
+            &meta.output_std,
+            Some((&centre, &basis)),
+        );
         Ok(Surrogate {
             fused,
             features,
