@@ -6,7 +6,7 @@ use std::path::PathBuf;
 
 use anyhow::{bail, Context, Result};
 use glidewright_design::{decode_link, LinkedDesign};
-use glidewright_fab::{fabricate, Options, Screw, TubeSpec};
+use glidewright_fab::{fabricate, FabError, Options, Screw, TubeSpec};
 use glidewright_hull::{ConvexHull, ShapeSpace};
 
 use crate::Usage;
@@ -82,7 +82,11 @@ pub fn run(a: &FabricateArgs) -> Result<()> {
     }
     let (params, source) = design_params(a)?;
     let hull = ShapeSpace::default().deform(&params).with_context(|| format!("{source} does not make a valid hull"))?;
-    let kit = fabricate(&hull, &options).map_err(|e| Usage(format!("{source}: {e}")))?;
+    let kit = fabricate(&hull, &options).map_err(|e| match e {
+        // Named by the flag that set it.
+        FabError::Option { option, .. } => Usage(format!("{}: {e}", option.flag())),
+        e => Usage(format!("{source}: {e}")),
+    })?;
 
     let files = kit.files();
     glidewright_lab::refine::write_folder_whole(&a.out, &files)

@@ -82,6 +82,13 @@ fn a_tube_the_hull_cannot_hold_a_bad_bed_and_a_used_folder_are_refused_with_no_o
     assert_eq!(bed.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&bed.stderr).contains("--bed must be three lengths"));
 
+    // The fab crate's range, named by the flag here (the page names its field).
+    let wall = fabricate(&[design.to_str().unwrap(), "--out", out.to_str().unwrap(), "--wall", "50"]);
+    assert_eq!(wall.status.code(), Some(2));
+    let stderr = String::from_utf8_lossy(&wall.stderr);
+    assert!(stderr.contains("--wall: the wall must be a number in 0.8..=20 mm, not 50"), "{stderr}");
+    assert!(!out.exists());
+
     std::fs::create_dir(&out).unwrap();
     std::fs::write(out.join("keep.txt"), "mine").unwrap();
     let used = fabricate(&[design.to_str().unwrap(), "--out", out.to_str().unwrap()]);

@@ -167,12 +167,70 @@ impl Screw {
     }
 }
 
+/// An option of [`Options`], so a message can name it in the words of whoever set it: the
+/// CLI's flag ([`OptionName::flag`]) or the page's field ([`OptionName::describe`], as its
+/// label reads).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum OptionName {
+    /// [`Options::wall`].
+    Wall,
+    /// A side of [`Options::bed`].
+    Bed,
+    /// [`TubeSpec::length`].
+    TubeLength,
+    /// [`TubeSpec::diameter`].
+    TubeDiameter,
+    /// [`TubeSpec::clearance`].
+    Clearance,
+    /// [`Options::rib_spacing`].
+    RibSpacing,
+    /// [`Options::resolution`].
+    Resolution,
+}
+
+impl OptionName {
+    /// The `glidewright fabricate` flag that sets it.
+    pub fn flag(self) -> &'static str {
+        match self {
+            OptionName::Wall => "--wall",
+            OptionName::Bed => "--bed",
+            OptionName::TubeLength => "--tube-length",
+            OptionName::TubeDiameter => "--tube-diameter",
+            OptionName::Clearance => "--clearance",
+            OptionName::RibSpacing => "--rib-spacing",
+            OptionName::Resolution => "--resolution",
+        }
+    }
+
+    /// What it is, in words (the page's labels).
+    pub fn describe(self) -> &'static str {
+        match self {
+            OptionName::Wall => "the wall",
+            OptionName::Bed => "each side of the print bed",
+            OptionName::TubeLength => "the tube's length",
+            OptionName::TubeDiameter => "the tube's diameter",
+            OptionName::Clearance => "the room around the tube",
+            OptionName::RibSpacing => "the saddles' spacing",
+            OptionName::Resolution => "the inner surface's grid step",
+        }
+    }
+}
+
 /// Why a hull cannot be made into parts. Nothing is written for any of these.
 #[derive(Debug, thiserror::Error, PartialEq)]
 pub enum FabError {
-    /// An option out of its range.
-    #[error("{0}")]
-    Option(String),
+    /// An option out of its range (or not a number).
+    #[error("{} must be a number in {lo}..={hi} mm, not {value}", option.describe())]
+    Option {
+        /// Which option.
+        option: OptionName,
+        /// The value given.
+        value: f64,
+        /// Its smallest accepted value (mm).
+        lo: f64,
+        /// Its largest accepted value (mm).
+        hi: f64,
+    },
     /// The hull's mesh is not a closed manifold.
     #[error("the hull is not a closed manifold mesh ({0})")]
     NotManifold(String),
@@ -644,21 +702,21 @@ fn union(parts: Vec<Manifold>) -> Manifold {
 
 impl Options {
     fn check(&self) -> Result<(), FabError> {
-        let range = |name: &str, v: f64, lo: f64, hi: f64| {
-            if v.is_finite() && (lo..=hi).contains(&v) {
+        let range = |option: OptionName, value: f64, lo: f64, hi: f64| {
+            if value.is_finite() && (lo..=hi).contains(&value) {
                 Ok(())
             } else {
-                Err(FabError::Option(format!("{name} must be a number in {lo}..={hi} mm, not {v}")))
+                Err(FabError::Option { option, value, lo, hi })
             }
         };
-        range("--wall", self.wall, 0.8, 20.0)?;
+        range(OptionName::Wall, self.wall, 0.8, 20.0)?;
         for b in self.bed {
-            range("--bed", b, 1.0, 3000.0)?;
+            range(OptionName::Bed, b, 1.0, 3000.0)?;
         }
-        range("--tube-length", self.tube.length, 1.0, 5000.0)?;
-        range("--tube-diameter", self.tube.diameter, 1.0, 1000.0)?;
-        range("--clearance", self.tube.clearance, 0.0, 20.0)?;
-        range("--rib-spacing", self.rib_spacing, 20.0, 2000.0)?;
+        range(OptionName::TubeLength, self.tube.length, 1.0, 5000.0)?;
+        range(OptionName::TubeDiameter, self.tube.diameter, 1.0, 1000.0)?;
+        range(OptionName::Clearance, self.tube.clearance, 0.0, 20.0)?;
+        range(OptionName::RibSpacing, self.rib_spacing, 20.0, 2000.0)?;
         if self.bed.iter().any(|&b| b - 1.0 < MIN_CELL) {
             return Err(FabError::BedTooSmall(format!(
                 "a bed of {} x {} x {} mm is too small for any cut: every part needs at least {MIN_CELL} mm each way (a joint's bulkheads and a bay between them), {:.0} mm more than its smallest side",
@@ -668,7 +726,7 @@ impl Options {
                 MIN_CELL + 1.0 - self.bed.iter().copied().fold(f64::MAX, f64::min)
             )));
         }
-        range("--resolution", self.resolution, 1.0, 20.0)
+        range(OptionName::Resolution, self.resolution, 1.0, 20.0)
     }
 }
 

@@ -3,7 +3,7 @@
 //! thick as asked, the parts' union the shell, the tube's room free of every part, and no void
 //! water cannot reach, no self-intersection, and every STL as written the part it stands for.
 
-use glidewright_fab::{fabricate, FabError, Kit, Options, PartMesh, TubeSpec};
+use glidewright_fab::{fabricate, FabError, Kit, OptionName, Options, PartMesh, TubeSpec};
 use glidewright_hull::{Library, ShapeSpace, TriMesh};
 
 fn hull(params: &[f64]) -> TriMesh {
@@ -320,7 +320,8 @@ fn a_wall_too_thick_a_tube_too_big_and_a_bed_too_small_are_refused_with_the_figu
     let small = fabricate(&torpedo, &Options { bed: [30.0, 256.0, 256.0], ..Options::default() });
     assert!(matches!(&small, Err(FabError::BedTooSmall(m)) if m.contains("30 x 256 x 256")), "{small:?}");
     let nan = fabricate(&torpedo, &Options { wall: f64::NAN, ..Options::default() });
-    assert!(matches!(&nan, Err(FabError::Option(m)) if m.contains("--wall")), "{nan:?}");
+    assert!(matches!(&nan, Err(FabError::Option { option: OptionName::Wall, .. })), "{nan:?}");
+    assert_eq!(nan.unwrap_err().to_string(), "the wall must be a number in 0.8..=20 mm, not NaN");
 }
 
 #[test]
