@@ -46,7 +46,8 @@
 //!
 //! **Invariant:** builds for wasm32 (candle-core without default features, no IO, no threads);
 //! the browser and the CLI load exactly the same two files through [`Surrogate::from_bytes`].
-//! Depends on the hull crate only for the design-vector layout.
+//! Depends on the hull crate for the design-vector layout, the hull features and the base
+//! shapes' span (the fused kernel's fold, `fused.rs`).
 
 mod fused;
 pub mod lanes;
