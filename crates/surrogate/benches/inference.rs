@@ -113,26 +113,33 @@ fn inference(c: &mut Criterion) {
         .collect();
     let widest = *widths.iter().max().unwrap();
 
-    println!("\nevaluations per second, one thread (best of 7 interleaved rounds):");
-    println!("{:>6} {:>12} {:>12} {:>8} {:>14}", "batch", "candle", "fused", "ratio", "gemm products");
+    let mut unfolded = s.clone();
+    unfolded.set_span_fold(false);
+    println!("\nevaluations per second, one thread (best of 7 interleaved rounds; the base shapes, in the span):");
+    println!(
+        "{:>6} {:>12} {:>12} {:>8} {:>14} {:>16}",
+        "batch", "candle", "fused", "ratio", "gemm products", "fused, unfolded"
+    );
     for batch in BATCHES {
         let inputs = inputs(&library, batch);
         let x: Vec<f32> = (0..batch * widths[0]).map(|i| (i % 17) as f32 * 0.1).collect();
         let mut h = [vec![0f32; batch * widest], vec![0f32; batch * widest]];
         let round = Duration::from_millis(150);
-        let (mut candle, mut fused, mut products) = (f64::MAX, f64::MAX, f64::MAX);
+        let (mut candle, mut fused, mut products, mut plain) = (f64::MAX, f64::MAX, f64::MAX, f64::MAX);
         for _ in 0..7 {
             candle = candle.min(per_call(|| drop(black_box(s.predict_candle(black_box(&inputs)).unwrap())), round));
             fused = fused.min(per_call(|| drop(black_box(s.predict(black_box(&inputs)).unwrap())), round));
             products = products.min(per_call(|| gemm_products(&s, batch, &weights, black_box(&x), &mut h), round));
+            plain = plain.min(per_call(|| drop(black_box(unfolded.predict(black_box(&inputs)).unwrap())), round));
         }
         let per_s = |t: f64| batch as f64 / t;
         println!(
-            "{batch:>6} {:>12.0} {:>12.0} {:>7.1}x {:>14.0}",
+            "{batch:>6} {:>12.0} {:>12.0} {:>7.1}x {:>14.0} {:>16.0}",
             per_s(candle),
             per_s(fused),
             candle / fused,
-            per_s(products)
+            per_s(products),
+            per_s(plain)
         );
     }
 }

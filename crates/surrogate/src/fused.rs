@@ -25,9 +25,10 @@
 //!
 //! **The span fold.** Every design the data set, the morphs and the optimiser make lies in the
 //! 19-dimensional affine span of the 20 base shapes (all 2112 rows of the data set within
-//! 7e-8 m of it), so natively a block of such rows multiplies each member's first layer by the
-//! span's coordinates instead of the 95 entries ([`Fused::new`]): 8 % more rows a second with
-//! AVX-512, 19 % with SSE2. A block with a row off the span runs the layer as trained.
+//! 7e-8 m of it), so a block of such rows multiplies each member's first layer by the span's
+//! coordinates instead of the 95 entries ([`Fused::new`]): 8 % more rows a second with
+//! AVX-512, 19 % with SSE2, 10-11 % in wasm. A block with a row off the span runs the layer as
+//! trained.
 
 /// Outputs per register tile in a hidden layer (the padding unit of hidden widths).
 pub(crate) const NR: usize = 16;
@@ -73,6 +74,12 @@ struct SpanFold {
 /// designer makes; what the fold drops there moves the outputs by about 1e-6 of their scale.
 const OFF_SPAN_M: f32 = 1e-6;
 
+/// Whether the fold is on unless [`Fused::set_span_fold`] says otherwise: it pays on every
+/// build measured (the shipped model's shape natively: SSE2 184k against 155k rows/s, AVX-512
+/// 915k against 846k; in Chromium, interleaved in one page by tests/browser/bench-surrogate.js:
+/// relaxed SIMD 169k against 153k, simd128 148k against 133k at batch 64).
+const FOLD_BY_DEFAULT: bool = true;
+
 /// The ensemble, packed for the kernel.
 #[derive(Clone, Debug)]
 pub(crate) struct Fused {
@@ -80,6 +87,8 @@ pub(crate) struct Fused {
     inputs: usize,
     layers: Vec<PackedLayer>,
     span: Option<SpanFold>,
+    /// Whether blocks in the span take the fold ([`Fused::set_span_fold`]).
+    fold: bool,
     input_mean: Vec<f32>,
     input_std: Vec<f32>,
     output_mean: [f32; 3],
@@ -141,11 +150,7 @@ impl Fused {
             k = packed_layer.n;
             packed.push(packed_layer);
         }
-        // Native only: in wasm (V8, both builds) the folded blocks ran slower than the plain
-        // ones (170k against 194k rows/s at batch 64 on the shipped model, 139k with the
-        // off-span check), where natively they run faster (SSE2 184k against 155k, AVX-512
-        // 915k against 846k): not understood yet.
-        let span = span.filter(|_| cfg!(not(target_arch = "wasm32"))).map(|(centre, basis)| {
+        let span = span.map(|(centre, basis)| {
             let (params, dims) = (centre.len(), basis.len());
             let y = round_up(dims, NR);
             let transposed: Vec<f32> = basis.iter().flat_map(|q| q.iter().map(|&v| v as f32)).collect();
@@ -188,11 +193,18 @@ impl Fused {
             inputs,
             layers: packed,
             span,
+            fold: FOLD_BY_DEFAULT,
             input_mean: f32s(input_mean),
             input_std: f32s(input_std),
             output_mean: three(output_mean),
             output_std: three(output_std),
         }
+    }
+
+    /// Whether blocks of designs in the span take the folded first layer (the same function;
+    /// the benchmarks time both).
+    pub(crate) fn set_span_fold(&mut self, on: bool) {
+        self.fold = on;
     }
 
     /// Raw inputs (`rows x inputs`, row-major, already checked finite) -> each member's
@@ -219,7 +231,7 @@ impl Fused {
                     *zv = (xv - mu) / sd;
                 }
             }
-            let folded = self.span.as_ref().and_then(|span| {
+            let folded = self.span.as_ref().filter(|_| self.fold).and_then(|span| {
                 span.fold(&x[r0 * self.inputs..(r0 + nrows) * self.inputs], self.inputs, z, isa, &mut folded_in)
             });
             for m in 0..self.members {
@@ -629,7 +641,8 @@ mod tests {
             .collect();
         let (mean, sd) = (vec![0.01; inputs], vec![0.1; inputs]);
         let plain = Fused::new(&layers, &mean, &sd, &[0.0; 3], &[1.0; 3], None);
-        let folded = Fused::new(&layers, &mean, &sd, &[0.0; 3], &[1.0; 3], Some((&centre, &basis)));
+        let mut folded = Fused::new(&layers, &mean, &sd, &[0.0; 3], &[1.0; 3], Some((&centre, &basis)));
+        folded.set_span_fold(true);
         let span = folded.span.as_ref().unwrap();
         let row = |p: &[f64], aoa: f32| p.iter().map(|&v| v as f32).chain([aoa]).collect::<Vec<f32>>();
         let mut x: Vec<f32> =

@@ -647,6 +647,13 @@ impl Surrogate {
         (p.cd + caution * p.cd_std).max(floor)
     }
 
+    /// Whether [`Surrogate::predict`] folds the first layer onto the base shapes' span for
+    /// blocks of designs in it (the same function within 5e-7 of the output scale; on by
+    /// default). For benchmarks.
+    pub fn set_span_fold(&mut self, on: bool) {
+        self.fused.set_span_fold(on);
+    }
+
     /// The flag's spread scale ([`FlagCalibration::spread_scale`]; 1 for a model from before it).
     pub fn flag_scale(&self) -> f64 {
         self.meta.flag.as_ref().map_or(1.0, |f| f.spread_scale)

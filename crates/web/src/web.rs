@@ -822,6 +822,12 @@ impl Model {
         to_js(&self.surrogate.predict(&batch).map_err(js_err)?)
     }
 
+    /// Whether predictions fold the first layer onto the base shapes' span
+    /// (`Surrogate::set_span_fold`), for the benchmark's A/B.
+    pub fn set_span_fold(&mut self, on: bool) {
+        self.surrogate.set_span_fold(on);
+    }
+
     /// Runs `repeats` predictions of a batch of `batch` base-shape inputs; the caller times it.
     pub fn run_batches(&self, batch: usize, repeats: usize) -> Result<f64, JsValue> {
         let library = glidewright_hull::Library::shipped().map_err(js_err)?;
