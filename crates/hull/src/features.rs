@@ -66,7 +66,7 @@ fn times(a: &Lanes, b: &Lanes) -> Lanes {
 /// mirror plane adds no volume). The deformation is linear, so each axis of each vertex is its
 /// rest coordinate plus the design-vector entries that move that axis, each times a combined
 /// weight (the handle's mean value coordinate plus its mirror's): 95 multiply-adds a vertex
-/// instead of 58 handles x 3 axes. And [`LANES`] rows run side by side through one loop, whose
+/// instead of 58 handles x 3 axes. And eight rows run side by side through one loop, whose
 /// arrays LLVM turns into SIMD (no `unsafe`, the same code in wasm).
 #[derive(Clone, Debug)]
 pub struct FeatureSpace {
