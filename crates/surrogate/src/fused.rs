@@ -575,6 +575,22 @@ mod tests {
         }
     }
 
+    /// `members` stacks of layers of `widths`, weights and biases drawn from `next`.
+    fn random_layers(
+        widths: &[usize],
+        members: usize,
+        next: &mut impl FnMut() -> f32,
+    ) -> Vec<Vec<(Vec<f32>, Vec<f32>)>> {
+        (0..members)
+            .map(|_| {
+                widths
+                    .windows(2)
+                    .map(|d| ((0..d[0] * d[1]).map(|_| next()).collect(), (0..d[1]).map(|_| next()).collect()))
+                    .collect()
+            })
+            .collect()
+    }
+
     /// Every build this CPU can run gives the baseline build's outputs, for row counts that
     /// use every tile height and the single-row rest.
     #[test]
@@ -586,14 +602,7 @@ mod tests {
             v - 0.5
         };
         let widths = [inputs, hidden, hidden, 3];
-        let layers: Vec<Vec<(Vec<f32>, Vec<f32>)>> = (0..members)
-            .map(|_| {
-                widths
-                    .windows(2)
-                    .map(|d| ((0..d[0] * d[1]).map(|_| next()).collect(), (0..d[1]).map(|_| next()).collect()))
-                    .collect()
-            })
-            .collect();
+        let layers = random_layers(&widths, members, &mut next);
         let f = Fused::new(&layers, &[0.1; 7], &[1.5; 7], &[0.2, 0.3, 0.4], &[2.0, 3.0, 4.0], None);
         #[allow(unused_mut)]
         let mut isas = vec![Isa::Baseline];
@@ -631,14 +640,7 @@ mod tests {
             (v - 0.5) * 0.3
         };
         let widths = [inputs, hidden, hidden, 3];
-        let layers: Vec<Vec<(Vec<f32>, Vec<f32>)>> = (0..2)
-            .map(|_| {
-                widths
-                    .windows(2)
-                    .map(|d| ((0..d[0] * d[1]).map(|_| next()).collect(), (0..d[1]).map(|_| next()).collect()))
-                    .collect()
-            })
-            .collect();
+        let layers = random_layers(&widths, 2, &mut next);
         let (mean, sd) = (vec![0.01; inputs], vec![0.1; inputs]);
         let plain = Fused::new(&layers, &mean, &sd, &[0.0; 3], &[1.0; 3], None);
         let mut folded = Fused::new(&layers, &mean, &sd, &[0.0; 3], &[1.0; 3], Some((&centre, &basis)));
