@@ -18,7 +18,7 @@
 //!
 //! **Numerics.** The input normalisation and output denormalisation are the candle path's f32
 //! operations, done at the same points (not folded into the weights, which would change the
-//! rounding); sums run in a different order and, with FMA, round once per multiply-add, and
+//! rounding; the span fold below is the one exception, within 5e-7 too); sums run in a different order and, with FMA, round once per multiply-add, and
 //! [`tanh`] is a vectorisable rational approximation within 5-7 ulp of the correctly rounded
 //! value: the results agree with the candle forward pass within 1e-6 of the output scale
 //! (tests/fused.rs).
@@ -70,8 +70,9 @@ struct SpanFold {
 }
 
 /// How far (m, any entry) a design may be off the span and still take the folded layer:
-/// above the f32 rounding of `Q y` (1e-7 m for entries of 1 m), far below any change a
-/// designer makes; what the fold drops there moves the outputs by about 1e-6 of their scale.
+/// above the f32 rounding of `Q y` (1e-7 m for entries of 1 m), a thousandth of a millimetre,
+/// far below any change a designer makes (what the fold leaves out is the first layer's
+/// response to that much).
 const OFF_SPAN_M: f32 = 1e-6;
 
 /// Whether the fold is on unless [`Fused::set_span_fold`] says otherwise: it pays on every
