@@ -329,28 +329,16 @@ impl FeatureSpace {
 /// at -x, the flow along +x tilted up by the angle, as the CFD case turns it). The centroid
 /// entries are the centre of buoyancy's place within the bounding box (0 at its centre): how
 /// far the volume sits forward and how far it sits up, which sets the moment and the lift at
-/// zero angle. `None` for a mesh without positive volume.
+/// zero angle. `None` for a mesh without positive volume. The definition, in f64 on any mesh:
+/// [`FeatureSpace`] computes it fast on the feature mesh (a test holds the two together).
 pub fn features(mesh: &TriMesh, aoa_deg: f64) -> Option<[f64; FEATURES]> {
-    let mut out = Vec::new();
-    features_at(&mesh.positions, &mesh.triangles, &[aoa_deg], &mut out);
-    out[0]
-}
-
-/// [`features`] at each of `aoa_deg`, appended to `out`, in one pass over the triangles.
-fn features_at(positions: &[Vec3], triangles: &[[u32; 3]], aoa_deg: &[f64], out: &mut Vec<Option<[f64; FEATURES]>>) {
-    let Some(first) = positions.first() else {
-        out.extend(aoa_deg.iter().map(|_| None));
-        return;
-    };
-    let (lo, hi) = positions.iter().fold((*first, *first), |(lo, hi), p| {
-        ([lo[0].min(p[0]), lo[1].min(p[1]), lo[2].min(p[2])], [hi[0].max(p[0]), hi[1].max(p[1]), hi[2].max(p[2])])
-    });
-    let flow: Vec<(f64, f64)> = aoa_deg.iter().map(|a| (a.to_radians().cos(), a.to_radians().sin())).collect();
+    let (lo, hi) = mesh.bounds()?;
+    let (cos, sin) = (aoa_deg.to_radians().cos(), aoa_deg.to_radians().sin());
     let (mut volume, mut area, mut moment) = (0.0, 0.0, [0.0; 3]);
     let mut projected = [0.0; 3]; // along x, z and y
-    let mut along_flow = vec![0.0; flow.len()];
-    for t in triangles {
-        let [p, q, r] = t.map(|i| positions[i as usize]);
+    let mut along_flow = 0.0;
+    for t in &mesh.triangles {
+        let [p, q, r] = t.map(|i| mesh.positions[i as usize]);
         let n = cross(sub(q, p), sub(r, p)); // twice the area, outward
         let v = (p[0] as f64 * n[0] + p[1] as f64 * n[1] + p[2] as f64 * n[2]) / 6.0;
         volume += v;
@@ -361,32 +349,27 @@ fn features_at(positions: &[Vec3], triangles: &[[u32; 3]], aoa_deg: &[f64], out:
         projected[0] += 0.25 * n[0].abs();
         projected[1] += 0.25 * n[2].abs();
         projected[2] += 0.25 * n[1].abs();
-        for (sum, (c, s)) in along_flow.iter_mut().zip(&flow) {
-            *sum += 0.25 * (c * n[0] + s * n[2]).abs();
-        }
+        along_flow += 0.25 * (cos * n[0] + sin * n[2]).abs();
     }
     if volume.is_nan() || volume <= 1e-12 {
-        out.extend(aoa_deg.iter().map(|_| None));
-        return;
+        return None;
     }
     let extent = |k: usize| (hi[k] - lo[k]) as f64;
     let centre = |k: usize| 0.5 * (hi[k] + lo[k]) as f64;
     let (length, span, height) = (extent(0), extent(1), extent(2));
     let scale = volume.powf(2.0 / 3.0);
-    out.extend(along_flow.iter().map(|a| {
-        Some([
-            area / scale,
-            projected[0] / scale,
-            projected[1] / scale,
-            projected[2] / scale,
-            a / scale,
-            length / volume.cbrt(),
-            span / length,
-            height / length,
-            (moment[0] / volume - centre(0)) / length,
-            (moment[2] / volume - centre(2)) / height,
-        ])
-    }));
+    Some([
+        area / scale,
+        projected[0] / scale,
+        projected[1] / scale,
+        projected[2] / scale,
+        along_flow / scale,
+        length / volume.cbrt(),
+        span / length,
+        height / length,
+        (moment[0] / volume - centre(0)) / length,
+        (moment[2] / volume - centre(2)) / height,
+    ])
 }
 
 #[cfg(test)]

@@ -82,32 +82,6 @@ impl Library {
         self.shapes.iter().find(|s| s.name == name)
     }
 
-    /// The affine span of the shapes' design vectors: their mean and an orthonormal basis of
-    /// the directions between them (modified Gram-Schmidt, twice, over the differences from
-    /// the first shape; directions under 1e-9 of the largest dropped). Every design in the
-    /// convex hull, morphs and optimiser designs alike, lies in it: 19 dimensions of the 95.
-    pub fn span(&self) -> (Vec<f64>, Vec<Vec<f64>>) {
-        let n = self.shapes.len().max(1) as f64;
-        let dims = self.shapes.first().map_or(0, |s| s.params.len());
-        let centre: Vec<f64> = (0..dims).map(|i| self.shapes.iter().map(|s| s.params[i]).sum::<f64>() / n).collect();
-        let largest = self.shapes.iter().flat_map(|s| s.params.iter().map(|p| p.abs())).fold(0.0, f64::max);
-        let mut basis: Vec<Vec<f64>> = Vec::new();
-        for shape in self.shapes.iter().skip(1) {
-            let mut v: Vec<f64> = shape.params.iter().zip(&self.shapes[0].params).map(|(a, b)| a - b).collect();
-            for _ in 0..2 {
-                for q in &basis {
-                    let dot: f64 = v.iter().zip(q).map(|(a, b)| a * b).sum();
-                    v.iter_mut().zip(q).for_each(|(a, b)| *a -= dot * b);
-                }
-            }
-            let norm = v.iter().map(|a| a * a).sum::<f64>().sqrt();
-            if norm > 1e-9 * largest.max(1e-12) {
-                basis.push(v.iter().map(|a| a / norm).collect());
-            }
-        }
-        (centre, basis)
-    }
-
     /// The convex hull of the shapes' design vectors.
     pub fn hull(&self) -> ConvexHull {
         ConvexHull { vertices: self.shapes.iter().map(|s| s.params.clone()).collect() }
@@ -157,6 +131,29 @@ impl ConvexHull {
     /// The mean of the vertices (the optimiser's start, as in the paper).
     pub fn mean(&self) -> Vec<f64> {
         self.point(&vec![1.0; self.vertices.len()])
+    }
+
+    /// The hull's affine span: [`ConvexHull::mean`] and an orthonormal basis of the directions
+    /// between the vertices (modified Gram-Schmidt, twice, over the differences from the first;
+    /// directions under 1e-9 of the largest entry dropped). Every point of the hull, morphs and
+    /// optimiser designs alike, lies in it: 19 dimensions of the 95 for the shipped shapes.
+    pub fn span(&self) -> (Vec<f64>, Vec<Vec<f64>>) {
+        let largest = self.vertices.iter().flatten().map(|p| p.abs()).fold(0.0, f64::max);
+        let mut basis: Vec<Vec<f64>> = Vec::new();
+        for vertex in self.vertices.iter().skip(1) {
+            let mut v: Vec<f64> = vertex.iter().zip(&self.vertices[0]).map(|(a, b)| a - b).collect();
+            for _ in 0..2 {
+                for q in &basis {
+                    let dot: f64 = v.iter().zip(q).map(|(a, b)| a * b).sum();
+                    v.iter_mut().zip(q).for_each(|(a, b)| *a -= dot * b);
+                }
+            }
+            let norm = v.iter().map(|a| a * a).sum::<f64>().sqrt();
+            if norm > 1e-9 * largest.max(1e-12) {
+                basis.push(v.iter().map(|a| a / norm).collect());
+            }
+        }
+        (self.mean(), basis)
     }
 
     /// Morph `k` of `MORPHS_PER_PAIR` between vertices `a` and `b`: `t = (k + 1) / 11`.

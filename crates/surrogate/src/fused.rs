@@ -18,9 +18,10 @@
 //!
 //! **Numerics.** The input normalisation and output denormalisation are the candle path's f32
 //! operations, done at the same points (not folded into the weights, which would change the
-//! rounding; the span fold below is the one exception, within 5e-7 too); sums run in a different order and, with FMA, round once per multiply-add, and
-//! [`tanh`] is a vectorisable rational approximation within 5-7 ulp of the correctly rounded
-//! value: the results agree with the candle forward pass within 1e-6 of the output scale
+//! rounding; the span fold below is the one exception, within 1e-6 too, 7e-7 at worst on
+//! Dirichlet samples of the hull); sums run in a different order and, with FMA, round once
+//! per multiply-add, and [`tanh`] is a vectorisable rational approximation within 5-7 ulp of
+//! the correctly rounded value: the results agree with the candle forward pass within 1e-6 of the output scale
 //! (tests/fused.rs).
 //!
 //! **The span fold.** Every design the data set, the morphs and the optimiser make lies in the
@@ -225,16 +226,20 @@ impl Fused {
         let last = self.layers.len() - 1;
         for r0 in (0..rows).step_by(BLOCK) {
             let nrows = (rows - r0).min(BLOCK);
-            // The candle path's normalisation, in f32: (x - mean) / std.
+            let xb = &x[r0 * self.inputs..(r0 + nrows) * self.inputs];
+            let folded =
+                self.span.as_ref().filter(|_| self.fold).and_then(|span| {
+                    span.fold(xb, self.inputs, (&self.input_mean, &self.input_std), isa, &mut folded_in)
+                });
+            // Normalised inputs for the layer as trained (a folded block has its own).
             let z = &mut z[..nrows * self.inputs];
-            for (zr, xr) in z.chunks_exact_mut(self.inputs).zip(x[r0 * self.inputs..].chunks_exact(self.inputs)) {
-                for ((zv, &xv), (&mu, &sd)) in zr.iter_mut().zip(xr).zip(self.input_mean.iter().zip(&self.input_std)) {
-                    *zv = (xv - mu) / sd;
+            if folded.is_none() {
+                for (zr, xr) in z.chunks_exact_mut(self.inputs).zip(xb.chunks_exact(self.inputs)) {
+                    for (zv, v) in zr.iter_mut().zip(normalised(xr, &self.input_mean, &self.input_std)) {
+                        *zv = v;
+                    }
                 }
             }
-            let folded = self.span.as_ref().filter(|_| self.fold).and_then(|span| {
-                span.fold(&x[r0 * self.inputs..(r0 + nrows) * self.inputs], self.inputs, z, isa, &mut folded_in)
-            });
             for m in 0..self.members {
                 let (mut src, mut dst): (&mut [f32], &mut [f32]) = (&mut a, &mut b);
                 for (l, layer) in self.layers.iter().enumerate() {
@@ -267,15 +272,21 @@ impl Fused {
     }
 }
 
+/// The candle path's normalisation, in f32: `(x - mean) / std`, entry by entry.
+fn normalised<'a>(x: &'a [f32], mean: &'a [f32], std: &'a [f32]) -> impl Iterator<Item = f32> + 'a {
+    x.iter().zip(mean.iter().zip(std)).map(|(&v, (&mu, &sd))| (v - mu) / sd)
+}
+
 impl SpanFold {
-    /// For a block of raw rows `x` (`stride` wide) and their normalised inputs `z`: the folded
-    /// first layer and its input rows in `out`, or `None` where a row's design is off the
-    /// span (by more than [`OFF_SPAN_M`]).
+    /// For a block of raw rows `x` (`stride` wide) and the inputs' normalisation: the folded
+    /// first layer and its input rows in `out` (the span's coordinates, then the inputs after
+    /// the design vector, normalised), or `None` where a row's design is off the span (by more
+    /// than [`OFF_SPAN_M`]).
     fn fold<'a>(
         &'a self,
         x: &[f32],
         stride: usize,
-        z: &[f32],
+        (mean, std): (&[f32], &[f32]),
         isa: Isa,
         out: &mut Vec<f32>,
     ) -> Option<&'a PackedLayer> {
@@ -298,11 +309,10 @@ impl SpanFold {
         if off {
             return None;
         }
-        let rest = stride - params;
         out.clear();
-        for (yr, zr) in y.chunks_exact(dims).zip(z.chunks_exact(stride)) {
+        for (yr, xr) in y.chunks_exact(dims).zip(x.chunks_exact(stride)) {
             out.extend_from_slice(yr);
-            out.extend_from_slice(&zr[params..params + rest]);
+            out.extend(normalised(&xr[params..], &mean[params..], &std[params..]));
         }
         Some(&self.first)
     }
@@ -632,7 +642,7 @@ mod tests {
     #[test]
     fn designs_in_the_span_take_the_folded_layer() {
         let library = glidewright_hull::Library::shipped().unwrap();
-        let (centre, basis) = library.span();
+        let (centre, basis) = library.hull().span();
         assert_eq!(basis.len(), 19);
         let (inputs, hidden) = (centre.len() + 1, 24);
         let mut v = 0.37f32;
@@ -651,14 +661,17 @@ mod tests {
         let mut x: Vec<f32> =
             library.shapes.iter().enumerate().flat_map(|(i, s)| row(&s.params, i as f32 - 10.0)).collect();
         let rows = library.shapes.len();
-        let z: Vec<f32> =
-            x.iter().enumerate().map(|(i, &v)| (v - mean[i % inputs] as f32) / sd[i % inputs] as f32).collect();
-        assert!(span.fold(&x, inputs, &z, Isa::detect(), &mut Vec::new()).is_some(), "the base shapes are in the span");
+        assert!(
+            span.fold(&x, inputs, (&folded.input_mean, &folded.input_std), Isa::detect(), &mut Vec::new()).is_some(),
+            "the base shapes are in the span"
+        );
         let (a, b) = (plain.run(&x, rows), folded.run(&x, rows));
         let worst = a.iter().zip(&b).map(|(p, q)| (p - q).abs()).fold(0.0, f32::max);
         assert!(worst < 1e-5, "folded and plain differ by {worst}");
         x[3 * inputs + 40] += 1e-3; // one handle of one row, a millimetre off the span
-        assert!(span.fold(&x, inputs, &z, Isa::detect(), &mut Vec::new()).is_none());
+        assert!(span
+            .fold(&x, inputs, (&folded.input_mean, &folded.input_std), Isa::detect(), &mut Vec::new())
+            .is_none());
         let (a, b) = (plain.run(&x, rows), folded.run(&x, rows));
         assert_eq!(a, b, "a block with a row off the span runs the layer as trained");
     }

@@ -513,7 +513,7 @@ impl Surrogate {
             return Err(SurrogateError::Metadata("a normalisation spread is not positive".into()));
         }
         let library = glidewright_hull::Library::shipped().map_err(|e| SurrogateError::Metadata(e.to_string()))?;
-        let (centre, basis) = library.span();
+        let (centre, basis) = library.hull().span();
         let fused = fused::Fused::new(
             &plain,
             &meta.input_mean,
@@ -648,7 +648,7 @@ impl Surrogate {
     }
 
     /// Whether [`Surrogate::predict`] folds the first layer onto the base shapes' span for
-    /// blocks of designs in it (the same function within 5e-7 of the output scale; on by
+    /// blocks of designs in it (the same function within 1e-6 of the output scale; on by
     /// default). For benchmarks.
     pub fn set_span_fold(&mut self, on: bool) {
         self.fused.set_span_fold(on);

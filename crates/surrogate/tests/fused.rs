@@ -65,18 +65,11 @@ fn check(s: &Surrogate, base: &[Vec<f64>]) -> f64 {
     overall
 }
 
-/// Designs inside the base shapes' convex hull (random convex combinations, the optimiser's
-/// and the morphs' kind): the rows the kernel's folded first layer takes.
-fn in_span(base: &[Vec<f64>], n: usize, seed: u64) -> Vec<(Vec<f64>, f64)> {
+/// Designs inside the base shapes' convex hull (Dirichlet samples leaning towards the shapes,
+/// the optimiser's and the morphs' kind): the rows the kernel's folded first layer takes.
+fn in_span(library: &glidewright_hull::Library, n: usize, seed: u64) -> Vec<(Vec<f64>, f64)> {
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
-    (0..n)
-        .map(|_| {
-            let w: Vec<f64> = base.iter().map(|_| rng.random_range(0.0..1.0f64).powi(4)).collect();
-            let total: f64 = w.iter().sum();
-            let p = (0..base[0].len()).map(|i| base.iter().zip(&w).map(|(b, w)| b[i] * w / total).sum()).collect();
-            (p, rng.random_range(-30.0..30.0))
-        })
-        .collect()
+    library.hull().sample(n, 0.3, seed).into_iter().map(|(p, _)| (p, rng.random_range(-30.0..30.0))).collect()
 }
 
 #[test]
@@ -91,7 +84,7 @@ fn fused_matches_candle_on_the_shipped_model() {
     eprintln!("shipped model: worst difference {d:.2e}");
     // Designs in the span take the folded first layer: the same function.
     for (seed, &n) in BATCHES.iter().enumerate() {
-        let data = in_span(&base, n, seed as u64);
+        let data = in_span(&library, n, seed as u64);
         let batch: Vec<(&[f64], f64)> = data.iter().map(|(p, a)| (p.as_slice(), *a)).collect();
         let (d, at) = worst(&s.predict(&batch).unwrap(), &s.predict_candle(&batch).unwrap());
         eprintln!("in the span, batch {n}: worst difference {d:.2e} ({at})");
