@@ -42,6 +42,8 @@ try {
           variants.push({ build, model: m, fold, run: model, best: { 1: 0, 64: 0 } });
         }
       }
+      // The hull features alone, the share of them in a model that takes them.
+      variants.push({ build, model: -1, fold: false, run: { run_batches: wasm.bench_hull_features }, best: { 1: 0, 64: 0 } });
     }
     const speed = (v, batch, repeats) => {
       const t0 = performance.now();
@@ -59,7 +61,8 @@ try {
   }, { models: dirs.length, rounds: ROUNDS });
   console.log(`evaluations per second in wasm, best of ${ROUNDS} interleaved rounds (the base shapes, in the span):`);
   for (const r of rows) {
-    console.log(`${r.build.padEnd(8)} ${dirs[r.model]}  fold ${r.fold ? 'on ' : 'off'}  batch 1 ${r.batch1.toFixed(0).padStart(7)}  batch 64 ${r.batch64.toFixed(0).padStart(7)}`);
+    const what = r.model < 0 ? 'the hull features alone' : `${dirs[r.model]}  fold ${r.fold ? 'on ' : 'off'}`;
+    console.log(`${r.build.padEnd(8)} ${what}  batch 1 ${r.batch1.toFixed(0).padStart(7)}  batch 64 ${r.batch64.toFixed(0).padStart(7)}`);
   }
 } finally {
   await browser.close();

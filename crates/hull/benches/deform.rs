@@ -1,7 +1,8 @@
-//! Deforming the rest mesh: the per-frame cost of a handle drag and of a full design change.
+//! Deforming the rest mesh: the per-frame cost of a handle drag and of a full design change;
+//! and the surrogate's hull features.
 #![allow(missing_docs)] // criterion_group! generates an undocumented function
 use criterion::{criterion_group, criterion_main, Criterion};
-use glidewright_hull::{validity, Ellipsoid, Library, ShapeSpace, PARAMS};
+use glidewright_hull::{validity, Ellipsoid, FeatureSpace, Library, ShapeSpace, PARAMS};
 
 fn deform(c: &mut Criterion) {
     // resolution 11: 110 stations x 88 points + 2 poles = 9682 vertices (~10k).
@@ -34,5 +35,24 @@ fn validity(c: &mut Criterion) {
     });
 }
 
-criterion_group!(benches, deform, validity);
+/// The surrogate's hull features of 64 base-shape rows (`FeatureSpace::features_of`), per row:
+/// the share of them in a model that takes them (`cargo bench -p glidewright-surrogate`).
+fn features(c: &mut Criterion) {
+    let library = Library::shipped().expect("shipped library");
+    let space = FeatureSpace::default();
+    let rows: Vec<(&[f64], f64)> =
+        (0..64).map(|i| (library.shapes[i % 20].params.as_slice(), -30.0 + (i % 61) as f64)).collect();
+    let (mut scratch, mut out) = (Vec::new(), Vec::new());
+    let mut group = c.benchmark_group("hull features");
+    group.throughput(criterion::Throughput::Elements(rows.len() as u64));
+    group.bench_function(format!("batch 64, {} vertices", space.vertices()), |b| {
+        b.iter(|| {
+            out.clear();
+            space.features_of(std::hint::black_box(&rows), &mut scratch, &mut out)
+        })
+    });
+    group.finish();
+}
+
+criterion_group!(benches, deform, validity, features);
 criterion_main!(benches);

@@ -41,21 +41,44 @@ pub const FEATURE_STATIONS: usize = 10;
 pub const FEATURE_SEGMENTS: usize = 8;
 
 /// Rows the feature kernel works on at once: its arrays of this many f32 are what LLVM
-/// vectorises (two AVX or four SSE/simd128 registers).
+/// vectorises, one register each (AVX natively; simd128's v128 in wasm, whose engines have
+/// only 16 of them on x86-64: eight named sums of two each spilled). Each lane is its own
+/// row, so the width changes no result.
+#[cfg(not(target_arch = "wasm32"))]
 const LANES: usize = 8;
+#[cfg(target_arch = "wasm32")]
+const LANES: usize = 4;
 type Lanes = [f32; LANES];
 
+// Lane helpers as plain loops: closures (`from_fn`, `map`) are functions of their own, which
+// LLVM did not inline into the AVX2 build (a call and a `vzeroupper` per use).
+#[inline(always)]
+fn lanewise(a: &Lanes, b: &Lanes, op: impl Fn(f32, f32) -> f32) -> Lanes {
+    let mut out = [0f32; LANES];
+    for l in 0..LANES {
+        out[l] = op(a[l], b[l]);
+    }
+    out
+}
 #[inline(always)]
 fn plus(a: &Lanes, b: &Lanes) -> Lanes {
-    std::array::from_fn(|l| a[l] + b[l])
+    lanewise(a, b, |x, y| x + y)
 }
 #[inline(always)]
 fn minus(a: &Lanes, b: &Lanes) -> Lanes {
-    std::array::from_fn(|l| a[l] - b[l])
+    lanewise(a, b, |x, y| x - y)
 }
 #[inline(always)]
 fn times(a: &Lanes, b: &Lanes) -> Lanes {
-    std::array::from_fn(|l| a[l] * b[l])
+    lanewise(a, b, |x, y| x * y)
+}
+#[inline(always)]
+fn abs(a: &Lanes) -> Lanes {
+    lanewise(a, a, |x, _| x.abs())
+}
+#[inline(always)]
+fn sqrt(a: &Lanes) -> Lanes {
+    lanewise(a, a, |x, _| x.sqrt())
 }
 
 /// The features of hulls by design vector, for training and inference alike (native and
@@ -66,15 +89,21 @@ fn times(a: &Lanes, b: &Lanes) -> Lanes {
 /// mirror plane adds no volume). The deformation is linear, so each axis of each vertex is its
 /// rest coordinate plus the design-vector entries that move that axis, each times a combined
 /// weight (the handle's mean value coordinate plus its mirror's): 95 multiply-adds a vertex
-/// instead of 58 handles x 3 axes. And eight rows run side by side through one loop, whose
-/// arrays LLVM turns into SIMD (no `unsafe`, the same code in wasm).
+/// instead of 58 handles x 3 axes. And eight rows (four in wasm) run side by side through one
+/// loop, whose arrays LLVM turns into SIMD (no `unsafe`, the same code in wasm), four vertices
+/// at a time so the additions' chains overlap. `cargo bench -p glidewright-hull` (features)
+/// and `tests/browser/bench-surrogate.js` time it: 0.34 us a row natively, 1.6-1.8 us in wasm.
 #[derive(Clone, Debug)]
 pub struct FeatureSpace {
-    /// Rest coordinate of each half-mesh vertex, by axis.
+    /// Vertices of the half mesh.
+    vertices: usize,
+    /// Rest coordinate of each half-mesh vertex, by axis (zero-padded to whole blocks of
+    /// [`VERTEX_BLOCK`]).
     rest: [Vec<f32>; 3],
     /// The design-vector entries that move each axis.
     movers: [Vec<usize>; 3],
-    /// `[axis][vertex][mover]`: how far the vertex moves along the axis per unit of the entry.
+    /// `[axis][vertex block][mover][vertex in the block]`: how far the vertex moves along the
+    /// axis per unit of the entry (zero for the padding), in the order the kernel reads them.
     weights: [Vec<f32>; 3],
     /// The half mesh's triangles, outward as in the closed hull.
     triangles: Vec<[u32; 3]>,
@@ -142,13 +171,30 @@ impl FeatureSpace {
                 }));
             }
         }
-        let rest = [0, 1, 2].map(|k| points.iter().map(|p| p[k] as f32).collect());
-        FeatureSpace { rest, movers, weights, triangles }
+        let vertices = points.len();
+        let padded = vertices.div_ceil(VERTEX_BLOCK) * VERTEX_BLOCK;
+        let rest = [0, 1, 2].map(|k| {
+            let mut rest: Vec<f32> = points.iter().map(|p| p[k] as f32).collect();
+            rest.resize(padded, 0.0);
+            rest
+        });
+        let weights = [0, 1, 2].map(|axis| {
+            let k = movers[axis].len();
+            let mut blocked = vec![0f32; padded * k];
+            for v in 0..vertices {
+                for m in 0..k {
+                    blocked[(v / VERTEX_BLOCK) * k * VERTEX_BLOCK + m * VERTEX_BLOCK + v % VERTEX_BLOCK] =
+                        weights[axis][v * k + m];
+                }
+            }
+            blocked
+        });
+        FeatureSpace { vertices, rest, movers, weights, triangles }
     }
 
     /// Vertices of the half mesh the features are measured on.
     pub fn vertices(&self) -> usize {
-        self.rest[0].len()
+        self.vertices
     }
 
     /// The closed feature mesh of `params` (the half and its mirror image), for checks and
@@ -232,14 +278,30 @@ impl FeatureSpace {
             let k = self.movers[axis].len();
             let entries = &entries[first * LANES..(first + k) * LANES];
             first += k;
-            for (v, out) in positions[axis * nv * LANES..(axis + 1) * nv * LANES].chunks_exact_mut(LANES).enumerate() {
-                let mut acc: Lanes = [self.rest[axis][v]; LANES];
-                for (&w, e) in self.weights[axis][v * k..(v + 1) * k].iter().zip(entries.chunks_exact(LANES)) {
-                    for lane in 0..LANES {
-                        acc[lane] += w * e[lane];
+            let out = &mut positions[axis * nv * LANES..(axis + 1) * nv * LANES];
+            let blocks =
+                self.weights[axis].chunks_exact(k * VERTEX_BLOCK).zip(self.rest[axis].chunks_exact(VERTEX_BLOCK));
+            for (block, (weights, rest)) in blocks.enumerate() {
+                let rest: &[f32; VERTEX_BLOCK] = rest.try_into().expect("a block of rest coordinates");
+                let mut acc = [[0f32; LANES]; VERTEX_BLOCK];
+                for (acc, &r) in acc.iter_mut().zip(rest) {
+                    *acc = [r; LANES];
+                }
+                for (w, e) in weights.chunks_exact(VERTEX_BLOCK).zip(entries.chunks_exact(LANES)) {
+                    let (w, e): (&[f32; VERTEX_BLOCK], &Lanes) =
+                        (w.try_into().expect("a block of weights"), e.try_into().expect("LANES entries"));
+                    for b in 0..VERTEX_BLOCK {
+                        for lane in 0..LANES {
+                            acc[b][lane] += w[b] * e[lane];
+                        }
                     }
                 }
-                out.copy_from_slice(&acc);
+                for (b, acc) in acc.iter().enumerate() {
+                    let v = block * VERTEX_BLOCK + b;
+                    if v < nv {
+                        out[v * LANES..(v + 1) * LANES].copy_from_slice(acc);
+                    }
+                }
             }
         }
     }
@@ -260,37 +322,40 @@ impl FeatureSpace {
         // Sums over the half: 6 x volume (p . n), its first moments in x and z (times 4),
         // |n|, |n_x|, |n_y|, |n_z| and |n . flow| (each twice the area). Whole-lane operations,
         // which LLVM keeps in vector registers (a loop over lanes around scalar code it did not).
-        let mut sums = [[0f32; LANES]; 8];
+        // Eight named sums, not an array of them: LLVM kept an array's rows on the stack,
+        // loading and storing each on every triangle.
+        let zero = [0f32; LANES];
+        let (mut six_v, mut x_moment, mut z_moment, mut area) = (zero, zero, zero, zero);
+        let (mut ax, mut ay, mut az, mut a_flow) = (zero, zero, zero, zero);
         for t in &self.triangles {
-            let [p, q, r] = t.map(|v| [lanes(0, v), lanes(1, v), lanes(2, v)]);
-            let e = [0, 1, 2].map(|k| minus(q[k], p[k]));
-            let f = [0, 1, 2].map(|k| minus(r[k], p[k]));
+            let [p, q, r] = [t[0], t[1], t[2]];
+            let (px, py, pz) = (lanes(0, p), lanes(1, p), lanes(2, p));
+            let (qx, qz) = (lanes(0, q), lanes(2, q));
+            let (rx, rz) = (lanes(0, r), lanes(2, r));
+            let e = [minus(qx, px), minus(lanes(1, q), py), minus(qz, pz)];
+            let f = [minus(rx, px), minus(lanes(1, r), py), minus(rz, pz)];
             let n = [
                 minus(&times(&e[1], &f[2]), &times(&e[2], &f[1])),
                 minus(&times(&e[2], &f[0]), &times(&e[0], &f[2])),
                 minus(&times(&e[0], &f[1]), &times(&e[1], &f[0])),
             ];
-            let six_v = plus(&plus(&times(p[0], &n[0]), &times(p[1], &n[1])), &times(p[2], &n[2]));
-            let terms = [
-                six_v,
-                times(&six_v, &plus(&plus(p[0], q[0]), r[0])),
-                times(&six_v, &plus(&plus(p[2], q[2]), r[2])),
-                plus(&plus(&times(&n[0], &n[0]), &times(&n[1], &n[1])), &times(&n[2], &n[2])).map(f32::sqrt),
-                n[0].map(f32::abs),
-                n[1].map(f32::abs),
-                n[2].map(f32::abs),
-                plus(&times(&cos, &n[0]), &times(&sin, &n[2])).map(f32::abs),
-            ];
-            for (sum, term) in sums.iter_mut().zip(&terms) {
-                *sum = plus(sum, term);
-            }
+            let six = plus(&plus(&times(px, &n[0]), &times(py, &n[1])), &times(pz, &n[2]));
+            six_v = plus(&six_v, &six);
+            x_moment = plus(&x_moment, &times(&six, &plus(&plus(px, qx), rx)));
+            z_moment = plus(&z_moment, &times(&six, &plus(&plus(pz, qz), rz)));
+            area = plus(&area, &sqrt(&plus(&plus(&times(&n[0], &n[0]), &times(&n[1], &n[1])), &times(&n[2], &n[2]))));
+            ax = plus(&ax, &abs(&n[0]));
+            ay = plus(&ay, &abs(&n[1]));
+            az = plus(&az, &abs(&n[2]));
+            a_flow = plus(&a_flow, &abs(&plus(&times(&cos, &n[0]), &times(&sin, &n[2]))));
         }
+        let sums = [six_v, x_moment, z_moment, area, ax, ay, az, a_flow];
         let (mut lo, mut hi) = ([[f32::INFINITY; LANES]; 3], [[f32::NEG_INFINITY; LANES]; 3]);
         for axis in 0..3 {
             for v in 0..nv as u32 {
                 let x = lanes(axis, v);
-                lo[axis] = std::array::from_fn(|l| lo[axis][l].min(x[l]));
-                hi[axis] = std::array::from_fn(|l| hi[axis][l].max(x[l]));
+                lo[axis] = lanewise(&lo[axis], x, f32::min);
+                hi[axis] = lanewise(&hi[axis], x, f32::max);
             }
         }
         out.extend((0..chunk.len()).map(|lane| {
@@ -324,6 +389,10 @@ impl FeatureSpace {
         }));
     }
 }
+
+/// Vertices deformed side by side: each has its own chain of additions, so the adds' latency
+/// overlaps (one vertex at a time waited on every add of its ~32 movers, 2.6x slower).
+const VERTEX_BLOCK: usize = 4;
 
 /// The features of a closed, outward-oriented `mesh` seen by a freestream at `aoa_deg` (nose
 /// at -x, the flow along +x tilted up by the angle, as the CFD case turns it). The centroid

@@ -62,7 +62,7 @@ struct SpanFold {
     params: usize,
     /// The span's centre, f32.
     centre: Vec<f32>,
-    /// `y = Q^T (p - centre)`: `params -> dims` padded to [`NR`], members 1, no bias.
+    /// `y = Q^T (p - centre)`: `params -> dims` padded to [`NR_LAST`], members 1, no bias.
     project: PackedLayer,
     /// `Q y`: back to `params` (padded), to measure how far off the span a row is.
     rebuild: PackedLayer,
@@ -154,9 +154,11 @@ impl Fused {
         }
         let span = span.map(|(centre, basis)| {
             let (params, dims) = (centre.len(), basis.len());
-            let y = round_up(dims, NR);
+            // The coordinates padded only to the narrow tile: every padded one is a zero input
+            // to the folded layer and a wasted column of the projection.
+            let y = round_up(dims, NR_LAST);
             let transposed: Vec<f32> = basis.iter().flat_map(|q| q.iter().map(|&v| v as f32)).collect();
-            let project = pack(&[(&transposed, &vec![0.0; dims])], params, NR);
+            let project = pack(&[(&transposed, &vec![0.0; dims])], params, NR_LAST);
             let columns: Vec<f32> = (0..params)
                 .flat_map(|i| (0..y).map(move |d| (d, i)))
                 .map(|(d, i)| basis.get(d).map_or(0.0, |q| q[i] as f32))
@@ -299,7 +301,7 @@ impl SpanFold {
             }
         }
         let mut y = vec![0f32; rows * dims];
-        isa.dense::<NR, false>(&d, params, &self.project.w, &self.project.b, dims, &mut y);
+        isa.dense::<NR_LAST, false>(&d, params, &self.project.w, &self.project.b, dims, &mut y);
         let mut back = vec![0f32; rows * self.rebuild.n];
         isa.dense::<NR, false>(&y, dims, &self.rebuild.w, &self.rebuild.b, self.rebuild.n, &mut back);
         let off = d

@@ -801,6 +801,24 @@ pub fn hull_features(inputs: JsValue) -> Result<JsValue, JsValue> {
     to_js(&out.iter().map(|f| f.map(|f| f.map(f64::from))).collect::<Vec<_>>())
 }
 
+/// Runs the hull features of `repeats` batches of `batch` base-shape inputs, for the inference
+/// benchmark's share of them (tests/browser/bench-surrogate.js); the caller times it.
+#[wasm_bindgen]
+pub fn bench_hull_features(batch: usize, repeats: usize) -> Result<f64, JsValue> {
+    let library = glidewright_hull::Library::shipped().map_err(js_err)?;
+    let rows: Vec<(&[f64], f64)> =
+        (0..batch).map(|i| (library.shapes[i % 20].params.as_slice(), -30.0 + (i % 61) as f64)).collect();
+    let space = glidewright_hull::FeatureSpace::default();
+    let (mut scratch, mut out) = (Vec::new(), Vec::new());
+    let mut checksum = 0.0;
+    for _ in 0..repeats {
+        out.clear();
+        space.features_of(&rows, &mut scratch, &mut out);
+        checksum += out[0].map_or(0.0, |f| f64::from(f[0]));
+    }
+    Ok(checksum)
+}
+
 /// The surrogate alone, for the inference benchmark and the native/wasm agreement test.
 #[wasm_bindgen]
 pub struct Model {
