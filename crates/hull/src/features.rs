@@ -221,10 +221,60 @@ impl FeatureSpace {
         TriMesh { positions, triangles }
     }
 
-    /// The features of each row (a checked design vector and an angle in degrees), appended
-    /// to `out`: `None` where the hull has no positive volume. `scratch` is reused between
-    /// calls.
-    pub fn features_of(&self, rows: &[(&[f64], f64)], scratch: &mut Vec<f32>, out: &mut Vec<Option<[f32; FEATURES]>>) {
+    /// The same features for designs given by their coordinates `y` in an affine span of the
+    /// design space, `p = centre + sum_d y_d basis[d]` (the base shapes' span, where every
+    /// design the morphs, the optimiser and the data set make lies): each vertex moves by
+    /// the `basis.len()` coordinates instead of the ~32 entries that move its axis, the
+    /// weights folded in f64 and rounded once. [`FeatureSpace::features_of`] of this space
+    /// takes rows of coordinates (extra entries after `basis.len()` are not read).
+    pub fn on_span(&self, centre: &[f64], basis: &[Vec<f64>]) -> FeatureSpace {
+        let (nv, dims) = (self.vertices, basis.len());
+        let padded = self.rest[0].len();
+        let rest = [0, 1, 2].map(|axis| {
+            (0..padded)
+                .map(|v| {
+                    let moved: f64 = (0..self.movers[axis].len())
+                        .map(|m| self.weight(axis, v, m) as f64 * centre[self.movers[axis][m]])
+                        .sum();
+                    if v < nv {
+                        (self.rest[axis][v] as f64 + moved) as f32
+                    } else {
+                        0.0
+                    }
+                })
+                .collect()
+        });
+        let weights = [0, 1, 2].map(|axis| {
+            let mut blocked = vec![0f32; padded * dims];
+            for v in 0..nv {
+                for (d, q) in basis.iter().enumerate() {
+                    let w: f64 = (0..self.movers[axis].len())
+                        .map(|m| self.weight(axis, v, m) as f64 * q[self.movers[axis][m]])
+                        .sum();
+                    blocked[(v / VERTEX_BLOCK) * dims * VERTEX_BLOCK + d * VERTEX_BLOCK + v % VERTEX_BLOCK] = w as f32;
+                }
+            }
+            blocked
+        });
+        let movers = [(); 3].map(|_| (0..dims).collect());
+        FeatureSpace { vertices: nv, rest, movers, weights, triangles: self.triangles.clone() }
+    }
+
+    /// The weight of mover `m` of `axis` at vertex `v`.
+    fn weight(&self, axis: usize, v: usize, m: usize) -> f32 {
+        let k = self.movers[axis].len();
+        self.weights[axis][(v / VERTEX_BLOCK) * k * VERTEX_BLOCK + m * VERTEX_BLOCK + v % VERTEX_BLOCK]
+    }
+
+    /// The features of each row (a checked design vector, or a span's coordinates for
+    /// [`FeatureSpace::on_span`], and an angle in degrees), appended to `out`: `None` where
+    /// the hull has no positive volume. `scratch` is reused between calls.
+    pub fn features_of<E: Entry>(
+        &self,
+        rows: &[(&[E], f64)],
+        scratch: &mut Vec<f32>,
+        out: &mut Vec<Option<[f32; FEATURES]>>,
+    ) {
         #[cfg(target_arch = "x86_64")]
         if std::arch::is_x86_feature_detected!("avx2") {
             // SAFETY: this CPU has AVX2, the one target feature `features_avx2` is built with.
@@ -237,9 +287,9 @@ impl FeatureSpace {
     /// against two SSE2 ones): the same IEEE operations (no FMA), so the same bits.
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2")]
-    unsafe fn features_avx2(
+    unsafe fn features_avx2<E: Entry>(
         &self,
-        rows: &[(&[f64], f64)],
+        rows: &[(&[E], f64)],
         scratch: &mut Vec<f32>,
         out: &mut Vec<Option<[f32; FEATURES]>>,
     ) {
@@ -247,7 +297,12 @@ impl FeatureSpace {
     }
 
     #[inline(always)]
-    fn features_lanes(&self, rows: &[(&[f64], f64)], scratch: &mut Vec<f32>, out: &mut Vec<Option<[f32; FEATURES]>>) {
+    fn features_lanes<E: Entry>(
+        &self,
+        rows: &[(&[E], f64)],
+        scratch: &mut Vec<f32>,
+        out: &mut Vec<Option<[f32; FEATURES]>>,
+    ) {
         for chunk in rows.chunks(LANES) {
             self.deform_lanes(chunk, scratch);
             self.integrate_lanes(chunk, scratch, out);
@@ -258,7 +313,7 @@ impl FeatureSpace {
     /// (at most [`LANES`]; missing lanes repeat the last row), then the movers' entries
     /// `[axis][mover][lane]` after them.
     #[inline(always)]
-    fn deform_lanes(&self, chunk: &[(&[f64], f64)], scratch: &mut Vec<f32>) {
+    fn deform_lanes<E: Entry>(&self, chunk: &[(&[E], f64)], scratch: &mut Vec<f32>) {
         let nv = self.vertices();
         let movers: usize = self.movers.iter().map(Vec::len).sum();
         scratch.clear();
@@ -268,7 +323,7 @@ impl FeatureSpace {
         for movers in &self.movers {
             for &i in movers {
                 for lane in 0..LANES {
-                    entries[at * LANES + lane] = chunk[lane.min(chunk.len() - 1)].0[i] as f32;
+                    entries[at * LANES + lane] = chunk[lane.min(chunk.len() - 1)].0[i].to_f32();
                 }
                 at += 1;
             }
@@ -308,7 +363,7 @@ impl FeatureSpace {
 
     /// The features of the half meshes [`FeatureSpace::deform_lanes`] left in `scratch`.
     #[inline(always)]
-    fn integrate_lanes(&self, chunk: &[(&[f64], f64)], scratch: &[f32], out: &mut Vec<Option<[f32; FEATURES]>>) {
+    fn integrate_lanes<E>(&self, chunk: &[(&[E], f64)], scratch: &[f32], out: &mut Vec<Option<[f32; FEATURES]>>) {
         let nv = self.vertices();
         let lanes = |axis: usize, v: u32| -> &Lanes {
             let at = (axis * nv + v as usize) * LANES;
@@ -387,6 +442,22 @@ impl FeatureSpace {
                 .map(|f| f as f32),
             )
         }));
+    }
+}
+
+/// An entry of a design vector or of a span's coordinates, as the kernel reads it.
+pub trait Entry: Copy {
+    /// The entry in f32, the kernel's precision.
+    fn to_f32(self) -> f32;
+}
+impl Entry for f64 {
+    fn to_f32(self) -> f32 {
+        self as f32
+    }
+}
+impl Entry for f32 {
+    fn to_f32(self) -> f32 {
+        self
     }
 }
 
@@ -504,6 +575,42 @@ mod tests {
                 assert!((*g as f64 - w).abs() < 1e-5 * w.abs().max(1.0), "{}: {g} vs {w}", FEATURE_NAMES[k]);
             }
         }
+    }
+
+    #[test]
+    fn features_by_the_span_coordinates_are_those_of_the_design() {
+        let space = FeatureSpace::default();
+        let hull = crate::Library::shipped().unwrap().hull();
+        let (centre, basis) = hull.span();
+        let on_span = space.on_span(&centre, &basis);
+        let designs: Vec<Vec<f64>> =
+            hull.vertices.iter().cloned().chain(hull.sample(13, 0.5, 3).into_iter().map(|(p, _)| p)).collect();
+        // The coordinates in f32, as the surrogate's fold computes them.
+        let coords: Vec<Vec<f32>> = designs
+            .iter()
+            .map(|p| {
+                basis
+                    .iter()
+                    .map(|q| q.iter().zip(p).zip(&centre).map(|((q, p), c)| q * (p - c)).sum::<f64>() as f32)
+                    .collect()
+            })
+            .collect();
+        let angles = |i: usize| -30.0 + 1.7 * i as f64;
+        let direct_rows: Vec<(&[f64], f64)> =
+            designs.iter().enumerate().map(|(i, p)| (p.as_slice(), angles(i))).collect();
+        let span_rows: Vec<(&[f32], f64)> = coords.iter().enumerate().map(|(i, y)| (y.as_slice(), angles(i))).collect();
+        let (mut direct, mut by_span) = (Vec::new(), Vec::new());
+        space.features_of(&direct_rows, &mut Vec::new(), &mut direct);
+        on_span.features_of(&span_rows, &mut Vec::new(), &mut by_span);
+        let mut worst = 0f64;
+        for (d, s) in direct.iter().zip(&by_span) {
+            for (a, b) in d.unwrap().iter().zip(s.unwrap()) {
+                worst = worst.max((*a as f64 - b as f64).abs() / (a.abs() as f64).max(0.1));
+            }
+        }
+        // Two roundings of f32 positions (~3e-8 m on 0.5 m) apart, and one design 1 mm off the
+        // span would move them by ~1e-3.
+        assert!(worst < 2e-5, "features by the span's coordinates differ by {worst:e}");
     }
 
     #[test]

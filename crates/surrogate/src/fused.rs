@@ -29,7 +29,13 @@
 //! 7e-8 m of it), so a block of such rows multiplies each member's first layer by the span's
 //! coordinates instead of the 95 entries ([`Fused::new`]): 8 % more rows a second with
 //! AVX-512, 19 % with SSE2, 10-11 % in wasm. A block with a row off the span runs the layer as
-//! trained.
+//! trained. For a model with the hull features, a folded block measures them by the same
+//! coordinates ([`FeatureSpace::on_span`]: 19 multiply-adds a vertex and axis instead of ~32,
+//! the features' largest cost), within 1.8e-6 relative of the design vector's (the outputs
+//! within 2e-6 of candle's then); the 48-wide features model runs 1.25x faster folded than
+//! not in wasm (relaxed SIMD, interleaved: 229k against 183k rows/s at batch 64).
+
+use glidewright_hull::{FeatureSpace, FEATURES};
 
 /// Outputs per register tile in a hidden layer (the padding unit of hidden widths).
 pub(crate) const NR: usize = 16;
@@ -91,6 +97,9 @@ pub(crate) struct Fused {
     span: Option<SpanFold>,
     /// Whether blocks in the span take the fold ([`Fused::set_span_fold`]).
     fold: bool,
+    /// The hull features measured by the span's coordinates, for a model that takes them
+    /// ([`FeatureSpace::on_span`]): a folded block has those coordinates already.
+    span_features: Option<FeatureSpace>,
     input_mean: Vec<f32>,
     input_std: Vec<f32>,
     output_mean: [f32; 3],
@@ -139,6 +148,7 @@ impl Fused {
         output_mean: &[f64],
         output_std: &[f64],
         span: Option<(&[f64], &[Vec<f64>])>,
+        features: Option<&FeatureSpace>,
     ) -> Fused {
         let members = layers.len();
         let depth = layers[0].len();
@@ -152,6 +162,7 @@ impl Fused {
             k = packed_layer.n;
             packed.push(packed_layer);
         }
+        let span_features = span.zip(features).map(|((centre, basis), f)| f.on_span(centre, basis));
         let span = span.map(|(centre, basis)| {
             let (params, dims) = (centre.len(), basis.len());
             // The coordinates padded only to the narrow tile: every padded one is a zero input
@@ -198,6 +209,7 @@ impl Fused {
             layers: packed,
             span,
             fold: FOLD_BY_DEFAULT,
+            span_features,
             input_mean: f32s(input_mean),
             input_std: f32s(input_std),
             output_mean: three(output_mean),
@@ -211,52 +223,144 @@ impl Fused {
         self.fold = on;
     }
 
-    /// Raw inputs (`rows x inputs`, row-major, already checked finite) -> each member's
-    /// denormalised outputs, `[member][row][3]`.
+    /// Raw inputs (`rows x inputs`, row-major, already checked finite, the hull features
+    /// among them if the model takes them) -> each member's denormalised outputs,
+    /// `[member][row][3]`. For the tests: predictions run [`Fused::run_designs`].
+    #[cfg(test)]
     pub(crate) fn run(&self, x: &[f32], rows: usize) -> Vec<f32> {
         self.run_with(x, rows, Isa::detect())
     }
 
+    #[cfg(test)]
     fn run_with(&self, x: &[f32], rows: usize, isa: Isa) -> Vec<f32> {
+        let result = self.run_blocks(rows, isa, |r0, nrows, input| {
+            let xb = &x[r0 * self.inputs..(r0 + nrows) * self.inputs];
+            let coordinates = self.coordinates(xb, self.inputs, isa);
+            Ok::<_, std::convert::Infallible>(self.first_input(xb, self.inputs, coordinates.as_deref(), &[], input))
+        });
+        match result {
+            Ok(out) => out,
+            Err(never) => match never {},
+        }
+    }
+
+    /// Each member's denormalised outputs, `[member][row][3]`, for a checked batch of (design
+    /// vector, AoA), the hull features measured here if the model takes them (`direct`, the
+    /// space it was trained with): by the span's coordinates for a folded block, which the
+    /// fold has computed anyway (19 multiply-adds a vertex and axis instead of ~32). `Err`
+    /// holds the index of a row whose hull has no volume.
+    pub(crate) fn run_designs(
+        &self,
+        batch: &[(&[f64], f64)],
+        direct: Option<&FeatureSpace>,
+    ) -> Result<Vec<f32>, usize> {
+        let raw = match direct {
+            Some(_) => self.inputs - FEATURES,
+            None => self.inputs,
+        };
+        let isa = Isa::detect();
+        let (mut xb, mut scratch, mut hull) = (Vec::new(), Vec::new(), Vec::new());
+        self.run_blocks(batch.len(), isa, |r0, nrows, input| {
+            let rows = &batch[r0..r0 + nrows];
+            xb.clear();
+            for (params, aoa) in rows {
+                xb.extend(params.iter().map(|&p| p as f32));
+                xb.push(*aoa as f32);
+            }
+            let coordinates = self.coordinates(&xb, raw, isa);
+            hull.clear();
+            if let Some(direct) = direct {
+                match (&coordinates, &self.span_features) {
+                    (Some(y), Some(on_span)) => {
+                        let dims = y.len() / nrows;
+                        let by_span: Vec<(&[f32], f64)> =
+                            y.chunks_exact(dims).zip(rows).map(|(y, (_, aoa))| (y, *aoa)).collect();
+                        on_span.features_of(&by_span, &mut scratch, &mut hull);
+                    }
+                    _ => direct.features_of(rows, &mut scratch, &mut hull),
+                }
+            }
+            let mut measured = Vec::with_capacity(hull.len() * FEATURES);
+            for (i, f) in hull.iter().enumerate() {
+                measured.extend(f.ok_or(r0 + i)?);
+            }
+            Ok(self.first_input(&xb, raw, coordinates.as_deref(), &measured, input))
+        })
+    }
+
+    /// The span's coordinates of a block of raw rows (`stride` wide, the design vector first),
+    /// `dims` per row, where the fold is on and every row is in the span.
+    fn coordinates(&self, x: &[f32], stride: usize, isa: Isa) -> Option<Vec<f32>> {
+        self.span.as_ref().filter(|_| self.fold).and_then(|span| span.coordinates(x, stride, isa))
+    }
+
+    /// Writes a block's first-layer input to `input`: each raw row (`stride` wide) followed by
+    /// its `features` (`FEATURES` a row, or none), normalised, or, with the span's
+    /// `coordinates`, those followed by the normalised entries after the design vector (the
+    /// folded layer's input). Returns whether the block is folded.
+    fn first_input(
+        &self,
+        x: &[f32],
+        stride: usize,
+        coordinates: Option<&[f32]>,
+        features: &[f32],
+        input: &mut Vec<f32>,
+    ) -> bool {
+        let rows = x.len() / stride;
+        let per_row = features.len() / rows.max(1);
+        input.clear();
+        let skip = match (coordinates, &self.span) {
+            (Some(_), Some(span)) => span.params,
+            _ => 0,
+        };
+        for r in 0..rows {
+            if let Some(y) = coordinates {
+                let dims = y.len() / rows;
+                input.extend_from_slice(&y[r * dims..(r + 1) * dims]);
+            }
+            let raw = x[r * stride..(r + 1) * stride].iter().chain(&features[r * per_row..(r + 1) * per_row]);
+            input.extend(normalised_from(raw.skip(skip), &self.input_mean[skip..], &self.input_std[skip..]));
+        }
+        coordinates.is_some()
+    }
+
+    /// Runs every member over blocks of [`BLOCK`] rows, `prepare(first_row, rows, input)`
+    /// writing each block's first-layer input ([`Fused::first_input`]) and saying whether it
+    /// is folded.
+    fn run_blocks<E>(
+        &self,
+        rows: usize,
+        isa: Isa,
+        mut prepare: impl FnMut(usize, usize, &mut Vec<f32>) -> Result<bool, E>,
+    ) -> Result<Vec<f32>, E> {
         let widest = self.layers.iter().map(|l| l.n).max().unwrap_or(0).max(self.inputs);
         let block = rows.min(BLOCK);
-        let mut z = vec![0f32; block * self.inputs];
+        let mut input = Vec::with_capacity(block * self.inputs);
         let mut a = vec![0f32; block * widest];
         let mut b = vec![0f32; block * widest];
         let mut out = vec![0f32; self.members * rows * 3];
-        let mut folded_in = Vec::new();
         let last = self.layers.len() - 1;
         for r0 in (0..rows).step_by(BLOCK) {
             let nrows = (rows - r0).min(BLOCK);
-            let xb = &x[r0 * self.inputs..(r0 + nrows) * self.inputs];
-            let folded =
-                self.span.as_ref().filter(|_| self.fold).and_then(|span| {
-                    span.fold(xb, self.inputs, (&self.input_mean, &self.input_std), isa, &mut folded_in)
-                });
-            // Normalised inputs for the layer as trained (a folded block has its own).
-            let z = &mut z[..nrows * self.inputs];
-            if folded.is_none() {
-                for (zr, xr) in z.chunks_exact_mut(self.inputs).zip(xb.chunks_exact(self.inputs)) {
-                    for (zv, v) in zr.iter_mut().zip(normalised(xr, &self.input_mean, &self.input_std)) {
-                        *zv = v;
-                    }
-                }
-            }
+            let folded = prepare(r0, nrows, &mut input)?;
+            let first = match (&self.span, folded) {
+                (Some(span), true) => &span.first,
+                _ => &self.layers[0],
+            };
             for m in 0..self.members {
                 let (mut src, mut dst): (&mut [f32], &mut [f32]) = (&mut a, &mut b);
                 for (l, layer) in self.layers.iter().enumerate() {
-                    let (layer, input): (&PackedLayer, &[f32]) = match (l, folded) {
-                        (0, Some(first)) => (first, &folded_in[..nrows * first.k]),
-                        (0, None) => (layer, z),
+                    let (layer, x): (&PackedLayer, &[f32]) = match l {
+                        0 => (first, &input[..nrows * first.k]),
                         _ => (layer, &src[..nrows * layer.k]),
                     };
                     let w = &layer.w[m * layer.n * layer.k..][..layer.n * layer.k];
                     let bias = &layer.b[m * layer.n..][..layer.n];
                     let output = &mut dst[..nrows * layer.n];
                     if l == last {
-                        isa.dense::<NR_LAST, false>(input, layer.k, w, bias, layer.n, output);
+                        isa.dense::<NR_LAST, false>(x, layer.k, w, bias, layer.n, output);
                     } else {
-                        isa.dense::<NR, true>(input, layer.k, w, bias, layer.n, output);
+                        isa.dense::<NR, true>(x, layer.k, w, bias, layer.n, output);
                     }
                     std::mem::swap(&mut src, &mut dst);
                 }
@@ -270,28 +374,24 @@ impl Fused {
                 }
             }
         }
-        out
+        Ok(out)
     }
 }
 
 /// The candle path's normalisation, in f32: `(x - mean) / std`, entry by entry.
-fn normalised<'a>(x: &'a [f32], mean: &'a [f32], std: &'a [f32]) -> impl Iterator<Item = f32> + 'a {
-    x.iter().zip(mean.iter().zip(std)).map(|(&v, (&mu, &sd))| (v - mu) / sd)
+fn normalised_from<'a>(
+    x: impl Iterator<Item = &'a f32> + 'a,
+    mean: &'a [f32],
+    std: &'a [f32],
+) -> impl Iterator<Item = f32> + 'a {
+    x.zip(mean.iter().zip(std)).map(|(&v, (&mu, &sd))| (v - mu) / sd)
 }
 
 impl SpanFold {
-    /// For a block of raw rows `x` (`stride` wide) and the inputs' normalisation: the folded
-    /// first layer and its input rows in `out` (the span's coordinates, then the inputs after
-    /// the design vector, normalised), or `None` where a row's design is off the span (by more
-    /// than [`OFF_SPAN_M`]).
-    fn fold<'a>(
-        &'a self,
-        x: &[f32],
-        stride: usize,
-        (mean, std): (&[f32], &[f32]),
-        isa: Isa,
-        out: &mut Vec<f32>,
-    ) -> Option<&'a PackedLayer> {
+    /// For a block of raw rows `x` (`stride` wide, the design vector first): each row's
+    /// coordinates in the span (`project.n` a row), or `None` where a row's design is off
+    /// the span (by more than [`OFF_SPAN_M`]).
+    fn coordinates(&self, x: &[f32], stride: usize, isa: Isa) -> Option<Vec<f32>> {
         let rows = x.len() / stride;
         let (params, dims) = (self.params, self.project.n);
         let mut d = vec![0f32; rows * params];
@@ -308,15 +408,7 @@ impl SpanFold {
             .chunks_exact(params)
             .zip(back.chunks_exact(self.rebuild.n))
             .any(|(dr, br)| dr.iter().zip(br).any(|(a, b)| (a - b).abs() > OFF_SPAN_M));
-        if off {
-            return None;
-        }
-        out.clear();
-        for (yr, xr) in y.chunks_exact(dims).zip(x.chunks_exact(stride)) {
-            out.extend_from_slice(yr);
-            out.extend(normalised(&xr[params..], &mean[params..], &std[params..]));
-        }
-        Some(&self.first)
+        (!off).then_some(y)
     }
 }
 
@@ -616,7 +708,7 @@ mod tests {
         };
         let widths = [inputs, hidden, hidden, 3];
         let layers = random_layers(&widths, members, &mut next);
-        let f = Fused::new(&layers, &[0.1; 7], &[1.5; 7], &[0.2, 0.3, 0.4], &[2.0, 3.0, 4.0], None);
+        let f = Fused::new(&layers, &[0.1; 7], &[1.5; 7], &[0.2, 0.3, 0.4], &[2.0, 3.0, 4.0], None, None);
         #[allow(unused_mut)]
         let mut isas = vec![Isa::Baseline];
         #[cfg(target_arch = "x86_64")]
@@ -655,25 +747,20 @@ mod tests {
         let widths = [inputs, hidden, hidden, 3];
         let layers = random_layers(&widths, 2, &mut next);
         let (mean, sd) = (vec![0.01; inputs], vec![0.1; inputs]);
-        let plain = Fused::new(&layers, &mean, &sd, &[0.0; 3], &[1.0; 3], None);
-        let mut folded = Fused::new(&layers, &mean, &sd, &[0.0; 3], &[1.0; 3], Some((&centre, &basis)));
+        let plain = Fused::new(&layers, &mean, &sd, &[0.0; 3], &[1.0; 3], None, None);
+        let mut folded = Fused::new(&layers, &mean, &sd, &[0.0; 3], &[1.0; 3], Some((&centre, &basis)), None);
         folded.set_span_fold(true);
         let span = folded.span.as_ref().unwrap();
         let row = |p: &[f64], aoa: f32| p.iter().map(|&v| v as f32).chain([aoa]).collect::<Vec<f32>>();
         let mut x: Vec<f32> =
             library.shapes.iter().enumerate().flat_map(|(i, s)| row(&s.params, i as f32 - 10.0)).collect();
         let rows = library.shapes.len();
-        assert!(
-            span.fold(&x, inputs, (&folded.input_mean, &folded.input_std), Isa::detect(), &mut Vec::new()).is_some(),
-            "the base shapes are in the span"
-        );
+        assert!(span.coordinates(&x, inputs, Isa::detect()).is_some(), "the base shapes are in the span");
         let (a, b) = (plain.run(&x, rows), folded.run(&x, rows));
         let worst = a.iter().zip(&b).map(|(p, q)| (p - q).abs()).fold(0.0, f32::max);
         assert!(worst < 1e-5, "folded and plain differ by {worst}");
         x[3 * inputs + 40] += 1e-3; // one handle of one row, a millimetre off the span
-        assert!(span
-            .fold(&x, inputs, (&folded.input_mean, &folded.input_std), Isa::detect(), &mut Vec::new())
-            .is_none());
+        assert!(span.coordinates(&x, inputs, Isa::detect()).is_none());
         let (a, b) = (plain.run(&x, rows), folded.run(&x, rows));
         assert_eq!(a, b, "a block with a row off the span runs the layer as trained");
     }

@@ -521,6 +521,7 @@ impl Surrogate {
             &meta.output_mean,
             &meta.output_std,
             Some((&centre, &basis)),
+            features.as_ref(),
         );
         Ok(Surrogate {
             fused,
@@ -593,17 +594,7 @@ impl Surrogate {
     /// The batch as f32 rows of [`Surrogate::inputs`], checked, with the hull features if the
     /// model takes them.
     fn input_rows(&self, batch: &[(&[f64], f64)]) -> Result<Vec<f32>, SurrogateError> {
-        for (index, (params, aoa)) in batch.iter().enumerate() {
-            if params.len() != PARAMS {
-                return Err(SurrogateError::Input {
-                    index,
-                    reason: format!("design vector has {} entries, layout {LAYOUT_VERSION} has {PARAMS}", params.len()),
-                });
-            }
-            if !(aoa.is_finite() && params.iter().all(|p| p.is_finite())) {
-                return Err(SurrogateError::Input { index, reason: "not a finite number".into() });
-            }
-        }
+        self.check(batch)?;
         let mut hull = Vec::new();
         if let Some(space) = &self.features {
             space.features_of(batch, &mut Vec::new(), &mut hull);
@@ -619,6 +610,22 @@ impl Surrogate {
             }
         }
         Ok(data)
+    }
+
+    /// Every row's design vector has the layout's length and every number is finite.
+    fn check(&self, batch: &[(&[f64], f64)]) -> Result<(), SurrogateError> {
+        for (index, (params, aoa)) in batch.iter().enumerate() {
+            if params.len() != PARAMS {
+                return Err(SurrogateError::Input {
+                    index,
+                    reason: format!("design vector has {} entries, layout {LAYOUT_VERSION} has {PARAMS}", params.len()),
+                });
+            }
+            if !(aoa.is_finite() && params.iter().all(|p| p.is_finite())) {
+                return Err(SurrogateError::Input { index, reason: "not a finite number".into() });
+            }
+        }
+        Ok(())
     }
 
     fn input_tensor(&self, batch: &[(&[f64], f64)]) -> Result<Tensor, SurrogateError> {
@@ -665,9 +672,12 @@ impl Surrogate {
         if batch.is_empty() {
             return Ok(Vec::new());
         }
-        let x = self.input_rows(batch)?;
+        self.check(batch)?;
         let rows = batch.len();
-        let outs = self.fused.run(&x, rows);
+        let outs = self
+            .fused
+            .run_designs(batch, self.features.as_ref())
+            .map_err(|index| SurrogateError::Input { index, reason: "the hull has no volume".into() })?;
         Ok(summarise(self.meta.members, rows, self.flag_scale(), |m, i, k| {
             self.coefficient(k, outs[(m * rows + i) * 3 + k] as f64)
         }))

@@ -1,7 +1,8 @@
 //! The fused kernel behind `Surrogate::predict` agrees with the candle forward pass
-//! (`Surrogate::predict_candle`) to 1e-6 of the output scale, on the shipped model and on a
-//! freshly trained one with odd widths, at batch sizes around the kernel's tiles and blocks
-//! (see `worst` for the scales).
+//! (`Surrogate::predict_candle`) to 1e-6 of the output scale (2e-6 on designs in the span for
+//! a model with the hull features, `in_span_bound`), on the shipped model and on freshly
+//! trained ones with odd widths and with the features, at batch sizes around the kernel's
+//! tiles and blocks (see `worst` for the scales).
 
 use glidewright_surrogate::{Prediction, Surrogate};
 use rand::{Rng as _, SeedableRng as _};
@@ -65,6 +66,19 @@ fn check(s: &Surrogate, base: &[Vec<f64>]) -> f64 {
     overall
 }
 
+/// The agreement on designs in the span: 1e-6, as everywhere, but 2e-6 for a model with the
+/// hull features, which the kernel measures there by the span's coordinates: those differ
+/// from the features of the design vector (candle's inputs) by up to 1.8e-6 relative (the
+/// hull crate's test), moving the outputs by up to 1.1e-6 on the 48-wide features model at
+/// 2208 rows and 1.2e-6 on the synthetic one here.
+fn in_span_bound(s: &Surrogate) -> f64 {
+    if s.meta.input_features.is_empty() {
+        1e-6
+    } else {
+        2e-6
+    }
+}
+
 /// Designs inside the base shapes' convex hull (Dirichlet samples leaning towards the shapes,
 /// the optimiser's and the morphs' kind): the rows the kernel's folded first layer takes.
 fn in_span(library: &glidewright_hull::Library, n: usize, seed: u64) -> Vec<(Vec<f64>, f64)> {
@@ -74,7 +88,9 @@ fn in_span(library: &glidewright_hull::Library, n: usize, seed: u64) -> Vec<(Vec
 
 #[test]
 fn fused_matches_candle_on_the_shipped_model() {
-    let models = concat!(env!("CARGO_MANIFEST_DIR"), "/../../models/");
+    // `GLIDEWRIGHT_MODELS=DIR/` checks another model (one to ship), as the benchmark times it.
+    let models = std::env::var("GLIDEWRIGHT_MODELS")
+        .unwrap_or_else(|_| concat!(env!("CARGO_MANIFEST_DIR"), "/../../models/").to_string());
     let json = std::fs::read_to_string(format!("{models}surrogate.json")).unwrap();
     let weights = std::fs::read(format!("{models}surrogate.safetensors")).unwrap();
     let s = Surrogate::from_bytes(&json, &weights).unwrap();
@@ -88,7 +104,8 @@ fn fused_matches_candle_on_the_shipped_model() {
         let batch: Vec<(&[f64], f64)> = data.iter().map(|(p, a)| (p.as_slice(), *a)).collect();
         let (d, at) = worst(&s.predict(&batch).unwrap(), &s.predict_candle(&batch).unwrap());
         eprintln!("in the span, batch {n}: worst difference {d:.2e} ({at})");
-        assert!(d <= 1e-6, "in the span, batch {n}: {d:e} at {at}");
+        let bound = in_span_bound(&s);
+        assert!(d <= bound, "in the span, batch {n}: {d:e} at {at} (bound {bound:e})");
     }
     let all: Vec<(&[f64], f64)> = base.iter().map(|p| (p.as_slice(), 9.0)).collect();
     let (d, at) = worst(&s.predict(&all).unwrap(), &s.predict_candle(&all).unwrap());
@@ -96,11 +113,10 @@ fn fused_matches_candle_on_the_shipped_model() {
     assert!(s.predict(&[]).unwrap().is_empty());
 }
 
+/// 30 random designs near the rest ellipsoid x 3 angles of a smooth function, and the designs.
 #[cfg(feature = "train")]
-#[test]
-fn fused_matches_candle_on_a_small_odd_model() {
+fn synthetic() -> (Vec<glidewright_surrogate::train::Sample>, Vec<Vec<f64>>) {
     use glidewright_hull::PARAMS;
-    use glidewright_surrogate::train::{self, Sample, Schedule, TrainOptions};
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
     let mut samples = Vec::new();
     let mut base = Vec::new();
@@ -109,7 +125,7 @@ fn fused_matches_candle_on_a_small_odd_model() {
         for a in [-10.0f64, 0.0, 10.0] {
             let target =
                 [0.1 + 4.0 * params[0] * params[0] + 0.0004 * a * a, 0.06 * a + 2.0 * params[1], 0.01 * a - params[2]];
-            samples.push(Sample {
+            samples.push(glidewright_surrogate::train::Sample {
                 shape_id: format!("s{shape}"),
                 params: params.clone(),
                 aoa_deg: a,
@@ -119,6 +135,46 @@ fn fused_matches_candle_on_a_small_odd_model() {
         }
         base.push(params);
     }
+    (samples, base)
+}
+
+/// A model with the hull features: the kernel measures them by the span's coordinates for a
+/// block in the span and by the design vector otherwise; both agree with candle's pass on
+/// features measured from the design vector.
+#[cfg(feature = "train")]
+#[test]
+fn fused_matches_candle_with_hull_features() {
+    use glidewright_surrogate::train::{self, Schedule, TrainOptions};
+    let (samples, base) = synthetic();
+    let o = TrainOptions {
+        hidden: vec![20, 33, 9],
+        members: 2,
+        epochs: 20,
+        lr: 0.01,
+        batch: 16,
+        schedule: Schedule::Cosine,
+        hull_features: true,
+        ..TrainOptions::paper()
+    };
+    let t = train::train(&samples, &o, &glidewright_surrogate::DataSource::default()).unwrap();
+    let s = Surrogate::from_bytes(&t.json(), &t.safetensors).unwrap();
+    assert!(!s.meta.input_features.is_empty());
+    check(&s, &base);
+    let library = glidewright_hull::Library::shipped().unwrap();
+    for (seed, &n) in BATCHES.iter().enumerate() {
+        let data = in_span(&library, n, seed as u64);
+        let batch: Vec<(&[f64], f64)> = data.iter().map(|(p, a)| (p.as_slice(), *a)).collect();
+        let (d, at) = worst(&s.predict(&batch).unwrap(), &s.predict_candle(&batch).unwrap());
+        eprintln!("hull features, in the span, batch {n}: worst difference {d:.2e} ({at})");
+        assert!(d <= in_span_bound(&s), "hull features, in the span, batch {n}: {d:e} at {at}");
+    }
+}
+
+#[cfg(feature = "train")]
+#[test]
+fn fused_matches_candle_on_a_small_odd_model() {
+    use glidewright_surrogate::train::{self, Schedule, TrainOptions};
+    let (samples, base) = synthetic();
     // Widths off the tile sizes, and another depth.
     for hidden in [vec![8, 5, 7], vec![20, 33]] {
         let o = TrainOptions {
