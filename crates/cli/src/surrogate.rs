@@ -55,8 +55,11 @@ pub struct RecipeArgs {
     /// Ensemble members.
     #[arg(long, default_value_t = 5)]
     pub members: usize,
-    /// Hidden-layer widths, comma-separated (three: the paper's 4-layer MLP).
-    #[arg(long, default_value = "64,64,64")]
+    /// Hidden-layer widths, comma-separated (three: the paper's 4-layer MLP). 48 wide by
+    /// default: with the hull features it matched 64 on held-out shapes at two thirds of
+    /// the multiply-adds, which keeps the features within the speed targets
+    /// (docs/data/features-at-2208.md).
+    #[arg(long, default_value = "48,48,48")]
     pub hidden: String,
     /// Seed of the folds, initialisation and batches (the lockbox is fixed).
     #[arg(long, default_value_t = 1)]
@@ -79,8 +82,10 @@ pub struct RecipeArgs {
     #[arg(long, default_value_t = 0.3)]
     pub ld_loss: f64,
     /// Give the network the hull's shape features (volume-scaled areas, extents, centroid)
-    /// beside the design vector and the angle.
-    #[arg(long)]
+    /// beside the design vector and the angle: on by default (`--hull-features false` for
+    /// the design vector and angle alone), as they beat the design vector alone on held-out
+    /// shapes (docs/data/features-at-2208.md).
+    #[arg(long, default_value_t = true, action = clap::ArgAction::Set, num_args = 0..=1, default_missing_value = "true")]
     pub hull_features: bool,
 }
 
@@ -154,9 +159,7 @@ impl RecipeArgs {
         if self.ld_loss != 0.0 {
             f += &format!(" --ld-loss {}", self.ld_loss);
         }
-        if self.hull_features {
-            f += " --hull-features";
-        }
+        f += &format!(" --hull-features {}", self.hull_features);
         f
     }
 }

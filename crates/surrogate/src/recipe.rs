@@ -47,7 +47,11 @@ pub fn variants(default: &TrainOptions) -> Vec<Variant> {
     let d = || default.clone();
     vec![
         net("default", "the default recipe", d()),
-        net("hull-features", "+ the hull's shape features as inputs", TrainOptions { hull_features: true, ..d() }),
+        if default.hull_features {
+            net("no-hull-features", "without the hull's shape features", TrainOptions { hull_features: false, ..d() })
+        } else {
+            net("hull-features", "+ the hull's shape features as inputs", TrainOptions { hull_features: true, ..d() })
+        },
         net("wd-1e-3", "weight decay 1e-3", TrainOptions { weight_decay: 1e-3, ..d() }),
         net("epochs-400", "400 epochs", TrainOptions { epochs: 400, ..d() }),
         net("lr-0.03", "peak learning rate 0.03", TrainOptions { lr: 0.03, ..d() }),
