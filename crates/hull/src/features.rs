@@ -42,8 +42,9 @@ pub const FEATURE_SEGMENTS: usize = 8;
 
 /// Rows the feature kernel works on at once: its arrays of this many f32 are what LLVM
 /// vectorises, one register each (AVX natively; simd128's v128 in wasm, whose engines have
-/// only 16 of them on x86-64: eight named sums of two each spilled). Each lane is its own
-/// row, so the width changes no result.
+/// only 16 of them on x86-64, which eight named sums of two each would fill: four lanes ran
+/// the features model 3 % faster there). Each lane is its own row, so the width changes no
+/// result.
 #[cfg(not(target_arch = "wasm32"))]
 const LANES: usize = 8;
 #[cfg(target_arch = "wasm32")]
