@@ -342,7 +342,7 @@ mod tests {
     use super::*;
 
     #[test]
-    fn the_default_recipe_is_the_papers_with_a_cosine_schedule_ln_cd_400_epochs_and_the_ld_loss() {
+    fn the_default_recipe_is_the_papers_with_a_cosine_schedule_ln_cd_400_epochs_the_ld_loss_and_the_hull_features() {
         assert!(
             RecipeArgs::default().options().unwrap()
                 == TrainOptions {
@@ -350,8 +350,22 @@ mod tests {
                     log_cd: true,
                     epochs: 400,
                     ld_loss: 0.3,
+                    hull_features: true,
+                    hidden: vec![48, 48, 48],
                     ..TrainOptions::paper()
                 }
         );
+    }
+
+    #[test]
+    fn the_hull_features_are_switched_off_by_value_and_on_by_the_bare_flag() {
+        let parse = |args: &[&str]| {
+            <RecipeCli as clap::Parser>::try_parse_from(std::iter::once("recipe").chain(args.iter().copied()))
+                .map(|c| c.recipe.hull_features)
+        };
+        assert!(parse(&[]).unwrap());
+        assert!(!parse(&["--hull-features", "false"]).unwrap());
+        assert!(parse(&["--hull-features"]).unwrap());
+        assert!(parse(&["--hull-features", "maybe"]).is_err());
     }
 }
