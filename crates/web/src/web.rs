@@ -801,13 +801,17 @@ pub fn hull_features(inputs: JsValue) -> Result<JsValue, JsValue> {
     to_js(&out.iter().map(|f| f.map(|f| f.map(f64::from))).collect::<Vec<_>>())
 }
 
+/// The benchmarks' `batch` rows: the base shapes in turn, at angles stepping through -30..30.
+fn bench_rows(library: &glidewright_hull::Library, batch: usize) -> Vec<(&[f64], f64)> {
+    (0..batch).map(|i| (library.shapes[i % library.shapes.len()].params.as_slice(), -30.0 + (i % 61) as f64)).collect()
+}
+
 /// Runs the hull features of `repeats` batches of `batch` base-shape inputs, for the inference
 /// benchmark's share of them (tests/browser/bench-surrogate.js); the caller times it.
 #[wasm_bindgen]
 pub fn bench_hull_features(batch: usize, repeats: usize) -> Result<f64, JsValue> {
     let library = glidewright_hull::Library::shipped().map_err(js_err)?;
-    let rows: Vec<(&[f64], f64)> =
-        (0..batch).map(|i| (library.shapes[i % 20].params.as_slice(), -30.0 + (i % 61) as f64)).collect();
+    let rows = bench_rows(&library, batch);
     let space = glidewright_hull::FeatureSpace::default();
     let (mut scratch, mut out) = (Vec::new(), Vec::new());
     let mut checksum = 0.0;
@@ -849,8 +853,7 @@ impl Model {
     /// Runs `repeats` predictions of a batch of `batch` base-shape inputs; the caller times it.
     pub fn run_batches(&self, batch: usize, repeats: usize) -> Result<f64, JsValue> {
         let library = glidewright_hull::Library::shipped().map_err(js_err)?;
-        let inputs: Vec<(&[f64], f64)> =
-            (0..batch).map(|i| (library.shapes[i % 20].params.as_slice(), -30.0 + (i % 61) as f64)).collect();
+        let inputs = bench_rows(&library, batch);
         let mut checksum = 0.0;
         for _ in 0..repeats {
             checksum += self.surrogate.predict(&inputs).map_err(js_err)?[0].cd;
