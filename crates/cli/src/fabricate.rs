@@ -46,7 +46,7 @@ pub struct FabricateArgs {
     rib_spacing: f64,
     /// Mesh size of the shell's inner surface (mm): finer follows the hull's curvature closer,
     /// coarser is faster; the wall's thickness does not depend on it.
-    #[arg(long, default_value_t = 4.0)]
+    #[arg(long, default_value_t = Options::default().resolution)]
     resolution: f64,
 }
 

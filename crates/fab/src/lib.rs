@@ -22,7 +22,8 @@
 //! millimetres throughout.
 //!
 //! **Invariant:** depends on the hull crate (meshes), `manifold-rust`, `parry3d-f64` and serde
-//! only: no file system, no native-only dependency (the web crate may use it).
+//! only (rayon too behind the native-only `parallel` feature): no file system, no native-only
+//! dependency by default (the page's module uses it).
 
 mod field;
 
@@ -73,7 +74,11 @@ pub struct Options {
     /// paper's 0.8 m tube, so none carries more than a quarter of it and every segment of a
     /// 256 mm bed holds one.
     pub rib_spacing: f64,
-    /// The inner offset's mesh size (mm): its level set is sampled this finely.
+    /// The inner offset's mesh size (mm): its level set is sampled this finely. 6 mm by
+    /// default, a third of the hull's own triangles across (the shipped hulls' ~17 mm): every
+    /// boolean and cut after the level set costs by its triangles (313k on the 9-degree optimum
+    /// at 6 mm, 702k at 4 mm, from a hull of 10k), and the wall is kept as well as at 4 mm
+    /// ([`OFFSET_MARGIN`]).
     pub resolution: f64,
 }
 
@@ -85,7 +90,7 @@ impl Default for Options {
             tube: TubeSpec::default(),
             screw: Screw::M3,
             rib_spacing: 200.0,
-            resolution: 4.0,
+            resolution: 6.0,
         }
     }
 }
@@ -518,6 +523,10 @@ pub struct Kit {
     pub solid_pockets: (usize, f64),
     /// Closed voids inside parts (water cannot reach them: sealed air).
     pub sealed_voids: usize,
+    /// Pieces the cuts left smaller than a 3 mm cube, not printed: how many, and their signed
+    /// volume (mm^3; an inside-out one is a void left filled). The parts' volumes and this add
+    /// up to [`Kit::assembled_volume`].
+    pub slivers: (usize, f64),
     /// The shell's volume alone (mm^3).
     pub shell_volume: f64,
 }
@@ -549,6 +558,9 @@ pub struct KitReport {
     pub solid_pockets: (usize, f64),
     /// Closed voids inside parts, which water cannot reach (should be none).
     pub sealed_voids: usize,
+    /// Slivers of the cuts not printed (count, signed mm^3).
+    #[serde(default)]
+    pub slivers: (usize, f64),
 }
 
 impl Kit {
@@ -569,6 +581,7 @@ impl Kit {
             shell_holes: (self.flood_holes.len(), self.vent_holes.len()),
             solid_pockets: self.solid_pockets,
             sealed_voids: self.sealed_voids,
+            slivers: self.slivers,
         }
     }
 
@@ -693,11 +706,68 @@ fn rod(axis: usize, centre: [f64; 3], radius: f64, from: f64, to: f64, segments:
     turned.translate(v(at))
 }
 
+/// The union of `parts`. `manifold-rust`'s `batch_boolean` folds left (each part joined to
+/// the growing whole: 2.7 s for the 9-degree optimum's 441 hole cutters), so the parts are
+/// grouped here by overlapping boxes, each group joined pairwise as a balanced tree, and the
+/// groups, whose boxes are apart, put side by side without a boolean (`compose`).
 fn union(parts: Vec<Manifold>) -> Manifold {
-    if parts.is_empty() {
-        return Manifold::empty();
+    let boxes: Vec<[[f64; 3]; 2]> = parts
+        .iter()
+        .map(|m| {
+            let b = m.bounding_box();
+            [[b.min.x, b.min.y, b.min.z], [b.max.x, b.max.y, b.max.z]]
+        })
+        .collect();
+    let touch = |a: &[[f64; 3]; 2], b: &[[f64; 3]; 2]| (0..3).all(|k| a[0][k] <= b[1][k] && b[0][k] <= a[1][k]);
+    // Groups by union-find over the pairs of touching boxes.
+    let mut root: Vec<usize> = (0..parts.len()).collect();
+    fn find(root: &mut [usize], mut i: usize) -> usize {
+        while root[i] != i {
+            root[i] = root[root[i]];
+            i = root[i];
+        }
+        i
     }
-    Manifold::batch_boolean(&parts, OpType::Add)
+    for i in 0..parts.len() {
+        for j in i + 1..parts.len() {
+            if touch(&boxes[i], &boxes[j]) {
+                let (a, b) = (find(&mut root, i), find(&mut root, j));
+                root[a.max(b)] = a.min(b);
+            }
+        }
+    }
+    let mut groups: Vec<Vec<Manifold>> = Vec::new();
+    let mut group_of = vec![usize::MAX; parts.len()];
+    for (i, part) in parts.into_iter().enumerate() {
+        let r = find(&mut root, i);
+        if group_of[r] == usize::MAX {
+            group_of[r] = groups.len();
+            groups.push(Vec::new());
+        }
+        groups[group_of[r]].push(part);
+    }
+    let joined: Vec<Manifold> = groups
+        .into_iter()
+        .map(|mut level| {
+            while level.len() > 1 {
+                let mut next = Vec::with_capacity(level.len().div_ceil(2));
+                let mut pairs = level.into_iter();
+                while let Some(a) = pairs.next() {
+                    next.push(match pairs.next() {
+                        Some(b) => a.boolean(&b, OpType::Add),
+                        None => a,
+                    });
+                }
+                level = next;
+            }
+            level.pop().unwrap_or_else(Manifold::empty)
+        })
+        .collect();
+    match joined.len() {
+        0 => Manifold::empty(),
+        1 => joined.into_iter().next().unwrap_or_else(Manifold::empty),
+        _ => Manifold::compose(&joined),
+    }
 }
 
 impl Options {
@@ -784,32 +854,20 @@ pub fn fabricate(hull: &TriMesh, options: &Options) -> Result<Kit, FabError> {
     }
     let room = [centre[0] - half_room, centre[0] + half_room];
 
-    let (cavity, pockets) = cavity_of(&solid, &field, o, deepest)?;
-    let cavity_mesh = to_part_mesh(&cavity);
-    // The cavity is the hull's inner offset, inside it throughout: the shell between them
-    // needs no boolean to be measured.
-    let shell_volume = solid.volume() - cavity.volume();
-    // The samples that placed the tube can miss a bump between them; the room outside the
-    // cavity (where the wall's inside reaches into it) cannot.
+    // The samples that placed the tube can miss a bump between them: the room's surface is
+    // held to the wall again, densely (the exact distance 1 mm apart along it and 1.8 mm around
+    // the paper's tube), with the 0.05 mm that the room's 96-gon and the meshes may differ by.
+    room_clear_of_wall(&field, o, centre, room_r, room, lo[0])?;
     let room_cylinder = rod(0, centre, room_r, room[0], room[1], 96);
-    let overlap = to_part_mesh(&room_cylinder.difference(&cavity));
-    let deepest_in = overlap
-        .positions
-        .iter()
-        .map(|p| (room_r - (p[1] - centre[1]).hypot(p[2] - centre[2]), p[0]))
-        // Deeper than the 96-gon's chords (0.03 mm on the paper's tube).
-        .filter(|(depth, _)| *depth > 0.05)
-        .max_by(|a, b| a.0.total_cmp(&b.0));
-    if let (Some((by, x)), true) = (deepest_in, overlap.volume() > 1e-3) {
-        return Err(FabError::TubeDoesNotFit {
-            diameter: o.tube.diameter,
-            length: o.tube.length,
-            clearance: o.tube.clearance,
-            wall: o.wall,
-            by,
-            at: x - lo[0],
-        });
-    }
+    // The room joins the cavity: where the level set's facets, chords of its curved surface,
+    // cut a few hundredths of a millimetre into the room, the room wins (its wall is the one
+    // just checked).
+    let (offset, pockets) = cavity_of(&solid, &field, o, deepest)?;
+    let cavity = checked(offset.boolean(&room_cylinder, OpType::Add), "the cavity with the tube's room")?;
+    let cavity_mesh = to_part_mesh(&cavity);
+    // The cavity is inside the hull throughout: the shell between them needs no boolean to be
+    // measured.
+    let shell_volume = solid.volume() - cavity.volume();
 
     let cells = bed_cells(o, lo, hi, centre[2])?;
     let seam = centre[2];
@@ -988,9 +1046,9 @@ pub fn fabricate(hull: &TriMesh, options: &Options) -> Result<Kit, FabError> {
     let assembled = checked(assembled.difference(&union(cutters)), "the holes")?;
     let assembled_volume = assembled.volume();
 
-    let mut parts = Vec::new();
-    let mut sealed = 0;
-    for half in [Half::Top, Half::Bottom] {
+    // The halves are cut apart and into their cells, and each cell's bodies made parts, on
+    // a thread each where the `parallel` feature gives threads.
+    let half_parts = |half: Half| -> Result<HalfParts, FabError> {
         let piece = match half {
             Half::Top => assembled.trim_by_plane(V::new(0.0, 0.0, 1.0), seam),
             Half::Bottom => assembled.trim_by_plane(V::new(0.0, 0.0, -1.0), -seam),
@@ -999,23 +1057,34 @@ pub fn fabricate(hull: &TriMesh, options: &Options) -> Result<Kit, FabError> {
             Half::Top => edges(&cells.cuts[2].iter().map(|c| seam + c).collect::<Vec<_>>(), seam, hi[2]),
             Half::Bottom => edges(&cells.cuts[2].iter().rev().map(|c| seam - c).collect::<Vec<_>>(), lo[2], seam),
         };
+        let mut cut = HalfParts { parts: Vec::new(), sealed: 0, slivers: (0, 0.0) };
         for (i, along_x) in slices(&piece, 0, &edges_x).iter().enumerate() {
             for (j, along_y) in slices(along_x, 1, &edges_y).iter().enumerate() {
                 for (k, cell) in slices(along_y, 2, &z_edges).into_iter().enumerate() {
                     let cell = checked(cell, "a cut")?;
-                    let (bits, voids) = bodies_of(&cell);
-                    sealed += voids;
-                    for (n, bit) in bits.iter().enumerate() {
+                    let bodies = bodies_of(&cell);
+                    cut.sealed += bodies.voids;
+                    cut.slivers = (cut.slivers.0 + bodies.slivers.0, cut.slivers.1 + bodies.slivers.1);
+                    for (n, bit) in bodies.parts.iter().enumerate() {
                         let name = match n {
                             0 => format!("{}-x{i}-y{j}-z{k}", half_name(half)),
                             _ => format!("{}-x{i}-y{j}-z{k}-{}", half_name(half), n + 1),
                         };
-                        parts.push(make_part(name, half, [i, j, k], bit, o.bed));
+                        cut.parts.push(make_part(name, half, [i, j, k], bit, o.bed));
                     }
                 }
             }
         }
-    }
+        Ok(cut)
+    };
+    #[cfg(feature = "parallel")]
+    let (top, bottom) = rayon::join(|| half_parts(Half::Top), || half_parts(Half::Bottom));
+    #[cfg(not(feature = "parallel"))]
+    let (top, bottom) = (half_parts(Half::Top), half_parts(Half::Bottom));
+    let (top, bottom) = (top?, bottom?);
+    let sealed = top.sealed + bottom.sealed;
+    let slivers = (top.slivers.0 + bottom.slivers.0, top.slivers.1 + bottom.slivers.1);
+    let parts: Vec<Part> = top.parts.into_iter().chain(bottom.parts).collect();
     if parts.len() > MAX_PARTS {
         return Err(FabError::BedTooSmall(format!(
             "a bed of {} x {} x {} mm cuts this hull into {} parts, more than {MAX_PARTS}",
@@ -1042,20 +1111,30 @@ pub fn fabricate(hull: &TriMesh, options: &Options) -> Result<Kit, FabError> {
         dowels,
         solid_pockets: pockets,
         sealed_voids: sealed,
+        slivers,
         shell_volume,
     })
 }
 
+/// How much further in than the wall the inner offset is extracted (mm), so that its facets,
+/// chords of the level surface, do not come nearer the hull than the wall where it curves away
+/// from them. Measured on the 9-degree optimum, the hull's exact distance at five points of
+/// every cavity triangle for a 2.5 mm wall: at the default 6 mm resolution the nearest is 2.43
+/// mm, one point in 10^4 nearer than 2.54, one in 10^3 nearer than 2.59; the 4 mm level set
+/// with 0.1 mm, as before, gave 2.30 / 2.53 / 2.57 (0.1 mm at 6 mm: 2.38 / 2.49 / 2.54). The
+/// parts weigh 0.7 % more for it.
+pub const OFFSET_MARGIN: f64 = 0.15;
+
 /// The inner offset: its largest piece is the cavity; smaller closed pieces stay solid (their
-/// count and volume in cm^3 are returned beside it). Extracted 0.1 mm further in than the wall,
-/// so its flat facets never come nearer the hull than the wall.
+/// count and volume in cm^3 are returned beside it). Extracted [`OFFSET_MARGIN`] further in
+/// than the wall.
 fn cavity_of(
     solid: &Manifold,
     field: &HullField,
     o: &Options,
     deepest: f64,
 ) -> Result<(Manifold, (usize, f64)), FabError> {
-    let level = o.wall + 0.1;
+    let level = o.wall + OFFSET_MARGIN;
     let offset = Manifold::level_set_with_tolerance(
         |p: V| field.near([p.x, p.y, p.z], level),
         solid.bounding_box(),
@@ -1241,6 +1320,48 @@ fn tube_fits(
     }
 }
 
+/// Whether the tube's room, the cylinder of radius `r` along x over `room`, is at least the
+/// wall inside the hull everywhere (within 0.05 mm), sampled densely on its surface and end
+/// caps; else by how much it is not, and where (from `nose`).
+fn room_clear_of_wall(
+    field: &HullField,
+    o: &Options,
+    centre: [f64; 3],
+    r: f64,
+    room: [f64; 2],
+    nose: f64,
+) -> Result<(), FabError> {
+    let along = ((room[1] - room[0]).ceil() as usize).max(2);
+    let around = 192;
+    let at = |x: f64, radius: f64, a: usize| {
+        let t = a as f64 * std::f64::consts::TAU / around as f64;
+        [x, centre[1] + radius * t.cos(), centre[2] + radius * t.sin()]
+    };
+    let side = (0..=along).flat_map(|i| {
+        let x = room[0] + (room[1] - room[0]) * i as f64 / along as f64;
+        (0..around).map(move |a| at(x, r, a))
+    });
+    let caps = room
+        .into_iter()
+        .flat_map(|x| (0..=8).flat_map(move |k| (0..around).step_by(4).map(move |a| at(x, r * k as f64 / 8.0, a))));
+    let worst = side
+        .chain(caps)
+        .map(|p| (o.wall - field.exact(p), p[0]))
+        .max_by(|a, b| a.0.total_cmp(&b.0))
+        .unwrap_or((f64::MIN, 0.0));
+    match worst.0 > 0.05 {
+        true => Err(FabError::TubeDoesNotFit {
+            diameter: o.tube.diameter,
+            length: o.tube.length,
+            clearance: o.tube.clearance,
+            wall: o.wall,
+            by: worst.0,
+            at: worst.1 - nose,
+        }),
+        false => Ok(()),
+    }
+}
+
 /// The cuts that make every cell fit the bed in one orientation (the bed's axes matched to the
 /// hull's in the order that needs the fewest parts).
 fn bed_cells(o: &Options, lo: [f64; 3], hi: [f64; 3], seam: f64) -> Result<Cells, FabError> {
@@ -1277,13 +1398,29 @@ fn bed_cells(o: &Options, lo: [f64; 3], hi: [f64; 3], seam: f64) -> Result<Cells
     Ok(Cells { cuts })
 }
 
-/// The separate bodies of a cell, largest first, each with the voids it encloses (Manifold's
-/// components are surfaces: a closed void's inner surface comes out as a component of its own,
-/// inside out), and how many such voids there were.
-fn bodies_of(cell: &Manifold) -> (Vec<Manifold>, usize) {
-    // Slivers the cuts leave (smaller than a 3 mm cube) are no part anyone prints.
-    let (mut solids, voids): (Vec<Manifold>, Vec<Manifold>) =
-        cell.decompose().into_iter().filter(|b| b.volume().abs() > SLIVER).partition(|b| b.volume() > 0.0);
+/// One half's parts, and what its cuts found.
+struct HalfParts {
+    parts: Vec<Part>,
+    sealed: usize,
+    slivers: (usize, f64),
+}
+
+/// What a cell holds: its separate bodies, largest first, each with the voids it encloses
+/// (Manifold's components are surfaces: a closed void's inner surface comes out as a component
+/// of its own, inside out), how many such voids there were, and the slivers left out.
+struct Bodies {
+    parts: Vec<Manifold>,
+    voids: usize,
+    /// Pieces smaller than [`SLIVER`], no part anyone prints: how many, and their signed volume
+    /// (mm^3; an inside-out one is a void left filled).
+    slivers: (usize, f64),
+}
+
+fn bodies_of(cell: &Manifold) -> Bodies {
+    let (pieces, slivers): (Vec<Manifold>, Vec<Manifold>) =
+        cell.decompose().into_iter().partition(|b| b.volume().abs() > SLIVER);
+    let slivers = (slivers.len(), slivers.iter().map(Manifold::volume).sum());
+    let (mut solids, voids): (Vec<Manifold>, Vec<Manifold>) = pieces.into_iter().partition(|b| b.volume() > 0.0);
     solids.sort_by(|a, b| b.volume().total_cmp(&a.volume()));
     let mut groups: Vec<Vec<Manifold>> = solids.into_iter().map(|s| vec![s]).collect();
     let mut count = 0;
@@ -1295,7 +1432,8 @@ fn bodies_of(cell: &Manifold) -> (Vec<Manifold>, usize) {
             count += 1;
         }
     }
-    (groups.into_iter().map(|g| if g.len() == 1 { g[0].clone() } else { Manifold::compose(&g) }).collect(), count)
+    let parts = groups.into_iter().map(|g| if g.len() == 1 { g[0].clone() } else { Manifold::compose(&g) }).collect();
+    Bodies { parts, voids: count, slivers }
 }
 
 /// Whether `p` is inside the closed body `m` (a ray along +x crosses its surface an odd number

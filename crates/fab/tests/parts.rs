@@ -154,14 +154,17 @@ fn check_kit(name: &str, kit: &Kit, hull: &TriMesh) {
     }
     eprintln!("{name}: parts whose STL is not a closed manifold (the surface touches itself): {touching:?}");
     assert!(files.iter().any(|(f, _)| f == "parts.json") && files.iter().any(|(f, _)| f == "README.txt"));
-    // The parts' union is the assembled shell: cuts lose nothing and add nothing.
+    // The parts' union is the assembled shell: cuts lose nothing and add nothing but the
+    // slivers they report, and those are specks.
     let sum: f64 = kit.parts.iter().map(|p| p.volume).sum();
     let area = hull.area() * 1e6;
     assert!(
-        (sum - kit.assembled_volume).abs() < 0.1 * area * 1e-3,
-        "{name}: parts {sum} against assembled {}",
+        (sum + kit.slivers.1 - kit.assembled_volume).abs() < 0.1 * area * 1e-3,
+        "{name}: parts {sum} and slivers {:?} against assembled {}",
+        kit.slivers,
         kit.assembled_volume
     );
+    assert!(kit.slivers.1.abs() < 1e-4 * kit.assembled_volume, "{name}: slivers {:?} left out", kit.slivers);
     assert!(kit.assembled_volume > kit.shell_volume * 0.5, "{name}: the holes took half the shell");
     assert!(!kit.saddles.is_empty() && !kit.bosses.is_empty(), "{name}: no saddles or no bosses");
     assert!(!kit.flood_holes.is_empty() && !kit.vent_holes.is_empty(), "{name}: the shell cannot flood");
@@ -268,7 +271,7 @@ fn every_base_shape_that_holds_the_tube_and_every_optimum_becomes_parts_that_clo
         match fabricate(&hull, &options) {
             Ok(kit) => {
                 eprintln!(
-                    "{name}: {} parts in {:.1} s, cuts {:?}, {} saddles, {} bosses, holes {} / {}, {} dowels, pockets {:?}, sealed voids {}",
+                    "{name}: {} parts in {:.1} s, cuts {:?}, {} saddles, {} bosses, holes {} / {}, {} dowels, pockets {:?}, sealed voids {}, slivers {:?}",
                     kit.parts.len(),
                     t.elapsed().as_secs_f64(),
                     kit.cells.cuts.iter().map(Vec::len).collect::<Vec<_>>(),
@@ -278,7 +281,8 @@ fn every_base_shape_that_holds_the_tube_and_every_optimum_becomes_parts_that_clo
                     kit.vent_holes.len(),
                     kit.dowels,
                     kit.solid_pockets,
-                    kit.sealed_voids
+                    kit.sealed_voids,
+                    kit.slivers
                 );
                 check_kit(&name, &kit, &hull);
                 made.push(name);
