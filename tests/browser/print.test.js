@@ -134,7 +134,11 @@ test('Print parts downloads a zip of checked parts, the CLI\'s own, and shows th
   const report = JSON.parse(zip.get('parts.json').toString('utf8'));
   assert.match(zip.get('README.txt').toString('utf8'), /assembly/);
   assert.equal(report.parts.length, made.parts);
-  assert.equal(zip.size, report.parts.length + 2, `${[...zip.keys()]}`);
+  assert.equal(zip.size, report.parts.length + 3, `${[...zip.keys()]}`);
+  // parts.3mf: a 3MF package (itself a zip) with one named object per part.
+  const model = unzip(zip.get('parts.3mf')).get('3D/model.model').toString('utf8');
+  const names = [...model.matchAll(/<object id="\d+" name="([^"]+)"/g)].map((m) => `${m[1]}.stl`);
+  assert.deepEqual(names, report.parts.map((p) => p.file));
   const [bx, by, bz] = report.options.bed;
   const tubeRoom = report.options.tube.diameter / 2 + report.options.tube.clearance;
   const [[ax, ay, az], [ex]] = report.tube_axis;

@@ -21,8 +21,8 @@
 //! same code runs in the page); nothing here intersects triangles by hand. Lengths are
 //! millimetres throughout.
 //!
-//! **Invariant:** depends on the hull crate (meshes), `manifold-rust`, `parry3d-f64` and serde
-//! only (rayon too behind the native-only `parallel` feature): no file system, no native-only
+//! **Invariant:** depends on the hull crate (meshes), `manifold-rust`, `parry3d-f64`, `threemf`
+//! and serde only (rayon too behind the native-only `parallel` feature): no file system, no native-only
 //! dependency by default (the page's module uses it).
 
 mod field;
@@ -56,6 +56,8 @@ const SLIVER: f64 = 27.0;
 /// thousandth of a millimetre, far below any printer's resolution and well above an STL's f32
 /// round-off (6e-5 mm at a metre).
 const SHORT_EDGE: f64 = 1e-3;
+/// The gap between parts laid out side by side in `parts.3mf` (mm).
+pub const THREE_MF_GAP: f64 = 10.0;
 /// At most this many parts: a bed so small it needs more is refused.
 pub const MAX_PARTS: usize = 400;
 
@@ -586,7 +588,8 @@ impl Kit {
     }
 
     /// Everything a builder downloads, as (file name, bytes): each part's STL (millimetres, as
-    /// it lies on the bed), `parts.json` and the assembly order `README.txt`. The CLI writes
+    /// it lies on the bed), all of them in `parts.3mf` ([`Kit::three_mf`]), `parts.json` and
+    /// the assembly order `README.txt`. The CLI writes
     /// them as a folder, the page as a zip: the same files either way.
     pub fn files(&self) -> Vec<(String, Vec<u8>)> {
         let mut files: Vec<(String, Vec<u8>)> = self
@@ -600,9 +603,50 @@ impl Kit {
             })
             .collect();
         let report = serde_json::to_string_pretty(&self.report()).expect("a kit's report is plain data");
+        files.push(("parts.3mf".into(), self.three_mf()));
         files.push(("parts.json".into(), (report + "\n").into_bytes()));
         files.push(("README.txt".into(), self.assembly().into_bytes()));
         files
+    }
+
+    /// Every part in one 3MF (`parts.3mf`, by the `threemf` crate): each an object named as its
+    /// STL, as it lies on the bed, laid out along x [`THREE_MF_GAP`] apart so that none overlaps
+    /// another when a slicer opens the file. Coordinates are rounded to 1e-4 mm (an STL's f32
+    /// keeps ~6e-5 mm at a metre; no edge is shorter than 1e-3 mm), which keeps the XML short.
+    pub fn three_mf(&self) -> Vec<u8> {
+        use threemf::model::{Build, Item, Mesh, Model, Object, Resources, Triangle, Triangles, Vertex, Vertices};
+        let round = |c: f64| (c * 1e4).round() / 1e4;
+        let mut objects = Vec::new();
+        let mut items = Vec::new();
+        let mut x = 0.0;
+        for (id, part) in (1..).zip(&self.parts) {
+            let printed = part.printed();
+            let vertex = |p: &[f64; 3]| Vertex { x: round(p[0]), y: round(p[1]), z: round(p[2]) };
+            let triangle = |t: &[u32; 3]| Triangle { v1: t[0] as usize, v2: t[1] as usize, v3: t[2] as usize };
+            objects.push(Object {
+                id,
+                name: Some(part.name.clone()),
+                mesh: Some(Mesh {
+                    vertices: Vertices { vertex: printed.positions.iter().map(vertex).collect() },
+                    triangles: Triangles { triangle: printed.triangles.iter().map(triangle).collect() },
+                }),
+                ..Object::default()
+            });
+            items.push(Item {
+                objectid: id,
+                transform: Some([1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0, round(x), 0.0, 0.0]),
+                partnumber: None,
+            });
+            x += printed.bounds()[1][0] + THREE_MF_GAP;
+        }
+        let model = Model {
+            resources: Resources { object: objects, basematerials: None },
+            build: Build { item: items },
+            ..Model::default()
+        };
+        let mut bytes = std::io::Cursor::new(Vec::new());
+        threemf::write(&mut bytes, model).expect("a 3MF written to memory");
+        bytes.into_inner()
     }
 
     /// The assembly order (`README.txt`).

@@ -154,6 +154,31 @@ fn check_kit(name: &str, kit: &Kit, hull: &TriMesh) {
     }
     eprintln!("{name}: parts whose STL is not a closed manifold (the surface touches itself): {touching:?}");
     assert!(files.iter().any(|(f, _)| f == "parts.json") && files.iter().any(|(f, _)| f == "README.txt"));
+    // parts.3mf, read back: every part by name, its triangles as in its STL, its corners within
+    // the file's 1e-4 mm of the part on the bed, each part laid beside the last.
+    let (_, bytes) = files.iter().find(|(f, _)| f == "parts.3mf").expect("no parts.3mf");
+    let models = threemf::read(std::io::Cursor::new(bytes)).expect("parts.3mf does not read back");
+    assert_eq!(models.len(), 1, "{name}: parts.3mf holds {} models", models.len());
+    let model = &models[0];
+    assert_eq!(model.resources.object.len(), kit.parts.len(), "{name}: parts.3mf's objects");
+    let mut right_of = f64::MIN;
+    for ((object, item), part) in model.resources.object.iter().zip(&model.build.item).zip(&kit.parts) {
+        assert_eq!(object.name.as_deref(), Some(part.name.as_str()));
+        assert_eq!(item.objectid, object.id);
+        let mesh = object.mesh.as_ref().expect("an object without a mesh");
+        let printed = part.printed();
+        assert_eq!(mesh.triangles.triangle.len(), printed.triangles.len(), "{name}/{}: 3MF triangles", part.name);
+        for (t, want) in mesh.triangles.triangle.iter().zip(&printed.triangles) {
+            assert_eq!([t.v1 as u32, t.v2 as u32, t.v3 as u32], *want);
+        }
+        for (v, want) in mesh.vertices.vertex.iter().zip(&printed.positions) {
+            let off = (v.x - want[0]).abs().max((v.y - want[1]).abs()).max((v.z - want[2]).abs());
+            assert!(off <= 0.6e-4, "{name}/{}: a 3MF vertex {off} mm off", part.name);
+        }
+        let shift = item.transform.expect("a build item without its place")[9];
+        assert!(shift > right_of, "{name}/{}: overlaps the part before it in parts.3mf", part.name);
+        right_of = shift + printed.bounds()[1][0];
+    }
     // The parts' union is the assembled shell: cuts lose nothing and add nothing but the
     // slivers they report, and those are specks.
     let sum: f64 = kit.parts.iter().map(|p| p.volume).sum();
