@@ -1327,7 +1327,9 @@ fn spread(points: &[[f64; 3]], n: usize, gap: f64, avoid: &[[f64; 3]]) -> Vec<[f
     chosen
 }
 
-/// Fails where the tube's room (its cylinder widened by the clearance) comes inside the wall.
+/// Fails where the tube's room (its cylinder widened by the clearance) comes inside the wall,
+/// sampled coarsely (every 8 mm along it, 10 degrees around, at its radius, half of it and on
+/// the axis): the test by which the tube is slid to where it fits.
 fn tube_fits(
     field: &HullField,
     o: &Options,
@@ -1336,37 +1338,20 @@ fn tube_fits(
     room: [f64; 2],
     nose: f64,
 ) -> Result<(), FabError> {
-    let mut worst = (0.0f64, 0.0);
     let steps = (room[1] - room[0]).div_euclid(8.0).max(2.0) as usize;
-    for i in 0..=steps {
+    let points = (0..=steps).flat_map(|i| {
         let x = room[0] + (room[1] - room[0]) * i as f64 / steps as f64;
-        for a in 0..36 {
-            let t = a as f64 * std::f64::consts::TAU / 36.0;
-            for radius in [r, 0.5 * r, 0.0] {
-                let p = [x, centre[1] + radius * t.cos(), centre[2] + radius * t.sin()];
-                let short = o.wall - field.exact(p);
-                if short > worst.0 {
-                    worst = (short, x - nose);
-                }
-            }
-        }
-    }
-    match worst.0 > 0.0 {
-        true => Err(FabError::TubeDoesNotFit {
-            diameter: o.tube.diameter,
-            length: o.tube.length,
-            clearance: o.tube.clearance,
-            wall: o.wall,
-            by: worst.0,
-            at: worst.1,
-        }),
-        false => Ok(()),
+        (0..36).flat_map(move |a| [r, 0.5 * r, 0.0].map(|radius| around_axis(centre, x, radius, a, 36)))
+    });
+    match shortfall(field, o.wall, points, nose) {
+        (by, at) if by > 0.0 => Err(tube_does_not_fit(o, by, at)),
+        _ => Ok(()),
     }
 }
 
 /// Whether the tube's room, the cylinder of radius `r` along x over `room`, is at least the
-/// wall inside the hull everywhere (within 0.05 mm), sampled densely on its surface and end
-/// caps; else by how much it is not, and where (from `nose`).
+/// wall inside the hull everywhere (within 0.05 mm), sampled densely on its surface (1 mm
+/// along, 192 around) and end caps; else by how much it is not, and where (from `nose`).
 fn room_clear_of_wall(
     field: &HullField,
     o: &Options,
@@ -1375,34 +1360,42 @@ fn room_clear_of_wall(
     room: [f64; 2],
     nose: f64,
 ) -> Result<(), FabError> {
-    let along = ((room[1] - room[0]).ceil() as usize).max(2);
-    let around = 192;
-    let at = |x: f64, radius: f64, a: usize| {
-        let t = a as f64 * std::f64::consts::TAU / around as f64;
-        [x, centre[1] + radius * t.cos(), centre[2] + radius * t.sin()]
-    };
+    let (along, around) = (((room[1] - room[0]).ceil() as usize).max(2), 192);
     let side = (0..=along).flat_map(|i| {
         let x = room[0] + (room[1] - room[0]) * i as f64 / along as f64;
-        (0..around).map(move |a| at(x, r, a))
+        (0..around).map(move |a| around_axis(centre, x, r, a, around))
     });
-    let caps = room
-        .into_iter()
-        .flat_map(|x| (0..=8).flat_map(move |k| (0..around).step_by(4).map(move |a| at(x, r * k as f64 / 8.0, a))));
-    let worst = side
-        .chain(caps)
-        .map(|p| (o.wall - field.exact(p), p[0]))
-        .max_by(|a, b| a.0.total_cmp(&b.0))
-        .unwrap_or((f64::MIN, 0.0));
-    match worst.0 > 0.05 {
-        true => Err(FabError::TubeDoesNotFit {
-            diameter: o.tube.diameter,
-            length: o.tube.length,
-            clearance: o.tube.clearance,
-            wall: o.wall,
-            by: worst.0,
-            at: worst.1 - nose,
-        }),
-        false => Ok(()),
+    let caps = room.into_iter().flat_map(|x| {
+        (0..=8).flat_map(move |k| {
+            (0..around).step_by(4).map(move |a| around_axis(centre, x, r * k as f64 / 8.0, a, around))
+        })
+    });
+    match shortfall(field, o.wall, side.chain(caps), nose) {
+        (by, at) if by > 0.05 => Err(tube_does_not_fit(o, by, at)),
+        _ => Ok(()),
+    }
+}
+
+/// The point `radius` from the x axis through `centre` at `x`, `a` steps of `of` around.
+fn around_axis(centre: [f64; 3], x: f64, radius: f64, a: usize, of: usize) -> [f64; 3] {
+    let t = a as f64 * std::f64::consts::TAU / of as f64;
+    [x, centre[1] + radius * t.cos(), centre[2] + radius * t.sin()]
+}
+
+/// How much nearer the hull than `wall` the worst of `points` is (mm; negative where all are
+/// farther), and its x from `nose`.
+fn shortfall(field: &HullField, wall: f64, points: impl Iterator<Item = [f64; 3]>, nose: f64) -> (f64, f64) {
+    points.map(|p| (wall - field.exact(p), p[0] - nose)).max_by(|a, b| a.0.total_cmp(&b.0)).unwrap_or((f64::MIN, 0.0))
+}
+
+fn tube_does_not_fit(o: &Options, by: f64, at: f64) -> FabError {
+    FabError::TubeDoesNotFit {
+        diameter: o.tube.diameter,
+        length: o.tube.length,
+        clearance: o.tube.clearance,
+        wall: o.wall,
+        by,
+        at,
     }
 }
 
