@@ -36,6 +36,8 @@ pub struct CampaignOptions {
     pub turbulence: String,
     /// Fluid and speed.
     pub flow: Flow,
+    /// The pipeline's version.
+    pub pipeline: crate::case::Pipeline,
 }
 
 /// Design vectors in the manifest are stored to 0.1 micrometre: far below any mesh's
@@ -93,6 +95,7 @@ pub fn dataset_manifest(lib: &Library, space: &ShapeSpace, o: &CampaignOptions) 
         iterations: o.iterations,
         turbulence: o.turbulence.clone(),
         flow: o.flow,
+        pipeline: o.pipeline,
         angles: o.angles.clone(),
         shapes,
     }
@@ -160,6 +163,7 @@ mod tests {
             iterations: 100,
             turbulence: "kOmegaSST".into(),
             flow: Flow::default(),
+            pipeline: crate::case::Pipeline::Two,
         }
     }
 

@@ -36,6 +36,68 @@ pub struct CaseSettings {
     /// the freestream rotated (docs/cfd.md, "Warm starts"); false starts every angle from the
     /// uniform freestream.
     pub warm_start: bool,
+    /// The version of the steps between the hull and its coefficients.
+    pub pipeline: Pipeline,
+}
+
+/// The version of the pipeline's steps between a hull and its coefficients. Every data-set row
+/// records the one that made it (`pipeline` in `cfd.csv`), and `cfd reproduce` reruns a row
+/// with its own, so a row's numbers can always be had back to the last digit.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(try_from = "u32", into = "u32")]
+pub enum Pipeline {
+    /// The data set's rows before pipeline 2: the cells in snappyHexMesh's order, and an angle
+    /// that does not settle retried from the uniform field.
+    One,
+    /// The cells renumbered by `renumberMesh` after meshing (the solver's matrices get a tenth of
+    /// the bandwidth: 1.3x fewer solver seconds, docs/cfd.md "Mesh order and the pressure solver").
+    #[default]
+    Two,
+}
+
+impl Pipeline {
+    /// Every version, oldest first.
+    pub const ALL: [Pipeline; 2] = [Pipeline::One, Pipeline::Two];
+
+    /// The first version: what a record from before the versions was made by.
+    pub fn first() -> Pipeline {
+        Pipeline::One
+    }
+
+    /// The version's number, as `cfd.csv` and `--pipeline` spell it.
+    pub fn number(self) -> u32 {
+        match self {
+            Pipeline::One => 1,
+            Pipeline::Two => 2,
+        }
+    }
+
+    /// Whether the mesh's cells are renumbered for a narrow matrix band before solving.
+    pub fn renumbers(self) -> bool {
+        self != Pipeline::One
+    }
+}
+
+impl TryFrom<u32> for Pipeline {
+    type Error = String;
+    fn try_from(n: u32) -> Result<Pipeline, String> {
+        Pipeline::ALL
+            .into_iter()
+            .find(|p| p.number() == n)
+            .ok_or_else(|| format!("unknown pipeline {n} (this build runs 1 and 2)"))
+    }
+}
+
+impl From<Pipeline> for u32 {
+    fn from(p: Pipeline) -> u32 {
+        p.number()
+    }
+}
+
+impl std::fmt::Display for Pipeline {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "{}", self.number())
+    }
 }
 
 /// What a command asks of every case it runs, the hull and the mesh level aside: the fluid, the
@@ -50,12 +112,15 @@ pub struct CaseRequest {
     pub iterations: usize,
     /// Freestream turbulence intensity (fraction); `None`: the model's default.
     pub inlet_tu: Option<f64>,
+    /// The pipeline's version.
+    pub pipeline: Pipeline,
 }
 
 impl CaseRequest {
     /// The standard settings for `hull` at `level`, with this request's physics.
     pub fn settings(&self, hull: &TriMesh, level: MeshLevel) -> CaseSettings {
         let mut s = CaseSettings::standard(self.flow, level, hull, self.iterations, self.turbulence);
+        s.pipeline = self.pipeline;
         if let Some(tu) = self.inlet_tu {
             s.inlet_tu = tu;
         }
@@ -84,6 +149,7 @@ impl CaseSettings {
             inlet_tu: turbulence.default_inlet_tu(),
             half_domain: true,
             warm_start: false,
+            pipeline: Pipeline::default(),
         }
     }
 }

@@ -38,6 +38,15 @@ pub fn coverage_report(rows: &[DataRow], failures: &[FailureRow], manifest: Opti
     let _ = writeln!(s, "| shapes | {} |", shapes.len());
     let _ = writeln!(s, "| failed jobs | {} |", failures.len());
     let _ = writeln!(s, "| CFD time (sum over workers) | {hours:.2} h |");
+    let mut by_pipeline: BTreeMap<u32, (usize, usize)> = BTreeMap::new();
+    for r in rows {
+        let n = by_pipeline.entry(r.pipeline.number()).or_default();
+        n.0 += 1;
+        n.1 += usize::from(r.converged);
+    }
+    let versions: Vec<String> =
+        by_pipeline.iter().map(|(p, (n, c))| format!("pipeline {p}: {n} rows ({c} converged)")).collect();
+    let _ = writeln!(s, "| rows by pipeline version (docs/cfd.md) | {} |", versions.join("; "));
     if let Some(m) = manifest {
         let jobs = m.jobs().count();
         let _ = writeln!(
@@ -54,8 +63,8 @@ pub fn coverage_report(rows: &[DataRow], failures: &[FailureRow], manifest: Opti
         );
         let _ = writeln!(
             s,
-            "| settings | mesh level {}, {} iterations per try, {}, U = {} m/s, nu = {:e} m^2/s |",
-            m.mesh_level, m.iterations, m.turbulence, m.flow.speed, m.flow.nu
+            "| settings | mesh level {}, {} iterations per try, {}, U = {} m/s, nu = {:e} m^2/s, pipeline {} |",
+            m.mesh_level, m.iterations, m.turbulence, m.flow.speed, m.flow.nu, m.pipeline
         );
     }
     let mut by_source: BTreeMap<&str, BTreeSet<&str>> = BTreeMap::new();
@@ -237,6 +246,7 @@ pub fn reproduce(row: &DataRow, dir: &Path, options: &crate::HullOptions) -> Res
         turbulence,
         iterations: row.iterations_per_try,
         inlet_tu: None,
+        pipeline: row.pipeline,
     };
     let run = crate::run::run_hull(&hull, &request.settings(&hull, level), &[row.aoa_deg], dir, options)?;
     let new = match run.angles.first() {

@@ -21,7 +21,8 @@ pub const ALLRUN: &str = r#"#!/bin/sh
 # kept system/ and constant/ dictionaries. Glidewright stopped the solver once the coefficients
 # settled (postProcessing/forceCoeffs1/0/coefficient.dat, log.simpleFoam.*); this runs on to
 # the controlDict's endTime. The kept solution's time folder is replaced by the rerun's.
-# To remesh too: blockMesh && snappyHexMesh -overwrite (system/ holds their dictionaries).
+# To remesh too: blockMesh && snappyHexMesh -overwrite, then renumberMesh -overwrite where the
+# run's pipeline is 2 or later (system/ holds their dictionaries).
 cd "${0%/*}" || exit 1
 # Debian's OpenFOAM needs WM_PROJECT_DIR; a loaded OpenFOAM environment keeps its own.
 : "${WM_PROJECT_DIR:=/usr/share/openfoam}"

@@ -6,7 +6,9 @@
 //! hull at several angles is a typed [`HullRun`]) and reading their output ([`coeffs`]:
 //! averaged coefficients with their spread, residuals, divergence detection), solved cases kept
 //! for ParaView with an `Allrun` ([`keep`]), the resumable
-//! many-case runner ([`runner`]: manifest, workers, Slurm-task merge), the data set's two files
+//! many-case runner ([`runner`]: manifest, workers, Slurm-task merge), the throughput benchmark
+//! of pipeline versions side by side ([`mod@bench`]; [`case::Pipeline`] is the version a row records),
+//! the data set's two files
 //! and their one codec ([`table`]: `cfd.csv` rows, `failures.csv`), the data-set campaign's
 //! shape order ([`campaign`]), the data set's coverage report and reruns of its rows
 //! ([`dataset`]), and the validation studies: the sphere ([`sphere`], with the axisymmetric
@@ -21,6 +23,7 @@
 //! crate for meshes and STL, serde for results. Every number it returns comes from an OpenFOAM
 //! run whose settings travel with it.
 
+pub mod bench;
 pub mod campaign;
 pub mod case;
 pub mod coeffs;

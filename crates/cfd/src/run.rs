@@ -7,7 +7,7 @@ use std::process::Command;
 use glidewright_hull::TriMesh;
 use serde::{Deserialize, Serialize};
 
-use crate::case::{self, CaseSettings};
+use crate::case::{self, CaseSettings, Pipeline};
 use crate::coeffs;
 use crate::keep;
 use crate::{AngleResult, Flow, References, YPlus};
@@ -200,6 +200,11 @@ pub fn mesh_case(dir: &Path, hull: &TriMesh, s: &CaseSettings, first_aoa: f64) -
         return Err(CfdError::Incompatible(openfoam));
     }
     foam(dir, "snappyHexMesh", &["-overwrite"], "")?;
+    if s.pipeline.renumbers() {
+        // snappyHexMesh leaves the cells in the order its refinement made them: a matrix
+        // bandwidth of about the cell count, which the solver's sweeps pay for.
+        foam(dir, "renumberMesh", &["-overwrite"], "")?;
+    }
     // checkMesh fails on quality warnings it can live with; only the cell count matters here.
     let _ = foam(dir, "checkMesh", &["-constant"], "");
     let layers = match s.mesh.wall_layers {
@@ -483,6 +488,9 @@ pub struct HullRun {
     /// Half the domain with a symmetry plane (absent in records from before the option).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub half_domain: Option<bool>,
+    /// The pipeline's version (1 in records from before the versions).
+    #[serde(default = "Pipeline::first")]
+    pub pipeline: Pipeline,
     /// Wall time of writing and meshing the case (s).
     pub mesh_seconds: f64,
     /// Wall time of the whole run (s).
@@ -559,6 +567,7 @@ pub fn run_hull(
         inlet_tu: Some(settings.inlet_tu),
         openfoam_version: meshed.openfoam.clone(),
         half_domain: Some(settings.half_domain),
+        pipeline: settings.pipeline,
         mesh_seconds,
         seconds: start.elapsed().as_secs_f64(),
         angles,

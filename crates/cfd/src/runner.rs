@@ -21,7 +21,7 @@ use glidewright_hull::formats;
 use glidewright_hull::{ShapeSpace, TriMesh, LAYOUT_VERSION};
 use serde::{Deserialize, Serialize};
 
-use crate::case::{CaseSettings, Turbulence};
+use crate::case::{CaseSettings, Pipeline, Turbulence};
 use crate::run;
 use crate::table::{failure_header, row_header, DataRow, FailureRow, RESIDUAL_FIELDS};
 use crate::{AngleResult, Flow, MeshLevel};
@@ -41,6 +41,10 @@ pub struct Manifest {
     /// Fluid and speed.
     #[serde(default)]
     pub flow: Flow,
+    /// The pipeline's version every job runs with (1 where a manifest from before the versions
+    /// names none, so a data set goes on as it was made until its manifest says otherwise).
+    #[serde(default = "Pipeline::first")]
+    pub pipeline: Pipeline,
     /// Angles (deg) for every shape without its own list.
     pub angles: Vec<f64>,
     /// The shapes, in the order they are to run.
@@ -197,7 +201,8 @@ impl Manifest {
     /// Case settings for one hull.
     pub fn settings(&self, hull: &TriMesh) -> Result<CaseSettings, RunnerError> {
         let (mesh, turbulence) = self.settings_for_mesh()?;
-        Ok(CaseSettings::standard(self.flow, mesh, hull, self.iterations, turbulence))
+        let settings = CaseSettings::standard(self.flow, mesh, hull, self.iterations, turbulence);
+        Ok(CaseSettings { pipeline: self.pipeline, ..settings })
     }
 
     /// Puts `jobs` at the front of the queue, in their order: first of all with
@@ -450,6 +455,7 @@ fn data_row(
         mesh_seconds: mesh_s,
         solve_seconds: solve_s,
         openfoam_version: meshed.openfoam.clone(),
+        pipeline: s.pipeline,
         params: job.params.clone().unwrap_or_default(),
     }
 }
@@ -482,6 +488,7 @@ pub fn run_manifest(
     std::fs::create_dir_all(&opts.out)?;
     std::fs::create_dir_all(opts.work.join("cases"))?;
     let _lock = Lock::take(&opts.out)?;
+    crate::table::upgrade_rows(&opts.out.join("cfd.csv"))?;
     let (rows, mut done) = CsvLog::open(&opts.out.join("cfd.csv"), &row_header())?;
     rows.check_physics(&manifest.physics()?)?;
     let (failures, failed) = CsvLog::open(&opts.out.join("failures.csv"), &failure_header())?;
@@ -624,6 +631,10 @@ pub fn merge(into: &Path, from: &[PathBuf]) -> Result<(usize, usize), RunnerErro
     }
     std::fs::create_dir_all(into)?;
     let mut added = [0usize; 2];
+    crate::table::upgrade_rows(&into.join("cfd.csv"))?;
+    for dir in from {
+        crate::table::upgrade_rows(&dir.join("cfd.csv"))?;
+    }
     for (k, (name, header)) in [("cfd.csv", row_header()), ("failures.csv", failure_header())].into_iter().enumerate() {
         let (log, mut have) = CsvLog::open(&into.join(name), &header)?;
         let mut physics = log.physics.first().cloned();
@@ -705,6 +716,7 @@ mod tests {
             iterations: 300,
             turbulence: default_turbulence(),
             flow: Flow::default(),
+            pipeline: Pipeline::Two,
             angles: vec![0.0, 10.0],
             shapes: vec![
                 job("round-1-9", "design", Some(vec![9.0])),

@@ -10,10 +10,11 @@ use std::path::Path;
 
 use glidewright_hull::PARAMS;
 
+use crate::case::Pipeline;
 use crate::runner::RunnerError;
 
 /// The fixed columns of `cfd.csv`, in order; the design vector's `p0` .. `p94` follow.
-pub const ROW_COLUMNS: [&str; 35] = [
+pub const ROW_COLUMNS: [&str; 36] = [
     "shape_id",
     "source",
     "layout_version",
@@ -49,7 +50,12 @@ pub const ROW_COLUMNS: [&str; 35] = [
     "mesh_seconds",
     "solve_seconds",
     "openfoam_version",
+    "pipeline",
 ];
+
+/// The columns before `pipeline` was added: a file of this layout is read as pipeline 1's rows
+/// and rewritten in today's by the runner before it appends ([`upgrade_rows`]).
+const PREVIOUS_ROW_COLUMNS: usize = 35;
 
 /// The solver fields whose final initial residuals a row records, in the order of its `res_*`
 /// columns (a laminar row has no `k` or `omega`).
@@ -57,7 +63,16 @@ pub const RESIDUAL_FIELDS: [&str; 6] = ["Ux", "Uy", "Uz", "p", "k", "omega"];
 
 /// Columns of `cfd.csv`.
 pub fn row_header() -> Vec<String> {
-    ROW_COLUMNS.iter().map(|s| s.to_string()).chain((0..PARAMS).map(|i| format!("p{i}"))).collect()
+    header_of(&ROW_COLUMNS)
+}
+
+fn header_of(fixed: &[&str]) -> Vec<String> {
+    fixed.iter().map(|s| s.to_string()).chain((0..PARAMS).map(|i| format!("p{i}"))).collect()
+}
+
+/// The header of `cfd.csv` before the `pipeline` column.
+fn previous_row_header() -> Vec<String> {
+    header_of(&ROW_COLUMNS[..PREVIOUS_ROW_COLUMNS])
 }
 
 /// Columns of `failures.csv`.
@@ -129,6 +144,9 @@ pub struct DataRow {
     pub solve_seconds: f64,
     /// The OpenFOAM that ran it, as its log names it.
     pub openfoam_version: String,
+    /// The version of the pipeline that made it (1 for the rows of a file from before the
+    /// column).
+    pub pipeline: Pipeline,
     /// The design vector (empty for an STL shape).
     pub params: Vec<f64>,
 }
@@ -172,6 +190,7 @@ impl DataRow {
         // Hundredths of a second: the timings are the machine's noise below that.
         v.extend([format!("{:.2}", self.mesh_seconds), format!("{:.2}", self.solve_seconds)]);
         v.push(self.openfoam_version.clone());
+        v.push(self.pipeline.to_string());
         // An STL shape has no design vector: its parameter columns stay empty.
         v.extend(self.params.iter().map(|&x| number(x)).chain(std::iter::repeat(String::new())).take(PARAMS));
         v
@@ -179,9 +198,19 @@ impl DataRow {
 
     /// Parses one record of a file whose header is [`row_header`]; `at` names it in an error.
     pub fn from_fields(r: &csv::StringRecord, at: &RecordAt) -> Result<DataRow, RunnerError> {
+        Self::parse(r, at, ROW_COLUMNS.len())
+    }
+
+    /// Parses one record of a file from before the `pipeline` column: pipeline 1 made it.
+    fn from_previous_fields(r: &csv::StringRecord, at: &RecordAt) -> Result<DataRow, RunnerError> {
+        Self::parse(r, at, PREVIOUS_ROW_COLUMNS)
+    }
+
+    /// A record whose fixed columns are the first `fixed` of [`ROW_COLUMNS`].
+    fn parse(r: &csv::StringRecord, at: &RecordAt, fixed: usize) -> Result<DataRow, RunnerError> {
         let what = |field: &str| at.bad(field);
-        if r.len() != ROW_COLUMNS.len() + PARAMS {
-            return Err(what(&format!("{} fields, not {}", r.len(), ROW_COLUMNS.len() + PARAMS)));
+        if r.len() != fixed + PARAMS {
+            return Err(what(&format!("{} fields, not {}", r.len(), fixed + PARAMS)));
         }
         let text = |k: usize| r[k].to_string();
         let parse = |k: usize| -> Result<f64, RunnerError> { r[k].parse().map_err(|_| what(ROW_COLUMNS[k])) };
@@ -197,7 +226,14 @@ impl DataRow {
                 v => v.parse().map(Some).map_err(|_| what(ROW_COLUMNS[k])),
             }
         };
-        let first_param = ROW_COLUMNS.len();
+        let pipeline = match fixed > PREVIOUS_ROW_COLUMNS {
+            true => {
+                let k = PREVIOUS_ROW_COLUMNS;
+                r[k].parse::<u32>().ok().and_then(|n| Pipeline::try_from(n).ok()).ok_or_else(|| what(ROW_COLUMNS[k]))?
+            }
+            false => Pipeline::One,
+        };
+        let first_param = fixed;
         let params: Vec<f64> = match r[first_param].is_empty() {
             true => Vec::new(),
             false => (first_param..first_param + PARAMS)
@@ -233,6 +269,7 @@ impl DataRow {
             mesh_seconds: parse(32)?,
             solve_seconds: parse(33)?,
             openfoam_version: text(34),
+            pipeline,
             params,
         })
     }
@@ -304,17 +341,18 @@ impl RecordAt<'_> {
     }
 }
 
-/// Reads a CSV of `header` with `parse` per record. A last line without its newline (a row
-/// being appended, or torn by a kill that the next runner start cuts off) is left out.
-fn read<T>(
-    path: &Path,
-    header: &[String],
-    parse: fn(&csv::StringRecord, &RecordAt) -> Result<T, RunnerError>,
-) -> Result<Vec<T>, RunnerError> {
+/// Reads a CSV of `layout`'s header (or its previous one) with the layout's parser per record. A
+/// last line without its newline (a row being appended, or torn by a kill that the next runner
+/// start cuts off) is left out.
+fn read<T>(path: &Path, layout: Layout<T>) -> Result<Vec<T>, RunnerError> {
     let mut bytes = std::fs::read(path)?;
     bytes.truncate(bytes.iter().rposition(|&b| b == b'\n').map_or(0, |i| i + 1));
     let mut reader = csv::Reader::from_reader(bytes.as_slice());
     let have = reader.headers()?;
+    let (header, parse) = match layout.previous {
+        Some((old, parse)) if have.iter().eq(old.iter().map(String::as_str)) => (old, parse),
+        _ => (layout.header, layout.parse),
+    };
     if let Some(k) = (0..header.len().max(have.len())).find(|&k| have.get(k) != header.get(k).map(String::as_str)) {
         return Err(RunnerError::Table(format!(
             "{}: column {} is {:?}, this build reads {:?}",
@@ -332,9 +370,49 @@ fn read<T>(
     Ok(out)
 }
 
-/// Reads `cfd.csv`.
+/// A file's columns and the parser of its records, with the one earlier layout it still reads.
+struct Layout<T> {
+    header: Vec<String>,
+    parse: Parser<T>,
+    previous: Option<(Vec<String>, Parser<T>)>,
+}
+
+type Parser<T> = fn(&csv::StringRecord, &RecordAt) -> Result<T, RunnerError>;
+
+/// Reads `cfd.csv` (of today's layout or the one before the `pipeline` column).
 pub fn read_rows(path: &Path) -> Result<Vec<DataRow>, RunnerError> {
-    read(path, &row_header(), DataRow::from_fields)
+    let previous = Some((previous_row_header(), DataRow::from_previous_fields as Parser<DataRow>));
+    read(path, Layout { header: row_header(), parse: DataRow::from_fields, previous })
+}
+
+/// Rewrites a `cfd.csv` of the layout before the `pipeline` column in today's, every row
+/// pipeline 1's; returns whether it did. The new file replaces the old by a rename, so a kill
+/// midway leaves the old one whole. A torn last line is left out, as every reader does.
+pub fn upgrade_rows(path: &Path) -> Result<bool, RunnerError> {
+    if !path.exists() {
+        return Ok(false);
+    }
+    let first_line = std::fs::read(path)?.split(|&b| b == b'\n').next().map(|l| l.to_vec()).unwrap_or_default();
+    let mut reader = csv::Reader::from_reader(first_line.as_slice());
+    let have: Vec<String> = match reader.headers() {
+        Ok(h) => h.iter().map(String::from).collect(),
+        Err(_) => return Ok(false),
+    };
+    if have != previous_row_header() {
+        return Ok(false);
+    }
+    let rows = read_rows(path)?;
+    let tmp = path.with_extension("csv.upgrading");
+    {
+        let mut w = csv::Writer::from_path(&tmp)?;
+        w.write_record(row_header())?;
+        for r in &rows {
+            w.write_record(r.to_fields())?;
+        }
+        w.flush()?;
+    }
+    std::fs::rename(&tmp, path)?;
+    Ok(true)
 }
 
 /// [`read_rows`], or no rows if the file does not exist yet (a data set not started).
@@ -348,7 +426,7 @@ pub fn read_rows_if_present(path: &Path) -> Result<Vec<DataRow>, RunnerError> {
 /// Reads `failures.csv`, or none if it does not exist yet.
 pub fn read_failures(path: &Path) -> Result<Vec<FailureRow>, RunnerError> {
     match path.exists() {
-        true => read(path, &failure_header(), FailureRow::from_fields),
+        true => read(path, Layout { header: failure_header(), parse: FailureRow::from_fields, previous: None }),
         false => Ok(Vec::new()),
     }
 }
@@ -388,6 +466,7 @@ pub(crate) mod tests {
             mesh_seconds: 20.0,
             solve_seconds: 40.0,
             openfoam_version: "v1912 (patch 200626)".into(),
+            pipeline: Pipeline::Two,
             params: Vec::new(),
         }
     }
@@ -475,5 +554,34 @@ pub(crate) mod tests {
         assert!(err.contains("column 5 is \"cl\", this build reads \"cd\""), "{err}");
         std::fs::write(&path, row_header()[..10].join(",") + "\n").unwrap();
         assert!(read_rows(&path).unwrap_err().to_string().contains("column 11 is \"nothing\""));
+    }
+
+    #[test]
+    fn a_file_from_before_the_pipeline_column_reads_as_pipeline_1_and_upgrades_in_place() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("cfd.csv");
+        let mut b = row("b", "sample", 5.0);
+        b.params = vec![-0.0125; PARAMS];
+        let rows = [row("a", "base", 0.0), b].map(|r| DataRow { pipeline: Pipeline::One, ..r });
+        // The previous layout: every column but `pipeline`.
+        let old = |r: &DataRow| {
+            let mut f = r.to_fields();
+            f.remove(PREVIOUS_ROW_COLUMNS);
+            f
+        };
+        write(&path, &previous_row_header(), &rows.iter().map(old).collect::<Vec<_>>());
+        assert_eq!(read_rows(&path).unwrap(), rows);
+
+        assert!(upgrade_rows(&path).unwrap());
+        let want = dir.path().join("want.csv");
+        write(&want, &row_header(), &rows.iter().map(DataRow::to_fields).collect::<Vec<_>>());
+        assert_eq!(std::fs::read(&path).unwrap(), std::fs::read(&want).unwrap());
+        assert!(!upgrade_rows(&path).unwrap(), "today's layout is left alone");
+        assert!(!upgrade_rows(&dir.path().join("absent.csv")).unwrap());
+
+        let mut unknown = rows[0].to_fields();
+        unknown[PREVIOUS_ROW_COLUMNS] = "7".into();
+        write(&path, &row_header(), &[unknown]);
+        assert!(read_rows(&path).unwrap_err().to_string().contains("row 2: bad pipeline"));
     }
 }

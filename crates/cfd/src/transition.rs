@@ -179,6 +179,9 @@ impl Study<'_> {
             turbulence: physics.turbulence,
             iterations: physics.turbulence.default_iterations(),
             inlet_tu: Some(physics.inlet_tu),
+            // The study's records (docs/data/transition.jsonl) were all made so; a resumed study
+            // stays comparable with them.
+            pipeline: crate::case::Pipeline::One,
         };
         let s = request.settings(hull, physics.level);
         let dir = self.work.join(format!("{name}-{}", physics.name));

@@ -1,6 +1,6 @@
 //! A real OpenFOAM run end to end on a coarse mesh: the rest ellipsoid at 0 and 10 degrees.
 
-use glidewright_cfd::case::{CaseSettings, Turbulence};
+use glidewright_cfd::case::{CaseSettings, Pipeline, Turbulence};
 use glidewright_cfd::{run, Flow, MeshLevel, References};
 use glidewright_hull::Ellipsoid;
 
@@ -21,6 +21,7 @@ fn coarse_ellipsoid_gives_physical_coefficients() {
         inlet_tu: Turbulence::KOmegaSst.default_inlet_tu(),
         half_domain: true,
         warm_start: false,
+        pipeline: Pipeline::Two,
     };
     let dir = tempfile::tempdir().unwrap();
     let meshed = run::mesh_case(&dir.path().join("case"), &hull, &settings, 0.0).unwrap();
@@ -50,6 +51,7 @@ fn coarse_settings(hull: &glidewright_hull::TriMesh) -> CaseSettings {
         inlet_tu: Turbulence::KOmegaSst.default_inlet_tu(),
         half_domain: true,
         warm_start: false,
+        pipeline: Pipeline::Two,
     }
 }
 
@@ -239,4 +241,22 @@ fn a_run_reports_its_stages_and_iterations_as_it_goes() {
     let solved = run.angles.last().and_then(|a| a.solved()).expect("5 deg solved");
     let &(_, cd, _) = iterations.last().unwrap();
     assert!((cd - solved.cd).abs() < 0.05 * solved.cd.abs(), "last reported Cd {cd} against {}", solved.cd);
+}
+
+#[test]
+fn renumbering_the_cells_leaves_the_coefficients_and_the_cell_count() {
+    let hull = Ellipsoid { resolution: 4, ..Ellipsoid::default() }.mesh();
+    let dir = tempfile::tempdir().unwrap();
+    let [one, two] = [Pipeline::One, Pipeline::Two].map(|pipeline| {
+        let settings = CaseSettings { pipeline, iterations: 150, ..coarse_settings(&hull) };
+        let case = dir.path().join(format!("pipeline-{pipeline}"));
+        let meshed = run::mesh_case(&case, &hull, &settings, 10.0).unwrap();
+        assert_eq!(case.join("log.renumberMesh").exists(), pipeline.renumbers(), "pipeline {pipeline}");
+        (meshed.cells, run::solve_angle(&meshed, &settings, 10.0).unwrap())
+    });
+    eprintln!("pipeline 1: {one:?}\npipeline 2: {two:?}");
+    assert_eq!(one.0, two.0, "the same cells, in another order");
+    let (a, b) = (one.1, two.1);
+    assert!((a.cd - b.cd).abs() <= 0.005 * a.cd.abs(), "Cd {} against {}", b.cd, a.cd);
+    assert!((a.cl - b.cl).abs() <= 0.005 * (a.cl.abs() + a.cd.abs()), "Cl {} against {}", b.cl, a.cl);
 }

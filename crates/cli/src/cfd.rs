@@ -5,7 +5,7 @@ use std::path::{Path, PathBuf};
 use anyhow::{bail, Context, Result};
 use clap::{Args, Subcommand};
 use glidewright_cfd::campaign::{self, CampaignOptions, DATASET_LEVEL};
-use glidewright_cfd::case::{CaseRequest, CaseSettings, Turbulence};
+use glidewright_cfd::case::{CaseRequest, CaseSettings, Pipeline, Turbulence};
 use glidewright_cfd::keep::KeptCases;
 use glidewright_cfd::runner::{self, Manifest, RunOptions};
 use glidewright_cfd::wedge::WedgeModel;
@@ -48,6 +48,11 @@ pub struct PhysicsArgs {
     /// 0.001 for kOmegaSSTLM, where it decides the transition (docs/cfd.md says why).
     #[arg(long)]
     pub tu: Option<f64>,
+    /// The pipeline's version: 2 (the default: the cells renumbered before solving) or 1
+    /// (snappyHexMesh's cell order, as the data set's first rows were made); docs/cfd.md,
+    /// "Pipeline versions".
+    #[arg(long, default_value_t = Pipeline::default(), value_parser = parse_pipeline)]
+    pub pipeline: Pipeline,
 }
 
 /// `--keep DIR`, on every command that solves cases for people to open.
@@ -86,7 +91,7 @@ impl PhysicsArgs {
             }
         }
         let flow = Flow { rho: self.rho, nu: self.nu, speed: self.speed };
-        Ok(CaseRequest { flow, turbulence, iterations, inlet_tu: self.tu })
+        Ok(CaseRequest { flow, turbulence, iterations, inlet_tu: self.tu, pipeline: self.pipeline })
     }
 
     /// Case settings for `hull` at `level` (reference quantities from the hull).
@@ -111,6 +116,11 @@ pub fn parse_model(name: &str) -> Result<Turbulence> {
         let names: Vec<&str> = Turbulence::ALL.iter().map(|t| t.name()).collect();
         format!("--turbulence must be one of {}, not '{name}'", names.join(", "))
     })
+}
+
+/// `--pipeline N`.
+pub fn parse_pipeline(n: &str) -> Result<Pipeline, String> {
+    n.trim().parse::<u32>().map_err(|_| format!("a pipeline is a number, not '{n}'"))?.try_into()
 }
 
 pub fn parse_level(level: &str) -> Result<MeshLevel> {
@@ -349,9 +359,10 @@ pub enum CfdCommand {
         json: bool,
     },
     /// Throughput benchmark: the data-set manifest's first morphs and hull samples (what most of
-    /// the data set is) at all their angles, with one worker per core; prints (shape, angle)
-    /// samples per hour. Base shapes and the loop's designs, which `refine` moves to the front
-    /// of the manifest, are passed over.
+    /// the data set is; base shapes and the loop's designs are passed over) or the shapes named
+    /// by `--ids`, at all their angles, through each pipeline version of `--pipelines` at once,
+    /// the cores shared out among them; prints (shape, angle) samples per hour and, for an A/B,
+    /// every angle's coefficients against the first version's (a markdown table).
     Bench {
         /// Shapes to run.
         #[arg(long, default_value_t = 4)]
@@ -359,15 +370,26 @@ pub enum CfdCommand {
         /// Skip this many of the manifest's morphs and samples first.
         #[arg(long, default_value_t = 0)]
         from: usize,
+        /// Run these shapes of the manifest instead (ids, comma-separated; any source).
+        #[arg(long, value_delimiter = ',')]
+        ids: Vec<String>,
+        /// Pipeline versions, comma-separated, the first the baseline (`1,2`: the data set's
+        /// first rows' pipeline, then today's default against it).
+        #[arg(long, value_delimiter = ',', default_value = "2", value_parser = parse_pipeline)]
+        pipelines: Vec<Pipeline>,
         /// Manifest to take them from.
         #[arg(long, default_value = "models/dataset/manifest.json")]
         manifest: PathBuf,
-        /// Workers (default: the cores).
-        #[arg(long, default_value_t = default_workers())]
-        workers: usize,
+        /// Workers per version (default: the cores shared out among the versions, at least one).
+        #[arg(long)]
+        workers: Option<usize>,
         /// Mesh level (default: the manifest's).
         #[arg(long)]
         level: Option<String>,
+        /// Keep the versions' data sets in DIR/pipeline-N/out (each a `cfd.csv` that `cfd merge`
+        /// takes); DIR must be new or empty. By default they go with a temporary folder.
+        #[arg(long, value_name = "DIR")]
+        out: Option<PathBuf>,
     },
     /// Sphere validation: Cd of a sphere (D = 0.1 m, seawater) at several Reynolds numbers
     /// against the standard drag curve.
@@ -626,6 +648,7 @@ pub fn run(cmd: CfdCommand) -> Result<()> {
                 iterations: physics.iterations_for(physics.model()?),
                 turbulence: physics.turbulence.clone(),
                 flow: Flow { rho: physics.rho, nu: physics.nu, speed: physics.speed },
+                pipeline: physics.pipeline,
             };
             let mut m = campaign::dataset_manifest(&Library::shipped()?, &ShapeSpace::default(), &opts);
             if let Some(path) = optima {
@@ -661,39 +684,47 @@ pub fn run(cmd: CfdCommand) -> Result<()> {
         CfdCommand::Reproduce { shape_id, aoa, data, keep, json: as_json } => {
             reproduce(&shape_id, aoa, &data, &keep, as_json)
         }
-        CfdCommand::Bench { shapes, from, manifest, workers, level } => {
+        CfdCommand::Bench { shapes, from, ids, pipelines, manifest, workers, level, out } => {
             let text = std::fs::read_to_string(&manifest).with_context(|| format!("reading {}", manifest.display()))?;
             let mut m = Manifest::from_json(&text)?;
-            m.shapes = m
-                .shapes
-                .into_iter()
-                .filter(|s| s.source == "morph" || s.source == "sample")
-                .skip(from)
-                .take(shapes)
-                .collect();
+            m.shapes = match ids.is_empty() {
+                true => m
+                    .shapes
+                    .into_iter()
+                    .filter(|s| s.source == "morph" || s.source == "sample")
+                    .skip(from)
+                    .take(shapes)
+                    .collect(),
+                false => ids
+                    .iter()
+                    .map(|id| {
+                        m.shapes
+                            .iter()
+                            .find(|s| &s.id == id)
+                            .cloned()
+                            .with_context(|| format!("no shape '{id}' in {}", manifest.display()))
+                    })
+                    .collect::<Result<_>>()?,
+            };
             if let Some(level) = level {
                 m.mesh_level = parse_level(&level)?.name.to_string();
             }
             if m.shapes.is_empty() {
                 bail!("the manifest has no morphs or samples past the first {from}");
             }
+            if pipelines.is_empty() {
+                bail!("--pipelines names no version");
+            }
+            let workers = workers.unwrap_or((default_workers() / pipelines.len()).max(1));
+            if let Some(dir) = &out {
+                if dir.read_dir().map(|mut d| d.next().is_some()).unwrap_or(dir.exists()) {
+                    bail!("--out {} exists and is not empty: a bench would resume its rows", dir.display());
+                }
+            }
             let tmp = tempfile::tempdir()?;
-            let opts = RunOptions {
-                out: tmp.path().join("out"),
-                work: tmp.path().join("work"),
-                workers,
-                slice: None,
-                max_jobs: None,
-                keep: None,
-            };
-            let summary = runner::run_manifest(&m, &opts, &|line| eprintln!("{line}"))?;
-            let per_hour = summary.rows as f64 / summary.seconds * 3600.0;
-            println!(
-                "{}",
-                json!({"mesh_level": m.mesh_level, "iterations": m.iterations, "workers": workers,
-                       "samples": summary.rows, "failures": summary.failures, "seconds": summary.seconds,
-                       "samples_per_hour": per_hour})
-            );
+            let dir = out.as_deref().unwrap_or(tmp.path());
+            let bench = glidewright_cfd::bench::run(&m, &pipelines, workers, dir, &|line| eprintln!("{line}"))?;
+            print!("{}", bench.table());
             Ok(())
         }
         CfdCommand::Sphere { re, level, turbulence, iterations, wedge, tu, workers } => {

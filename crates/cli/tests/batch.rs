@@ -102,7 +102,13 @@ fn a_killed_batch_resumes_with_nothing_lost_or_duplicated() {
     assert!(kept.iter().all(|n| n.starts_with("log.") || n == "summary.json"), "{kept:?}");
     assert!(kept.iter().any(|n| n == "summary.json"));
 
-    // `cfd reproduce` reruns a stored row from its design vector and gets its numbers back.
+    // A manifest that names no pipeline version is one from before the versions: its rows
+    // go on being made by pipeline 1, and say so.
+    let table = glidewright_cfd::table::read_rows(&rows).unwrap();
+    assert!(table.iter().all(|r| r.pipeline == glidewright_cfd::case::Pipeline::One), "{table:?}");
+
+    // `cfd reproduce` reruns a stored row from its design vector (and its pipeline) and gets its
+    // numbers back.
     let rerun = Command::new(env!("CARGO_BIN_EXE_glidewright"))
         .args(["cfd", "reproduce", "bumped", "--aoa", "6", "--json", "--data"])
         .arg(&out)
