@@ -750,6 +750,31 @@ fn rod(axis: usize, centre: [f64; 3], radius: f64, from: f64, to: f64, segments:
     turned.translate(v(at))
 }
 
+/// Union-find with path halving, the smaller root winning a join (so each group is represented
+/// by its lowest index): the groups of touching boxes in [`union`] and of welded vertices in
+/// [`collapse_short_edges`]. Written here: fifteen lines, where a crate would be a dependency of
+/// the page's module for them.
+struct DisjointSets(Vec<usize>);
+
+impl DisjointSets {
+    fn new(n: usize) -> DisjointSets {
+        DisjointSets((0..n).collect())
+    }
+
+    fn find(&mut self, mut i: usize) -> usize {
+        while self.0[i] != i {
+            self.0[i] = self.0[self.0[i]];
+            i = self.0[i];
+        }
+        i
+    }
+
+    fn join(&mut self, a: usize, b: usize) {
+        let (a, b) = (self.find(a), self.find(b));
+        self.0[a.max(b)] = a.min(b);
+    }
+}
+
 /// The union of `parts`. `manifold-rust`'s `batch_boolean` folds left (each part joined to
 /// the growing whole: 2.7 s for the 9-degree optimum's 441 hole cutters), so the parts are
 /// grouped here by overlapping boxes, each group joined pairwise as a balanced tree, and the
@@ -764,26 +789,18 @@ fn union(parts: Vec<Manifold>) -> Manifold {
         .collect();
     let touch = |a: &[[f64; 3]; 2], b: &[[f64; 3]; 2]| (0..3).all(|k| a[0][k] <= b[1][k] && b[0][k] <= a[1][k]);
     // Groups by union-find over the pairs of touching boxes.
-    let mut root: Vec<usize> = (0..parts.len()).collect();
-    fn find(root: &mut [usize], mut i: usize) -> usize {
-        while root[i] != i {
-            root[i] = root[root[i]];
-            i = root[i];
-        }
-        i
-    }
+    let mut sets = DisjointSets::new(parts.len());
     for i in 0..parts.len() {
         for j in i + 1..parts.len() {
             if touch(&boxes[i], &boxes[j]) {
-                let (a, b) = (find(&mut root, i), find(&mut root, j));
-                root[a.max(b)] = a.min(b);
+                sets.join(i, j);
             }
         }
     }
     let mut groups: Vec<Vec<Manifold>> = Vec::new();
     let mut group_of = vec![usize::MAX; parts.len()];
     for (i, part) in parts.into_iter().enumerate() {
-        let r = find(&mut root, i);
+        let r = sets.find(i);
         if group_of[r] == usize::MAX {
             group_of[r] = groups.len();
             groups.push(Vec::new());
@@ -878,7 +895,8 @@ pub fn fabricate(hull: &TriMesh, options: &Options) -> Result<Kit, FabError> {
     let mut best: Option<FabError> = None;
     for slide in slides {
         let at = [centre[0] + slide, centre[1], centre[2]];
-        match tube_fits(&field, o, at, room_r, [at[0] - half_room, at[0] + half_room], lo[0]) {
+        let tube = (at, room_r, [at[0] - half_room, at[0] + half_room]);
+        match room_check(&field, o, tube, lo[0], RoomSampling::Coarse) {
             Ok(()) => {
                 centre = at;
                 best = None;
@@ -901,7 +919,7 @@ pub fn fabricate(hull: &TriMesh, options: &Options) -> Result<Kit, FabError> {
     // The samples that placed the tube can miss a bump between them: the room's surface is
     // held to the wall again, densely (the exact distance 1 mm apart along it and 1.8 mm around
     // the paper's tube), with the 0.05 mm that the room's 96-gon and the meshes may differ by.
-    room_clear_of_wall(&field, o, centre, room_r, room, lo[0])?;
+    room_check(&field, o, (centre, room_r, room), lo[0], RoomSampling::Dense)?;
     let room_cylinder = rod(0, centre, room_r, room[0], room[1], 96);
     // The room joins the cavity: where the level set's facets, chords of its curved surface,
     // cut a few hundredths of a millimetre into the room, the room wins (its wall is the one
@@ -1327,51 +1345,53 @@ fn spread(points: &[[f64; 3]], n: usize, gap: f64, avoid: &[[f64; 3]]) -> Vec<[f
     chosen
 }
 
-/// Fails where the tube's room (its cylinder widened by the clearance) comes inside the wall,
-/// sampled coarsely (every 8 mm along it, 10 degrees around, at its radius, half of it and on
-/// the axis): the test by which the tube is slid to where it fits.
-fn tube_fits(
-    field: &HullField,
-    o: &Options,
-    centre: [f64; 3],
-    r: f64,
-    room: [f64; 2],
-    nose: f64,
-) -> Result<(), FabError> {
-    let steps = (room[1] - room[0]).div_euclid(8.0).max(2.0) as usize;
-    let points = (0..=steps).flat_map(|i| {
-        let x = room[0] + (room[1] - room[0]) * i as f64 / steps as f64;
-        (0..36).flat_map(move |a| [r, 0.5 * r, 0.0].map(|radius| around_axis(centre, x, radius, a, 36)))
-    });
-    match shortfall(field, o.wall, points, nose) {
-        (by, at) if by > 0.0 => Err(tube_does_not_fit(o, by, at)),
-        _ => Ok(()),
-    }
+/// How densely [`room_check`] samples the tube's room.
+#[derive(Clone, Copy)]
+enum RoomSampling {
+    /// Every 8 mm along it, 10 degrees around, at its radius, half of it and on the axis: the
+    /// test by which the tube is slid to where it fits.
+    Coarse,
+    /// Its surface 1 mm apart along it and 192 around, and its end caps, within the 0.05 mm that
+    /// the room's 96-gon and the meshes may differ by: the placed tube checked again.
+    Dense,
 }
 
-/// Whether the tube's room, the cylinder of radius `r` along x over `room`, is at least the
-/// wall inside the hull everywhere (within 0.05 mm), sampled densely on its surface (1 mm
-/// along, 192 around) and end caps; else by how much it is not, and where (from `nose`).
-fn room_clear_of_wall(
+/// Fails where the tube's room, the cylinder of radius `r` along x through `centre` over
+/// `room` (the tube widened by the clearance), comes nearer the hull than the wall at the
+/// points of `sampling`, saying by how much and where (from `nose`).
+fn room_check(
     field: &HullField,
     o: &Options,
-    centre: [f64; 3],
-    r: f64,
-    room: [f64; 2],
+    (centre, r, room): ([f64; 3], f64, [f64; 2]),
     nose: f64,
+    sampling: RoomSampling,
 ) -> Result<(), FabError> {
-    let (along, around) = (((room[1] - room[0]).ceil() as usize).max(2), 192);
-    let side = (0..=along).flat_map(|i| {
-        let x = room[0] + (room[1] - room[0]) * i as f64 / along as f64;
-        (0..around).map(move |a| around_axis(centre, x, r, a, around))
-    });
-    let caps = room.into_iter().flat_map(|x| {
-        (0..=8).flat_map(move |k| {
-            (0..around).step_by(4).map(move |a| around_axis(centre, x, r * k as f64 / 8.0, a, around))
-        })
-    });
-    match shortfall(field, o.wall, side.chain(caps), nose) {
-        (by, at) if by > 0.05 => Err(tube_does_not_fit(o, by, at)),
+    let length = room[1] - room[0];
+    let station = |i: usize, of: usize| room[0] + length * i as f64 / of as f64;
+    let (points, tolerance): (Box<dyn Iterator<Item = [f64; 3]>>, f64) = match sampling {
+        RoomSampling::Coarse => {
+            let steps = length.div_euclid(8.0).max(2.0) as usize;
+            let points = (0..=steps).flat_map(move |i| {
+                (0..36).flat_map(move |a| {
+                    [r, 0.5 * r, 0.0].map(|radius| around_axis(centre, station(i, steps), radius, a, 36))
+                })
+            });
+            (Box::new(points), 0.0)
+        }
+        RoomSampling::Dense => {
+            let (along, around) = ((length.ceil() as usize).max(2), 192);
+            let side = (0..=along)
+                .flat_map(move |i| (0..around).map(move |a| around_axis(centre, station(i, along), r, a, around)));
+            let caps = room.into_iter().flat_map(move |x| {
+                (0..=8).flat_map(move |k| {
+                    (0..around).step_by(4).map(move |a| around_axis(centre, x, r * k as f64 / 8.0, a, around))
+                })
+            });
+            (Box::new(side.chain(caps)), 0.05)
+        }
+    };
+    match shortfall(field, o.wall, points, nose) {
+        (by, at) if by > tolerance => Err(tube_does_not_fit(o, by, at)),
         _ => Ok(()),
     }
 }
@@ -1511,39 +1531,30 @@ fn rotations() -> Vec<[[i8; 3]; 3]> {
 /// parts to nothing. Only edges are collapsed, never vertices
 /// that are merely near (two sheets of a thin cut may come that close without touching).
 fn collapse_short_edges(mesh: PartMesh, tolerance: f64) -> PartMesh {
-    let mut root: Vec<u32> = (0..mesh.positions.len() as u32).collect();
-    fn find(root: &mut [u32], mut i: u32) -> u32 {
-        while root[i as usize] != i {
-            root[i as usize] = root[root[i as usize] as usize];
-            i = root[i as usize];
-        }
-        i
-    }
+    let mut sets = DisjointSets::new(mesh.positions.len());
     let p = &mesh.positions;
     for t in &mesh.triangles {
         for k in 0..3 {
-            let (a, b) = (t[k], t[(k + 1) % 3]);
-            let (pa, pb) = (p[a as usize], p[b as usize]);
-            if (0..3).map(|c| (pa[c] - pb[c]).powi(2)).sum::<f64>() < tolerance * tolerance {
-                let (ra, rb) = (find(&mut root, a), find(&mut root, b));
-                root[ra.max(rb) as usize] = ra.min(rb);
+            let (a, b) = (t[k] as usize, t[(k + 1) % 3] as usize);
+            if (0..3).map(|c| (p[a][c] - p[b][c]).powi(2)).sum::<f64>() < tolerance * tolerance {
+                sets.join(a, b);
             }
         }
     }
-    // Kept vertices renumbered in order.
+    // Kept vertices renumbered in order, each group at its lowest-numbered vertex.
     let mut new_index = vec![u32::MAX; p.len()];
     let mut positions = Vec::with_capacity(p.len());
-    for i in 0..p.len() as u32 {
-        let r = find(&mut root, i);
-        if new_index[r as usize] == u32::MAX {
-            new_index[r as usize] = positions.len() as u32;
-            positions.push(p[r as usize]);
+    for i in 0..p.len() {
+        let r = sets.find(i);
+        if new_index[r] == u32::MAX {
+            new_index[r] = positions.len() as u32;
+            positions.push(p[r]);
         }
     }
     let triangles = mesh
         .triangles
         .iter()
-        .map(|t| t.map(|i| new_index[find(&mut root, i) as usize]))
+        .map(|t| t.map(|i| new_index[sets.find(i as usize)]))
         .filter(|t| t[0] != t[1] && t[1] != t[2] && t[0] != t[2])
         .collect::<Vec<_>>();
     // A collapse next to a sliver can fold two triangles onto each other, face to face (the
