@@ -260,3 +260,27 @@ fn renumbering_the_cells_leaves_the_coefficients_and_the_cell_count() {
     assert!((a.cd - b.cd).abs() <= 0.005 * a.cd.abs(), "Cd {} against {}", b.cd, a.cd);
     assert!((a.cl - b.cl).abs() <= 0.005 * (a.cl.abs() + a.cd.abs()), "Cl {} against {}", b.cl, a.cl);
 }
+
+#[test]
+fn warm_started_angles_give_the_cold_coefficients_within_half_a_percent() {
+    let hull = Ellipsoid { resolution: 4, ..Ellipsoid::default() }.mesh();
+    let dir = tempfile::tempdir().unwrap();
+    let angles = [5.0, 10.0, 15.0];
+    let [cold, warm] = [false, true].map(|warm_start| {
+        let settings = CaseSettings { warm_start, iterations: 200, ..coarse_settings(&hull) };
+        let case = dir.path().join(if warm_start { "warm" } else { "cold" });
+        let run = run::run_hull(&hull, &settings, &angles, &case, &Default::default()).unwrap();
+        run.angles.iter().map(|a| a.solved().unwrap().clone()).collect::<Vec<_>>()
+    });
+    for (c, w) in cold.iter().zip(&warm) {
+        eprintln!(
+            "{} deg: cold {} its Cd {:.5} Cl {:.5}; warm {} its Cd {:.5} Cl {:.5}",
+            c.aoa_deg, c.iterations, c.cd, c.cl, w.iterations, w.cd, w.cl
+        );
+        assert!(c.converged && w.converged, "{c:?}\n{w:?}");
+        assert_eq!(w.warm_start, w.aoa_deg != angles[0], "only the first angle starts from rest");
+        assert!(!c.warm_start);
+        assert!((w.cd - c.cd).abs() <= 0.005 * c.cd.abs(), "Cd {} warm against {} cold", w.cd, c.cd);
+        assert!((w.cl - c.cl).abs() <= 0.005 * (c.cl.abs() + c.cd.abs()), "Cl {} warm against {} cold", w.cl, c.cl);
+    }
+}
