@@ -56,10 +56,12 @@ pub fn coverage_report(rows: &[DataRow], failures: &[FailureRow], manifest: Opti
             jobs,
             100.0 * (rows.len() + failures.len()) as f64 / jobs.max(1) as f64
         );
+        let settled: Vec<DataRow> = rows.iter().filter(|r| r.converged).cloned().collect();
         let _ = writeln!(
             s,
-            "| shapes with a row at every campaign angle | {} |",
-            complete.as_ref().map_or(0, |(done, _)| done.len())
+            "| shapes with a row at every campaign angle | {} ({} with a converged row at each) |",
+            complete.as_ref().map_or(0, |(done, _)| done.len()),
+            shapes_at_angles(&settled, &m.angles).len()
         );
         let _ = writeln!(
             s,
