@@ -8,7 +8,7 @@ use std::fmt::Write as _;
 use std::path::Path;
 
 use crate::case::Pipeline;
-use crate::runner::{self, Manifest, RunOptions, RunnerError};
+use crate::runner::{self, Manifest, RunOptions, RunnerError, ShapeJob};
 use crate::table::{self, DataRow};
 
 /// One version's run.
@@ -55,6 +55,41 @@ pub struct Bench {
     pub runs: Vec<VersionRun>,
 }
 
+/// The shapes a bench runs: those of `manifest` named by `ids` (any source), or, with none
+/// named, `count` of its morphs and hull samples (what most of the data set is) after the first
+/// `skip`, passing over the base shapes and the loop's designs.
+pub fn pick_shapes(
+    manifest: &Manifest,
+    ids: &[String],
+    skip: usize,
+    count: usize,
+) -> Result<Vec<ShapeJob>, RunnerError> {
+    if ids.is_empty() {
+        let picked: Vec<ShapeJob> = manifest
+            .shapes
+            .iter()
+            .filter(|s| s.source == "morph" || s.source == "sample")
+            .skip(skip)
+            .take(count)
+            .cloned()
+            .collect();
+        return match picked.is_empty() {
+            true => Err(RunnerError::Manifest(format!("no morphs or samples past the first {skip}"))),
+            false => Ok(picked),
+        };
+    }
+    ids.iter()
+        .map(|id| {
+            manifest
+                .shapes
+                .iter()
+                .find(|s| &s.id == id)
+                .cloned()
+                .ok_or_else(|| RunnerError::Manifest(format!("no shape '{id}'")))
+        })
+        .collect()
+}
+
 /// Runs `manifest`'s shapes through each of `pipelines` at once, `workers` workers each, in
 /// folders under `dir` (which must not hold an earlier run's rows: the runner would resume
 /// them). `progress` hears the runners' lines, each prefixed with its version.
@@ -66,6 +101,9 @@ pub fn run(
     progress: &(dyn Fn(&str) + Sync),
 ) -> Result<Bench, RunnerError> {
     manifest.check()?;
+    if let Some(p) = pipelines.iter().enumerate().find_map(|(i, p)| pipelines[..i].contains(p).then_some(p)) {
+        return Err(RunnerError::Manifest(format!("pipeline {p} is named twice: each version runs once")));
+    }
     let runs = std::thread::scope(|scope| {
         let handles: Vec<_> = pipelines
             .iter()
@@ -108,7 +146,12 @@ impl Bench {
     /// first against it (a lift difference on the scale |Cl| + |Cd| of the baseline, so a lift
     /// near zero is not divided by zero).
     pub fn table(&self) -> String {
-        let mut t = String::new();
+        let mut t = format!(
+            "Mesh level {}, {} iterations per try; shapes: {}.\n\n",
+            self.mesh_level,
+            self.iterations,
+            self.shapes.join(", ")
+        );
         let _ = writeln!(t, "| pipeline | workers | samples | failures | seconds | samples per hour | per core-hour |");
         let _ = writeln!(t, "|---|---|---|---|---|---|---|");
         for r in &self.runs {

@@ -46,11 +46,11 @@ pub struct CaseSettings {
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 #[serde(try_from = "u32", into = "u32")]
 pub enum Pipeline {
-    /// The data set's rows before pipeline 2: the cells in snappyHexMesh's order, and an angle
-    /// that does not settle retried from the uniform field.
+    /// The data set's first 2367 rows: the cells in the order snappyHexMesh's refinement made them.
     One,
-    /// The cells renumbered by `renumberMesh` after meshing (the solver's matrices get a tenth of
-    /// the bandwidth: 1.3x fewer solver seconds, docs/cfd.md "Mesh order and the pressure solver").
+    /// The cells renumbered by `renumberMesh` after meshing: the solver's matrices get a tenth of
+    /// the bandwidth, 1.16x the samples per core-hour on the same coefficients (docs/cfd.md,
+    /// "Pipeline 1 against 2").
     #[default]
     Two,
 }
@@ -81,10 +81,10 @@ impl Pipeline {
 impl TryFrom<u32> for Pipeline {
     type Error = String;
     fn try_from(n: u32) -> Result<Pipeline, String> {
-        Pipeline::ALL
-            .into_iter()
-            .find(|p| p.number() == n)
-            .ok_or_else(|| format!("unknown pipeline {n} (this build runs 1 and 2)"))
+        Pipeline::ALL.into_iter().find(|p| p.number() == n).ok_or_else(|| {
+            let known: Vec<String> = Pipeline::ALL.iter().map(|p| p.to_string()).collect();
+            format!("unknown pipeline {n} (this build runs {})", known.join(" and "))
+        })
     }
 }
 

@@ -687,30 +687,10 @@ pub fn run(cmd: CfdCommand) -> Result<()> {
         CfdCommand::Bench { shapes, from, ids, pipelines, manifest, workers, level, out } => {
             let text = std::fs::read_to_string(&manifest).with_context(|| format!("reading {}", manifest.display()))?;
             let mut m = Manifest::from_json(&text)?;
-            m.shapes = match ids.is_empty() {
-                true => m
-                    .shapes
-                    .into_iter()
-                    .filter(|s| s.source == "morph" || s.source == "sample")
-                    .skip(from)
-                    .take(shapes)
-                    .collect(),
-                false => ids
-                    .iter()
-                    .map(|id| {
-                        m.shapes
-                            .iter()
-                            .find(|s| &s.id == id)
-                            .cloned()
-                            .with_context(|| format!("no shape '{id}' in {}", manifest.display()))
-                    })
-                    .collect::<Result<_>>()?,
-            };
+            m.shapes = glidewright_cfd::bench::pick_shapes(&m, &ids, from, shapes)
+                .with_context(|| format!("choosing the shapes of {}", manifest.display()))?;
             if let Some(level) = level {
                 m.mesh_level = parse_level(&level)?.name.to_string();
-            }
-            if m.shapes.is_empty() {
-                bail!("the manifest has no morphs or samples past the first {from}");
             }
             if pipelines.is_empty() {
                 bail!("--pipelines names no version");

@@ -89,22 +89,22 @@ fn cfd_run_refuses_a_bad_stl_before_meshing() {
 
 #[test]
 fn a_pipeline_version_or_bench_shape_that_does_not_exist_is_refused_before_any_cfd() {
-    let o = glidewright(&["cfd", "run", "--stl", "hull.stl", "--pipeline", "3"]);
-    assert!(String::from_utf8_lossy(&o.stderr).contains("unknown pipeline 3 (this build runs 1 and 2)"));
-    let o = glidewright(&["cfd", "bench", "--pipelines", "1,two"]);
-    assert!(String::from_utf8_lossy(&o.stderr).contains("a pipeline is a number, not 'two'"));
+    let refused = |args: &[&str], why: &str| {
+        let o = glidewright(args);
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(!o.status.success() && err.contains(why), "{args:?}: {err}");
+    };
+    refused(&["cfd", "run", "--stl", "hull.stl", "--pipeline", "3"], "unknown pipeline 3 (this build runs 1 and 2)");
+    refused(&["cfd", "bench", "--pipelines", "1,two"], "a pipeline is a number, not 'two'");
     let manifest = concat!(env!("CARGO_MANIFEST_DIR"), "/../../models/dataset/manifest.json");
-    let o = glidewright(&["cfd", "bench", "--manifest", manifest, "--ids", "base-seaglider,unicorn"]);
-    assert!(
-        String::from_utf8_lossy(&o.stderr).contains("no shape 'unicorn'"),
-        "{}",
-        String::from_utf8_lossy(&o.stderr)
-    );
+    let bench = |more: &[&str], why: &str| {
+        refused(&[&["cfd", "bench", "--manifest", manifest, "--ids"][..], more].concat(), why)
+    };
+    bench(&["base-seaglider,unicorn"], "no shape 'unicorn'");
+    bench(&["base-seaglider", "--pipelines", "2,1,2"], "pipeline 2 is named twice");
     let dir = tempfile::tempdir().unwrap();
     std::fs::write(dir.path().join("cfd.csv"), "earlier rows").unwrap();
-    let out = dir.path().to_str().unwrap();
-    let o = glidewright(&["cfd", "bench", "--manifest", manifest, "--ids", "base-seaglider", "--out", out]);
-    assert!(String::from_utf8_lossy(&o.stderr).contains("is not empty"), "{}", String::from_utf8_lossy(&o.stderr));
+    bench(&["base-seaglider", "--out", dir.path().to_str().unwrap()], "is not empty");
 }
 
 const MODEL: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../../models");
