@@ -936,6 +936,28 @@ pub fn report(
     }
     let _ = writeln!(s, "\n## Lockbox accuracy (the shipped model)\n");
     scores_tables(&mut s, &t.scores, "lockbox rows", "Lockbox L/D error per angle");
+    if let Some(network) = t.held_out.1.first() {
+        let _ = writeln!(
+            s,
+            "\n### The lockbox's largest misses\n\nThe {LARGEST_MISSES} lockbox rows the network's L/D misses by most: where \
+             it errs, shape by shape.\n\n| shape | AoA (deg) | CFD Cd | CFD Cl | CFD L/D | network Cd | network Cl | network \
+             L/D |\n|---|---|---|---|---|---|---|---|"
+        );
+        for (r, p) in largest_misses(&t.held_out.0, network, LARGEST_MISSES) {
+            let _ = writeln!(
+                s,
+                "| {} | {} | {:.4} | {:.4} | {:.2} | {:.4} | {:.4} | {:.2} |",
+                r.shape_id,
+                r.aoa_deg,
+                r.target[0],
+                r.target[1],
+                cfd_ld(r),
+                p[0],
+                p[1],
+                p[1] / p[0]
+            );
+        }
+    }
     if let (Some(cv), Some(f)) = (cv, &t.meta.flag) {
         flag_section(&mut s, cv, f);
     }
@@ -945,6 +967,19 @@ pub fn report(
         let _ = writeln!(s, "| {} | {:.5} | {:.5} |", e + 1, t.curve.train[e], t.curve.test[e]);
     }
     s
+}
+
+/// Rows the report's table of largest misses lists.
+const LARGEST_MISSES: usize = 12;
+
+/// The `n` rows whose predicted L/D (Cd, Cl, Cm of `predicted`, in the rows' order) is farthest
+/// from CFD's, farthest first, each with its prediction.
+fn largest_misses<'a>(rows: &'a [Sample], predicted: &'a [[f64; 3]], n: usize) -> Vec<(&'a Sample, &'a [f64; 3])> {
+    let miss = |(r, p): &(&Sample, &[f64; 3])| (p[1] / p[0] - cfd_ld(r)).abs();
+    let mut all: Vec<(&Sample, &[f64; 3])> = rows.iter().zip(predicted).collect();
+    all.sort_by(|a, b| miss(b).total_cmp(&miss(a)));
+    all.truncate(n);
+    all
 }
 
 /// How the "ensemble disagrees" flag was calibrated, and how it does on the lockbox.
@@ -1025,6 +1060,20 @@ mod tests {
 
     fn sample(shape: &str, base: bool, aoa_deg: f64) -> Sample {
         Sample { shape_id: shape.into(), params: vec![0.0; PARAMS], aoa_deg, target: [0.1, 0.0, 0.0], base }
+    }
+
+    #[test]
+    fn the_largest_misses_come_farthest_first_with_their_own_predictions() {
+        let rows: Vec<Sample> = (0..5)
+            .map(|k| Sample { target: [0.1, 0.1 * k as f64, 0.0], ..sample(&format!("s{k}"), false, 5.0) })
+            .collect();
+        // CFD's L/D is k; the predictions miss by 0, 3, 1, 2 and 0.5.
+        let predicted: Vec<[f64; 3]> = [0.0, 4.0, 1.0, 5.0, 3.5].iter().map(|&ld| [0.1, 0.1 * ld, 0.0]).collect();
+        let misses = largest_misses(&rows, &predicted, 3);
+        let ids: Vec<&str> = misses.iter().map(|(r, _)| r.shape_id.as_str()).collect();
+        assert_eq!(ids, ["s1", "s3", "s2"]);
+        assert_eq!(misses[0].1, &predicted[1]);
+        assert_eq!(largest_misses(&rows, &predicted, 10).len(), 5);
     }
 
     #[test]
