@@ -703,7 +703,7 @@ fn train_holding_out(
         for epoch in 0..o.epochs {
             opt.set_learning_rate(o.lr_at(epoch));
             order.shuffle(&mut rng);
-            for chunk in order.chunks(o.batch) {
+            for chunk in even_batches(&order, o.batch) {
                 if chunk.len() < 2 {
                     continue; // batch norm needs two rows
                 }
@@ -969,6 +969,17 @@ pub fn report(
     s
 }
 
+/// `order` cut into the fewest batches of at most `batch` rows, their sizes within one of each
+/// other. Not `chunks(batch)`: its last batch can be a handful of rows, whose batch norm divides
+/// by the variance of those few and drags the running statistics (which the folded model keeps)
+/// after them. 2051 training rows in batches of 128 left 3 in the last: that member ended at
+/// 20 times the training loss of a sound one, and the ensemble's lockbox R^2 of Cd went negative.
+fn even_batches(order: &[u32], batch: usize) -> impl Iterator<Item = &[u32]> {
+    let n = order.len();
+    let batches = n.div_ceil(batch.max(1));
+    (0..batches).map(move |k| &order[k * n / batches..(k + 1) * n / batches])
+}
+
 /// Rows the report's table of largest misses lists.
 const LARGEST_MISSES: usize = 12;
 
@@ -1060,6 +1071,20 @@ mod tests {
 
     fn sample(shape: &str, base: bool, aoa_deg: f64) -> Sample {
         Sample { shape_id: shape.into(), params: vec![0.0; PARAMS], aoa_deg, target: [0.1, 0.0, 0.0], base }
+    }
+
+    #[test]
+    fn batches_are_even_and_cover_every_row_once() {
+        for (n, batch) in [(2051, 128), (2048, 128), (5, 128), (129, 128), (0, 128)] {
+            let order: Vec<u32> = (0..n).collect();
+            let sizes: Vec<usize> = even_batches(&order, batch).map(<[u32]>::len).collect();
+            assert_eq!(sizes.iter().sum::<usize>(), n as usize, "{n} rows");
+            assert_eq!(sizes.len(), (n as usize).div_ceil(batch), "the fewest batches");
+            let (lo, hi) = (sizes.iter().min().copied().unwrap_or(0), sizes.iter().max().copied().unwrap_or(0));
+            assert!(hi <= batch && hi - lo <= 1, "{n} rows: sizes {lo}..{hi}");
+            let joined: Vec<u32> = even_batches(&order, batch).flatten().copied().collect();
+            assert_eq!(joined, order);
+        }
     }
 
     #[test]
