@@ -11,7 +11,8 @@ use crate::runner::{job_key, Manifest};
 use crate::table::{DataRow, FailureRow};
 
 /// The shapes with a row at each of `angles` (a failed job leaves a gap).
-pub fn shapes_at_angles<'a>(rows: &'a [DataRow], angles: &[f64]) -> BTreeSet<&'a str> {
+pub fn shapes_at_angles<'a>(rows: impl IntoIterator<Item = &'a DataRow>, angles: &[f64]) -> BTreeSet<&'a str> {
+    let rows: Vec<&DataRow> = rows.into_iter().collect();
     let done: BTreeSet<_> = rows.iter().map(|r| job_key(&r.shape_id, r.aoa_deg)).collect();
     rows.iter()
         .map(|r| r.shape_id.as_str())
@@ -56,12 +57,11 @@ pub fn coverage_report(rows: &[DataRow], failures: &[FailureRow], manifest: Opti
             jobs,
             100.0 * (rows.len() + failures.len()) as f64 / jobs.max(1) as f64
         );
-        let settled: Vec<DataRow> = rows.iter().filter(|r| r.converged).cloned().collect();
         let _ = writeln!(
             s,
             "| shapes with a row at every campaign angle | {} ({} with a converged row at each) |",
             complete.as_ref().map_or(0, |(done, _)| done.len()),
-            shapes_at_angles(&settled, &m.angles).len()
+            shapes_at_angles(rows.iter().filter(|r| r.converged), &m.angles).len()
         );
         let _ = writeln!(
             s,

@@ -345,7 +345,11 @@ impl RecordAt<'_> {
 /// last line without its newline (a row being appended, or torn by a kill that the next runner
 /// start cuts off) is left out.
 fn read<T>(path: &Path, layout: Layout<T>) -> Result<Vec<T>, RunnerError> {
-    let mut bytes = std::fs::read(path)?;
+    parse(path, std::fs::read(path)?, layout)
+}
+
+/// [`read`] of a file's `bytes` already in memory (`path` names it in errors).
+fn parse<T>(path: &Path, mut bytes: Vec<u8>, layout: Layout<T>) -> Result<Vec<T>, RunnerError> {
     bytes.truncate(bytes.iter().rposition(|&b| b == b'\n').map_or(0, |i| i + 1));
     let mut reader = csv::Reader::from_reader(bytes.as_slice());
     let have = reader.headers()?;
@@ -381,8 +385,12 @@ type Parser<T> = fn(&csv::StringRecord, &RecordAt) -> Result<T, RunnerError>;
 
 /// Reads `cfd.csv` (of today's layout or the one before the `pipeline` column).
 pub fn read_rows(path: &Path) -> Result<Vec<DataRow>, RunnerError> {
+    parse_rows(path, std::fs::read(path)?)
+}
+
+fn parse_rows(path: &Path, bytes: Vec<u8>) -> Result<Vec<DataRow>, RunnerError> {
     let previous = Some((previous_row_header(), DataRow::from_previous_fields as Parser<DataRow>));
-    read(path, Layout { header: row_header(), parse: DataRow::from_fields, previous })
+    parse(path, bytes, Layout { header: row_header(), parse: DataRow::from_fields, previous })
 }
 
 /// Rewrites a `cfd.csv` of the layout before the `pipeline` column in today's, every row
@@ -392,16 +400,15 @@ pub fn upgrade_rows(path: &Path) -> Result<bool, RunnerError> {
     if !path.exists() {
         return Ok(false);
     }
-    let first_line = std::fs::read(path)?.split(|&b| b == b'\n').next().map(|l| l.to_vec()).unwrap_or_default();
-    let mut reader = csv::Reader::from_reader(first_line.as_slice());
-    let have: Vec<String> = match reader.headers() {
-        Ok(h) => h.iter().map(String::from).collect(),
-        Err(_) => return Ok(false),
-    };
-    if have != previous_row_header() {
+    let bytes = std::fs::read(path)?;
+    let previous = previous_row_header();
+    let is_previous = csv::Reader::from_reader(bytes.as_slice())
+        .headers()
+        .is_ok_and(|have| have.iter().eq(previous.iter().map(String::as_str)));
+    if !is_previous {
         return Ok(false);
     }
-    let rows = read_rows(path)?;
+    let rows = parse_rows(path, bytes)?;
     let tmp = path.with_extension("csv.upgrading");
     {
         let mut w = csv::Writer::from_path(&tmp)?;
