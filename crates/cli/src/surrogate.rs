@@ -272,7 +272,7 @@ pub fn recipe_study(a: &RecipeStudyArgs) -> Result<String> {
         let cached = std::fs::read_to_string(&path).ok().and_then(|t| serde_json::from_str::<recipe::Outcome>(&t).ok());
         let wanted = a.only.as_ref().is_none_or(|o| o.split(',').any(|n| n == v.name));
         let outcome = match cached {
-            Some(o) => o,
+            Some(o) => recipe::Outcome { macs: recipe::multiply_adds(&v.model), ..o },
             None if wanted => {
                 eprintln!("recipe: {} ({}) ...", v.name, v.change);
                 let o = recipe::run(&samples, v, a.folds, default.seed)?;

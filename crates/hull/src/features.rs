@@ -198,6 +198,13 @@ impl FeatureSpace {
         self.vertices
     }
 
+    /// Multiply-adds of one row's deformation (every axis's weights, the padding of the last
+    /// vertex block included, as the kernel runs them): the features' share of a prediction's
+    /// cost.
+    pub fn multiply_adds(&self) -> usize {
+        self.weights.iter().map(Vec::len).sum()
+    }
+
     /// The closed feature mesh of `params` (the half and its mirror image), for checks and
     /// pictures: [`features`] of it at an angle is what [`FeatureSpace::features_of`] gives.
     pub fn mesh(&self, params: &[f64]) -> TriMesh {

@@ -122,46 +122,48 @@ pub struct Outcome {
     pub macs: usize,
 }
 
+/// Multiply-adds per evaluation of `model` ([`Outcome::macs`]): a count, not a measurement, so
+/// a cached outcome takes it afresh.
+pub fn multiply_adds(model: &Model) -> usize {
+    match model {
+        Model::Network(o) => network_macs(o),
+        Model::Knn | Model::Ridge | Model::Gp => 0,
+    }
+}
+
 /// Multiply-adds per evaluation of a network trained with `o`.
 fn network_macs(o: &TrainOptions) -> usize {
     let inputs = INPUTS + if o.hull_features { glidewright_hull::FEATURES } else { 0 };
     let widths: Vec<usize> = std::iter::once(inputs).chain(o.hidden.iter().copied()).chain([OUTPUTS.len()]).collect();
     let layers: usize = widths.windows(2).map(|w| w[0] * w[1]).sum();
-    // The features deform the 322-vertex mesh: a weight per vertex and handle, three axes.
-    let features = if o.hull_features { 322 * 58 * 3 } else { 0 };
+    // The features deform the half mesh (unfolded: the span's fold, which the shipped form
+    // uses where the base shapes' span is known, costs less).
+    let features = if o.hull_features { glidewright_hull::FeatureSpace::default().multiply_adds() } else { 0 };
     o.members * layers + features
 }
 
 /// Runs `v` over `folds` folds by shape (seed `seed`) of `samples` outside the lockbox.
 pub fn run(samples: &[Sample], v: &Variant, folds: usize, seed: u64) -> Result<Outcome, SurrogateError> {
     let start = std::time::Instant::now();
-    let (scores, macs) = match &v.model {
+    let scores = match &v.model {
         Model::Network(o) => {
             let cv = train::cross_validate(samples, &TrainOptions { seed, ..o.clone() }, folds)?;
-            (cv.scores.into_iter().next().map(|(_, s)| s).unwrap_or_default(), network_macs(o))
+            cv.scores.into_iter().next().map(|(_, s)| s).unwrap_or_default()
         }
-        Model::Knn => (
-            train::cross_validate_with(samples, folds, seed, |tr, te| {
-                te.iter().map(|s| train::knn_predict(tr, s, 5)).collect()
-            }),
-            0,
-        ),
-        Model::Ridge => (
-            train::cross_validate_with(samples, folds, seed, |tr, te| {
-                let r = train::Ridge::fit(tr);
-                te.iter().map(|s| r.predict(s)).collect()
-            }),
-            0,
-        ),
-        Model::Gp => (
-            train::cross_validate_with(samples, folds, seed, |tr, te| {
-                let g = train::Gp::fit(tr);
-                te.iter().map(|s| g.predict(s)).collect()
-            }),
-            0,
-        ),
+        Model::Knn => train::cross_validate_with(samples, folds, seed, |tr, te| {
+            te.iter().map(|s| train::knn_predict(tr, s, 5)).collect()
+        }),
+        Model::Ridge => train::cross_validate_with(samples, folds, seed, |tr, te| {
+            let r = train::Ridge::fit(tr);
+            te.iter().map(|s| r.predict(s)).collect()
+        }),
+        Model::Gp => train::cross_validate_with(samples, folds, seed, |tr, te| {
+            let g = train::Gp::fit(tr);
+            te.iter().map(|s| g.predict(s)).collect()
+        }),
     };
-    Ok(Outcome { name: v.name.into(), change: v.change.clone(), scores, seconds: start.elapsed().as_secs_f64(), macs })
+    let seconds = start.elapsed().as_secs_f64();
+    Ok(Outcome { name: v.name.into(), change: v.change.clone(), scores, seconds, macs: multiply_adds(&v.model) })
 }
 
 /// The study's table (`docs/data/recipe.md`).
