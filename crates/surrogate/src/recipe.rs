@@ -78,6 +78,7 @@ pub fn variants(default: &TrainOptions) -> Vec<Variant> {
         net("ld-loss-1", "+ 1 x the MSE of Cl/Cd in the loss", TrainOptions { ld_loss: 1.0, ..d() }),
         net("ld-loss-0.3", "+ 0.3 x the MSE of Cl/Cd in the loss", TrainOptions { ld_loss: 0.3, ..d() }),
         net("ld-loss-0.1", "+ 0.1 x the MSE of Cl/Cd in the loss", TrainOptions { ld_loss: 0.1, ..d() }),
+        net("ld-loss-3", "+ 3 x the MSE of Cl/Cd in the loss", TrainOptions { ld_loss: 3.0, ..d() }),
         net(
             "ld-loss-0.3-epochs-400",
             "+ 0.3 x the MSE of Cl/Cd in the loss, 400 epochs",
@@ -97,6 +98,16 @@ pub fn variants(default: &TrainOptions) -> Vec<Variant> {
             "ld-loss-0.3-epochs-400-features",
             "+ 0.3 x the MSE of Cl/Cd in the loss, 400 epochs, the hull's shape features",
             TrainOptions { ld_loss: 0.3, epochs: 400, hull_features: true, ..d() },
+        ),
+        net(
+            "ld-loss-1-wd-1e-3",
+            "+ 1 x the MSE of Cl/Cd in the loss, weight decay 1e-3",
+            TrainOptions { ld_loss: 1.0, weight_decay: 1e-3, ..d() },
+        ),
+        net(
+            "ld-loss-1-wd-1e-3-epochs-800",
+            "+ 1 x the MSE of Cl/Cd in the loss, weight decay 1e-3, 800 epochs",
+            TrainOptions { ld_loss: 1.0, weight_decay: 1e-3, epochs: 800, ..d() },
         ),
         net(
             "ld-loss-0.3-members-8",
