@@ -42,7 +42,7 @@ pub enum Resample {
 #[derive(clap::Args, Clone, Debug)]
 pub struct RecipeArgs {
     /// Epochs: 400, twice the paper's, with the L/D term of the loss the pair that won the
-    /// recipe study (docs/data/recipe.md: 9.6 % against 12.2 %; 800 gave no more).
+    /// recipe study (docs/data/recipe-at-1750.md: 9.6 % against 12.2 %; 800 gave no more).
     #[arg(long, default_value_t = 400)]
     pub epochs: usize,
     /// Peak learning rate (Adam).
@@ -77,9 +77,11 @@ pub struct RecipeArgs {
     #[arg(long, default_value_t = 0.0)]
     pub weight_decay: f64,
     /// Weight of the L/D term in the loss (the MSE of the predicted Cl/Cd over its spread,
-    /// beside the outputs' MSE); 0 is the paper's loss. 0.3 by default: it beat 0, 0.1 and 1 on
-    /// held-out shapes (docs/data/recipe.md), the figure the page shows being L/D.
-    #[arg(long, default_value_t = 0.3)]
+    /// beside the outputs' MSE); 0 is the paper's loss. 1 by default: on held-out shapes at
+    /// 2497 rows it beat 0.3 at two seeds (8.3 / 8.2 % against 8.9 / 8.6 %) and 0.1 (9.4 %,
+    /// docs/data/recipe.md); at 1750 rows, before training cut its batches evenly, 0.3 had won
+    /// (docs/data/recipe-at-1750.md). The figure the page shows is L/D.
+    #[arg(long, default_value_t = 1.0)]
     pub ld_loss: f64,
     /// Give the network the hull's shape features (volume-scaled areas, extents, centroid)
     /// beside the design vector and the angle: on by default (`--hull-features false` for
@@ -349,7 +351,7 @@ mod tests {
                     schedule: Schedule::Cosine,
                     log_cd: true,
                     epochs: 400,
-                    ld_loss: 0.3,
+                    ld_loss: 1.0,
                     hull_features: true,
                     hidden: vec![48, 48, 48],
                     ..TrainOptions::paper()
